@@ -1,0 +1,148 @@
+//! Subcommands of the `skyscatter` binary. Errors are reported plainly on stderr; exit code 2
+//! for bad input, 1 for other failures (never Rust's panic code 101).
+
+mod probe;
+mod tables_arg;
+
+use clap::{Parser, Subcommand};
+use skyscatter::atmosphere::{scene::atmosphere_from_arg, Scene};
+use skyscatter::precompute::Orders;
+use skyscatter::tables::Precision;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "skyscatter",
+    version,
+    about = "Physically based planetary atmospheres on the CPU (Bruneton & Neyret precomputed scattering)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Options shared by every command that needs tables.
+#[derive(clap::Args, Clone, Debug)]
+pub struct TableArgs {
+    /// Atmosphere: a preset name (earth, mars, dense-haze) or a scene file ending in .toml.
+    #[arg(long, default_value = "earth")]
+    pub atmosphere: String,
+    /// Scattering orders: a number, or `auto` (until an order adds < 0.1 %).
+    #[arg(long, default_value = "4")]
+    pub orders: Orders,
+    /// Precision of the 4D scattering tables.
+    #[arg(long, default_value = "f32")]
+    pub precision: Precision,
+    /// Multiply every table size by this factor (1 = Bruneton's 256×64, 32×128×32×8, 64×16).
+    #[arg(long, default_value_t = 1.0)]
+    pub size_scale: f64,
+    /// Load the tables from this file instead of the cache.
+    #[arg(long)]
+    pub tables: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print a preset atmosphere as a TOML scene file (a starting point for your own).
+    Atmosphere {
+        /// Preset name: earth, mars, dense-haze.
+        name: String,
+        /// Print all 48 spectral samples (360–830 nm) instead of the three RGB bands.
+        #[arg(long)]
+        spectral: bool,
+    },
+    /// Precompute the tables, write them to a file and print the time of each stage.
+    Precompute {
+        #[command(flatten)]
+        tables: TableArgs,
+        /// Output table file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Evaluate the physics for rays read as CSV (`r_km,mu,mu_s,nu`) on stdin; CSV on stdout.
+    Probe {
+        #[command(flatten)]
+        tables: TableArgs,
+        /// `direct` integrates transmittance and single scattering without tables.
+        #[arg(long, default_value = "tables")]
+        method: probe::Method,
+    },
+}
+
+/// A failure with the exit code it deserves.
+pub struct Failure {
+    pub code: i32,
+    pub message: String,
+}
+
+impl Failure {
+    pub fn input(message: impl std::fmt::Display) -> Failure {
+        Failure {
+            code: 2,
+            message: message.to_string(),
+        }
+    }
+    pub fn other(message: impl std::fmt::Display) -> Failure {
+        Failure {
+            code: 1,
+            message: message.to_string(),
+        }
+    }
+}
+
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let result = match cli.command {
+        Command::Atmosphere { name, spectral } => print_atmosphere(&name, spectral),
+        Command::Precompute { tables, out } => tables_arg::precompute_command(&tables, &out),
+        Command::Probe { tables, method } => probe::run(&tables, method),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(f) => {
+            eprintln!("skyscatter: {}", f.message);
+            f.code
+        }
+    }
+}
+
+fn print_atmosphere(name: &str, spectral: bool) -> Result<(), Failure> {
+    let mut atmosphere = atmosphere_from_arg(name).map_err(Failure::input)?;
+    if !spectral {
+        atmosphere = rgb_only(&atmosphere);
+    }
+    print!("{}", Scene { atmosphere }.to_toml());
+    Ok(())
+}
+
+/// The atmosphere reduced to its three RGB-mode samples (680, 550, 440 nm), listed in
+/// increasing wavelength as the file format requires.
+fn rgb_only(a: &skyscatter::atmosphere::Atmosphere) -> skyscatter::atmosphere::Atmosphere {
+    use skyscatter::atmosphere::spectra::interpolate;
+    let wavelengths = [440.0, 550.0, 680.0];
+    let s = &a.spectrum;
+    let at = |v: &[f64]| -> Vec<f64> {
+        wavelengths
+            .iter()
+            .map(|w| interpolate(&s.wavelengths_nm, v, *w))
+            .collect()
+    };
+    let mut out = a.clone();
+    out.spectrum = skyscatter::atmosphere::SpectralCoefficients {
+        wavelengths_nm: wavelengths.to_vec(),
+        solar_irradiance_w_m2_nm: at(&s.solar_irradiance_w_m2_nm),
+        rayleigh_scattering_per_m: at(&s.rayleigh_scattering_per_m),
+        mie_scattering_per_m: at(&s.mie_scattering_per_m),
+        mie_extinction_per_m: at(&s.mie_extinction_per_m),
+        absorption_extinction_per_m: at(&s.absorption_extinction_per_m),
+        ground_albedo: at(&s.ground_albedo),
+    };
+    out
+}

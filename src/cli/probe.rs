@@ -1,0 +1,198 @@
+//! `skyscatter probe`: the numerical window onto the core. CSV rays in, CSV physics out.
+//! Every radiance and irradiance is divided by the solar irradiance of its band.
+
+use super::{tables_arg, Failure, TableArgs};
+use glam::DVec3;
+use rayon::prelude::*;
+use skyscatter::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
+use skyscatter::integrate::{self, DirectTransmittance, TransmittanceSource};
+use skyscatter::mapping::{self, Shell};
+use skyscatter::tables::TableSet;
+use std::io::{Read, Write};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// Transmittance, single scattering and direct irradiance by adaptive quadrature.
+    Direct,
+    /// Everything from the precomputed tables.
+    Tables,
+}
+
+/// One input ray.
+#[derive(Clone, Copy, Debug)]
+struct Ray {
+    r_km: f64,
+    mu: f64,
+    mu_s: f64,
+    nu: f64,
+}
+
+const OUTPUT_HEADER: &str = "r_km,mu,mu_s,nu,ray_intersects_ground,\
+transmittance_r,transmittance_g,transmittance_b,\
+rayleigh_r,rayleigh_g,rayleigh_b,mie_r,mie_g,mie_b,\
+irradiance_direct_r,irradiance_direct_g,irradiance_direct_b,\
+sky_radiance_r,sky_radiance_g,sky_radiance_b";
+
+/// Parses the whole input first, so that bad input produces no output at all.
+fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
+    let mut lines = text.lines().enumerate();
+    let header = loop {
+        match lines.next() {
+            Some((_, l)) if l.trim().is_empty() => continue,
+            Some((_, l)) => break l,
+            None => return Err(Failure::input("no input: expected a CSV header r_km,mu,mu_s,nu")),
+        }
+    };
+    let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+    let column = |name: &str| {
+        names.iter().position(|n| *n == name).ok_or_else(|| {
+            Failure::input(format!(
+                "line 1: the header has no column '{name}' (expected r_km,mu,mu_s,nu, got '{header}')"
+            ))
+        })
+    };
+    let cols = [column("r_km")?, column("mu")?, column("mu_s")?, column("nu")?];
+    let mut rays = Vec::new();
+    for (index, line) in lines {
+        let line_no = index + 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
+        let mut values = [0.0; 4];
+        for (k, &c) in cols.iter().enumerate() {
+            let name = ["r_km", "mu", "mu_s", "nu"][k];
+            let field = fields.get(c).ok_or_else(|| {
+                Failure::input(format!("line {line_no}: missing column '{name}' in '{line}'"))
+            })?;
+            let v: f64 = field.parse().map_err(|_| {
+                Failure::input(format!("line {line_no}: {name} = '{field}' is not a number"))
+            })?;
+            if !v.is_finite() {
+                return Err(Failure::input(format!("line {line_no}: {name} = {v} is not finite")));
+            }
+            values[k] = v;
+        }
+        let [r_km, mu, mu_s, nu] = values;
+        if r_km < 0.0 {
+            return Err(Failure::input(format!(
+                "line {line_no}: r_km = {r_km} is negative (a radius from the planet centre)"
+            )));
+        }
+        for (name, v) in [("mu", mu), ("mu_s", mu_s), ("nu", nu)] {
+            if v.abs() > 1.0 + 1e-9 {
+                return Err(Failure::input(format!(
+                    "line {line_no}: {name} = {v} is not a cosine (outside [-1, 1])"
+                )));
+            }
+        }
+        rays.push(Ray { r_km, mu, mu_s, nu });
+    }
+    Ok(rays)
+}
+
+pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
+    let mut input = String::new();
+    std::io::stdin()
+        .read_to_string(&mut input)
+        .map_err(|e| Failure::input(format!("cannot read stdin: {e}")))?;
+    let rays = parse_input(&input)?;
+    let atm = tables_arg::atmosphere(args)?.rgb();
+    let tables = tables_arg::load(args, &atm)?;
+    let rows: Vec<String> = rays
+        .par_iter()
+        .map(|ray| probe_row(&atm, &tables, method, ray))
+        .collect();
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let write = |out: &mut dyn Write, s: &str| {
+        writeln!(out, "{s}").map_err(|e| Failure::other(format!("cannot write stdout: {e}")))
+    };
+    write(&mut out, OUTPUT_HEADER)?;
+    for row in rows {
+        write(&mut out, &row)?;
+    }
+    out.flush()
+        .map_err(|e| Failure::other(format!("cannot write stdout: {e}")))
+}
+
+/// Physics of one ray; see the issue text for the definition of each column.
+fn probe_row(atm: &BandAtmosphere, tables: &TableSet, method: Method, ray: &Ray) -> String {
+    let shell = Shell::of(atm);
+    let mu = mapping::clamp_cosine(ray.mu);
+    let mu_s = mapping::clamp_cosine(ray.mu_s);
+    // nu must be compatible with mu and mu_s (the angle between two directions whose
+    // zenith angles are fixed lies in a range).
+    let (nu_lo, nu_hi) = mapping::nu_range(mu, mu_s);
+    let nu = mapping::clamp_cosine(ray.nu).clamp(nu_lo, nu_hi);
+    // A camera inside the planet is clamped to the ground (inside `enter_atmosphere`).
+    let r = ray.r_km.max(shell.bottom_radius_km);
+    let ground = mapping::ray_intersects_ground(&shell, r, mu);
+    let per_sun = |v: DVec3| {
+        let e = atm.solar_irradiance;
+        DVec3::new(
+            if e.x > 0.0 { v.x / e.x } else { 0.0 },
+            if e.y > 0.0 { v.y / e.y } else { 0.0 },
+            if e.z > 0.0 { v.z / e.z } else { 0.0 },
+        )
+    };
+    let direct = DirectTransmittance::new(atm);
+    let source: &dyn Fn(f64, f64) -> DVec3 = match method {
+        Method::Direct => &|r, mu| direct.to_top(r, mu),
+        Method::Tables => &|r, mu| tables.transmittance_to_top(r, mu),
+    };
+    struct Source<'a>(&'a dyn Fn(f64, f64) -> DVec3);
+    impl TransmittanceSource for Source<'_> {
+        fn to_top(&self, r: f64, mu: f64) -> DVec3 {
+            (self.0)(r, mu)
+        }
+    }
+    let source = Source(source);
+    let entry = mapping::enter_atmosphere(&shell, r, mu, mu_s, nu);
+    let (transmittance, rayleigh, mie, sky) = match entry {
+        None => (DVec3::ONE, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
+        Some((r_a, mu_a, mu_s_a, _)) => {
+            let transmittance = source.to_top(r_a, mu_a);
+            let (rayleigh, mie) = match method {
+                Method::Direct => {
+                    integrate::single_scattering_direct(atm, r_a, mu_a, mu_s_a, nu, ground)
+                }
+                Method::Tables => {
+                    let (_, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
+                    // The combined table holds Rayleigh plus multiple orders; single
+                    // Rayleigh alone is recomputed from the table transmittance.
+                    let (rayleigh, _) = integrate::single_scattering(
+                        &source, atm, r_a, mu_a, mu_s_a, nu, ground, 50,
+                    );
+                    (rayleigh, single_mie)
+                }
+            };
+            let (scattering, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
+            let sky = scattering * rayleigh_phase(nu)
+                + single_mie * cornette_shanks_phase(atm.mie_phase_g, nu);
+            (transmittance, rayleigh, mie, sky)
+        }
+    };
+    let irradiance = integrate::direct_irradiance(
+        &source,
+        atm,
+        mapping::clamp_radius(&shell, r),
+        mu_s,
+    );
+    let mut fields = vec![
+        ray.r_km.to_string(),
+        ray.mu.to_string(),
+        ray.mu_s.to_string(),
+        ray.nu.to_string(),
+        (ground as u8).to_string(),
+    ];
+    for v in [
+        transmittance,
+        per_sun(rayleigh),
+        per_sun(mie),
+        per_sun(irradiance),
+        per_sun(sky),
+    ] {
+        fields.extend(v.to_array().iter().map(|x| format!("{x:e}")));
+    }
+    fields.join(",")
+}

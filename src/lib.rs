@@ -1,0 +1,12 @@
+//! skyscatter: physically based planetary atmospheres on the CPU, after Bruneton & Neyret's
+//! *Precomputed Atmospheric Scattering* (2008) and Bruneton's 2017 reference implementation.
+//!
+//! Data flow: [`atmosphere`] (parameters) → [`precompute`] (look-up tables, with rayon) →
+//! [`tables`] (storage, files, cache) → rendering. [`mapping`] converts between physical
+//! ray parameters and table coordinates; [`integrate`] holds the physics as plain functions.
+
+pub mod atmosphere;
+pub mod mapping;
+pub mod tables;
+pub mod integrate;
+pub mod precompute;

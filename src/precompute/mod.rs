@@ -1,0 +1,642 @@
+//! Precomputation of all tables for N scattering orders (Bruneton 2017's `Model::Init` /
+//! `Precompute`), parallel with rayon, with per-stage timing and a progress callback.
+//!
+//! Stages: transmittance → direct irradiance → single scattering → for each order n ≥ 2:
+//! scattering density (order n) → indirect irradiance (order n − 1) → multiple scattering
+//! (order n). The scattering density uses the gather-once restructuring of [`density`].
+
+pub mod density;
+pub mod ray_integrals;
+
+pub use ray_integrals::{compute_multiple_scattering, compute_single_scattering};
+
+use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
+use crate::integrate::{
+    self, bruneton_samples, densities, transmittance_along_ray, TransmittanceLookup,
+};
+use crate::mapping::{
+    self, distance_to_bottom_atmosphere_boundary, ray_intersects_ground, Shell, TableSizes,
+};
+use crate::tables::{
+    hash::Fnv64, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS,
+};
+use density::{phase_weighted_sums, SphereSamples};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Bumped whenever the numbers the precomputation produces change, so cached tables made by
+/// an older version are not reused.
+pub const INTEGRATOR_VERSION: u64 = 1;
+
+/// Default tolerance of `--orders auto`: stop once an order adds less than this fraction of
+/// the radiance of all lower orders (summed over the table, per band).
+pub const DEFAULT_ORDER_TOLERANCE: f64 = 1e-3;
+/// Most orders `--orders auto` computes.
+pub const MAX_ORDERS: u32 = 128;
+
+/// How many scattering orders to sum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Orders {
+    /// Exactly this many (1 = single scattering only).
+    Fixed(u32),
+    /// Until an order adds less than `tolerance` of the lower orders' radiance, at most `max`.
+    Auto { tolerance: f64, max: u32 },
+}
+
+impl Default for Orders {
+    fn default() -> Self {
+        Orders::Fixed(4)
+    }
+}
+
+impl std::str::FromStr for Orders {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "auto" {
+            return Ok(Orders::Auto {
+                tolerance: DEFAULT_ORDER_TOLERANCE,
+                max: MAX_ORDERS,
+            });
+        }
+        match s.parse::<u32>() {
+            Ok(n) if (1..=MAX_ORDERS).contains(&n) => Ok(Orders::Fixed(n)),
+            _ => Err(format!(
+                "orders must be 'auto' or a whole number from 1 to {MAX_ORDERS}, got '{s}'"
+            )),
+        }
+    }
+}
+
+/// What to precompute.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrecomputeOptions {
+    pub sizes: TableSizes,
+    pub orders: Orders,
+    pub precision: Precision,
+}
+
+impl Default for PrecomputeOptions {
+    fn default() -> Self {
+        PrecomputeOptions {
+            sizes: TableSizes::default(),
+            orders: Orders::default(),
+            precision: Precision::F32,
+        }
+    }
+}
+
+/// Errors of the precomputation.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum PrecomputeError {
+    #[error("invalid table sizes: {0}")]
+    Sizes(String),
+    #[error("orders must be at least 1")]
+    ZeroOrders,
+    #[error("invalid order tolerance {0}: must be a finite number in (0, 1)")]
+    Tolerance(f64),
+    #[error("the {table} table contains a non-finite value at element {index} (a bug; please report the atmosphere)")]
+    NonFinite { table: &'static str, index: usize },
+}
+
+/// Time spent in one stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageTime {
+    pub stage: &'static str,
+    /// The scattering order the stage computed (1 for single scattering, 0 for transmittance).
+    pub order: u32,
+    pub seconds: f64,
+}
+
+/// What a precomputation did.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct PrecomputeReport {
+    pub stages: Vec<StageTime>,
+    /// Orders summed into the tables.
+    pub orders: u32,
+    /// For n = 2, 3, …: the radiance order n added relative to orders 1..n−1 (max over bands).
+    pub order_contributions: Vec<f64>,
+}
+
+impl PrecomputeReport {
+    /// Total seconds per stage name, in first-run order.
+    pub fn seconds_by_stage(&self) -> Vec<(&'static str, f64)> {
+        let mut totals: Vec<(&'static str, f64)> = Vec::new();
+        for s in &self.stages {
+            match totals.iter_mut().find(|(n, _)| *n == s.stage) {
+                Some((_, t)) => *t += s.seconds,
+                None => totals.push((s.stage, s.seconds)),
+            }
+        }
+        totals
+    }
+    pub fn total_seconds(&self) -> f64 {
+        self.stages.iter().map(|s| s.seconds).sum()
+    }
+}
+
+/// Progress of a precomputation: the stage starting now and an estimate of the fraction done.
+#[derive(Clone, Copy, Debug)]
+pub struct ProgressEvent {
+    pub stage: &'static str,
+    pub order: u32,
+    pub fraction_done: f64,
+}
+
+/// Hash of everything the tables depend on: the atmosphere, sizes, orders, precision and
+/// [`INTEGRATOR_VERSION`].
+pub fn parameter_hash(atm: &BandAtmosphere, options: &PrecomputeOptions) -> u64 {
+    let mut h = Fnv64::default();
+    h.bytes(b"skyscatter tables");
+    h.u64(INTEGRATOR_VERSION);
+    atm.hash_into(&mut h);
+    let z = options.sizes;
+    for n in [
+        z.transmittance_mu,
+        z.transmittance_r,
+        z.scattering_r,
+        z.scattering_mu,
+        z.scattering_mu_s,
+        z.scattering_nu,
+        z.irradiance_mu_s,
+        z.irradiance_r,
+    ] {
+        h.u64(n as u64);
+    }
+    match options.orders {
+        Orders::Fixed(n) => {
+            h.u64(0);
+            h.u64(n as u64);
+        }
+        Orders::Auto { tolerance, max } => {
+            h.u64(1);
+            h.f64(tolerance);
+            h.u64(max as u64);
+        }
+    }
+    h.u64(match options.precision {
+        Precision::F32 => 32,
+        Precision::F16 => 16,
+    });
+    h.finish()
+}
+
+/// Computes all tables. `progress` is called at the start of every stage.
+pub fn precompute(
+    atm: &BandAtmosphere,
+    options: &PrecomputeOptions,
+    progress: &(dyn Fn(ProgressEvent) + Sync),
+) -> Result<(TableSet, PrecomputeReport), PrecomputeError> {
+    let sizes = options.sizes;
+    sizes.validate().map_err(PrecomputeError::Sizes)?;
+    let max_orders = match options.orders {
+        Orders::Fixed(0) => return Err(PrecomputeError::ZeroOrders),
+        Orders::Fixed(n) => n,
+        Orders::Auto { tolerance, max } => {
+            if !(tolerance > 0.0 && tolerance < 1.0) {
+                return Err(PrecomputeError::Tolerance(tolerance));
+            }
+            max.max(1)
+        }
+    };
+    let shell = Shell::of(atm);
+    let mut report = PrecomputeReport::default();
+    // Stages: 3 + 3 per order beyond the first (an estimate for `auto`).
+    let expected_orders = if let Orders::Fixed(n) = options.orders {
+        n
+    } else {
+        8
+    };
+    let total_stages = (3 + 3 * (expected_orders.saturating_sub(1))) as f64;
+    let mut stage_index = 0.0;
+    let mut run = |stage: &'static str, order: u32| {
+        progress(ProgressEvent {
+            stage,
+            order,
+            fraction_done: (stage_index / total_stages).min(0.99),
+        });
+        stage_index += 1.0;
+        let start = Instant::now();
+        move |report: &mut PrecomputeReport| {
+            report.stages.push(StageTime {
+                stage,
+                order,
+                seconds: start.elapsed().as_secs_f64(),
+            })
+        }
+    };
+
+    let done = run("transmittance", 0);
+    let transmittance = compute_transmittance(atm, &shell, &sizes);
+    done(&mut report);
+    let lut = TransmittanceLookup {
+        shell,
+        sizes,
+        table: &transmittance,
+    };
+
+    let done = run("direct irradiance", 1);
+    let mut delta_irradiance = compute_direct_irradiance(atm, &lut);
+    done(&mut report);
+    let mut irradiance = Table2::zeros(sizes.irradiance_mu_s, sizes.irradiance_r);
+
+    let done = run("single scattering", 1);
+    let (delta_rayleigh, delta_mie) = compute_single_scattering(atm, &lut);
+    done(&mut report);
+
+    let texel_nu = texel_nu_values(&shell, &sizes);
+    let mut scattering = delta_rayleigh.clone();
+    let mut radiance_so_far = single_scattering_energy(atm, &delta_rayleigh, &delta_mie, &texel_nu);
+    let mut delta_multiple: Table4<f32> = Table4::zeros(&sizes);
+    let mut orders_done = 1;
+    for order in 2..=max_orders {
+        let done = run("scattering density", order);
+        let density = compute_scattering_density(
+            atm,
+            &lut,
+            order,
+            &delta_rayleigh,
+            &delta_mie,
+            &delta_multiple,
+            &delta_irradiance,
+        );
+        done(&mut report);
+
+        let done = run("indirect irradiance", order - 1);
+        delta_irradiance =
+            compute_indirect_irradiance(
+                atm,
+                &lut,
+                order - 1,
+                &delta_rayleigh,
+                &delta_mie,
+                &delta_multiple,
+            );
+        for (acc, d) in irradiance.data.iter_mut().zip(&delta_irradiance.data) {
+            *acc += d;
+        }
+        done(&mut report);
+
+        let done = run("multiple scattering", order);
+        delta_multiple = compute_multiple_scattering(atm, &lut, &density);
+        accumulate_multiple(&mut scattering, &delta_multiple, &texel_nu);
+        done(&mut report);
+        orders_done = order;
+
+        let added = table_energy(&delta_multiple);
+        let contribution = (added / radiance_so_far.max(DVec3::splat(1e-300))).max_element();
+        report.order_contributions.push(contribution);
+        radiance_so_far += added;
+        if let Orders::Auto { tolerance, .. } = options.orders {
+            if contribution < tolerance {
+                break;
+            }
+        }
+    }
+    report.orders = orders_done;
+    progress(ProgressEvent {
+        stage: "done",
+        order: orders_done,
+        fraction_done: 1.0,
+    });
+
+    for (table, data) in [
+        ("transmittance", &transmittance.data),
+        ("irradiance", &irradiance.data),
+        ("scattering", &scattering.data),
+        ("single Mie scattering", &delta_mie.data),
+    ] {
+        if let Some(index) = data.iter().position(|x| !x.is_finite()) {
+            return Err(PrecomputeError::NonFinite { table, index });
+        }
+    }
+    let set = TableSet {
+        shell,
+        sizes,
+        parameter_hash: parameter_hash(atm, options),
+        orders: orders_done,
+        transmittance,
+        scattering: ScatteringTable::from_f32(scattering, options.precision),
+        single_mie_scattering: ScatteringTable::from_f32(delta_mie, options.precision),
+        irradiance,
+    };
+    Ok((set, report))
+}
+
+/// Transmittance table: `T(r, mu) = exp(−τ)` with τ by adaptive quadrature
+/// ([`integrate::optical_depth_direct`], converged to 1e-10) at every texel centre.
+pub fn compute_transmittance(atm: &BandAtmosphere, shell: &Shell, sizes: &TableSizes) -> Table2 {
+    let mut table = Table2::zeros(sizes.transmittance_mu, sizes.transmittance_r);
+    let width = table.width;
+    table
+        .data
+        .par_chunks_mut(width * CHANNELS)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for x in 0..width {
+                let u = (x as f64 + 0.5) / width as f64;
+                let v = (y as f64 + 0.5) / sizes.transmittance_r as f64;
+                let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
+                let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
+                let t = integrate::transmittance_from_optical_depth(
+                    integrate::optical_depth_direct(atm, r, mu, d),
+                );
+                row[x * CHANNELS..x * CHANNELS + 3].copy_from_slice(&t.as_vec3().to_array());
+            }
+        });
+    table
+}
+
+/// Direct irradiance table (ground irradiance of order 0, used by order 2's ground bounce).
+pub fn compute_direct_irradiance(atm: &BandAtmosphere, lut: &TransmittanceLookup) -> Table2 {
+    let sizes = lut.sizes;
+    let mut table = Table2::zeros(sizes.irradiance_mu_s, sizes.irradiance_r);
+    let width = table.width;
+    table
+        .data
+        .par_chunks_mut(width * CHANNELS)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for x in 0..width {
+                let (r, mu_s) = irradiance_texel_params(&lut.shell, &sizes, x, y);
+                let e = integrate::direct_irradiance(lut, atm, r, mu_s);
+                row[x * CHANNELS..x * CHANNELS + 3].copy_from_slice(&e.as_vec3().to_array());
+            }
+        });
+    table
+}
+
+fn irradiance_texel_params(shell: &Shell, sizes: &TableSizes, x: usize, y: usize) -> (f64, f64) {
+    mapping::irradiance_r_mu_s(
+        shell,
+        sizes,
+        (x as f64 + 0.5) / sizes.irradiance_mu_s as f64,
+        (y as f64 + 0.5) / sizes.irradiance_r as f64,
+    )
+}
+
+/// Number of f32 in one (r, mu) row of a scattering table: all (nu, mu_s) texels.
+pub(crate) fn row_len(sizes: &TableSizes) -> usize {
+    sizes.scattering_nu * sizes.scattering_mu_s * CHANNELS
+}
+
+/// nu of every (i_mu, i_mu_s, i_nu) texel for each r (clamped to what mu and mu_s allow),
+/// indexed like a table without channels: `((i_r·n_mu + i_mu)·n_nu + i_nu)·n_mu_s + i_mu_s`.
+fn texel_nu_values(shell: &Shell, sizes: &TableSizes) -> Vec<f64> {
+    let n = sizes.scattering_texels();
+    let mut nu = vec![0.0; n];
+    let per_row = sizes.scattering_nu * sizes.scattering_mu_s;
+    nu.par_chunks_mut(per_row).enumerate().for_each(|(row, out)| {
+        let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
+        for i_nu in 0..sizes.scattering_nu {
+            for i_mu_s in 0..sizes.scattering_mu_s {
+                let p = mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i_mu_s, i_nu);
+                out[i_nu * sizes.scattering_mu_s + i_mu_s] = p.nu;
+            }
+        }
+    });
+    nu
+}
+
+/// Radiance of scattering order `order` from the delta tables, phase functions applied:
+/// order 1 is `R·P_R(ν) + M·P_M(ν)` from the single-scattering tables; higher orders are the
+/// multiple-scattering table as stored.
+#[allow(clippy::too_many_arguments)]
+fn order_radiance(
+    atm: &BandAtmosphere,
+    shell: &Shell,
+    sizes: &TableSizes,
+    order: u32,
+    delta_rayleigh: &Table4<f32>,
+    delta_mie: &Table4<f32>,
+    delta_multiple: &Table4<f32>,
+    r: f64,
+    mu: f64,
+    mu_s: f64,
+    nu: f64,
+    ground: bool,
+) -> DVec3 {
+    let c = mapping::scattering_coord(shell, sizes, r, mu, mu_s, nu, ground);
+    if order == 1 {
+        delta_rayleigh.sample(c) * rayleigh_phase(nu)
+            + delta_mie.sample(c) * cornette_shanks_phase(atm.mie_phase_g, nu)
+    } else {
+        delta_multiple.sample(c)
+    }
+}
+
+/// Scattering density of order `order` at every texel (Bruneton's
+/// `ComputeScatteringDensityTexture`, 16 × 32 directions), by the gather-once method: for each
+/// (r, mu_s), the incoming radiance of order − 1 (plus the ground-reflected light of the
+/// order − 2 ground irradiance) is gathered over the sphere in the sun's frame, then every
+/// (mu, nu) texel is a phase-weighted sum over it ([`density::phase_weighted_sums`]).
+pub fn compute_scattering_density(
+    atm: &BandAtmosphere,
+    lut: &TransmittanceLookup,
+    order: u32,
+    delta_rayleigh: &Table4<f32>,
+    delta_mie: &Table4<f32>,
+    delta_multiple: &Table4<f32>,
+    delta_irradiance: &Table2,
+) -> Table4<f32> {
+    let sizes = lut.sizes;
+    let shell = lut.shell;
+    let mut density: Table4<f32> = Table4::zeros(&sizes);
+    let slab = sizes.scattering_mu * row_len(&sizes);
+    let polar = bruneton_samples::SCATTERING_DENSITY;
+    let dtheta = PI / polar as f64;
+    let dphi = PI / polar as f64;
+    let with_rayleigh = atm.has_rayleigh();
+    let with_mie = atm.has_mie_scattering();
+    let ground_irradiance = |mu_s: f64| {
+        let (u, v) = mapping::irradiance_uv(&shell, &sizes, atm.bottom_radius_km, mu_s);
+        delta_irradiance.bilinear(u, v)
+    };
+    density
+        .data
+        .par_chunks_mut(slab)
+        .enumerate()
+        .for_each(|(i_r, out)| {
+            let mut samples = SphereSamples::default();
+            for i_mu_s in 0..sizes.scattering_mu_s {
+                let p0 = mapping::scattering_texel_params(&shell, &sizes, i_r, 0, i_mu_s, 0);
+                let (r, mu_s) = (p0.r, p0.mu_s);
+                let sin_s = mapping::safe_sqrt(1.0 - mu_s * mu_s);
+                let omega_s = DVec3::new(sin_s, 0.0, mu_s);
+                // Gather the incoming radiance over the sphere, in the sun's frame.
+                samples.clear();
+                for l in 0..polar {
+                    let theta = (l as f64 + 0.5) * dtheta;
+                    let (sin_theta, cos_theta) = theta.sin_cos();
+                    let ground = ray_intersects_ground(&shell, r, cos_theta);
+                    let (distance_to_ground, transmittance_to_ground) = if ground {
+                        let d = distance_to_bottom_atmosphere_boundary(&shell, r, cos_theta);
+                        (d, transmittance_along_ray(lut, &shell, r, cos_theta, d, true))
+                    } else {
+                        (0.0, DVec3::ZERO)
+                    };
+                    for m in 0..2 * polar {
+                        let phi = (m as f64 + 0.5) * dphi;
+                        let omega_i =
+                            DVec3::new(phi.cos() * sin_theta, phi.sin() * sin_theta, cos_theta);
+                        let domega = dtheta * dphi * sin_theta;
+                        let nu1 = omega_s.dot(omega_i);
+                        let mut radiance = order_radiance(
+                            atm,
+                            &shell,
+                            &sizes,
+                            order - 1,
+                            delta_rayleigh,
+                            delta_mie,
+                            delta_multiple,
+                            r,
+                            omega_i.z,
+                            mu_s,
+                            nu1,
+                            ground,
+                        );
+                        if ground {
+                            let normal = (DVec3::Z * r + omega_i * distance_to_ground).normalize();
+                            radiance += transmittance_to_ground
+                                * atm.ground_albedo
+                                * (1.0 / PI)
+                                * ground_irradiance(normal.dot(omega_s));
+                        }
+                        samples.push(omega_i.to_array(), (radiance * domega).to_array());
+                    }
+                }
+                samples.pad();
+                let rho = densities(atm, r - atm.bottom_radius_km);
+                let beta_r = atm.rayleigh_scattering_per_km * rho.x;
+                let beta_m = atm.mie_scattering_per_km * rho.y;
+                for i_mu in 0..sizes.scattering_mu {
+                    for i_nu in 0..sizes.scattering_nu {
+                        let p =
+                            mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, i_mu_s, i_nu);
+                        let v = view_in_sun_frame(p.mu, mu_s, p.nu);
+                        let (sum_r, sum_m) =
+                            phase_weighted_sums(&samples, v, atm.mie_phase_g, with_rayleigh, with_mie);
+                        let j = beta_r * DVec3::from_array(sum_r) + beta_m * DVec3::from_array(sum_m);
+                        let k = i_mu * row_len(&sizes)
+                            + (i_nu * sizes.scattering_mu_s + i_mu_s) * CHANNELS;
+                        out[k..k + 3].copy_from_slice(&j.as_vec3().to_array());
+                    }
+                }
+            }
+        });
+    density
+}
+
+/// The view direction of (mu, nu) in the frame where the zenith is z and the sun
+/// `(sqrt(1 − mu_s²), 0, mu_s)` lies in the x–z plane:
+/// `v = ((nu − mu·mu_s)/sqrt(1 − mu_s²), sqrt(1 − v_x² − mu²), mu)`.
+pub fn view_in_sun_frame(mu: f64, mu_s: f64, nu: f64) -> [f64; 3] {
+    let sin_s = mapping::safe_sqrt(1.0 - mu_s * mu_s);
+    let sin_v = mapping::safe_sqrt(1.0 - mu * mu);
+    let v_x = if sin_s > 1e-9 {
+        ((nu - mu * mu_s) / sin_s).clamp(-sin_v, sin_v)
+    } else {
+        sin_v
+    };
+    let v_y = mapping::safe_sqrt(1.0 - v_x * v_x - mu * mu);
+    [v_x, v_y, mu]
+}
+
+/// Indirect ground irradiance from the sky of order `order` (Bruneton's
+/// `ComputeIndirectIrradianceTexture`, 16 × 64 directions over the upper hemisphere).
+pub fn compute_indirect_irradiance(
+    atm: &BandAtmosphere,
+    lut: &TransmittanceLookup,
+    order: u32,
+    delta_rayleigh: &Table4<f32>,
+    delta_mie: &Table4<f32>,
+    delta_multiple: &Table4<f32>,
+) -> Table2 {
+    let sizes = lut.sizes;
+    let shell = lut.shell;
+    let mut table = Table2::zeros(sizes.irradiance_mu_s, sizes.irradiance_r);
+    let width = table.width;
+    table
+        .data
+        .par_chunks_mut(CHANNELS)
+        .enumerate()
+        .for_each(|(i, out)| {
+            let (r, mu_s) = irradiance_texel_params(&shell, &sizes, i % width, i / width);
+            let sky = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
+                order_radiance(
+                    atm,
+                    &shell,
+                    &sizes,
+                    order,
+                    delta_rayleigh,
+                    delta_mie,
+                    delta_multiple,
+                    r,
+                    mu,
+                    mu_s,
+                    nu,
+                    ground,
+                )
+            };
+            let e = integrate::indirect_irradiance(
+                r,
+                mu_s,
+                &sky,
+                bruneton_samples::INDIRECT_IRRADIANCE,
+            );
+            out.copy_from_slice(&e.as_vec3().to_array());
+        });
+    table
+}
+
+/// `scattering += delta_multiple / P_R(nu)` (Bruneton's convention: the combined table is
+/// multiplied by the Rayleigh phase at render time).
+fn accumulate_multiple(scattering: &mut Table4<f32>, delta: &Table4<f32>, texel_nu: &[f64]) {
+    scattering
+        .data
+        .par_chunks_mut(CHANNELS)
+        .zip(delta.data.par_chunks(CHANNELS))
+        .zip(texel_nu.par_iter())
+        .for_each(|((acc, d), nu)| {
+            let k = 1.0 / rayleigh_phase(*nu) as f32;
+            for c in 0..CHANNELS {
+                acc[c] += d[c] * k;
+            }
+        });
+}
+
+/// Σ over texels of the single-scattering radiance `R·P_R(ν) + M·P_M(ν)`, per band.
+fn single_scattering_energy(
+    atm: &BandAtmosphere,
+    rayleigh: &Table4<f32>,
+    mie: &Table4<f32>,
+    texel_nu: &[f64],
+) -> DVec3 {
+    rayleigh
+        .data
+        .par_chunks(CHANNELS)
+        .zip(mie.data.par_chunks(CHANNELS))
+        .zip(texel_nu.par_iter())
+        .map(|((r, m), nu)| {
+            let pr = rayleigh_phase(*nu);
+            let pm = cornette_shanks_phase(atm.mie_phase_g, *nu);
+            DVec3::new(
+                r[0] as f64 * pr + m[0] as f64 * pm,
+                r[1] as f64 * pr + m[1] as f64 * pm,
+                r[2] as f64 * pr + m[2] as f64 * pm,
+            )
+        })
+        .reduce(|| DVec3::ZERO, |a, b| a + b)
+}
+
+/// Σ over texels of a radiance table, per band.
+fn table_energy(t: &Table4<f32>) -> DVec3 {
+    t.data
+        .par_chunks(CHANNELS)
+        .map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64))
+        .reduce(|| DVec3::ZERO, |a, b| a + b)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,352 @@
+//! Table storage: flat, texel-major, channel-interleaved arrays (one texel's channels are
+//! adjacent), f32 or f16; scalar bilinear and quadrilinear lookups with the same conventions
+//! as GPU textures with clamp-to-edge (texel centres at `(i + 0.5)/n`).
+
+pub mod cache;
+pub mod file;
+pub mod hash;
+
+use crate::mapping::{self, Shell, TableSizes};
+use glam::DVec3;
+use half::f16;
+
+/// A table element: f32 or f16.
+pub trait Texel: Copy + Send + Sync + 'static {
+    fn to_f32(self) -> f32;
+    fn from_f32(x: f32) -> Self;
+}
+
+impl Texel for f32 {
+    #[inline(always)]
+    fn to_f32(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn from_f32(x: f32) -> Self {
+        x
+    }
+}
+
+impl Texel for f16 {
+    #[inline(always)]
+    fn to_f32(self) -> f32 {
+        f16::to_f32(self)
+    }
+    #[inline(always)]
+    fn from_f32(x: f32) -> Self {
+        f16::from_f32(x)
+    }
+}
+
+/// Storage precision of the 4D scattering tables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F32,
+    F16,
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "f32" => Ok(Precision::F32),
+            "f16" => Ok(Precision::F16),
+            other => Err(format!("unknown precision '{other}' (expected f32 or f16)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Precision::F32 => "f32",
+            Precision::F16 => "f16",
+        })
+    }
+}
+
+/// Number of channels of every table (three wavelength bands).
+pub const CHANNELS: usize = 3;
+
+/// A 2D table of RGB texels: `width` along u, `height` along v, row-major
+/// (`index = (y·width + x)·3 + channel`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table2 {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f32>,
+}
+
+impl Table2 {
+    pub fn zeros(width: usize, height: usize) -> Table2 {
+        Table2 {
+            width,
+            height,
+            data: vec![0.0; width * height * CHANNELS],
+        }
+    }
+
+    #[inline]
+    pub fn texel(&self, x: usize, y: usize) -> DVec3 {
+        let i = (y * self.width + x) * CHANNELS;
+        DVec3::new(
+            self.data[i] as f64,
+            self.data[i + 1] as f64,
+            self.data[i + 2] as f64,
+        )
+    }
+
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize, value: DVec3) {
+        let i = (y * self.width + x) * CHANNELS;
+        self.data[i] = value.x as f32;
+        self.data[i + 1] = value.y as f32;
+        self.data[i + 2] = value.z as f32;
+    }
+
+    /// Bilinear lookup at texture coordinates (u, v) in [0, 1], clamp-to-edge.
+    #[inline]
+    pub fn bilinear(&self, u: f64, v: f64) -> DVec3 {
+        let x = axis(u, self.width);
+        let y = axis(v, self.height);
+        let a = self.texel(x.i0, y.i0).lerp(self.texel(x.i1, y.i0), x.f);
+        let b = self.texel(x.i0, y.i1).lerp(self.texel(x.i1, y.i1), x.f);
+        a.lerp(b, y.f)
+    }
+}
+
+/// The two texels around a coordinate on one axis and the weight of the second.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisTaps {
+    pub i0: usize,
+    pub i1: usize,
+    pub f: f64,
+}
+
+/// Splits texture coordinate `u` on an axis of `n` texels into the two texels around it and
+/// the weight of the second: texel position `u·n − 0.5`, clamped to [0, n − 1].
+#[inline(always)]
+pub fn axis(u: f64, n: usize) -> AxisTaps {
+    node_axis(u * n as f64 - 0.5, n)
+}
+
+/// Taps for a position `x` in texel units (texel i at x = i), clamped to [0, n − 1].
+#[inline(always)]
+pub fn node_axis(x: f64, n: usize) -> AxisTaps {
+    let x = mapping::clamp_nan_low(x, 0.0, (n - 1) as f64);
+    let i0 = (x as usize).min(n - 1);
+    AxisTaps {
+        i0,
+        i1: (i0 + 1).min(n - 1),
+        f: x - i0 as f64,
+    }
+}
+
+/// The nu axis of a scattering table: texels sit at `u_nu = j/(n − 1)` exactly.
+#[inline(always)]
+pub fn nu_axis(u_nu: f64, n: usize) -> AxisTaps {
+    node_axis(u_nu * (n - 1) as f64, n)
+}
+
+/// A 4D scattering table over (r, mu, mu_s, nu), laid out as Bruneton's 3D texture:
+/// `index = (((i_r·n_mu + i_mu)·n_nu + i_nu)·n_mu_s + i_mu_s)·3 + channel`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table4<T: Texel> {
+    pub n_r: usize,
+    pub n_mu: usize,
+    pub n_mu_s: usize,
+    pub n_nu: usize,
+    pub data: Vec<T>,
+}
+
+impl<T: Texel> Table4<T> {
+    pub fn zeros(sizes: &TableSizes) -> Table4<T> {
+        Table4 {
+            n_r: sizes.scattering_r,
+            n_mu: sizes.scattering_mu,
+            n_mu_s: sizes.scattering_mu_s,
+            n_nu: sizes.scattering_nu,
+            data: vec![T::from_f32(0.0); sizes.scattering_texels() * CHANNELS],
+        }
+    }
+
+    /// Index of the first channel of texel (i_r, i_mu, i_mu_s, i_nu).
+    #[inline(always)]
+    pub fn index(&self, i_r: usize, i_mu: usize, i_mu_s: usize, i_nu: usize) -> usize {
+        (((i_r * self.n_mu + i_mu) * self.n_nu + i_nu) * self.n_mu_s + i_mu_s) * CHANNELS
+    }
+
+    #[inline(always)]
+    pub fn texel_at(&self, index: usize) -> DVec3 {
+        DVec3::new(
+            self.data[index].to_f32() as f64,
+            self.data[index + 1].to_f32() as f64,
+            self.data[index + 2].to_f32() as f64,
+        )
+    }
+
+    /// Quadrilinear lookup at (u_r, u_mu, u_mu_s, u_nu): two trilinear samples of the
+    /// (r, mu, mu_s) volume in the nu slices around `u_nu·(n_nu − 1)`, blended in nu.
+    pub fn sample(&self, c: mapping::ScatteringCoord) -> DVec3 {
+        self.sample_taps(
+            axis(c.u_r, self.n_r),
+            axis(c.u_mu, self.n_mu),
+            axis(c.u_mu_s, self.n_mu_s),
+            nu_axis(c.u_nu, self.n_nu),
+        )
+    }
+
+    /// Quadrilinear interpolation from precomputed taps on each axis (the precomputation
+    /// shares the r and mu taps between many samples).
+    #[inline]
+    pub fn sample_taps(&self, r: AxisTaps, mu: AxisTaps, mu_s: AxisTaps, nu: AxisTaps) -> DVec3 {
+        let trilinear = |n: usize| {
+            let t = |ir: usize, im: usize| {
+                let base = self.index(ir, im, 0, n);
+                self.texel_at(base + mu_s.i0 * CHANNELS)
+                    .lerp(self.texel_at(base + mu_s.i1 * CHANNELS), mu_s.f)
+            };
+            let a = t(r.i0, mu.i0).lerp(t(r.i0, mu.i1), mu.f);
+            let b = t(r.i1, mu.i0).lerp(t(r.i1, mu.i1), mu.f);
+            a.lerp(b, r.f)
+        };
+        if nu.f == 0.0 {
+            trilinear(nu.i0)
+        } else {
+            trilinear(nu.i0).lerp(trilinear(nu.i1), nu.f)
+        }
+    }
+
+    /// Memory of the payload in bytes.
+    pub fn bytes(&self) -> usize {
+        self.data.len() * std::mem::size_of::<T>()
+    }
+
+    /// The same table with every element converted to another precision.
+    pub fn convert<U: Texel>(&self) -> Table4<U> {
+        Table4 {
+            n_r: self.n_r,
+            n_mu: self.n_mu,
+            n_mu_s: self.n_mu_s,
+            n_nu: self.n_nu,
+            data: self.data.iter().map(|x| U::from_f32(x.to_f32())).collect(),
+        }
+    }
+}
+
+/// A scattering table in either precision.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScatteringTable {
+    F32(Table4<f32>),
+    F16(Table4<f16>),
+}
+
+impl ScatteringTable {
+    pub fn sample(&self, c: mapping::ScatteringCoord) -> DVec3 {
+        match self {
+            ScatteringTable::F32(t) => t.sample(c),
+            ScatteringTable::F16(t) => t.sample(c),
+        }
+    }
+    pub fn bytes(&self) -> usize {
+        match self {
+            ScatteringTable::F32(t) => t.bytes(),
+            ScatteringTable::F16(t) => t.bytes(),
+        }
+    }
+    pub fn precision(&self) -> Precision {
+        match self {
+            ScatteringTable::F32(_) => Precision::F32,
+            ScatteringTable::F16(_) => Precision::F16,
+        }
+    }
+    pub fn from_f32(table: Table4<f32>, precision: Precision) -> ScatteringTable {
+        match precision {
+            Precision::F32 => ScatteringTable::F32(table),
+            Precision::F16 => ScatteringTable::F16(table.convert()),
+        }
+    }
+}
+
+/// Everything the renderer needs, computed for one atmosphere at three bands.
+///
+/// * `transmittance`: T(r, mu) to the top boundary, f32 (small; ratios of it must stay exact).
+/// * `scattering`: single Rayleigh plus all multiple-scattering orders divided by the Rayleigh
+///   phase (Bruneton's combined convention), phase not applied, solar irradiance included.
+/// * `single_mie_scattering`: single Mie scattering, phase not applied.
+/// * `irradiance`: indirect ground irradiance for horizontal surfaces (direct sun excluded).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableSet {
+    pub shell: Shell,
+    pub sizes: TableSizes,
+    /// Hash of everything the tables depend on (atmosphere, sizes, orders, integrator version).
+    pub parameter_hash: u64,
+    /// Scattering orders summed in the tables.
+    pub orders: u32,
+    pub transmittance: Table2,
+    pub scattering: ScatteringTable,
+    pub single_mie_scattering: ScatteringTable,
+    pub irradiance: Table2,
+}
+
+impl TableSet {
+    pub fn precision(&self) -> Precision {
+        self.scattering.precision()
+    }
+
+    /// Total memory of the tables in bytes.
+    pub fn bytes(&self) -> usize {
+        (self.transmittance.data.len() + self.irradiance.data.len()) * 4
+            + self.scattering.bytes()
+            + self.single_mie_scattering.bytes()
+    }
+
+    /// The same tables with the 4D tables stored at another precision.
+    pub fn with_precision(&self, precision: Precision) -> TableSet {
+        let to = |t: &ScatteringTable| match (t, precision) {
+            (ScatteringTable::F32(t), Precision::F16) => ScatteringTable::F16(t.convert()),
+            (ScatteringTable::F16(t), Precision::F32) => ScatteringTable::F32(t.convert()),
+            (t, _) => t.clone(),
+        };
+        TableSet {
+            scattering: to(&self.scattering),
+            single_mie_scattering: to(&self.single_mie_scattering),
+            ..self.clone()
+        }
+    }
+
+    /// T(r, mu) to the top boundary (bilinear).
+    pub fn transmittance_to_top(&self, r: f64, mu: f64) -> DVec3 {
+        let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
+        self.transmittance.bilinear(u, v)
+    }
+
+    /// Indirect ground irradiance at (r, mu_s) (bilinear).
+    pub fn irradiance(&self, r: f64, mu_s: f64) -> DVec3 {
+        let (u, v) = mapping::irradiance_uv(&self.shell, &self.sizes, r, mu_s);
+        self.irradiance.bilinear(u, v)
+    }
+
+    /// (combined Rayleigh + multiple, single Mie) scattering at (r, mu, mu_s, nu), phase not
+    /// applied.
+    pub fn scattering(
+        &self,
+        r: f64,
+        mu: f64,
+        mu_s: f64,
+        nu: f64,
+        ray_r_mu_intersects_ground: bool,
+    ) -> (DVec3, DVec3) {
+        let c = mapping::scattering_coord(
+            &self.shell,
+            &self.sizes,
+            r,
+            mu,
+            mu_s,
+            nu,
+            ray_r_mu_intersects_ground,
+        );
+        (self.scattering.sample(c), self.single_mie_scattering.sample(c))
+    }
+}
