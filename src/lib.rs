@@ -6,7 +6,7 @@
 //! ray parameters and table coordinates; [`integrate`] holds the physics as plain functions.
 
 pub mod atmosphere;
-pub mod mapping;
-pub mod tables;
 pub mod integrate;
+pub mod mapping;
 pub mod precompute;
+pub mod tables;

@@ -38,6 +38,7 @@ fn sample_set(precision: Precision, seed: u64) -> TableSet {
         n_mu: sizes.scattering_mu,
         n_mu_s: sizes.scattering_mu_s,
         n_nu: sizes.scattering_nu,
+        scale_log2: 0,
         data,
     };
     TableSet {

@@ -171,7 +171,10 @@ impl Atmosphere {
             ("rayleigh_scattering_per_m", &s.rayleigh_scattering_per_m),
             ("mie_scattering_per_m", &s.mie_scattering_per_m),
             ("mie_extinction_per_m", &s.mie_extinction_per_m),
-            ("absorption_extinction_per_m", &s.absorption_extinction_per_m),
+            (
+                "absorption_extinction_per_m",
+                &s.absorption_extinction_per_m,
+            ),
             ("ground_albedo", &s.ground_albedo),
         ] {
             if values.len() != n {
@@ -194,7 +197,10 @@ impl Atmosphere {
         for (field, values) in [
             ("rayleigh_scattering_per_m", &s.rayleigh_scattering_per_m),
             ("mie_extinction_per_m", &s.mie_extinction_per_m),
-            ("absorption_extinction_per_m", &s.absorption_extinction_per_m),
+            (
+                "absorption_extinction_per_m",
+                &s.absorption_extinction_per_m,
+            ),
         ] {
             if let Some(index) = values.iter().position(|v| *v > 1.0) {
                 return Err(AtmosphereError::OutOfRange {
@@ -413,7 +419,11 @@ mod tests {
         let e = Atmosphere::preset("earth").unwrap().rgb();
         let per_m = |v: DVec3| v / 1000.0;
         let ray = per_m(e.rayleigh_scattering_per_km);
-        for (got, want) in ray.to_array().iter().zip([5.8023e-6, 1.35578e-5, 3.3100e-5]) {
+        for (got, want) in ray
+            .to_array()
+            .iter()
+            .zip([5.8023e-6, 1.35578e-5, 3.3100e-5])
+        {
             assert!(rel(*got, want) < 1e-4, "rayleigh {got} vs {want}");
         }
         for got in per_m(e.mie_scattering_per_km).to_array() {

@@ -52,7 +52,8 @@ pub fn earth() -> Atmosphere {
             solar_irradiance_w_m2_nm: solar_irradiance().values.clone(),
             rayleigh_scattering_per_m: rayleigh,
             mie_scattering_per_m: vec![
-                EARTH_MIE_EXTINCTION_PER_M * EARTH_MIE_SINGLE_SCATTERING_ALBEDO;
+                EARTH_MIE_EXTINCTION_PER_M
+                    * EARTH_MIE_SINGLE_SCATTERING_ALBEDO;
                 n
             ],
             mie_extinction_per_m: vec![EARTH_MIE_EXTINCTION_PER_M; n],

@@ -30,7 +30,9 @@ impl Scene {
             path: path.display().to_string(),
             reason,
         };
-        let len = std::fs::metadata(path).map_err(|e| io(e.to_string()))?.len();
+        let len = std::fs::metadata(path)
+            .map_err(|e| io(e.to_string()))?
+            .len();
         if len > MAX_SCENE_FILE_BYTES {
             return Err(io(format!(
                 "{len} bytes is larger than the {MAX_SCENE_FILE_BYTES}-byte limit for a scene"

@@ -58,7 +58,12 @@ fn parse_columns(csv: &str) -> Vec<Vec<f64>> {
                 columns.push(Vec::new());
             }
             // The data files are part of the crate and tested; a parse failure is a build bug.
-            columns[i].push(field.trim().parse().expect("embedded spectrum data is numeric"));
+            columns[i].push(
+                field
+                    .trim()
+                    .parse()
+                    .expect("embedded spectrum data is numeric"),
+            );
         }
     }
     columns

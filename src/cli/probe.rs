@@ -40,7 +40,11 @@ fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
         match lines.next() {
             Some((_, l)) if l.trim().is_empty() => continue,
             Some((_, l)) => break l,
-            None => return Err(Failure::input("no input: expected a CSV header r_km,mu,mu_s,nu")),
+            None => {
+                return Err(Failure::input(
+                    "no input: expected a CSV header r_km,mu,mu_s,nu",
+                ))
+            }
         }
     };
     let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
@@ -51,7 +55,12 @@ fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
             ))
         })
     };
-    let cols = [column("r_km")?, column("mu")?, column("mu_s")?, column("nu")?];
+    let cols = [
+        column("r_km")?,
+        column("mu")?,
+        column("mu_s")?,
+        column("nu")?,
+    ];
     let mut rays = Vec::new();
     for (index, line) in lines {
         let line_no = index + 1;
@@ -63,13 +72,19 @@ fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
         for (k, &c) in cols.iter().enumerate() {
             let name = ["r_km", "mu", "mu_s", "nu"][k];
             let field = fields.get(c).ok_or_else(|| {
-                Failure::input(format!("line {line_no}: missing column '{name}' in '{line}'"))
+                Failure::input(format!(
+                    "line {line_no}: missing column '{name}' in '{line}'"
+                ))
             })?;
             let v: f64 = field.parse().map_err(|_| {
-                Failure::input(format!("line {line_no}: {name} = '{field}' is not a number"))
+                Failure::input(format!(
+                    "line {line_no}: {name} = '{field}' is not a number"
+                ))
             })?;
             if !v.is_finite() {
-                return Err(Failure::input(format!("line {line_no}: {name} = {v} is not finite")));
+                return Err(Failure::input(format!(
+                    "line {line_no}: {name} = {v} is not finite"
+                )));
             }
             values[k] = v;
         }
@@ -99,9 +114,22 @@ pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
     let rays = parse_input(&input)?;
     let atm = tables_arg::atmosphere(args)?.rgb();
     let tables = tables_arg::load(args, &atm)?;
+    // Single Rayleigh scattering is not a table of its own in an N-order set (the combined
+    // table adds the multiple orders to it); an order-1 set's combined table is exactly it.
+    let single_order = if method == Method::Tables && tables.orders != 1 {
+        let single_args = TableArgs {
+            orders: skyscatter::precompute::Orders::Fixed(1),
+            tables: None,
+            ..args.clone()
+        };
+        Some(tables_arg::load(&single_args, &atm)?)
+    } else {
+        None
+    };
+    let single = single_order.as_ref().unwrap_or(&tables);
     let rows: Vec<String> = rays
         .par_iter()
-        .map(|ray| probe_row(&atm, &tables, method, ray))
+        .map(|ray| probe_row(&atm, &tables, single, method, ray))
         .collect();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let write = |out: &mut dyn Write, s: &str| {
@@ -116,7 +144,14 @@ pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
 }
 
 /// Physics of one ray; see the issue text for the definition of each column.
-fn probe_row(atm: &BandAtmosphere, tables: &TableSet, method: Method, ray: &Ray) -> String {
+/// `single` is a table set of one scattering order (its combined table is single Rayleigh).
+fn probe_row(
+    atm: &BandAtmosphere,
+    tables: &TableSet,
+    single: &TableSet,
+    method: Method,
+    ray: &Ray,
+) -> String {
     let shell = Shell::of(atm);
     let mu = mapping::clamp_cosine(ray.mu);
     let mu_s = mapping::clamp_cosine(ray.mu_s);
@@ -156,15 +191,7 @@ fn probe_row(atm: &BandAtmosphere, tables: &TableSet, method: Method, ray: &Ray)
                 Method::Direct => {
                     integrate::single_scattering_direct(atm, r_a, mu_a, mu_s_a, nu, ground)
                 }
-                Method::Tables => {
-                    let (_, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
-                    // The combined table holds Rayleigh plus multiple orders; single
-                    // Rayleigh alone is recomputed from the table transmittance.
-                    let (rayleigh, _) = integrate::single_scattering(
-                        &source, atm, r_a, mu_a, mu_s_a, nu, ground, 50,
-                    );
-                    (rayleigh, single_mie)
-                }
+                Method::Tables => single.scattering(r_a, mu_a, mu_s_a, nu, ground),
             };
             let (scattering, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
             let sky = scattering * rayleigh_phase(nu)
@@ -172,12 +199,8 @@ fn probe_row(atm: &BandAtmosphere, tables: &TableSet, method: Method, ray: &Ray)
             (transmittance, rayleigh, mie, sky)
         }
     };
-    let irradiance = integrate::direct_irradiance(
-        &source,
-        atm,
-        mapping::clamp_radius(&shell, r),
-        mu_s,
-    );
+    let irradiance =
+        integrate::direct_irradiance(&source, atm, mapping::clamp_radius(&shell, r), mu_s);
     let mut fields = vec![
         ray.r_km.to_string(),
         ray.mu.to_string(),

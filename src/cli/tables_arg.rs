@@ -77,7 +77,9 @@ pub fn load(args: &TableArgs, atm: &BandAtmosphere) -> Result<TableSet, Failure>
 
 pub fn precompute_command(args: &TableArgs, out: &Path) -> Result<(), Failure> {
     if args.tables.is_some() {
-        return Err(Failure::input("precompute writes tables; --tables makes no sense here"));
+        return Err(Failure::input(
+            "precompute writes tables; --tables makes no sense here",
+        ));
     }
     let atm = atmosphere(args)?.rgb();
     let options = options(args)?;

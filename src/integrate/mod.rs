@@ -15,7 +15,7 @@ use crate::mapping::{
 };
 use crate::tables::Table2;
 use glam::DVec3;
-use quadrature::adaptive_gauss;
+use quadrature::{adaptive_gauss, Convergence};
 use std::f64::consts::PI;
 
 /// Sample counts of Bruneton 2017's reference implementation, used by the precomputation.
@@ -128,7 +128,7 @@ pub fn densities(atm: &BandAtmosphere, altitude_km: f64) -> DVec3 {
 /// approach to the centre and the radii of every profile kink (layer boundaries, tent ends).
 /// Converged to 1e-10 relative. Below the ground the densities clamp (as Bruneton's do).
 pub fn density_integrals_direct(atm: &BandAtmosphere, r: f64, mu: f64, d: f64) -> DVec3 {
-    if !(d > 0.0) || !d.is_finite() {
+    if d.is_nan() || d <= 0.0 || !d.is_finite() {
         return DVec3::ZERO;
     }
     let bottom = atm.bottom_radius_km;
@@ -166,9 +166,11 @@ pub fn density_integrals_direct(atm: &BandAtmosphere, r: f64, mu: f64, d: f64) -
                 &integrand,
                 w[0],
                 w[1],
-                2,
-                1e-10,
-                1e-14,
+                Convergence {
+                    start_panels: 2,
+                    rel_tol: 1e-10,
+                    abs_tol: 1e-14,
+                },
                 DVec3::ZERO,
                 vec_norm,
             );
@@ -346,6 +348,7 @@ fn sun_cosine_along_ray(r: f64, mu_s: f64, nu: f64, d: f64, r_d: f64) -> f64 {
 
 /// Single-scattering integrand at distance d (Bruneton's `ComputeSingleScatteringIntegrand`):
 /// `T(x, y) · T_sun(y) · (ρ_R(y), ρ_M(y))`, returned as (Rayleigh, Mie) per band.
+#[allow(clippy::too_many_arguments)] // the physical parameters of a ray and a sample
 pub fn single_scattering_integrand(
     source: &impl TransmittanceSource,
     atm: &BandAtmosphere,
@@ -384,11 +387,19 @@ pub fn single_scattering(
     samples: usize,
 ) -> (DVec3, DVec3) {
     let shell = Shell::of(atm);
-    let dx =
-        distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground)
-            / samples as f64;
+    let dx = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground)
+        / samples as f64;
     let view: Vec<DVec3> = (0..=samples)
-        .map(|i| transmittance_along_ray(source, &shell, r, mu, i as f64 * dx, ray_r_mu_intersects_ground))
+        .map(|i| {
+            transmittance_along_ray(
+                source,
+                &shell,
+                r,
+                mu,
+                i as f64 * dx,
+                ray_r_mu_intersects_ground,
+            )
+        })
         .collect();
     let weights = exponential_segment_weights(dx, &view);
     let mut rayleigh = DVec3::ZERO;
@@ -422,8 +433,7 @@ pub fn single_scattering_direct(
 ) -> (DVec3, DVec3) {
     let shell = Shell::of(atm);
     let direct = DirectTransmittance::new(atm);
-    let d_max =
-        distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground);
+    let d_max = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground);
     // (Rayleigh, Mie) packed in one 6-vector as two DVec3 for the quadrature.
     #[derive(Clone, Copy)]
     struct Pair(DVec3, DVec3);
@@ -469,9 +479,11 @@ pub fn single_scattering_direct(
                     &integrand,
                     w[0],
                     w[1],
-                    4,
-                    1e-7,
-                    0.0,
+                    Convergence {
+                        start_panels: 4,
+                        rel_tol: 1e-7,
+                        abs_tol: 0.0,
+                    },
                     Pair(DVec3::ZERO, DVec3::ZERO),
                     norm,
                 );
@@ -487,8 +499,14 @@ pub fn single_scattering_direct(
 /// zenith-cosine `mu_s` and view–sun cosine `nu`, after a given number of scattering events,
 /// phase functions applied. The last argument says whether the ray hits the ground.
 pub trait RadianceSource {
-    fn radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ray_r_mu_intersects_ground: bool)
-        -> DVec3;
+    fn radiance(
+        &self,
+        r: f64,
+        mu: f64,
+        mu_s: f64,
+        nu: f64,
+        ray_r_mu_intersects_ground: bool,
+    ) -> DVec3;
 }
 
 impl<F: Fn(f64, f64, f64, f64, bool) -> DVec3> RadianceSource for F {
@@ -500,7 +518,12 @@ impl<F: Fn(f64, f64, f64, f64, bool) -> DVec3> RadianceSource for F {
 /// Radiance from single scattering (R, M) with the phase functions applied:
 /// `R · P_R(ν) + M · P_M(g, ν)`.
 #[inline]
-pub fn single_scattering_radiance(atm: &BandAtmosphere, rayleigh: DVec3, mie: DVec3, nu: f64) -> DVec3 {
+pub fn single_scattering_radiance(
+    atm: &BandAtmosphere,
+    rayleigh: DVec3,
+    mie: DVec3,
+    nu: f64,
+) -> DVec3 {
     rayleigh * rayleigh_phase(nu) + mie * cornette_shanks_phase(atm.mie_phase_g, nu)
 }
 
@@ -549,7 +572,10 @@ pub fn scattering_density(
         let ground = ray_intersects_ground(&shell, r, cos_theta);
         let (distance_to_ground, transmittance_to_ground) = if ground {
             let d = distance_to_bottom_atmosphere_boundary(&shell, r, cos_theta);
-            (d, transmittance_along_ray(source, &shell, r, cos_theta, d, true))
+            (
+                d,
+                transmittance_along_ray(source, &shell, r, cos_theta, d, true),
+            )
         } else {
             (0.0, DVec3::ZERO)
         };
@@ -620,11 +646,19 @@ pub fn multiple_scattering(
     samples: usize,
 ) -> DVec3 {
     let shell = Shell::of(atm);
-    let dx =
-        distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground)
-            / samples as f64;
+    let dx = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground)
+        / samples as f64;
     let view: Vec<DVec3> = (0..=samples)
-        .map(|i| transmittance_along_ray(source, &shell, r, mu, i as f64 * dx, ray_r_mu_intersects_ground))
+        .map(|i| {
+            transmittance_along_ray(
+                source,
+                &shell,
+                r,
+                mu,
+                i as f64 * dx,
+                ray_r_mu_intersects_ground,
+            )
+        })
         .collect();
     let weights = exponential_segment_weights(dx, &view);
     let mut sum = DVec3::ZERO;

@@ -55,22 +55,34 @@ where
     sum
 }
 
+/// Convergence settings of [`adaptive_gauss`].
+#[derive(Clone, Copy, Debug)]
+pub struct Convergence {
+    /// Panels of the first estimate.
+    pub start_panels: usize,
+    pub rel_tol: f64,
+    pub abs_tol: f64,
+}
+
 /// Adaptive composite Gauss–Legendre: doubles the panel count from `start_panels` until two
-/// successive estimates differ by at most `rel_tol·|I| + abs_tol` (in `norm`), or 2¹⁴ panels.
-/// Returns the finer estimate.
+/// successive estimates differ by at most `rel_tol·|I| + abs_tol` (`norm` returns the
+/// difference and the magnitude), or 2¹⁴ panels. Returns the finer estimate.
 pub fn adaptive_gauss<T>(
     f: &impl Fn(f64) -> T,
     a: f64,
     b: f64,
-    start_panels: usize,
-    rel_tol: f64,
-    abs_tol: f64,
+    convergence: Convergence,
     zero: T,
     norm: impl Fn(T, T) -> (f64, f64),
 ) -> T
 where
     T: Copy + Add<Output = T> + Mul<f64, Output = T>,
 {
+    let Convergence {
+        start_panels,
+        rel_tol,
+        abs_tol,
+    } = convergence;
     if b <= a || !(b - a).is_finite() {
         return zero;
     }
@@ -101,7 +113,7 @@ mod tests {
         assert!((pairs[7].0 - 0.960_289_856_497_536_3).abs() < 1e-15);
         assert!((pairs[7].1 - 0.101_228_536_290_376_3).abs() < 1e-15);
         assert!((pairs[4].0 - 0.183_434_642_495_649_8).abs() < 1e-15);
-        assert!((pairs[4].1 - 0.362_683_783_378_362_0).abs() < 1e-15);
+        assert!((pairs[4].1 - 0.362_683_783_378_362).abs() < 1e-15);
         assert!((w.iter().sum::<f64>() - 2.0).abs() < 1e-14);
     }
 
@@ -113,9 +125,11 @@ mod tests {
             &|t: f64| (-t / 1.2).exp(),
             0.0,
             60.0,
-            2,
-            1e-12,
-            0.0,
+            Convergence {
+                start_panels: 2,
+                rel_tol: 1e-12,
+                abs_tol: 0.0,
+            },
             0.0,
             |a: f64, b: f64| ((a - b).abs(), a.abs()),
         );

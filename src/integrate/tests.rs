@@ -109,7 +109,8 @@ fn brute_single_scattering(
         let mu_s_p = p.dot(sun) / r_p;
         let d_sun = distance_to_top_atmosphere_boundary(&shell, r_p, mu_s_p);
         let tau_sun = brute_optical_depth(atm, r_p, mu_s_p, d_sun, 4000);
-        let t = transmittance_from_optical_depth(tau + tau_sun) * sun_visible_fraction(atm, r_p, mu_s_p);
+        let t = transmittance_from_optical_depth(tau + tau_sun)
+            * sun_visible_fraction(atm, r_p, mu_s_p);
         let rho = densities(atm, r_p - atm.bottom_radius_km);
         rayleigh += t * rho.x * dt;
         mie += t * rho.y * dt;
@@ -155,7 +156,10 @@ fn direct_single_scattering_converges_to_1e_4() {
         let (ray_d, mie_d) = single_scattering_direct(&atm, r, mu, sun.z, view.dot(sun), ground);
         let (ray_b, mie_b) = brute_single_scattering(&atm, camera, view, sun, 8000);
         let (er, em) = (rel_err(ray_d, ray_b), rel_err(mie_d, mie_b));
-        assert!(er < 1e-4 && em < 1e-4, "case {alt} {view_el} {sun_el}: rayleigh {er:e}, mie {em:e}");
+        assert!(
+            er < 1e-4 && em < 1e-4,
+            "case {alt} {view_el} {sun_el}: rayleigh {er:e}, mie {em:e}"
+        );
         // The symmetry physics requires: mirroring the sun's azimuth about the view plane
         // leaves the radiance unchanged (the 3D integrator does not know about nu).
         let mirrored = DVec3::new(sun.x, -sun.y, sun.z);
@@ -185,5 +189,8 @@ fn single_scattering_vanishes_in_the_shadow_of_the_planet() {
     // Sun 30° below the horizon, looking down: every point of the ray is in the shadow.
     let mu_s = -0.5;
     let (ray, mie) = single_scattering(&direct, &atm, 6360.0, -0.0, mu_s, 0.0, false, 50);
-    assert!(ray.max_element() < 1e-12 && mie.max_element() < 1e-12, "{ray} {mie}");
+    assert!(
+        ray.max_element() < 1e-12 && mie.max_element() < 1e-12,
+        "{ray} {mie}"
+    );
 }

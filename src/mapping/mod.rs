@@ -178,8 +178,7 @@ pub fn distance_to_top_atmosphere_boundary(shell: &Shell, r: f64, mu: f64) -> f6
 /// `d = −r·mu − sqrt(r²(mu² − 1) + bottom²)`, clamped at 0.
 #[inline]
 pub fn distance_to_bottom_atmosphere_boundary(shell: &Shell, r: f64, mu: f64) -> f64 {
-    let discriminant =
-        r * r * (mu * mu - 1.0) + shell.bottom_radius_km * shell.bottom_radius_km;
+    let discriminant = r * r * (mu * mu - 1.0) + shell.bottom_radius_km * shell.bottom_radius_km;
     (-r * mu - safe_sqrt(discriminant)).max(0.0)
 }
 
@@ -330,7 +329,8 @@ pub fn scattering_coord(
     let rho = safe_sqrt(r * r - bottom * bottom);
     let u_r = texcoord_from_unit_range(if h > 0.0 { rho / h } else { 0.0 }, sizes.scattering_r);
     let r_mu = r * mu;
-    let discriminant = r_mu * r_mu - r * r + bottom * bottom;
+    // r_mu² − r² + bottom² = r_mu² − rho², factored to avoid cancellation at the horizon.
+    let discriminant = (r_mu - rho) * (r_mu + rho);
     let half_mu = sizes.scattering_mu / 2;
     let u_mu = if ray_r_mu_intersects_ground {
         let d = -r_mu - safe_sqrt(discriminant);
@@ -451,16 +451,21 @@ pub fn enter_atmosphere(
     nu: f64,
 ) -> Option<(f64, f64, f64, f64)> {
     let top = shell.top_radius_km;
-    if !(r > top) {
-        return Some((clamp_radius(shell, r), clamp_cosine(mu), clamp_cosine(mu_s), 0.0));
+    if r.is_nan() || r <= top {
+        return Some((
+            clamp_radius(shell, r),
+            clamp_cosine(mu),
+            clamp_cosine(mu_s),
+            0.0,
+        ));
     }
     let r_mu = r * mu;
     let discriminant = r_mu * r_mu - r * r + top * top;
-    if !(discriminant >= 0.0) {
+    if discriminant.is_nan() || discriminant < 0.0 {
         return None;
     }
     let d = -r_mu - discriminant.sqrt();
-    if !(d > 0.0) {
+    if d.is_nan() || d <= 0.0 {
         return None;
     }
     Some((
@@ -542,7 +547,10 @@ mod tests {
                         p.ray_r_mu_intersects_ground,
                     );
                     assert!((c.u_r * 32.0 - (i_r as f64 + 0.5)).abs() < 1e-6);
-                    assert!((c.u_mu * 128.0 - (i_mu as f64 + 0.5)).abs() < 1e-6, "{i_mu} {c:?}");
+                    assert!(
+                        (c.u_mu * 128.0 - (i_mu as f64 + 0.5)).abs() < 1e-6,
+                        "{i_mu} {c:?}"
+                    );
                     assert!((c.u_mu_s * 32.0 - (i_mu_s as f64 + 0.5)).abs() < 1e-6);
                 }
             }

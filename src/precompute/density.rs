@@ -80,8 +80,10 @@ pub fn phase_weighted_sums(
         f32x8::from(a)
     };
     for i in (0..samples.x.len()).step_by(8) {
-        let c = lanes(&samples.x, i)
-            .mul_add(vx, lanes(&samples.y, i).mul_add(vy, lanes(&samples.z, i) * vz));
+        let c = lanes(&samples.x, i).mul_add(
+            vx,
+            lanes(&samples.y, i).mul_add(vy, lanes(&samples.z, i) * vz),
+        );
         let one_plus_c2 = c.mul_add(c, one);
         let l = [
             lanes(&samples.l_r, i),
@@ -123,7 +125,11 @@ mod tests {
         let g = 0.8;
         for k in 0..37 {
             let t = k as f64 * 0.37;
-            let d = [t.cos() * 0.6, t.sin() * 0.6, 0.8f64 * (k as f64 * 0.1).cos()];
+            let d = [
+                t.cos() * 0.6,
+                t.sin() * 0.6,
+                0.8f64 * (k as f64 * 0.1).cos(),
+            ];
             let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let d = [d[0] / n, d[1] / n, d[2] / n];
             let l = [1.0 + k as f64, 2.0, 0.5 * k as f64];

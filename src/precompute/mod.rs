@@ -7,6 +7,7 @@
 
 pub mod density;
 pub mod ray_integrals;
+mod ray_simd;
 
 pub use ray_integrals::{compute_multiple_scattering, compute_single_scattering};
 
@@ -17,9 +18,7 @@ use crate::integrate::{
 use crate::mapping::{
     self, distance_to_bottom_atmosphere_boundary, ray_intersects_ground, Shell, TableSizes,
 };
-use crate::tables::{
-    hash::Fnv64, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS,
-};
+use crate::tables::{hash::Fnv64, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
 use density::{phase_weighted_sums, SphereSamples};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -264,15 +263,14 @@ pub fn precompute(
         done(&mut report);
 
         let done = run("indirect irradiance", order - 1);
-        delta_irradiance =
-            compute_indirect_irradiance(
-                atm,
-                &lut,
-                order - 1,
-                &delta_rayleigh,
-                &delta_mie,
-                &delta_multiple,
-            );
+        delta_irradiance = compute_indirect_irradiance(
+            atm,
+            &lut,
+            order - 1,
+            &delta_rayleigh,
+            &delta_mie,
+            &delta_multiple,
+        );
         for (acc, d) in irradiance.data.iter_mut().zip(&delta_irradiance.data) {
             *acc += d;
         }
@@ -387,15 +385,17 @@ fn texel_nu_values(shell: &Shell, sizes: &TableSizes) -> Vec<f64> {
     let n = sizes.scattering_texels();
     let mut nu = vec![0.0; n];
     let per_row = sizes.scattering_nu * sizes.scattering_mu_s;
-    nu.par_chunks_mut(per_row).enumerate().for_each(|(row, out)| {
-        let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
-        for i_nu in 0..sizes.scattering_nu {
-            for i_mu_s in 0..sizes.scattering_mu_s {
-                let p = mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i_mu_s, i_nu);
-                out[i_nu * sizes.scattering_mu_s + i_mu_s] = p.nu;
+    nu.par_chunks_mut(per_row)
+        .enumerate()
+        .for_each(|(row, out)| {
+            let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
+            for i_nu in 0..sizes.scattering_nu {
+                for i_mu_s in 0..sizes.scattering_mu_s {
+                    let p = mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i_mu_s, i_nu);
+                    out[i_nu * sizes.scattering_mu_s + i_mu_s] = p.nu;
+                }
             }
-        }
-    });
+        });
     nu
 }
 
@@ -472,7 +472,10 @@ pub fn compute_scattering_density(
                     let ground = ray_intersects_ground(&shell, r, cos_theta);
                     let (distance_to_ground, transmittance_to_ground) = if ground {
                         let d = distance_to_bottom_atmosphere_boundary(&shell, r, cos_theta);
-                        (d, transmittance_along_ray(lut, &shell, r, cos_theta, d, true))
+                        (
+                            d,
+                            transmittance_along_ray(lut, &shell, r, cos_theta, d, true),
+                        )
                     } else {
                         (0.0, DVec3::ZERO)
                     };
@@ -512,12 +515,19 @@ pub fn compute_scattering_density(
                 let beta_m = atm.mie_scattering_per_km * rho.y;
                 for i_mu in 0..sizes.scattering_mu {
                     for i_nu in 0..sizes.scattering_nu {
-                        let p =
-                            mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, i_mu_s, i_nu);
+                        let p = mapping::scattering_texel_params(
+                            &shell, &sizes, i_r, i_mu, i_mu_s, i_nu,
+                        );
                         let v = view_in_sun_frame(p.mu, mu_s, p.nu);
-                        let (sum_r, sum_m) =
-                            phase_weighted_sums(&samples, v, atm.mie_phase_g, with_rayleigh, with_mie);
-                        let j = beta_r * DVec3::from_array(sum_r) + beta_m * DVec3::from_array(sum_m);
+                        let (sum_r, sum_m) = phase_weighted_sums(
+                            &samples,
+                            v,
+                            atm.mie_phase_g,
+                            with_rayleigh,
+                            with_mie,
+                        );
+                        let j =
+                            beta_r * DVec3::from_array(sum_r) + beta_m * DVec3::from_array(sum_m);
                         let k = i_mu * row_len(&sizes)
                             + (i_nu * sizes.scattering_mu_s + i_mu_s) * CHANNELS;
                         out[k..k + 3].copy_from_slice(&j.as_vec3().to_array());

@@ -20,7 +20,13 @@ fn rel(a: DVec3, b: DVec3) -> f64 {
 fn sample_texels(sizes: &TableSizes) -> Vec<(usize, usize, usize, usize)> {
     let mut v = Vec::new();
     for i_r in [0, sizes.scattering_r / 3, sizes.scattering_r - 1] {
-        for i_mu in [0, sizes.scattering_mu / 2 - 1, sizes.scattering_mu / 2, sizes.scattering_mu - 1, 5] {
+        for i_mu in [
+            0,
+            sizes.scattering_mu / 2 - 1,
+            sizes.scattering_mu / 2,
+            sizes.scattering_mu - 1,
+            5,
+        ] {
             for i_mu_s in [0, sizes.scattering_mu_s / 2, sizes.scattering_mu_s - 1] {
                 for i_nu in [0, sizes.scattering_nu / 2, sizes.scattering_nu - 1] {
                     v.push((i_r, i_mu, i_mu_s, i_nu));
@@ -87,7 +93,11 @@ fn single_scattering_table_equals_the_plain_integrator() {
         );
         let k = s.rayleigh.index(i_r, i_mu, i_mu_s, i_nu);
         let (got_r, got_m) = (s.rayleigh.texel_at(k), s.mie.texel_at(k));
-        assert!(rel(got_r, want_r) < 1e-5, "{:?}: {got_r} vs {want_r}", (i_r, i_mu, i_mu_s, i_nu));
+        assert!(
+            rel(got_r, want_r) < 1e-5,
+            "{:?}: {got_r} vs {want_r}",
+            (i_r, i_mu, i_mu_s, i_nu)
+        );
         assert!(rel(got_m, want_m) < 1e-5, "{got_m} vs {want_m}");
     }
 }
@@ -117,7 +127,20 @@ fn gathered_scattering_density_matches_the_plain_integral() {
         &s.direct_irradiance,
     );
     let incoming = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-        order_radiance(&s.atm, &shell, &s.sizes, 1, &s.rayleigh, &s.mie, &zero, r, mu, mu_s, nu, ground)
+        order_radiance(
+            &s.atm,
+            &shell,
+            &s.sizes,
+            1,
+            &s.rayleigh,
+            &s.mie,
+            &zero,
+            r,
+            mu,
+            mu_s,
+            nu,
+            ground,
+        )
     };
     let ground_irradiance = |mu_s: f64| {
         let (u, v) = mapping::irradiance_uv(&shell, &s.sizes, s.atm.bottom_radius_km, mu_s);
@@ -144,7 +167,10 @@ fn gathered_scattering_density_matches_the_plain_integral() {
         worst = worst.max(e);
         mean += e / texels.len() as f64;
     }
-    assert!(worst < 0.03 && mean < 0.01, "worst {worst:e}, mean {mean:e}");
+    assert!(
+        worst < 0.03 && mean < 0.01,
+        "worst {worst:e}, mean {mean:e}"
+    );
 }
 
 /// Multiple scattering and indirect irradiance stages equal the plain integrators fed with
@@ -170,7 +196,9 @@ fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
     );
     let multiple = compute_multiple_scattering(&s.atm, &lut, &density);
     let density_lookup = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-        density.sample(mapping::scattering_coord(&shell, &s.sizes, r, mu, mu_s, nu, ground))
+        density.sample(mapping::scattering_coord(
+            &shell, &s.sizes, r, mu, mu_s, nu, ground,
+        ))
     };
     for (i_r, i_mu, i_mu_s, i_nu) in sample_texels(&s.sizes) {
         let p = mapping::scattering_texel_params(&shell, &s.sizes, i_r, i_mu, i_mu_s, i_nu);
@@ -186,11 +214,28 @@ fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
             bruneton_samples::MULTIPLE_SCATTERING,
         );
         let got = multiple.texel_at(multiple.index(i_r, i_mu, i_mu_s, i_nu));
-        assert!(rel(got, want) < 1e-5, "{:?}: {got} vs {want}", (i_r, i_mu, i_mu_s, i_nu));
+        assert!(
+            rel(got, want) < 1e-5,
+            "{:?}: {got} vs {want}",
+            (i_r, i_mu, i_mu_s, i_nu)
+        );
     }
     let irradiance = compute_indirect_irradiance(&s.atm, &lut, 1, &s.rayleigh, &s.mie, &zero);
     let sky = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-        order_radiance(&s.atm, &shell, &s.sizes, 1, &s.rayleigh, &s.mie, &zero, r, mu, mu_s, nu, ground)
+        order_radiance(
+            &s.atm,
+            &shell,
+            &s.sizes,
+            1,
+            &s.rayleigh,
+            &s.mie,
+            &zero,
+            r,
+            mu,
+            mu_s,
+            nu,
+            ground,
+        )
     };
     for y in 0..s.sizes.irradiance_r {
         for x in 0..s.sizes.irradiance_mu_s {
@@ -221,15 +266,21 @@ fn presets_precompute_to_finite_tables_with_auto_orders() {
             "{name}: {:?}",
             report.order_contributions
         );
-        assert!(tables.irradiance.data.iter().all(|x| x.is_finite() && *x >= 0.0));
+        assert!(tables
+            .irradiance
+            .data
+            .iter()
+            .all(|x| x.is_finite() && *x >= 0.0));
     }
 }
 
 #[test]
 fn bad_options_are_errors() {
     let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let mut options = PrecomputeOptions::default();
-    options.orders = Orders::Fixed(0);
+    let mut options = PrecomputeOptions {
+        orders: Orders::Fixed(0),
+        ..Default::default()
+    };
     assert_eq!(
         precompute(&atm, &options, &|_| {}).unwrap_err(),
         PrecomputeError::ZeroOrders
@@ -250,5 +301,11 @@ fn bad_options_are_errors() {
     ));
     assert!("0".parse::<Orders>().is_err());
     assert!("x".parse::<Orders>().is_err());
-    assert_eq!("auto".parse::<Orders>().unwrap(), Orders::Auto { tolerance: DEFAULT_ORDER_TOLERANCE, max: MAX_ORDERS });
+    assert_eq!(
+        "auto".parse::<Orders>().unwrap(),
+        Orders::Auto {
+            tolerance: DEFAULT_ORDER_TOLERANCE,
+            max: MAX_ORDERS
+        }
+    );
 }

@@ -9,7 +9,8 @@
 //! | 4 | format version, u32 (= [`FORMAT_VERSION`]) |
 //! | 8 | parameter hash, u64 |
 //! | 1 | precision of the 4D tables, u8 (0 = f32, 1 = f16) |
-//! | 3 | zero padding |
+//! | 2 | scale exponents of the scattering and single Mie tables, i8 each (0 for f32; see [`Table4`]) |
+//! | 1 | zero padding |
 //! | 4 | scattering orders, u32 |
 //! | 24 | shell: bottom radius (km), top radius (km), `mu_s_min`, f64 each |
 //! | 32 | the eight [`TableSizes`] in field order, u32 each |
@@ -121,8 +122,9 @@ pub enum TableFileError {
     /// The precision code is neither 0 (f32) nor 1 (f16).
     #[error("table file declares unknown precision code {0} (expected 0 for f32 or 1 for f16)")]
     UnknownPrecision(u8),
-    /// The three padding bytes after the precision code are not zero.
-    #[error("table file header has non-zero padding bytes {0:?} (expected [0, 0, 0])")]
+    /// The three bytes after the precision code are not two valid scale exponents (in
+    /// [−60, 60], 0 for f32 tables) and a zero.
+    #[error("table file header has invalid scale/padding bytes {0:?} (expected two scale exponents in [-60, 60], 0 for f32 tables, then 0)")]
     BadPadding([u8; 3]),
     /// The header's stored checksum does not match its contents.
     #[error("table file header is corrupt: stored checksum {stored:08x}, computed {computed:08x}")]
@@ -203,6 +205,8 @@ pub struct TableFileHeader {
     pub sizes: TableSizes,
     /// Payload length in bytes (equal to [`payload_len`] of the sizes and precision).
     pub payload_len: u64,
+    /// Scale exponents of the scattering and single Mie tables (see [`Table4`]).
+    pub scale_log2: [i8; 2],
 }
 
 impl TableFileHeader {
@@ -387,6 +391,10 @@ fn header_of(set: &TableSet) -> Result<TableFileHeader, TableFileError> {
         shell,
         sizes,
         payload_len,
+        scale_log2: [
+            set.scattering.scale_log2(),
+            set.single_mie_scattering.scale_log2(),
+        ],
     })
 }
 
@@ -399,7 +407,7 @@ fn encode_header(h: &TableFileHeader) -> Result<[u8; HEADER_LEN], TableFileError
         Precision::F32 => PRECISION_F32,
         Precision::F16 => PRECISION_F16,
     });
-    v.extend_from_slice(&[0; 3]);
+    v.extend_from_slice(&[h.scale_log2[0] as u8, h.scale_log2[1] as u8, 0]);
     v.extend_from_slice(&h.orders.to_le_bytes());
     for x in [
         h.shell.bottom_radius_km,
@@ -547,7 +555,9 @@ pub fn read_header(bytes: &[u8]) -> Result<TableFileHeader, TableFileError> {
         other => return Err(TableFileError::UnknownPrecision(other)),
     };
     let padding = fields.take::<3>().ok_or_else(header_truncated)?;
-    if padding != [0; 3] {
+    let scale_log2 = [padding[0] as i8, padding[1] as i8];
+    let scale_ok = |e: i8| (-60..=60).contains(&e) && (precision == Precision::F16 || e == 0);
+    if padding[2] != 0 || !scale_ok(scale_log2[0]) || !scale_ok(scale_log2[1]) {
         return Err(TableFileError::BadPadding(padding));
     }
     let orders = fields.u32().ok_or_else(header_truncated)?;
@@ -581,6 +591,7 @@ pub fn read_header(bytes: &[u8]) -> Result<TableFileHeader, TableFileError> {
         shell: Shell::new(bottom, top, mu_s_min),
         sizes,
         payload_len: sizes_imply,
+        scale_log2,
     })
 }
 
@@ -648,12 +659,13 @@ fn decode(header: &TableFileHeader, bytes: &[u8]) -> Result<TableSet, TableFileE
     }
     let [transmittance, irradiance, scattering, mie] = sections;
     let sizes = header.sizes;
-    let table4 = |bytes: &[u8]| match header.precision {
+    let table4 = |bytes: &[u8], scale_log2: i8| match header.precision {
         Precision::F32 => ScatteringTable::F32(Table4 {
             n_r: sizes.scattering_r,
             n_mu: sizes.scattering_mu,
             n_mu_s: sizes.scattering_mu_s,
             n_nu: sizes.scattering_nu,
+            scale_log2,
             data: decode_f32(bytes),
         }),
         Precision::F16 => ScatteringTable::F16(Table4 {
@@ -661,6 +673,7 @@ fn decode(header: &TableFileHeader, bytes: &[u8]) -> Result<TableSet, TableFileE
             n_mu: sizes.scattering_mu,
             n_mu_s: sizes.scattering_mu_s,
             n_nu: sizes.scattering_nu,
+            scale_log2,
             data: decode_f16(bytes),
         }),
     };
@@ -674,8 +687,8 @@ fn decode(header: &TableFileHeader, bytes: &[u8]) -> Result<TableSet, TableFileE
             height: sizes.transmittance_r,
             data: decode_f32(transmittance),
         },
-        scattering: table4(scattering),
-        single_mie_scattering: table4(mie),
+        scattering: table4(scattering, header.scale_log2[0]),
+        single_mie_scattering: table4(mie, header.scale_log2[1]),
         irradiance: Table2 {
             width: sizes.irradiance_mu_s,
             height: sizes.irradiance_r,
@@ -874,6 +887,7 @@ pub(crate) mod test_support {
             n_mu: sizes.scattering_mu,
             n_mu_s: sizes.scattering_mu_s,
             n_nu: sizes.scattering_nu,
+            scale_log2: 0,
             data,
         };
         TableSet {
@@ -970,7 +984,9 @@ mod tests {
         assert_eq!(bytes[8..12], 1u32.to_le_bytes());
         assert_eq!(bytes[12..20], set.parameter_hash.to_le_bytes());
         assert_eq!(bytes[20], 1);
-        assert_eq!(bytes[21..24], [0, 0, 0]);
+        // Values in [−1, 3) put the largest near 3 → exponent 14 − 1 − 1 = 12.
+        assert_eq!(bytes[21..24], [12, 12, 0]);
+        assert_eq!(set.scattering.scale_log2(), 12);
         assert_eq!(bytes[24..28], 4u32.to_le_bytes());
         assert_eq!(bytes[28..36], 6360.0f64.to_le_bytes());
         assert_eq!(bytes[36..44], 6420.0f64.to_le_bytes());

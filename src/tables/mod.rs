@@ -151,12 +151,17 @@ pub fn nu_axis(u_nu: f64, n: usize) -> AxisTaps {
 
 /// A 4D scattering table over (r, mu, mu_s, nu), laid out as Bruneton's 3D texture:
 /// `index = (((i_r·n_mu + i_mu)·n_nu + i_nu)·n_mu_s + i_mu_s)·3 + channel`.
+///
+/// Elements hold `value · 2^scale_log2`. f32 tables use 0; f16 tables pick the exponent that
+/// puts the largest value near 2¹⁴, so that the faint twilight sky (10⁻⁸ of the noon sky)
+/// stays in f16's normal range instead of flushing to zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table4<T: Texel> {
     pub n_r: usize,
     pub n_mu: usize,
     pub n_mu_s: usize,
     pub n_nu: usize,
+    pub scale_log2: i8,
     pub data: Vec<T>,
 }
 
@@ -167,6 +172,7 @@ impl<T: Texel> Table4<T> {
             n_mu: sizes.scattering_mu,
             n_mu_s: sizes.scattering_mu_s,
             n_nu: sizes.scattering_nu,
+            scale_log2: 0,
             data: vec![T::from_f32(0.0); sizes.scattering_texels() * CHANNELS],
         }
     }
@@ -177,13 +183,26 @@ impl<T: Texel> Table4<T> {
         (((i_r * self.n_mu + i_mu) * self.n_nu + i_nu) * self.n_mu_s + i_mu_s) * CHANNELS
     }
 
+    /// The stored (scaled) texel at `index`; multiply by [`Table4::unscale`] for the value.
     #[inline(always)]
-    pub fn texel_at(&self, index: usize) -> DVec3 {
+    pub fn stored_at(&self, index: usize) -> DVec3 {
         DVec3::new(
             self.data[index].to_f32() as f64,
             self.data[index + 1].to_f32() as f64,
             self.data[index + 2].to_f32() as f64,
         )
+    }
+
+    /// The texel value at `index` (first channel).
+    #[inline(always)]
+    pub fn texel_at(&self, index: usize) -> DVec3 {
+        self.stored_at(index) * self.unscale()
+    }
+
+    /// `2^−scale_log2`: converts stored elements to values.
+    #[inline(always)]
+    pub fn unscale(&self) -> f64 {
+        (-(self.scale_log2 as f64)).exp2()
     }
 
     /// Quadrilinear lookup at (u_r, u_mu, u_mu_s, u_nu): two trilinear samples of the
@@ -204,18 +223,19 @@ impl<T: Texel> Table4<T> {
         let trilinear = |n: usize| {
             let t = |ir: usize, im: usize| {
                 let base = self.index(ir, im, 0, n);
-                self.texel_at(base + mu_s.i0 * CHANNELS)
-                    .lerp(self.texel_at(base + mu_s.i1 * CHANNELS), mu_s.f)
+                self.stored_at(base + mu_s.i0 * CHANNELS)
+                    .lerp(self.stored_at(base + mu_s.i1 * CHANNELS), mu_s.f)
             };
             let a = t(r.i0, mu.i0).lerp(t(r.i0, mu.i1), mu.f);
             let b = t(r.i1, mu.i0).lerp(t(r.i1, mu.i1), mu.f);
             a.lerp(b, r.f)
         };
-        if nu.f == 0.0 {
+        let stored = if nu.f == 0.0 {
             trilinear(nu.i0)
         } else {
             trilinear(nu.i0).lerp(trilinear(nu.i1), nu.f)
-        }
+        };
+        stored * self.unscale()
     }
 
     /// Memory of the payload in bytes.
@@ -223,14 +243,37 @@ impl<T: Texel> Table4<T> {
         self.data.len() * std::mem::size_of::<T>()
     }
 
-    /// The same table with every element converted to another precision.
-    pub fn convert<U: Texel>(&self) -> Table4<U> {
+    /// The same table in another precision with scale exponent `scale_log2`.
+    pub fn convert<U: Texel>(&self, scale_log2: i8) -> Table4<U> {
+        let k = ((scale_log2 as i32 - self.scale_log2 as i32) as f32).exp2();
         Table4 {
             n_r: self.n_r,
             n_mu: self.n_mu,
             n_mu_s: self.n_mu_s,
             n_nu: self.n_nu,
-            data: self.data.iter().map(|x| U::from_f32(x.to_f32())).collect(),
+            scale_log2,
+            data: self
+                .data
+                .iter()
+                .map(|x| U::from_f32(x.to_f32() * k))
+                .collect(),
+        }
+    }
+
+    /// The scale exponent that maps the largest |value| to [2¹³, 2¹⁴) (0 for an all-zero
+    /// table), clamped to ±60: used for f16 storage (largest finite f16: 65504).
+    pub fn f16_scale_log2(&self) -> i8 {
+        let unscale = self.unscale() as f32;
+        let max = self
+            .data
+            .iter()
+            .map(|x| (x.to_f32() * unscale).abs())
+            .filter(|x| x.is_finite())
+            .fold(0.0f32, f32::max);
+        if max > 0.0 {
+            (14.0 - max.log2().floor() - 1.0).clamp(-60.0, 60.0) as i8
+        } else {
+            0
         }
     }
 }
@@ -264,7 +307,15 @@ impl ScatteringTable {
     pub fn from_f32(table: Table4<f32>, precision: Precision) -> ScatteringTable {
         match precision {
             Precision::F32 => ScatteringTable::F32(table),
-            Precision::F16 => ScatteringTable::F16(table.convert()),
+            Precision::F16 => ScatteringTable::F16(table.convert(table.f16_scale_log2())),
+        }
+    }
+
+    /// Scale exponent of the stored elements (see [`Table4`]).
+    pub fn scale_log2(&self) -> i8 {
+        match self {
+            ScatteringTable::F32(t) => t.scale_log2,
+            ScatteringTable::F16(t) => t.scale_log2,
         }
     }
 }
@@ -305,8 +356,10 @@ impl TableSet {
     /// The same tables with the 4D tables stored at another precision.
     pub fn with_precision(&self, precision: Precision) -> TableSet {
         let to = |t: &ScatteringTable| match (t, precision) {
-            (ScatteringTable::F32(t), Precision::F16) => ScatteringTable::F16(t.convert()),
-            (ScatteringTable::F16(t), Precision::F32) => ScatteringTable::F32(t.convert()),
+            (ScatteringTable::F32(t), Precision::F16) => {
+                ScatteringTable::F16(t.convert(t.f16_scale_log2()))
+            }
+            (ScatteringTable::F16(t), Precision::F32) => ScatteringTable::F32(t.convert(0)),
             (t, _) => t.clone(),
         };
         TableSet {
@@ -347,6 +400,9 @@ impl TableSet {
             nu,
             ray_r_mu_intersects_ground,
         );
-        (self.scattering.sample(c), self.single_mie_scattering.sample(c))
+        (
+            self.scattering.sample(c),
+            self.single_mie_scattering.sample(c),
+        )
     }
 }

@@ -1,0 +1,246 @@
+//! The command line as a user runs it: `atmosphere`, `precompute`, `probe`, and bad input.
+//! Tables are computed at a quarter of the default size into a private cache directory.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+
+fn cache_dir() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = std::env::temp_dir().join(format!("skyscatter-cli-test-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    })
+}
+
+fn run(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_skyscatter"))
+        .args(args)
+        .env("SKYSCATTER_CACHE_DIR", cache_dir())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+const SMALL: &[&str] = &["--size-scale", "0.25"];
+
+fn probe(extra: &[&str], input: &str) -> Output {
+    let mut args = vec!["probe"];
+    args.extend_from_slice(SMALL);
+    args.extend_from_slice(extra);
+    run(&args, input)
+}
+
+/// Parses probe output into (header, rows of numbers).
+fn parse(out: &Output) -> (Vec<String>, Vec<Vec<f64>>) {
+    let s = text(&out.stdout);
+    let mut lines = s.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+#[test]
+fn atmosphere_prints_a_scene_that_reads_back() {
+    for name in ["earth", "mars", "dense-haze"] {
+        let out = run(&["atmosphere", name], "");
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let toml = text(&out.stdout);
+        assert!(toml.contains("bottom_radius_km") && toml.contains("top_radius_km"));
+        let scene = skyscatter::atmosphere::Scene::from_toml(&toml).unwrap();
+        assert_eq!(scene.atmosphere.name, name);
+    }
+    let out = run(&["atmosphere", "earth", "--spectral"], "");
+    let scene = skyscatter::atmosphere::Scene::from_toml(&text(&out.stdout)).unwrap();
+    assert_eq!(scene.atmosphere.spectrum.wavelengths_nm.len(), 48);
+    let out = run(&["atmosphere", "venus"], "");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("unknown atmosphere preset 'venus'"));
+}
+
+#[test]
+fn probe_has_every_column_and_physical_values() {
+    let input = "r_km,mu,mu_s,nu,comment\n6360,1,1,1,zenith noon\n6360,0.1,0.3,0.2,x\n6370,-0.2,0.5,0.1,x\n1e6,-1,0.5,-0.5,space\n6360,0.5,-0.9,0,night\n";
+    for method in ["tables", "direct"] {
+        let out = probe(&["--method", method], input);
+        assert!(out.status.success(), "{method}: {}", text(&out.stderr));
+        let (header, rows) = parse(&out);
+        let want = "r_km,mu,mu_s,nu,ray_intersects_ground,transmittance_r,transmittance_g,transmittance_b,rayleigh_r,rayleigh_g,rayleigh_b,mie_r,mie_g,mie_b,irradiance_direct_r,irradiance_direct_g,irradiance_direct_b,sky_radiance_r,sky_radiance_g,sky_radiance_b";
+        assert_eq!(header.join(","), want);
+        assert_eq!(rows.len(), 5);
+        for row in &rows {
+            assert!(row.iter().all(|x| x.is_finite()), "{row:?}");
+        }
+        let g = column(&header, "ray_intersects_ground");
+        assert_eq!(
+            rows.iter().map(|r| r[g]).collect::<Vec<_>>(),
+            [0.0, 0.0, 1.0, 1.0, 0.0]
+        );
+        // Blue sky: more blue than red in the zenith at noon.
+        let (sr, sb) = (
+            column(&header, "sky_radiance_r"),
+            column(&header, "sky_radiance_b"),
+        );
+        assert!(rows[0][sb] > 1.5 * rows[0][sr]);
+        // Night: no direct irradiance, no single scattering.
+        let e = column(&header, "irradiance_direct_g");
+        let ray = column(&header, "rayleigh_g");
+        assert_eq!(rows[4][e], 0.0);
+        assert_eq!(rows[4][ray], 0.0);
+        // Zenith transmittance from the ground: exp(-tau) with tau of a few tenths.
+        let t = column(&header, "transmittance_g");
+        assert!((rows[0][t] - 0.8677).abs() < 2e-3, "{}", rows[0][t]);
+        // Direct irradiance at noon, per unit solar irradiance, equals the transmittance.
+        assert!((rows[0][e] - rows[0][t]).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn probe_methods_agree_for_transmittance_and_single_scattering() {
+    let mut input = String::from("r_km,mu,mu_s,nu\n");
+    for (r, mu, mu_s, nu) in [
+        (6360.0, 0.5, 0.5, 0.8),
+        (6365.0, 0.2, 0.9, 0.3),
+        (6400.0, -0.05, 0.3, 0.1),
+        (6380.0, 0.9, 0.1, 0.2),
+    ] {
+        input.push_str(&format!("{r},{mu},{mu_s},{nu}\n"));
+    }
+    let (h, tables) = parse(&probe(&[], &input));
+    let (_, direct) = parse(&probe(&["--method", "direct"], &input));
+    for name in ["transmittance_g", "rayleigh_b", "mie_r"] {
+        let c = column(&h, name);
+        for (t, d) in tables.iter().zip(&direct) {
+            let rel = (t[c] - d[c]).abs() / d[c];
+            // Quarter-size tables: a few percent of interpolation error at most.
+            assert!(rel < 0.05, "{name}: tables {} vs direct {}", t[c], d[c]);
+        }
+    }
+}
+
+#[test]
+fn bad_probe_input_is_a_clear_error_with_no_output() {
+    for (input, needle) in [
+        (
+            "r_km,mu,mu_s,nu\n6360,abc,0,0\n",
+            "line 2: mu = 'abc' is not a number",
+        ),
+        (
+            "r_km,mu,mu_s,nu\n6360,0,0,0\n6360,0,0\n",
+            "line 3: missing column 'nu'",
+        ),
+        (
+            "r_km,mu,mu_s,nu\n-1,0,0,0\n",
+            "line 2: r_km = -1 is negative",
+        ),
+        ("r_km,mu,nu\n6360,0,0\n", "no column 'mu_s'"),
+        ("", "no input"),
+        ("r_km,mu,mu_s,nu\n6360,2,0,0\n", "not a cosine"),
+        ("r_km,mu,mu_s,nu\n6360,NaN,0,0\n", "not finite"),
+    ] {
+        let out = probe(&[], input);
+        assert_eq!(out.status.code(), Some(2), "{input:?}");
+        assert!(out.stdout.is_empty(), "{input:?}: partial output");
+        assert!(
+            text(&out.stderr).contains(needle),
+            "{input:?}: {}",
+            text(&out.stderr)
+        );
+    }
+    let out = probe(&["--orders", "0"], "r_km,mu,mu_s,nu\n");
+    assert_eq!(out.status.code(), Some(2));
+    let out = probe(
+        &["--atmosphere", "/nonexistent/scene.toml"],
+        "r_km,mu,mu_s,nu\n6360,0,0,0\n",
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("cannot read scene file"));
+}
+
+#[test]
+fn precompute_writes_a_file_that_probe_reads() {
+    let path = cache_dir().join("cli-test.sstab");
+    let out = run(
+        &[
+            "precompute",
+            "--size-scale",
+            "0.25",
+            "--orders",
+            "2",
+            "--precision",
+            "f16",
+            "--out",
+            path.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let report = text(&out.stdout);
+    for stage in [
+        "transmittance",
+        "single scattering",
+        "scattering density",
+        "multiple scattering",
+        "total",
+    ] {
+        assert!(report.contains(stage), "{report}");
+    }
+    let input = "r_km,mu,mu_s,nu\n6360,0.5,0.5,0.5\n";
+    let args = [
+        "--orders",
+        "2",
+        "--precision",
+        "f16",
+        "--tables",
+        path.to_str().unwrap(),
+    ];
+    let out = probe(&args, input);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // The same file with other parameters is refused, naming the problem.
+    let out = probe(
+        &["--orders", "3", "--tables", path.to_str().unwrap()],
+        input,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("parameter"),
+        "{}",
+        text(&out.stderr)
+    );
+    // A corrupt file too.
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 1;
+    std::fs::write(&path, &bytes).unwrap();
+    let out = probe(&args, input);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("checksum"),
+        "{}",
+        text(&out.stderr)
+    );
+}

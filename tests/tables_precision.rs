@@ -1,0 +1,97 @@
+//! f16 tables against f32 tables, and a precomputed set through a file, bit for bit.
+
+use skyscatter::atmosphere::Atmosphere;
+use skyscatter::mapping::{self, TableSizes};
+use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::tables::{file, Precision, TableSet};
+
+fn tables(precision: Precision) -> TableSet {
+    let atm = Atmosphere::preset("earth").unwrap().rgb();
+    let options = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.5),
+        orders: Orders::Fixed(3),
+        precision,
+    };
+    precompute(&atm, &options, &|_| {}).unwrap().0
+}
+
+/// Deterministic pseudo-random numbers in [0, 1) (splitmix64).
+struct Rng(u64);
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// f16 storage rounds each normal element to 11 significant bits (relative error ≤ 2⁻¹¹
+/// ≈ 4.9e-4 just above a power of two); interpolating non-negative rounded values keeps that
+/// bound, so look-ups agree with f32 to 5e-4 relative. The table's scale exponent puts its
+/// maximum in [2¹³, 2¹⁴), so values down to 2⁻²⁷ ≈ 7.5e-9 of the maximum are normal f16
+/// numbers: that covers the twilight sky down to mu_s_min. Below it (f16 subnormals, spacing 2⁻²⁴ of stored units)
+/// the absolute error is at most 2⁻³⁸ ≈ 3.6e-12 of the maximum.
+#[test]
+fn f16_lookups_agree_with_f32_to_5e_4() {
+    let f32_set = tables(Precision::F32);
+    let f16_set = f32_set.with_precision(Precision::F16);
+    let shell = f32_set.shell;
+    let mut rng = Rng(7);
+    let mut worst: f64 = 0.0;
+    let max = |t: &skyscatter::tables::ScatteringTable| match t {
+        skyscatter::tables::ScatteringTable::F32(t) => {
+            t.data.iter().cloned().fold(0.0f32, f32::max) as f64
+        }
+        _ => unreachable!("the reference set is f32"),
+    };
+    let maxima = [
+        max(&f32_set.scattering),
+        max(&f32_set.single_mie_scattering),
+    ];
+    for _ in 0..200_000 {
+        let r =
+            shell.bottom_radius_km + rng.unit() * (shell.top_radius_km - shell.bottom_radius_km);
+        let mu = rng.unit() * 2.0 - 1.0;
+        let mu_s = shell.mu_s_min + rng.unit() * (1.0 - shell.mu_s_min);
+        let (lo, hi) = mapping::nu_range(mu, mu_s);
+        let nu = lo + rng.unit() * (hi - lo);
+        let ground = mapping::ray_intersects_ground(&shell, r, mu);
+        let (s32, m32) = f32_set.scattering(r, mu, mu_s, nu, ground);
+        let (s16, m16) = f16_set.scattering(r, mu, mu_s, nu, ground);
+        for ((a, b), max) in [(s32, s16), (m32, m16)].into_iter().zip(maxima) {
+            for c in 0..3 {
+                let (a, b) = (a[c], b[c]);
+                assert!(b.is_finite() && b >= 0.0);
+                if a > max * 7.5e-9 {
+                    worst = worst.max(((a - b) / a).abs());
+                } else {
+                    assert!(
+                        (a - b).abs() <= max * 3.7e-12,
+                        "{a:e} vs {b:e} (max {max:e})"
+                    );
+                }
+            }
+        }
+    }
+    eprintln!("largest f16 vs f32 relative difference: {worst:e}");
+    assert!(worst < 5e-4, "{worst:e}");
+    // The file says which precision it holds and is half the 4D size.
+    assert!(f16_set.bytes() < f32_set.bytes() * 6 / 10);
+}
+
+#[test]
+fn a_precomputed_set_survives_a_file_bit_for_bit() {
+    let dir = std::env::temp_dir().join(format!("skyscatter-precision-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for precision in [Precision::F32, Precision::F16] {
+        let set = tables(Precision::F32).with_precision(precision);
+        let path = dir.join(format!("{precision}.sstab"));
+        file::save(&set, &path).unwrap();
+        let back = file::load_expecting(&path, set.parameter_hash).unwrap();
+        assert_eq!(back, set);
+        assert_eq!(back.scattering.scale_log2(), set.scattering.scale_log2());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
