@@ -9,4 +9,5 @@ pub mod atmosphere;
 pub mod integrate;
 pub mod mapping;
 pub mod precompute;
+pub mod render;
 pub mod tables;

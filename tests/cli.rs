@@ -119,25 +119,26 @@ fn probe_has_every_column_and_physical_values() {
     }
 }
 
+/// `--method tables` against `--method direct` at the default table sizes, on rays in the
+/// lowest kilometres where Mie matters. Tolerance 1 %: the measured differences are at most
+/// 0.1 % (transmittance), 0.3 % (Rayleigh) and 0.6 % (Mie) on these rays; the table's r axis
+/// is too coarse near the ground for better (its texels are ~1 Mie scale height apart at 5 km).
 #[test]
 fn probe_methods_agree_for_transmittance_and_single_scattering() {
-    let mut input = String::from("r_km,mu,mu_s,nu\n");
-    for (r, mu, mu_s, nu) in [
-        (6360.0, 0.5, 0.5, 0.8),
-        (6365.0, 0.2, 0.9, 0.3),
-        (6400.0, -0.05, 0.3, 0.1),
-        (6380.0, 0.9, 0.1, 0.2),
-    ] {
-        input.push_str(&format!("{r},{mu},{mu_s},{nu}\n"));
-    }
-    let (h, tables) = parse(&probe(&[], &input));
-    let (_, direct) = parse(&probe(&["--method", "direct"], &input));
-    for name in ["transmittance_g", "rayleigh_b", "mie_r"] {
+    let input = "r_km,mu,mu_s,nu\n6360,0.5,0.5,0.8\n6361,0.3,0.7,0.5\n6360,0.05,0.2,0.1\n\
+                 6362,-0.1,0.6,0.3\n6360.5,0.02,0.9,0.1\n";
+    let (h, tables) = parse(&run(&["probe"], input));
+    let (_, direct) = parse(&run(&["probe", "--method", "direct"], input));
+    assert_eq!(tables.len(), 5);
+    let ground = column(&h, "ray_intersects_ground");
+    for name in ["transmittance_g", "rayleigh_b", "mie_r", "mie_b"] {
         let c = column(&h, name);
         for (t, d) in tables.iter().zip(&direct) {
+            if name.starts_with("transmittance") && d[ground] == 1.0 {
+                continue; // below the horizon the table holds no transmittance (clamped)
+            }
             let rel = (t[c] - d[c]).abs() / d[c];
-            // Quarter-size tables: a few percent of interpolation error at most.
-            assert!(rel < 0.05, "{name}: tables {} vs direct {}", t[c], d[c]);
+            assert!(rel < 0.01, "{name}: tables {} vs direct {}", t[c], d[c]);
         }
     }
 }

@@ -310,34 +310,113 @@ fn exponential_segment_factors(kappa: f64) -> (f64, f64) {
     }
 }
 
-/// Quadrature weights for `∫_0^D T(d) f(d) dd` from samples at `d_i = i·Δ`, i = 0..=n, given
-/// the view-ray transmittances `T_i`: on each interval T is taken exponential between its end
-/// values and f linear, so with `κ = ln(T_i/T_{i+1})`
-/// `∫_{d_i}^{d_{i+1}} T f = Δ·T_i·(f_i A(κ) + f_{i+1} B(κ))` (see
-/// [`exponential_segment_factors`]), and `W_i` collects the two intervals around sample i.
-/// Exact for constant f whatever the optical depth of an interval, which Bruneton's plain
-/// trapezoid is not: it overestimates an interval of optical depth κ by `κ/2` for large κ,
-/// and makes thick atmospheres (dense haze) gain energy with every order.
-pub fn exponential_segment_weights(delta: f64, transmittances: &[DVec3]) -> Vec<DVec3> {
-    let n = transmittances.len();
+/// Quadrature weights for `∫_0^D g(d) h(d) dd` from samples at `d_i = i·Δ`, i = 0..=n, where
+/// g is positive and roughly exponential along the ray (view transmittance × density) and h
+/// smooth (sun transmittance, or scattering density ÷ scattering coefficient). Returns `W_i`
+/// with `∫ g h ≈ Σ W_i h_i`. On an interval with `g_i, g_{i+1} > 0`, g is taken exponential
+/// (`κ = ln(g_i/g_{i+1})`) and h linear: `∫ = Δ·g_i·(h_i A(κ) + h_{i+1} B(κ))`; where one end
+/// is 0 both are taken linear: `∫ = Δ·((g_i/3 + g_{i+1}/6) h_i + (g_i/6 + g_{i+1}/3) h_{i+1})`.
+///
+/// Exact for exponential densities and transmittance whatever the optical depth of an
+/// interval — Bruneton's trapezoid is not: it overestimates an interval of optical depth κ by
+/// about κ/2 when κ is large (thick haze gains energy with every order) and a Mie layer of
+/// scale height 1.2 km sampled every 1.2 km by 8 %.
+pub fn log_linear_weights(delta: f64, g: &[DVec3]) -> Vec<DVec3> {
+    let n = g.len();
     let mut weights = vec![DVec3::ZERO; n];
     for i in 0..n.saturating_sub(1) {
-        let (t0, t1) = (transmittances[i], transmittances[i + 1]);
         for band in 0..3 {
-            if t0[band] <= 0.0 {
-                continue;
+            let (g0, g1) = (g[i][band], g[i + 1][band]);
+            if g0 > 0.0 && g1 > 0.0 {
+                let (a, b) = exponential_segment_factors((g0 / g1).ln());
+                weights[i][band] += delta * g0 * a;
+                weights[i + 1][band] += delta * g0 * b;
+            } else if g0 > 0.0 || g1 > 0.0 {
+                weights[i][band] += delta * (g0 / 3.0 + g1 / 6.0);
+                weights[i + 1][band] += delta * (g0 / 6.0 + g1 / 3.0);
             }
-            let kappa = if t1[band] > 0.0 {
-                (t0[band] / t1[band]).ln().min(700.0)
-            } else {
-                700.0
-            };
-            let (a, b) = exponential_segment_factors(kappa);
-            weights[i][band] += delta * t0[band] * a;
-            weights[i + 1][band] += delta * t0[band] * b;
         }
     }
     weights
+}
+
+/// The sample points of a view ray to the nearest boundary, `d_i = i·Δ` for i = 0..=n: the
+/// spacing Δ, and per sample the view transmittance `T(x, y_i)` and the densities `ρ(y_i)`.
+pub struct RaySamples {
+    pub dx: f64,
+    pub transmittance: Vec<DVec3>,
+    pub densities: Vec<DVec3>,
+}
+
+impl RaySamples {
+    #[allow(clippy::too_many_arguments)] // the ray and how to sample it
+    pub fn new(
+        source: &impl TransmittanceSource,
+        atm: &BandAtmosphere,
+        shell: &Shell,
+        r: f64,
+        mu: f64,
+        ray_r_mu_intersects_ground: bool,
+        samples: usize,
+    ) -> RaySamples {
+        let ground = ray_r_mu_intersects_ground;
+        let dx = distance_to_nearest_atmosphere_boundary(shell, r, mu, ground) / samples as f64;
+        let (transmittance, densities) = (0..=samples)
+            .map(|i| {
+                let d = i as f64 * dx;
+                let r_d = mapping::clamp_radius(shell, radius_along_ray(r, mu, d));
+                (
+                    transmittance_along_ray(source, shell, r, mu, d, ground),
+                    densities(atm, r_d - atm.bottom_radius_km),
+                )
+            })
+            .unzip();
+        RaySamples {
+            dx,
+            transmittance,
+            densities,
+        }
+    }
+
+    /// Weights `(W_R,i, W_M,i)` of single scattering: `(R, M) = E_sun (β_R Σ W_R,i T_sun,i,
+    /// β_M Σ W_M,i T_sun,i)`, from [`log_linear_weights`] of `T_i ρ_R,i` and `T_i ρ_M,i`.
+    pub fn single_scattering_weights(&self) -> Vec<(DVec3, DVec3)> {
+        let g = |k: usize| -> Vec<DVec3> {
+            self.transmittance
+                .iter()
+                .zip(&self.densities)
+                .map(|(t, rho)| *t * rho[k])
+                .collect()
+        };
+        let w_r = log_linear_weights(self.dx, &g(0));
+        let w_m = log_linear_weights(self.dx, &g(1));
+        w_r.into_iter().zip(w_m).collect()
+    }
+
+    /// Weights `W_i` of a scattering-density integral: `L = Σ W_i J_i`. J is proportional to
+    /// the local scattering coefficient `σ = β_R ρ_R + β_M ρ_M`, so the weights come from
+    /// [`log_linear_weights`] of `T_i σ_i` applied to the smooth `J_i/σ_i` (0 where σ = 0).
+    pub fn density_weights(&self, atm: &BandAtmosphere) -> Vec<DVec3> {
+        let sigma: Vec<DVec3> = self
+            .densities
+            .iter()
+            .map(|rho| atm.rayleigh_scattering_per_km * rho.x + atm.mie_scattering_per_km * rho.y)
+            .collect();
+        let g: Vec<DVec3> = self
+            .transmittance
+            .iter()
+            .zip(&sigma)
+            .map(|(t, s)| *t * *s)
+            .collect();
+        log_linear_weights(self.dx, &g)
+            .into_iter()
+            .zip(&sigma)
+            .map(|(w, s)| {
+                let f = |w: f64, s: f64| if s > 0.0 { w / s } else { 0.0 };
+                DVec3::new(f(w.x, s.x), f(w.y, s.y), f(w.z, s.z))
+            })
+            .collect()
+    }
 }
 
 /// Geometry of a point at distance `d` along a view ray: `r_d`, `mu_s_d = (r mu_s + d nu)/r_d`.
@@ -372,8 +451,8 @@ pub fn single_scattering_integrand(
 }
 
 /// Single scattering along the view ray (r, mu) to the nearest boundary, phase not applied
-/// (Bruneton's `ComputeSingleScattering`, with [`exponential_segment_weights`] in place of
-/// the trapezoid), `samples` intervals:
+/// (Bruneton's `ComputeSingleScattering`, with [`log_linear_weights`] in place of the
+/// trapezoid, see [`RaySamples::single_scattering_weights`]), `samples` intervals:
 /// `(R, M) = E_sun · (β_R, β_M) · ∫ T(x, y) T_sun(y) (ρ_R, ρ_M)(y) dy`.
 #[allow(clippy::too_many_arguments)]
 pub fn single_scattering(
@@ -387,31 +466,24 @@ pub fn single_scattering(
     samples: usize,
 ) -> (DVec3, DVec3) {
     let shell = Shell::of(atm);
-    let dx = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground)
-        / samples as f64;
-    let view: Vec<DVec3> = (0..=samples)
-        .map(|i| {
-            transmittance_along_ray(
-                source,
-                &shell,
-                r,
-                mu,
-                i as f64 * dx,
-                ray_r_mu_intersects_ground,
-            )
-        })
-        .collect();
-    let weights = exponential_segment_weights(dx, &view);
+    let ray = RaySamples::new(
+        source,
+        atm,
+        &shell,
+        r,
+        mu,
+        ray_r_mu_intersects_ground,
+        samples,
+    );
     let mut rayleigh = DVec3::ZERO;
     let mut mie = DVec3::ZERO;
-    for (i, w) in weights.iter().enumerate() {
-        let d = i as f64 * dx;
+    for (i, (w_r, w_m)) in ray.single_scattering_weights().iter().enumerate() {
+        let d = i as f64 * ray.dx;
         let r_d = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d));
         let mu_s_d = sun_cosine_along_ray(r, mu_s, nu, d, r_d);
         let sun = transmittance_to_sun(source, atm, r_d, mu_s_d);
-        let rho = densities(atm, r_d - atm.bottom_radius_km);
-        rayleigh += *w * sun * rho.x;
-        mie += *w * sun * rho.y;
+        rayleigh += *w_r * sun;
+        mie += *w_m * sun;
     }
     (
         rayleigh * atm.solar_irradiance * atm.rayleigh_scattering_per_km,
@@ -630,7 +702,7 @@ pub fn indirect_irradiance(
 }
 
 /// Multiple scattering of order n along the view ray (Bruneton's `ComputeMultipleScattering`
-/// with [`exponential_segment_weights`]): `L_n = ∫ T(x, y) J_n(y, ω, ω_s) dy` to the nearest
+/// with [`RaySamples::density_weights`]): `L_n = ∫ T(x, y) J_n(y, ω, ω_s) dy` to the nearest
 /// boundary, `samples` intervals; at distance d, `r_d`, `mu_d = (r mu + d)/r_d`,
 /// `mu_s_d = (r mu_s + d nu)/r_d`.
 #[allow(clippy::too_many_arguments)]
@@ -646,24 +718,18 @@ pub fn multiple_scattering(
     samples: usize,
 ) -> DVec3 {
     let shell = Shell::of(atm);
-    let dx = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground)
-        / samples as f64;
-    let view: Vec<DVec3> = (0..=samples)
-        .map(|i| {
-            transmittance_along_ray(
-                source,
-                &shell,
-                r,
-                mu,
-                i as f64 * dx,
-                ray_r_mu_intersects_ground,
-            )
-        })
-        .collect();
-    let weights = exponential_segment_weights(dx, &view);
+    let ray = RaySamples::new(
+        source,
+        atm,
+        &shell,
+        r,
+        mu,
+        ray_r_mu_intersects_ground,
+        samples,
+    );
     let mut sum = DVec3::ZERO;
-    for (i, w) in weights.iter().enumerate() {
-        let d_i = i as f64 * dx;
+    for (i, w) in ray.density_weights(atm).iter().enumerate() {
+        let d_i = i as f64 * ray.dx;
         let r_i = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d_i));
         let mu_i = clamp_cosine((r * mu + d_i) / r_i);
         let mu_s_i = sun_cosine_along_ray(r, mu_s, nu, d_i, r_i);
@@ -674,3 +740,49 @@ pub fn multiple_scattering(
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod weight_tests {
+    use super::*;
+
+    /// ∫_0^D e^{−t/H} (1 + t/L) dt in closed form against the weights with few samples.
+    #[test]
+    fn log_linear_weights_are_exact_for_exponential_times_linear() {
+        let (big_d, h, l) = (60.0, 1.2, 30.0);
+        let n = 10;
+        let delta = big_d / n as f64;
+        let g: Vec<DVec3> = (0..=n)
+            .map(|i| DVec3::splat((-(i as f64 * delta) / h).exp()))
+            .collect();
+        let w = log_linear_weights(delta, &g);
+        let got: f64 = (0..=n).map(|i| w[i].x * (1.0 + i as f64 * delta / l)).sum();
+        // ∫ e^{-t/H} dt = H(1 − e^{−D/H}); ∫ t e^{−t/H} dt = H²(1 − (1 + D/H) e^{−D/H}).
+        let e = (-big_d / h).exp();
+        let want = h * (1.0 - e) + h * h * (1.0 - (1.0 + big_d / h) * e) / l;
+        assert!(((got - want) / want).abs() < 1e-12, "{got} vs {want}");
+        // The trapezoid on the same samples (H = 1.2 km sampled every 6 km) is more than
+        // twice the integral: the test discriminates.
+        let trapezoid: f64 = (0..=n)
+            .map(|i| {
+                let k = if i == 0 || i == n { 0.5 } else { 1.0 };
+                k * delta * g[i].x * (1.0 + i as f64 * delta / l)
+            })
+            .sum();
+        assert!((trapezoid - want) / want > 1.0);
+    }
+
+    #[test]
+    fn log_linear_weights_fall_back_to_linear_at_zeros() {
+        // g = max(0, 1 − t) sampled at 0, 0.5, 1: the linear rule is exact for g·1.
+        let g = [DVec3::ONE, DVec3::splat(0.5), DVec3::ZERO];
+        let w = log_linear_weights(0.5, &g);
+        let total: f64 = w.iter().map(|w| w.x).sum();
+        // First interval is log-linear: ∫_0^0.5 of e^{−2 ln2 t} = 0.5 (1 − 0.5)/ln 2.
+        let want = 0.5 * 0.5 / 2f64.ln() + 0.5 * 0.5 / 2.0;
+        assert!((total - want).abs() < 1e-12, "{total} vs {want}");
+        assert_eq!(
+            log_linear_weights(1.0, &[DVec3::ZERO; 4]),
+            vec![DVec3::ZERO; 4]
+        );
+    }
+}

@@ -1,134 +1,187 @@
 //! The two stages that integrate along every view ray of the 4D table: single scattering and
 //! multiple scattering of one order (from its scattering density).
 //!
-//! Both run per (r, mu) row of the table, sample-major: everything that depends on the sample
-//! point only (its radius, the view-ray transmittance, the densities, the look-up taps in r and
-//! mu or in the transmittance table's r) is computed once per sample and shared by the
-//! n_nu × n_mu_s texels of the row, whose remaining coordinate (the sun zenith cosine at the
-//! sample, `mu_s_d = (r·mu_s + d·nu)/r_d`) is mapped four texels at a time in f64 lanes
-//! ([`super::ray_simd`]). What is left per (texel, sample) is a 1D two-tap interpolation of
-//! a row blended once per sample, in f32 lanes over the three bands.
+//! Both run per (r, mu) row of the table and sample-major: what depends on the sample point
+//! only (its radius, the view-ray quadrature weight, the densities, the look-up taps in r and
+//! mu, or in the transmittance table's r) is computed once per sample and shared by the
+//! n_nu × n_mu_s texels of the row. What differs per texel is the sun zenith cosine at the
+//! sample, `mu_s_d = (r·mu_s + d·nu)/r_d`: it is mapped to table taps four texels at a time in
+//! f64 lanes, bit for bit as the scalar mappings do ([`super::ray_simd`]), and each texel then
+//! needs only a two-tap interpolation (per nu slice) of a 1D row blended once per sample, in
+//! f32 lanes over the three bands. The taps of all texels are computed first, then the
+//! look-ups, so that the long dependency chain of the mapping (a square root and divisions)
+//! does not stall the loads.
 
-use super::ray_simd::{lanes, MuSAxis, SunAtRadius};
+use super::ray_simd::{index, index_lanes, lanes, sun_cosine_along_ray, MuSAxis, SunAtRadius};
 use super::row_len;
 use crate::atmosphere::BandAtmosphere;
-use crate::integrate::{
-    self, bruneton_samples, densities, radius_along_ray, transmittance_along_ray,
-    TransmittanceLookup,
-};
-use crate::mapping::{self, distance_to_nearest_atmosphere_boundary, Shell, TableSizes};
+use crate::integrate::{self, bruneton_samples, radius_along_ray, TransmittanceLookup};
+use crate::mapping::{self, clamp_cosine, nu_range, Shell, TableSizes};
 use crate::tables::{axis, nu_axis, AxisTaps, Table4, CHANNELS};
 use glam::DVec3;
 use rayon::prelude::*;
-use wide::{f32x4, f32x8, f64x4, CmpEq};
+use wide::{f32x8, f64x4, CmpEq};
 
-/// The view ray of one (r, mu) row and the (mu_s, nu) of its texels, `k = i_nu·n_mu_s + i_mu_s`,
-/// padded to a multiple of 4 lanes with copies of the last texel.
+/// One (r, mu) row: its view ray and its texels as lanes. Lane `j` holds texel
+/// `texel[j] = i_nu·n_mu_s + i_mu_s`; lanes `..single` read one nu slice of the table (their
+/// nu is on a node, or its second tap has weight 0), lanes `single..` two. Both groups are
+/// padded to a multiple of 4 lanes with copies of their last texel (which compute the same
+/// value again).
 #[derive(Default)]
 struct RowTexels {
     r: f64,
     mu: f64,
     ground: bool,
-    /// `r·mu_s` per texel.
+    /// mu_s of every i_mu_s.
+    mu_s: Vec<f64>,
+    /// `r·mu_s` per lane.
     r_mu_s: Vec<f64>,
     nu: Vec<f64>,
-    /// The nu taps of every texel (multiple scattering only): exactly its slice when nu is on
-    /// a node (nu is clamped to what (mu, mu_s) allow, so it need not be).
-    taps_nu: Vec<AxisTaps>,
+    /// First entry of the lane's nu slices in a row over (nu, mu_s): `i_nu·n_mu_s`.
+    slice0: Vec<f64>,
+    slice1: Vec<f64>,
+    /// Weights of the two nu slices, `(1 − f_nu, f_nu)`.
+    w_nu: Vec<[f32; 2]>,
+    texel: Vec<usize>,
+    single: usize,
 }
 
 impl RowTexels {
-    #[inline(never)]
+    /// The texels of row (i_r, i_mu), at the parameters of
+    /// [`mapping::scattering_texel_params`]: mu_s per i_mu_s, and
+    /// `nu = clamp(−1 + 2 i_nu/(n_nu − 1), nu_range(mu, mu_s))`. With `nu_taps`, their nu
+    /// taps: exactly the node's slice when nu is on it, else [`nu_axis`] of `(nu + 1)/2`;
+    /// without, every lane is in the one-slice group.
     fn fill(&mut self, shell: &Shell, sizes: &TableSizes, i_r: usize, i_mu: usize, nu_taps: bool) {
         let (n_nu, n_mu_s) = (sizes.scattering_nu, sizes.scattering_mu_s);
-        self.r_mu_s.clear();
-        self.nu.clear();
-        self.taps_nu.clear();
-        for i_nu in 0..n_nu {
-            for i_mu_s in 0..n_mu_s {
-                let p = mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i_mu_s, i_nu);
-                (self.r, self.mu, self.ground) = (p.r, p.mu, p.ray_r_mu_intersects_ground);
-                self.r_mu_s.push(p.r * p.mu_s);
-                self.nu.push(p.nu);
-                if nu_taps {
-                    let node_nu = -1.0 + 2.0 * i_nu as f64 / (n_nu - 1) as f64;
-                    self.taps_nu.push(if p.nu == node_nu {
+        let p = mapping::scattering_texel_params(shell, sizes, i_r, i_mu, 0, 0);
+        (self.r, self.mu, self.ground) = (p.r, p.mu, p.ray_r_mu_intersects_ground);
+        self.mu_s.clear();
+        self.mu_s.extend(
+            (0..n_mu_s)
+                .map(|i| mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i, 0).mu_s),
+        );
+        for v in [
+            &mut self.r_mu_s,
+            &mut self.nu,
+            &mut self.slice0,
+            &mut self.slice1,
+        ] {
+            v.clear();
+        }
+        self.w_nu.clear();
+        self.texel.clear();
+        for two_slices in [false, true] {
+            let start = self.nu.len();
+            for i_nu in 0..n_nu {
+                let node_nu = -1.0 + 2.0 * i_nu as f64 / (n_nu - 1) as f64;
+                // As `scattering_texel_params`: u_nu = i_nu/(n_nu − 1), nu = 2 u_nu − 1.
+                let node = clamp_cosine(i_nu as f64 / (n_nu - 1) as f64 * 2.0 - 1.0);
+                for (i_mu_s, &mu_s) in self.mu_s.iter().enumerate() {
+                    let (lo, hi) = nu_range(self.mu, mu_s);
+                    let nu = node.clamp(lo, hi);
+                    debug_assert_eq!(
+                        nu,
+                        mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i_mu_s, i_nu).nu
+                    );
+                    let taps = if !nu_taps || nu == node_nu {
                         AxisTaps {
                             i0: i_nu,
                             i1: i_nu,
                             f: 0.0,
                         }
                     } else {
-                        nu_axis((p.nu + 1.0) * 0.5, n_nu)
-                    });
+                        nu_axis((nu + 1.0) * 0.5, n_nu)
+                    };
+                    if (taps.f != 0.0) != two_slices {
+                        continue;
+                    }
+                    self.r_mu_s.push(self.r * mu_s);
+                    self.nu.push(nu);
+                    self.slice0.push((taps.i0 * n_mu_s) as f64);
+                    self.slice1.push((taps.i1 * n_mu_s) as f64);
+                    self.w_nu.push([(1.0 - taps.f) as f32, taps.f as f32]);
+                    self.texel.push(i_nu * n_mu_s + i_mu_s);
                 }
             }
-        }
-        while self.nu.len() % 4 != 0 {
-            let k = self.nu.len() - 1;
-            self.r_mu_s.push(self.r_mu_s[k]);
-            self.nu.push(self.nu[k]);
-            if nu_taps {
-                self.taps_nu.push(self.taps_nu[k]);
+            while (self.nu.len() - start) % 4 != 0 {
+                let j = self.nu.len() - 1;
+                self.r_mu_s.push(self.r_mu_s[j]);
+                self.nu.push(self.nu[j]);
+                self.slice0.push(self.slice0[j]);
+                self.slice1.push(self.slice1[j]);
+                self.w_nu.push(self.w_nu[j]);
+                self.texel.push(self.texel[j]);
+            }
+            if !two_slices {
+                self.single = self.nu.len();
             }
         }
     }
 
-    /// `mu_s_d = clamp((r·mu_s + d·nu)/r_d, −1, 1)` of texels k..k+4.
+    fn lanes(&self) -> usize {
+        self.nu.len()
+    }
+
+    /// `mu_s_d = clamp((r·mu_s + d·nu)/r_d, −1, 1)` of lanes j..j+4.
     #[inline(always)]
-    fn mu_s_at(&self, k: usize, d: f64x4, inv_r_d: f64x4) -> f64x4 {
-        ((lanes(&self.r_mu_s, k) + d * lanes(&self.nu, k)) * inv_r_d)
-            .fast_max(f64x4::splat(-1.0))
-            .fast_min(f64x4::ONE)
+    fn mu_s_at(&self, j: usize, d: f64x4, r_d: f64x4) -> f64x4 {
+        sun_cosine_along_ray(lanes(&self.r_mu_s, j), lanes(&self.nu, j), d, r_d)
     }
 
-    /// The sample spacing Δ and the quadrature weights of the row's view ray
-    /// ([`integrate::exponential_segment_weights`] of the view transmittances at `d_i = iΔ`).
-    #[inline(never)]
-    fn view_weights(&self, lut: &TransmittanceLookup, samples: usize) -> (f64, Vec<DVec3>) {
-        let shell = &lut.shell;
-        let (r, mu, ground) = (self.r, self.mu, self.ground);
-        let dx = distance_to_nearest_atmosphere_boundary(shell, r, mu, ground) / samples as f64;
-        let view: Vec<DVec3> = (0..=samples)
-            .map(|i| transmittance_along_ray(lut, shell, r, mu, i as f64 * dx, ground))
-            .collect();
-        (dx, integrate::exponential_segment_weights(dx, &view))
+    /// The view-ray samples of the row ([`integrate::RaySamples`]), as the plain integrators
+    /// compute them.
+    fn ray_samples(
+        &self,
+        atm: &BandAtmosphere,
+        lut: &TransmittanceLookup,
+        samples: usize,
+    ) -> integrate::RaySamples {
+        integrate::RaySamples::new(lut, atm, &lut.shell, self.r, self.mu, self.ground, samples)
     }
 }
 
-/// `a + (b − a)·f`.
-#[inline(always)]
-fn lerp4(a: f32x4, b: f32x4, f: f32x4) -> f32x4 {
-    (b - a).mul_add(f, a)
-}
-
-#[inline(always)]
-fn lerp8(a: f32x8, b: f32x8, f: f32x8) -> f32x8 {
-    (b - a).mul_add(f, a)
+/// Resizes every vector to `n` zeros.
+fn zeroed<T: Clone + Default>(vs: &mut [&mut Vec<T>], n: usize) {
+    for v in vs {
+        v.clear();
+        v.resize(n, T::default());
+    }
 }
 
 /// Per-thread scratch of the single-scattering stage.
 #[derive(Default)]
 struct SingleScratch {
     texels: RowTexels,
-    /// The transmittance table at the sample's r (its two rows blended), `[T, 0, T, 0]`.
+    /// The transmittance table at the sample's r (its two rows blended) times the sample's
+    /// weights, over u: `[W ρ_R T, 0, W ρ_M T, 0]` (three bands each).
     row: Vec<f32x8>,
-    /// Per texel: `[Σ w_R·T_sun, 0, Σ w_M·T_sun, 0]`.
+    /// Per lane: `[Σ W ρ_R T_sun, 0, Σ W ρ_M T_sun, 0]`.
     sums: Vec<f32x8>,
+    /// For one sample, per lane of the groups of four lanes listed in `groups` (those where
+    /// some lane sees the sun): the u taps (as [`index_lanes`]) and their weights, the sun
+    /// fraction folded in.
+    x0: Vec<f64>,
+    x1: Vec<f64>,
+    w0: Vec<f64>,
+    w1: Vec<f64>,
+    groups: Vec<usize>,
 }
 
 /// Single scattering tables (Rayleigh, Mie), phase not applied: Bruneton's
-/// `ComputeSingleScatteringTexture` with [`integrate::exponential_segment_weights`] (the same
-/// quadrature as [`integrate::single_scattering`]):
+/// `ComputeSingleScatteringTexture` with [`integrate::RaySamples`] weights (the
+/// quadrature of [`integrate::single_scattering`]):
 /// `(R, M) = E_sun·(β_R, β_M)·Σ_i W_i·(ρ_R, ρ_M)(r_i)·T_sun(r_i, mu_s_i)` over the samples
 /// `d_i = iΔ`, `r_i = sqrt(d_i² + 2 r mu d_i + r²)`, `mu_s_i = (r mu_s + d_i nu)/r_i`, with
-/// `T_sun = T(r_i, mu_s_i)·smoothstep(−e, e, mu_s_i − cos θ_h)` ([`integrate::transmittance_to_sun`]).
+/// `T_sun = T(r_i, mu_s_i)·smoothstep(−e, e, mu_s_i − cos θ_h)`
+/// ([`integrate::transmittance_to_sun`]).
 ///
 /// Per (r, mu) row, the sample points, their densities and the view-ray weights `W_i` are
-/// computed once. Per sample, r_i fixes the transmittance table's v coordinate, so its two
-/// rows are blended once into a 1D table over u; each texel then needs the u coordinate and
-/// the sun-disc fraction of its `mu_s_i` (four texels at a time, [`SunAtRadius`]) and a
-/// two-tap interpolation. Texels whose four lanes all see the sun below the horizon are skipped.
+/// computed once. Per sample, r_i fixes the v taps of the transmittance table, so its two rows
+/// are blended once (and multiplied by `W_i (ρ_R, ρ_M)(r_i)`) into a 1D table over u; each
+/// texel then needs the sun-disc fraction and the u taps of its `mu_s_i` (four texels at a
+/// time, [`SunAtRadius`]) and a two-tap interpolation. Groups of four texels that all see the
+/// sun below the horizon (`T_sun = 0`) are skipped.
 pub fn compute_single_scattering(
     atm: &BandAtmosphere,
     lut: &TransmittanceLookup,
@@ -150,7 +203,6 @@ pub fn compute_single_scattering(
         .collect();
     let factor_r = atm.solar_irradiance * atm.rayleigh_scattering_per_km;
     let factor_m = atm.solar_irradiance * atm.mie_scattering_per_km;
-    let n_texels = sizes.scattering_nu * sizes.scattering_mu_s;
     rayleigh
         .data
         .par_chunks_mut(row_len(&sizes))
@@ -158,52 +210,78 @@ pub fn compute_single_scattering(
         .enumerate()
         .for_each_init(SingleScratch::default, |scratch, (row, (out_r, out_m))| {
             let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
-            let SingleScratch { texels, row: t_row, sums } = scratch;
+            let SingleScratch {
+                texels,
+                row: t_row,
+                sums,
+                x0: lane_x0,
+                x1: lane_x1,
+                w0: lane_w0,
+                w1: lane_w1,
+                groups,
+            } = scratch;
             texels.fill(&shell, &sizes, i_r, i_mu, false);
             let (r, mu) = (texels.r, texels.mu);
-            let (dx, weights) = texels.view_weights(lut, samples);
-            sums.clear();
-            sums.resize(texels.nu.len(), f32x8::ZERO);
-            t_row.resize(width, f32x8::ZERO);
+            let ray = texels.ray_samples(atm, lut, samples);
+            let (dx, weights) = (ray.dx, ray.single_scattering_weights());
+            zeroed(&mut [sums, t_row], texels.lanes().max(width));
+            zeroed(&mut [lane_x0, lane_x1, lane_w0, lane_w1], texels.lanes());
+            let (sums, t_row) = (&mut sums[..texels.lanes()], &mut t_row[..width]);
             for (i, w) in weights.iter().enumerate() {
                 let d = i as f64 * dx;
                 let r_d = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d));
-                let rho = densities(atm, r_d - atm.bottom_radius_km);
-                let (w_r, w_m) = (*w * rho.x, *w * rho.y);
+                let (w_r, w_m) = *w;
                 let w8 = f32x8::from(
                     [w_r.x, w_r.y, w_r.z, 0.0, w_m.x, w_m.y, w_m.z, 0.0].map(|x| x as f32),
                 );
-                // The v taps of r_d and the transmittance row there.
+                // The v taps of r_d, and the weighted transmittance row there.
                 let (_, v) = mapping::transmittance_uv(&shell, &sizes, r_d, 1.0);
                 let ty = axis(v, height);
-                let (row0, row1) = (
-                    &t8[ty.i0 * width..(ty.i0 + 1) * width],
-                    &t8[ty.i1 * width..(ty.i1 + 1) * width],
-                );
+                let row0 = &t8[ty.i0 * width..(ty.i0 + 1) * width];
+                let row1 = &t8[ty.i1 * width..(ty.i1 + 1) * width];
                 let fy = f32x8::splat(ty.f as f32);
                 for ((t, a), b) in t_row.iter_mut().zip(row0).zip(row1) {
-                    *t = lerp8(*a, *b, fy);
+                    *t = (*b - *a).mul_add(fy, *a) * w8;
                 }
-                let t_row = &t_row[..width];
                 let sun = SunAtRadius::new(atm, &shell, sizes.transmittance_mu, width, r_d);
-                let (d4, inv_r_d) = (f64x4::splat(d), f64x4::splat(1.0 / r_d));
-                for (k, sums) in sums.chunks_exact_mut(4).enumerate() {
-                    let mu_s_d = texels.mu_s_at(4 * k, d4, inv_r_d);
+                let (d4, r_d4) = (f64x4::splat(d), f64x4::splat(r_d));
+                // Pass 1: the taps and weights of the lanes.
+                groups.clear();
+                for (j, (((x0, x1), w0), w1)) in lane_x0
+                    .chunks_exact_mut(4)
+                    .zip(lane_x1.chunks_exact_mut(4))
+                    .zip(lane_w0.chunks_exact_mut(4))
+                    .zip(lane_w1.chunks_exact_mut(4))
+                    .enumerate()
+                {
+                    let mu_s_d = texels.mu_s_at(4 * j, d4, r_d4);
                     let fraction = sun.fraction(mu_s_d);
                     if fraction.cmp_eq(f64x4::ZERO).all() {
-                        continue; // below the horizon: T_sun = 0
+                        continue; // the sun is below the horizon: T_sun = 0
                     }
-                    let taps = sun.taps(mu_s_d);
-                    let fraction = fraction.to_array();
-                    for (l, sum) in sums.iter_mut().enumerate() {
-                        let x0 = (taps.i0[l] as usize).min(width - 1);
-                        let x1 = (x0 + 1).min(width - 1);
-                        let t = lerp8(t_row[x0], t_row[x1], f32x8::splat(taps.f[l] as f32));
-                        *sum = (t * f32x8::splat(fraction[l] as f32)).mul_add(w8, *sum);
+                    groups.push(4 * j);
+                    let t = sun.taps(mu_s_d);
+                    x0.copy_from_slice(&index_lanes(t.i0));
+                    x1.copy_from_slice(&index_lanes(t.i1));
+                    w0.copy_from_slice(&((f64x4::ONE - t.f) * fraction).to_array());
+                    w1.copy_from_slice(&(t.f * fraction).to_array());
+                }
+                // Pass 2: Σ += T[x0]·(1 − f)·fraction + T[x1]·f·fraction.
+                for &j in groups.iter() {
+                    let l = j..j + 4;
+                    for ((((sum, &x0), &x1), &w0), &w1) in sums[l.clone()]
+                        .iter_mut()
+                        .zip(&lane_x0[l.clone()])
+                        .zip(&lane_x1[l.clone()])
+                        .zip(&lane_w0[l.clone()])
+                        .zip(&lane_w1[l])
+                    {
+                        let s = t_row[index(x0)].mul_add(f32x8::splat(w0 as f32), *sum);
+                        *sum = t_row[index(x1)].mul_add(f32x8::splat(w1 as f32), s);
                     }
                 }
             }
-            for (k, s) in sums[..n_texels].iter().enumerate() {
+            for (&k, s) in texels.texel.iter().zip(sums.iter()) {
                 let s = s.to_array().map(f64::from);
                 let o = k * CHANNELS..k * CHANNELS + 3;
                 if with_rayleigh {
@@ -223,24 +301,47 @@ pub fn compute_single_scattering(
 #[derive(Default)]
 struct MultipleScratch {
     texels: RowTexels,
-    /// The density at the sample's (r, mu), times the view-ray weight, over (nu, mu_s):
-    /// entry `i_nu·n_mu_s + i_mu_s`, lanes (band 0, 1, 2, 0).
-    row: Vec<f32x4>,
-    sums: Vec<f32x4>,
+    /// The density at the sample's (r, mu) times its view-ray weight, over (nu, mu_s): entry
+    /// `e = i_nu·n_mu_s + i_mu_s` at floats `4e..4e + 4` (bands 0, 1, 2, then 0), and one zero
+    /// entry at the end.
+    row: Vec<f32>,
+    /// Per lane: the sum of the (band 0, 1, 2, 0) halves is the texel's radiance.
+    sums: Vec<f32x8>,
+    /// For one sample, per lane: the row entries of its first mu_s tap in its nu slices 0 and
+    /// 1 (as [`index_lanes`]), and the mu_s weight f.
+    e0: Vec<f64>,
+    e1: Vec<f64>,
+    f: Vec<f64>,
+}
+
+/// The entries e and e + 1 of a row of four-float entries: `row[4e..4e + 8]`.
+#[inline(always)]
+fn entry_pair(row: &[f32], e: usize) -> f32x8 {
+    let a: [f32; 8] = row[4 * e..4 * e + 8].try_into().expect("8 floats");
+    f32x8::from(a)
+}
+
+/// `(1 − f, f)` on the two halves of the lanes, each rounded to f32 from f64 (so that each
+/// keeps its relative precision however small it is).
+#[inline(always)]
+fn pair_weights(f: f64) -> f32x8 {
+    let (a, b) = ((1.0 - f) as f32, f as f32);
+    f32x8::from([a, a, a, a, b, b, b, b])
 }
 
 /// Multiple scattering of one order from its scattering density (Bruneton's
-/// `ComputeMultipleScatteringTexture` with [`integrate::exponential_segment_weights`], the
+/// `ComputeMultipleScatteringTexture` with [`integrate::RaySamples`] weights, the
 /// quadrature of [`integrate::multiple_scattering`]): `L = Σ_i W_i·J(r_i, mu_i, mu_s_i, nu)`
 /// over the samples `d_i = iΔ`, with `r_i = sqrt(d_i² + 2 r mu d_i + r²)`,
 /// `mu_i = (r mu + d_i)/r_i`, `mu_s_i = (r mu_s + d_i nu)/r_i` and J looked up
 /// quadrilinearly in the density table.
 ///
 /// Per (r, mu) row the sample points, their r and mu taps and the view-ray weights are shared
-/// by all texels. Per sample, the four (r, mu) corners of the density table are blended once
-/// (with the weight `W_i` folded in) into a row over (nu, mu_s) — contiguous loads; each
-/// texel then maps its `mu_s_i` (four texels at a time, [`MuSAxis`]) and interpolates that
-/// row between two mu_s texels, in one nu slice when its nu is on a node, else in two.
+/// by all texels. Per sample, the four (r, mu) corners of the density table are blended once,
+/// with `W_i` folded in, into a row over (nu, mu_s) (contiguous loads); each texel then maps
+/// its `mu_s_i` (four texels at a time, [`MuSAxis`]) and interpolates that row between the
+/// mu_s texels m and m + 1 — adjacent, so both come in one 8-lane load, weighted `(1 − f, f)` —
+/// in one nu slice when its nu is on a node, else in two.
 pub fn compute_multiple_scattering(
     atm: &BandAtmosphere,
     lut: &TransmittanceLookup,
@@ -253,328 +354,133 @@ pub fn compute_multiple_scattering(
     if !atm.has_rayleigh() && !atm.has_mie_scattering() {
         return out; // nothing scatters: every order is zero
     }
-    let (n_mu, n_nu, n_mu_s) = (sizes.scattering_mu, sizes.scattering_nu, sizes.scattering_mu_s);
+    let (n_mu, n_nu, n_mu_s) = (
+        sizes.scattering_mu,
+        sizes.scattering_nu,
+        sizes.scattering_mu_s,
+    );
     let entries = n_nu * n_mu_s;
-    // The density with each texel's bands padded to four lanes.
-    let density4: Vec<f32x4> = density
-        .data
-        .par_chunks_exact(CHANNELS)
-        .map(|c| f32x4::from([c[0], c[1], c[2], 0.0]))
-        .collect();
+    // The density with each texel's bands padded to four floats.
+    let mut density4 = vec![0.0f32; density.data.len() / CHANNELS * 4];
+    density4
+        .par_chunks_mut(4 * entries)
+        .zip(density.data.par_chunks(CHANNELS * entries))
+        .for_each(|(out, row)| {
+            for (o, c) in out.chunks_exact_mut(4).zip(row.chunks_exact(CHANNELS)) {
+                o[..3].copy_from_slice(c);
+            }
+        });
     let mu_s_axis = MuSAxis::new(&shell, n_mu_s);
     out.data
         .par_chunks_mut(row_len(&sizes))
         .enumerate()
         .for_each_init(MultipleScratch::default, |scratch, (row, out_row)| {
             let (i_r, i_mu) = (row / n_mu, row % n_mu);
-            let MultipleScratch { texels, row: j_row, sums } = scratch;
+            let MultipleScratch {
+                texels,
+                row: j_row,
+                sums,
+                e0: lane_e0,
+                e1: lane_e1,
+                f: lane_f,
+            } = scratch;
             texels.fill(&shell, &sizes, i_r, i_mu, true);
             let (r, mu, ground) = (texels.r, texels.mu, texels.ground);
-            let (dx, weights) = texels.view_weights(lut, samples);
-            sums.clear();
-            sums.resize(texels.nu.len(), f32x4::ZERO);
-            j_row.resize(entries, f32x4::ZERO);
+            let ray = texels.ray_samples(atm, lut, samples);
+            let (dx, weights) = (ray.dx, ray.density_weights(atm));
+            let (lanes_n, single) = (texels.lanes(), texels.single);
+            zeroed(&mut [sums], lanes_n);
+            zeroed(&mut [lane_e0, lane_e1, lane_f], lanes_n);
+            zeroed(&mut [j_row], 4 * (entries + 1));
+            let body = 4 * entries / 8 * 8;
             for (i, w) in weights.iter().enumerate() {
                 let d = i as f64 * dx;
                 let r_d = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d));
-                let mu_d = mapping::clamp_cosine((r * mu + d) / r_d);
+                let mu_d = clamp_cosine((r * mu + d) / r_d);
                 let c = mapping::scattering_coord(&shell, &sizes, r_d, mu_d, 1.0, 0.0, ground);
                 let tr = axis(c.u_r, sizes.scattering_r);
                 let tm = axis(c.u_mu, n_mu);
-                // The four (r, mu) corners, weighted by W_i per band.
+                // The four (r, mu) corners and their weights times W_i, per band.
                 let corner = |ir: usize, im: usize, weight: f64| {
-                    let start = (ir * n_mu + im) * entries;
+                    let start = 4 * (ir * n_mu + im) * entries;
                     let k = (*w * weight).to_array().map(|x| x as f32);
-                    (&density4[start..start + entries], f32x4::from([k[0], k[1], k[2], 0.0]))
+                    (
+                        &density4[start..start + 4 * entries],
+                        f32x8::from([k[0], k[1], k[2], 0.0, k[0], k[1], k[2], 0.0]),
+                    )
                 };
                 let (c00, w00) = corner(tr.i0, tm.i0, (1.0 - tr.f) * (1.0 - tm.f));
                 let (c01, w01) = corner(tr.i0, tm.i1, (1.0 - tr.f) * tm.f);
                 let (c10, w10) = corner(tr.i1, tm.i0, tr.f * (1.0 - tm.f));
                 let (c11, w11) = corner(tr.i1, tm.i1, tr.f * tm.f);
-                for ((((j, a), b), c), e) in j_row.iter_mut().zip(c00).zip(c01).zip(c10).zip(c11) {
-                    let _ = (a, b, c, e, w00, w01, w10, w11); *j = f32x4::ONE;
+                let blend = |a: &[f32], b: &[f32], c: &[f32], e: &[f32]| {
+                    let v = |s: &[f32]| f32x8::from(<[f32; 8]>::try_from(s).expect("8 floats"));
+                    v(e).mul_add(w11, v(c).mul_add(w10, v(b).mul_add(w01, v(a) * w00)))
+                };
+                for ((((j, a), b), c), e) in j_row[..body]
+                    .chunks_exact_mut(8)
+                    .zip(c00.chunks_exact(8))
+                    .zip(c01.chunks_exact(8))
+                    .zip(c10.chunks_exact(8))
+                    .zip(c11.chunks_exact(8))
+                {
+                    j.copy_from_slice(&blend(a, b, c, e).to_array());
                 }
-                let j_row = &j_row[..entries];
-                let (d4, inv_r_d) = (f64x4::splat(d), f64x4::splat(1.0 / r_d));
-                for (k, sums) in sums.chunks_exact_mut(4).enumerate() {
-                    let _ = (&mu_s_axis, d4, inv_r_d); let taps = super::ray_simd::Taps4 { i0: [k as f64; 4], f: [0.5; 4] };
-                    for (l, sum) in sums.iter_mut().enumerate() {
-                        *sum += f32x4::splat(taps.f[l] as f32 + taps.i0[l] as f32);
-                    }
+                if body < 4 * entries {
+                    // An odd number of entries: the last one alone.
+                    let last = |s: &[f32]| {
+                        let mut a = [0.0; 8];
+                        a[..4].copy_from_slice(&s[body..]);
+                        a
+                    };
+                    let v = blend(&last(c00), &last(c01), &last(c10), &last(c11)).to_array();
+                    j_row[body..body + 4].copy_from_slice(&v[..4]);
+                }
+                let j_row = &j_row[..];
+                let (d4, r_d4) = (f64x4::splat(d), f64x4::splat(r_d));
+                // Pass 1: the taps of the lanes.
+                for (j, ((e0, e1), f)) in lane_e0
+                    .chunks_exact_mut(4)
+                    .zip(lane_e1.chunks_exact_mut(4))
+                    .zip(lane_f.chunks_exact_mut(4))
+                    .enumerate()
+                {
+                    let t = mu_s_axis.taps(texels.mu_s_at(4 * j, d4, r_d4));
+                    e0.copy_from_slice(&index_lanes(lanes(&texels.slice0, 4 * j) + t.i0));
+                    e1.copy_from_slice(&index_lanes(lanes(&texels.slice1, 4 * j) + t.i0));
+                    f.copy_from_slice(&t.f.to_array());
+                }
+                // Pass 2, one nu slice: Σ += (1 − f)·J[s0 + m] + f·J[s0 + m + 1] (at
+                // m = n_mu_s − 1, f = 0 and the second entry is the next slice's or the zero
+                // padding).
+                for ((sum, &e), &f) in sums[..single]
+                    .iter_mut()
+                    .zip(&lane_e0[..single])
+                    .zip(&lane_f[..single])
+                {
+                    *sum = entry_pair(j_row, index(e)).mul_add(pair_weights(f), *sum);
+                }
+                // Two nu slices, weighted (1 − f_nu, f_nu).
+                for ((((sum, &e0), &e1), &f), &[g0, g1]) in sums[single..]
+                    .iter_mut()
+                    .zip(&lane_e0[single..])
+                    .zip(&lane_e1[single..])
+                    .zip(&lane_f[single..])
+                    .zip(&texels.w_nu[single..])
+                {
+                    let w = pair_weights(f);
+                    let s = entry_pair(j_row, index(e0)).mul_add(w * f32x8::splat(g0), *sum);
+                    *sum = entry_pair(j_row, index(e1)).mul_add(w * f32x8::splat(g1), s);
                 }
             }
-            for (k, s) in sums[..entries].iter().enumerate() {
-                out_row[k * CHANNELS..k * CHANNELS + 3].copy_from_slice(&s.to_array()[..3]);
+            for (&k, s) in texels.texel.iter().zip(sums.iter()) {
+                let s = s.to_array();
+                out_row[k * CHANNELS..k * CHANNELS + 3].copy_from_slice(&[
+                    s[0] + s[4],
+                    s[1] + s[5],
+                    s[2] + s[6],
+                ]);
             }
         });
     out
-}
-
-// THROWAWAY: the original stages (delete before finishing).
-#[cfg(test)]
-#[allow(dead_code, clippy::all)]
-mod reference {
-    // THROWAWAY: the original stages, for timing and comparison. Delete before finishing.
-    use crate::precompute::row_len;
-    use crate::atmosphere::BandAtmosphere;
-    use crate::integrate::{
-        self, bruneton_samples, densities, radius_along_ray, transmittance_along_ray,
-        transmittance_to_sun, TransmittanceLookup,
-    };
-    use crate::mapping::{self, clamp_cosine, distance_to_nearest_atmosphere_boundary};
-    use crate::tables::{axis, nu_axis, Table4, CHANNELS};
-    use glam::DVec3;
-    use rayon::prelude::*;
-
-    /// Single scattering tables (Rayleigh, Mie), phase not applied: Bruneton's
-    /// `ComputeSingleScatteringTexture`, 50-interval trapezoid. Per (r, mu) row, the sample points,
-    /// their densities and the view-ray transmittance are computed once and shared by all
-    /// (mu_s, nu) texels of the row; only the transmittance to the sun differs.
-    pub fn single_reference(
-        atm: &BandAtmosphere,
-        lut: &TransmittanceLookup,
-    ) -> (Table4<f32>, Table4<f32>) {
-        let sizes = lut.sizes;
-        let shell = lut.shell;
-        let mut rayleigh: Table4<f32> = Table4::zeros(&sizes);
-        let mut mie: Table4<f32> = Table4::zeros(&sizes);
-        let samples = bruneton_samples::SINGLE_SCATTERING;
-        let with_mie = atm.has_mie_scattering();
-        let with_rayleigh = atm.has_rayleigh();
-        rayleigh
-            .data
-            .par_chunks_mut(row_len(&sizes))
-            .zip(mie.data.par_chunks_mut(row_len(&sizes)))
-            .enumerate()
-            .for_each(|(row, (out_r, out_m))| {
-                let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
-                let p0 = mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, 0, 0);
-                let (r, mu, ground) = (p0.r, p0.mu, p0.ray_r_mu_intersects_ground);
-                let dx =
-                    distance_to_nearest_atmosphere_boundary(&shell, r, mu, ground) / samples as f64;
-                // Per sample: distance, radius, weighted view transmittance × density.
-                let view: Vec<DVec3> = (0..=samples)
-                    .map(|i| transmittance_along_ray(lut, &shell, r, mu, i as f64 * dx, ground))
-                    .collect();
-                let weights = integrate::exponential_segment_weights(dx, &view);
-                let points: Vec<(f64, f64, DVec3, DVec3)> = weights
-                    .iter()
-                    .enumerate()
-                    .map(|(i, w)| {
-                        let d = i as f64 * dx;
-                        let r_d = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d));
-                        let rho = densities(atm, r_d - atm.bottom_radius_km);
-                        (d, r_d, *w * rho.x, *w * rho.y)
-                    })
-                    .collect();
-                for i_nu in 0..sizes.scattering_nu {
-                    for i_mu_s in 0..sizes.scattering_mu_s {
-                        let p =
-                            mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, i_mu_s, i_nu);
-                        let (mu_s, nu) = (p.mu_s, p.nu);
-                        let mut sum_r = DVec3::ZERO;
-                        let mut sum_m = DVec3::ZERO;
-                        for &(d, r_d, w_r, w_m) in &points {
-                            let mu_s_d = clamp_cosine((r * mu_s + d * nu) / r_d);
-                            let sun = transmittance_to_sun(lut, atm, r_d, mu_s_d);
-                            sum_r += w_r * sun;
-                            sum_m += w_m * sun;
-                        }
-                        let k = (i_nu * sizes.scattering_mu_s + i_mu_s) * CHANNELS;
-                        if with_rayleigh {
-                            let v = sum_r * atm.solar_irradiance * atm.rayleigh_scattering_per_km;
-                            out_r[k..k + 3].copy_from_slice(&v.as_vec3().to_array());
-                        }
-                        if with_mie {
-                            let v = sum_m * atm.solar_irradiance * atm.mie_scattering_per_km;
-                            out_m[k..k + 3].copy_from_slice(&v.as_vec3().to_array());
-                        }
-                    }
-                }
-            });
-        (rayleigh, mie)
-    }
-
-    /// Multiple scattering of one order from its scattering density (Bruneton's
-    /// `ComputeMultipleScatteringTexture`, 50-interval trapezoid). Per (r, mu) row the sample
-    /// points, their r and mu taps and the view-ray transmittance are shared by all texels; the
-    /// loops run sample-major so that each sample reads one contiguous mu_s run of the density
-    /// table per (r, mu) corner and nu slice.
-    pub fn multiple_reference(
-        atm: &BandAtmosphere,
-        lut: &TransmittanceLookup,
-        density: &Table4<f32>,
-    ) -> Table4<f32> {
-        let sizes = lut.sizes;
-        let shell = lut.shell;
-        let mut out: Table4<f32> = Table4::zeros(&sizes);
-        let samples = bruneton_samples::MULTIPLE_SCATTERING;
-        if !atm.has_rayleigh() && !atm.has_mie_scattering() {
-            return out; // nothing scatters: every order is zero
-        }
-        let (n_nu, n_mu_s) = (sizes.scattering_nu, sizes.scattering_mu_s);
-        out.data
-            .par_chunks_mut(row_len(&sizes))
-            .enumerate()
-            .for_each(|(row, out_row)| {
-                let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
-                // (mu_s, nu taps) of every texel of the row.
-                let mut texels = Vec::with_capacity(n_nu * n_mu_s);
-                let mut r = 0.0;
-                let mut mu = 0.0;
-                let mut ground = false;
-                for i_nu in 0..n_nu {
-                    for i_mu_s in 0..n_mu_s {
-                        let p =
-                            mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, i_mu_s, i_nu);
-                        (r, mu, ground) = (p.r, p.mu, p.ray_r_mu_intersects_ground);
-                        let node_nu = -1.0 + 2.0 * i_nu as f64 / (n_nu - 1) as f64;
-                        let taps_nu = if p.nu == node_nu {
-                            crate::tables::AxisTaps {
-                                i0: i_nu,
-                                i1: i_nu,
-                                f: 0.0,
-                            }
-                        } else {
-                            nu_axis((p.nu + 1.0) * 0.5, n_nu)
-                        };
-                        texels.push((p.mu_s, p.nu, taps_nu));
-                    }
-                }
-                let dx =
-                    distance_to_nearest_atmosphere_boundary(&shell, r, mu, ground) / samples as f64;
-                let mut sums = vec![[0.0f32; 3]; n_nu * n_mu_s];
-                let view: Vec<DVec3> = (0..=samples)
-                    .map(|i| transmittance_along_ray(lut, &shell, r, mu, i as f64 * dx, ground))
-                    .collect();
-                let weights = integrate::exponential_segment_weights(dx, &view);
-                for (i, w) in weights.iter().enumerate() {
-                    let d = i as f64 * dx;
-                    let r_d = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d));
-                    let mu_d = clamp_cosine((r * mu + d) / r_d);
-                    let c = mapping::scattering_coord(&shell, &sizes, r_d, mu_d, 1.0, 0.0, ground);
-                    let t = w.as_vec3().to_array();
-                    let tr = axis(c.u_r, sizes.scattering_r);
-                    let tm = axis(c.u_mu, sizes.scattering_mu);
-                    // The four (r, mu) corners and their weights, shared by every texel.
-                    let corners = [
-                        (tr.i0, tm.i0, (1.0 - tr.f) * (1.0 - tm.f)),
-                        (tr.i0, tm.i1, (1.0 - tr.f) * tm.f),
-                        (tr.i1, tm.i0, tr.f * (1.0 - tm.f)),
-                        (tr.i1, tm.i1, tr.f * tm.f),
-                    ];
-                    for (k, &(mu_s, nu, taps_nu)) in texels.iter().enumerate() {
-                        let mu_s_d = clamp_cosine((r * mu_s + d * nu) / r_d);
-                        let ts = axis(mapping::scattering_u_mu_s(&shell, &sizes, mu_s_d), n_mu_s);
-                        let mut acc = [0.0f32; 3];
-                        for (i_nu, w_nu) in [(taps_nu.i0, 1.0 - taps_nu.f), (taps_nu.i1, taps_nu.f)] {
-                            if w_nu == 0.0 {
-                                continue;
-                            }
-                            for &(ir, im, w) in &corners {
-                                let w = w * w_nu;
-                                if w == 0.0 {
-                                    continue;
-                                }
-                                let base = density.index(ir, im, 0, i_nu);
-                                let a =
-                                    &density.data[base + ts.i0 * CHANNELS..base + ts.i0 * CHANNELS + 3];
-                                let b =
-                                    &density.data[base + ts.i1 * CHANNELS..base + ts.i1 * CHANNELS + 3];
-                                let (wa, wb) = ((w * (1.0 - ts.f)) as f32, (w * ts.f) as f32);
-                                for ch in 0..3 {
-                                    acc[ch] += wa * a[ch] + wb * b[ch];
-                                }
-                            }
-                        }
-                        for ch in 0..3 {
-                            sums[k][ch] += acc[ch] * t[ch] as f32;
-                        }
-                    }
-                }
-                for (k, s) in sums.iter().enumerate() {
-                    out_row[k * CHANNELS..k * CHANNELS + 3].copy_from_slice(s);
-                }
-            });
-        out
-    }
-}
-
-// THROWAWAY speed/accuracy check (delete before finishing).
-#[cfg(test)]
-mod speed_check {
-    use super::*;
-    use crate::atmosphere::Atmosphere;
-    use std::time::Instant;
-
-    fn max_rel(a: &[f32], b: &[f32]) -> (f64, usize) {
-        let mut worst = (0.0, 0);
-        for k in (0..a.len()).step_by(3) {
-            let s = (0..3).map(|c| a[k + c].abs().max(b[k + c].abs()) as f64).fold(1e-30, f64::max);
-            let e = (0..3).map(|c| (a[k + c] as f64 - b[k + c] as f64).abs()).fold(0.0, f64::max) / s;
-            if e > worst.0 { worst = (e, k / 3); }
-        }
-        worst
-    }
-
-    #[test]
-    #[ignore]
-    fn new_only() {
-        let atm = Atmosphere::preset("earth").unwrap().rgb();
-        let sizes = crate::mapping::TableSizes::default();
-        let shell = Shell::of(&atm);
-        let transmittance = crate::precompute::compute_transmittance(&atm, &shell, &sizes);
-        let lut = TransmittanceLookup { shell, sizes, table: &transmittance };
-        let direct = crate::precompute::compute_direct_irradiance(&atm, &lut);
-        let (r, m) = compute_single_scattering(&atm, &lut);
-        let zero: Table4<f32> = Table4::zeros(&sizes);
-        let density = crate::precompute::compute_scattering_density(&atm, &lut, 2, &r, &m, &zero, &direct);
-        let which = std::env::var("WHICH").unwrap_or("sm".into());
-        for _ in 0..3 {
-            if which.contains('s') {
-                let t = Instant::now();
-                let _ = compute_single_scattering(&atm, &lut);
-                eprintln!("single new {:.3}", t.elapsed().as_secs_f64());
-            }
-            if which.contains('m') {
-                let t = Instant::now();
-                let _ = compute_multiple_scattering(&atm, &lut, &density);
-                eprintln!("multiple new {:.3}", t.elapsed().as_secs_f64());
-            }
-        }
-    }
-
-    #[test]
-    #[ignore]
-    fn compare_old_and_new() {
-        let scale: f64 = std::env::var("SCALE").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
-        let preset = std::env::var("PRESET").unwrap_or("earth".into());
-        let atm = Atmosphere::preset(&preset).unwrap().rgb();
-        let sizes = crate::mapping::TableSizes::default().scaled(scale);
-        let shell = Shell::of(&atm);
-        let transmittance = crate::precompute::compute_transmittance(&atm, &shell, &sizes);
-        let lut = TransmittanceLookup { shell, sizes, table: &transmittance };
-        let direct = crate::precompute::compute_direct_irradiance(&atm, &lut);
-        for _ in 0..2 {
-            let t = Instant::now();
-            let (r0, m0) = reference::single_reference(&atm, &lut);
-            let t_old = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let (r1, m1) = compute_single_scattering(&atm, &lut);
-            let t_new = t.elapsed().as_secs_f64();
-            eprintln!("single: old {t_old:.3} s new {t_new:.3} s ratio {:.1}; max rel R {:?} M {:?}", t_old / t_new, max_rel(&r0.data, &r1.data), max_rel(&m0.data, &m1.data));
-        }
-        let (r, m) = reference::single_reference(&atm, &lut);
-        let zero: Table4<f32> = Table4::zeros(&sizes);
-        let density = crate::precompute::compute_scattering_density(&atm, &lut, 2, &r, &m, &zero, &direct);
-        for _ in 0..2 {
-            let t = Instant::now();
-            let a = reference::multiple_reference(&atm, &lut, &density);
-            let t_old = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let b = compute_multiple_scattering(&atm, &lut, &density);
-            let t_new = t.elapsed().as_secs_f64();
-            eprintln!("multiple: old {t_old:.3} s new {t_new:.3} s ratio {:.1}; max rel {:?}", t_old / t_new, max_rel(&a.data, &b.data));
-        }
-    }
 }

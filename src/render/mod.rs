@@ -1,0 +1,7 @@
+//! Rendering: turning the precomputed tables into frames. The display end of the pipeline is
+//! here already: [`tonemap`] maps linear radiance through exposure, white balance, a tone curve
+//! and the sRGB OETF to 8-bit pixels (the scalar oracle and the `f32x8` hot path the viewer
+//! uses), and [`output`] writes frames as tone-mapped PNG or linear HDR/EXR files.
+
+pub mod output;
+pub mod tonemap;

@@ -1,0 +1,406 @@
+//! Image files: a linear RGB frame ([`LinearImage`]) written as PNG (8-bit sRGB through the
+//! tone mapping, identical to what the viewer shows), Radiance HDR (RGBE) or OpenEXR (f32),
+//! the latter two holding the linear radiance itself.
+//!
+//! Files are written to a temporary file in the destination directory and renamed into place,
+//! so a failed write never leaves a partial file under the requested name.
+
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use image::codecs::hdr::HdrEncoder;
+use image::codecs::openexr::OpenExrEncoder;
+use image::codecs::png::PngEncoder;
+use image::{ImageError, Rgb32FImage, RgbImage};
+
+use super::tonemap::{encode_rgb_to_u32, ToneMapping};
+
+/// Largest accepted width or height, in pixels.
+pub const MAX_IMAGE_SIDE: usize = 32768;
+
+/// Largest value stored in Radiance HDR files: RGBE's exponent byte holds 2^−128 … 2^127, and
+/// larger values are clamped to this (smaller ones, below [`f32::MIN_POSITIVE`], become 0).
+const HDR_MAX: f32 = 1.0e38;
+
+/// A linear RGB frame: `rgb[3 (y · width + x) + c]` is channel `c` (R, G, B) of the pixel in
+/// column `x` and row `y`, rows top first. Values are linear radiance in the units of the
+/// tables (see [`ToneMapping`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Interleaved RGB, row-major, top row first; length `3 · width · height`.
+    pub rgb: Vec<f32>,
+}
+
+impl LinearImage {
+    /// A black (all zero) image of `width × height` pixels.
+    ///
+    /// # Panics
+    /// If `3 · width · height` overflows `usize`.
+    pub fn new(width: usize, height: usize) -> Self {
+        let len = width
+            .checked_mul(height)
+            .and_then(|n| n.checked_mul(3))
+            .expect("LinearImage::new: size overflows usize");
+        LinearImage {
+            width,
+            height,
+            rgb: vec![0.0; len],
+        }
+    }
+
+    /// Index of the first float of pixel `(x, y)`: `3 (y · width + x)`.
+    fn offset(&self, x: usize, y: usize) -> usize {
+        assert!(
+            x < self.width && y < self.height,
+            "pixel ({x}, {y}) outside a {}×{} image",
+            self.width,
+            self.height
+        );
+        3 * (y * self.width + x)
+    }
+
+    /// The linear RGB of the pixel in column `x`, row `y` (row 0 at the top).
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the image.
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        let i = self.offset(x, y);
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+
+    /// Sets the linear RGB of the pixel in column `x`, row `y` (row 0 at the top).
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the image.
+    pub fn set(&mut self, x: usize, y: usize, rgb: [f32; 3]) {
+        let i = self.offset(x, y);
+        self.rgb[i..i + 3].copy_from_slice(&rgb);
+    }
+}
+
+/// The output file formats, chosen by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ImageFormat {
+    /// `.png`: 8-bit sRGB, tone mapped (exposure, white balance, curve, OETF).
+    Png,
+    /// `.hdr`: Radiance RGBE of the linear radiance (no exposure, no tone mapping).
+    Hdr,
+    /// `.exr`: OpenEXR, 32-bit float RGB of the linear radiance (no exposure, no tone mapping).
+    Exr,
+}
+
+impl ImageFormat {
+    /// The format for `path`'s extension: `.png`, `.hdr` or `.exr`, case-insensitive.
+    ///
+    /// # Errors
+    /// [`OutputError::UnknownFormat`] for any other or no extension.
+    pub fn from_path(path: &Path) -> Result<ImageFormat, OutputError> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        match ext.to_ascii_lowercase().as_str() {
+            "png" => Ok(ImageFormat::Png),
+            "hdr" => Ok(ImageFormat::Hdr),
+            "exr" => Ok(ImageFormat::Exr),
+            _ => Err(OutputError::UnknownFormat {
+                path: path.to_path_buf(),
+                extension: ext,
+            }),
+        }
+    }
+
+    /// The canonical extension, without the dot: `"png"`, `"hdr"` or `"exr"`.
+    pub fn extension(self) -> &'static str {
+        match self {
+            ImageFormat::Png => "png",
+            ImageFormat::Hdr => "hdr",
+            ImageFormat::Exr => "exr",
+        }
+    }
+}
+
+/// Errors of [`write_image`] and [`ImageFormat::from_path`]; the messages are plain
+/// ("cannot write /x/y.png: permission denied").
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The path's extension is not `.png`, `.hdr` or `.exr` (`extension` is empty if there is
+    /// none).
+    #[error("cannot write {}: {} (expected .png, .hdr or .exr)", path.display(), describe_extension(extension))]
+    UnknownFormat {
+        /// The requested path.
+        path: PathBuf,
+        /// Its extension without the dot, as written (may be empty).
+        extension: String,
+    },
+    /// Creating, writing or renaming the file failed.
+    #[error("cannot write {}: {}", path.display(), plain_io_message(source))]
+    Io {
+        /// The requested path (not the temporary file's).
+        path: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
+    /// The image encoder failed for a reason other than I/O.
+    #[error("cannot write {}: {message}", path.display())]
+    Encode {
+        /// The requested path.
+        path: PathBuf,
+        /// The encoder's message.
+        message: String,
+    },
+    /// A side is 0 or larger than [`MAX_IMAGE_SIDE`], or the buffer does not hold
+    /// `3 · width · height` floats.
+    #[error(
+        "cannot write {}: bad image size {width}×{height} with {buffer_len} floats \
+         (sides must be 1..={MAX_IMAGE_SIDE} and the buffer must hold 3·width·height floats)",
+        path.display()
+    )]
+    BadSize {
+        /// The requested path.
+        path: PathBuf,
+        /// The image's width.
+        width: usize,
+        /// The image's height.
+        height: usize,
+        /// The length of the image's `rgb` buffer.
+        buffer_len: usize,
+    },
+}
+
+fn describe_extension(ext: &str) -> String {
+    if ext.is_empty() {
+        "no file extension".to_string()
+    } else {
+        format!("unknown image format \".{ext}\"")
+    }
+}
+
+/// `"Permission denied (os error 13)"` → `"permission denied"`.
+fn plain_io_message(e: &io::Error) -> String {
+    let s = e.to_string();
+    let s = match (e.raw_os_error(), s.rfind(" (os error ")) {
+        (Some(_), Some(i)) => &s[..i],
+        _ => &s[..],
+    };
+    let mut chars = s.chars();
+    match chars.next() {
+        Some(first) if chars.clone().next().is_some_and(char::is_lowercase) => {
+            first.to_lowercase().chain(chars).collect()
+        }
+        _ => s.to_string(),
+    }
+}
+
+/// Writes `image` to `path` in the format given by the extension (see [`ImageFormat`]):
+///
+/// - **PNG**: 8-bit sRGB, `code = round(255 · srgb_oetf(curve(L · exposure · white_balance)))`
+///   computed by [`encode_rgb_to_u32`], so the file is bit-identical to the viewer's frame.
+/// - **HDR** (Radiance RGBE): the linear values `L` themselves; `tm` is ignored (neither the
+///   exposure nor the white balance nor the curve is applied). RGBE cannot store negatives, so
+///   negative and non-finite values are written as 0; values above 10³⁸ are clamped to it and a
+///   pixel whose largest channel is below 2⁻¹²⁶ is written black. Precision: 8-bit mantissa
+///   shared by the three channels (≤ 1/128 of the largest channel).
+/// - **EXR**: the linear values `L` as 32-bit floats, `tm` ignored; non-finite values are
+///   written as 0 (negatives are kept).
+///
+/// The data go to a temporary file in the destination directory which is flushed, synced and
+/// then renamed over `path`; on any failure the temporary file is removed and `path` is left
+/// untouched.
+///
+/// # Errors
+/// [`OutputError::UnknownFormat`], [`OutputError::BadSize`], [`OutputError::Io`] (naming
+/// `path`), [`OutputError::Encode`].
+pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result<(), OutputError> {
+    let format = ImageFormat::from_path(path)?;
+    check_size(path, image)?;
+
+    let io_err = |source: io::Error| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let tmp = temporary_path(path);
+    let result = (|| {
+        let file = File::create_new(&tmp).map_err(io_err)?;
+        let mut writer = BufWriter::new(file);
+        encode(&mut writer, format, image, tm).map_err(|e| match e {
+            ImageError::IoError(source) => io_err(source),
+            other => OutputError::Encode {
+                path: path.to_path_buf(),
+                message: other.to_string(),
+            },
+        })?;
+        writer.flush().map_err(io_err)?;
+        let file = writer.into_inner().map_err(|e| io_err(e.into_error()))?;
+        file.sync_all().map_err(io_err)?;
+        drop(file);
+        fs::rename(&tmp, path).map_err(io_err)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn check_size(path: &Path, image: &LinearImage) -> Result<(), OutputError> {
+    let sides_ok =
+        (1..=MAX_IMAGE_SIDE).contains(&image.width) && (1..=MAX_IMAGE_SIDE).contains(&image.height);
+    // With both sides ≤ 32768, 3·w·h < 2^32 fits any 64-bit usize; checked anyway.
+    let expected = image
+        .width
+        .checked_mul(image.height)
+        .and_then(|n| n.checked_mul(3));
+    if sides_ok && expected == Some(image.rgb.len()) {
+        Ok(())
+    } else {
+        Err(OutputError::BadSize {
+            path: path.to_path_buf(),
+            width: image.width,
+            height: image.height,
+            buffer_len: image.rgb.len(),
+        })
+    }
+}
+
+/// `dir/.name.<pid>.<n>.tmp` next to `path`.
+fn temporary_path(path: &Path) -> PathBuf {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp_name = format!(".{name}.{}.{n}.tmp", std::process::id());
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp_name),
+        _ => PathBuf::from(tmp_name),
+    }
+}
+
+fn encode(
+    writer: &mut BufWriter<File>,
+    format: ImageFormat,
+    image: &LinearImage,
+    tm: &ToneMapping,
+) -> Result<(), ImageError> {
+    // Sizes were checked: both sides ≤ 32768 fit u32.
+    let (w, h) = (image.width as u32, image.height as u32);
+    let size_error = || {
+        ImageError::Parameter(image::error::ParameterError::from_kind(
+            image::error::ParameterErrorKind::DimensionMismatch,
+        ))
+    };
+    match format {
+        ImageFormat::Png => {
+            let mut packed = vec![0u32; image.width * image.height];
+            encode_rgb_to_u32(&image.rgb, &mut packed, tm);
+            let bytes: Vec<u8> = packed
+                .iter()
+                .flat_map(|&p| [(p >> 16) as u8, (p >> 8) as u8, p as u8])
+                .collect();
+            let buffer = RgbImage::from_raw(w, h, bytes).ok_or_else(size_error)?;
+            buffer.write_with_encoder(PngEncoder::new(writer))
+        }
+        ImageFormat::Hdr => {
+            let data: Vec<f32> = image
+                .rgb
+                .chunks_exact(3)
+                .flat_map(|px| hdr_pixel([px[0], px[1], px[2]]))
+                .collect();
+            let buffer = Rgb32FImage::from_raw(w, h, data).ok_or_else(size_error)?;
+            buffer.write_with_encoder(HdrEncoder::new(writer))
+        }
+        ImageFormat::Exr => {
+            let data: Vec<f32> = image
+                .rgb
+                .iter()
+                .map(|&v| if v.is_finite() { v } else { 0.0 })
+                .collect();
+            let buffer = Rgb32FImage::from_raw(w, h, data).ok_or_else(size_error)?;
+            buffer.write_with_encoder(OpenExrEncoder::new(writer))
+        }
+    }
+}
+
+/// Makes a pixel representable in RGBE: non-finite and negative channels → 0, channels
+/// clamped to [`HDR_MAX`], and a pixel whose largest channel is below the smallest normal f32
+/// → black (image's encoder would wrap the exponent byte otherwise).
+fn hdr_pixel(rgb: [f32; 3]) -> [f32; 3] {
+    let px = rgb.map(|v| {
+        if v.is_finite() && v > 0.0 {
+            v.min(HDR_MAX)
+        } else {
+            0.0
+        }
+    });
+    if px.iter().copied().fold(0.0, f32::max) < f32::MIN_POSITIVE {
+        [0.0; 3]
+    } else {
+        px
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plain_io_messages() {
+        let e = io::Error::from_raw_os_error(13);
+        assert_eq!(plain_io_message(&e), "permission denied");
+        let e = io::Error::other("Custom thing");
+        assert_eq!(plain_io_message(&e), "custom thing");
+        let e = io::Error::other("HDR broke");
+        assert_eq!(plain_io_message(&e), "HDR broke");
+    }
+
+    #[test]
+    fn hdr_pixel_sanitizes() {
+        assert_eq!(hdr_pixel([f32::NAN, -1.0, f32::INFINITY]), [0.0; 3]);
+        assert_eq!(hdr_pixel([f32::MAX, 1.0, 0.0]), [HDR_MAX, 1.0, 0.0]);
+        assert_eq!(hdr_pixel([1e-40, 1e-39, 0.0]), [0.0; 3]);
+        assert_eq!(hdr_pixel([0.5, 1e-40, 2.0]), [0.5, 1e-40, 2.0]);
+    }
+
+    #[test]
+    fn formats_by_extension() {
+        assert_eq!(
+            ImageFormat::from_path(Path::new("a/b.PNG")).unwrap(),
+            ImageFormat::Png
+        );
+        assert_eq!(
+            ImageFormat::from_path(Path::new("b.Hdr")).unwrap(),
+            ImageFormat::Hdr
+        );
+        assert_eq!(
+            ImageFormat::from_path(Path::new("/x/b.exr")).unwrap(),
+            ImageFormat::Exr
+        );
+        let e = ImageFormat::from_path(Path::new("/x/y.jpg")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "cannot write /x/y.jpg: unknown image format \".jpg\" (expected .png, .hdr or .exr)"
+        );
+        let e = ImageFormat::from_path(Path::new("/x/y")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "cannot write /x/y: no file extension (expected .png, .hdr or .exr)"
+        );
+    }
+
+    #[test]
+    fn linear_image_get_set() {
+        let mut im = LinearImage::new(3, 2);
+        assert_eq!(im.rgb.len(), 18);
+        im.set(2, 1, [1.0, 2.0, 3.0]);
+        assert_eq!(im.get(2, 1), [1.0, 2.0, 3.0]);
+        assert_eq!(&im.rgb[15..18], &[1.0, 2.0, 3.0]);
+        assert_eq!(im.get(0, 0), [0.0; 3]);
+    }
+}
