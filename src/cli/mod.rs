@@ -2,6 +2,7 @@
 //! for bad input, 1 for other failures (never Rust's panic code 101).
 
 mod probe;
+mod render;
 mod tables_arg;
 
 use clap::{Parser, Subcommand};
@@ -67,6 +68,8 @@ enum Command {
         #[arg(long, default_value = "tables")]
         method: probe::Method,
     },
+    /// Render a named view to a PNG, HDR or EXR file (scalar path).
+    Render(render::RenderArgs),
 }
 
 /// A failure with the exit code it deserves.
@@ -103,6 +106,7 @@ pub fn run() -> i32 {
         Command::Atmosphere { name, spectral } => print_atmosphere(&name, spectral),
         Command::Precompute { tables, out } => tables_arg::precompute_command(&tables, &out),
         Command::Probe { tables, method } => probe::run(&tables, method),
+        Command::Render(args) => render::run(&args),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,114 @@
+//! Cameras and the named views shared by the viewer, `render`, `bench` and the tests.
+//! World frame: planet centre at the origin, km; the camera stands above (0, 0, bottom);
+//! local zenith +z, azimuth 0 along +x.
+
+use glam::DVec3;
+
+/// A pose: altitude above the ground (km), view zenith/azimuth, sun zenith/azimuth (deg),
+/// vertical field of view (deg).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub altitude_km: f64,
+    pub view_zenith_deg: f64,
+    pub view_azimuth_deg: f64,
+    pub sun_zenith_deg: f64,
+    pub sun_azimuth_deg: f64,
+    pub fov_deg: f64,
+}
+
+/// The named views of issue 3 (altitude, view zenith/azimuth, sun zenith/azimuth, fov).
+pub const NAMED_VIEWS: &[(&str, View)] = &[
+    ("ground-noon", view(0.002, 85.0, 0.0, 30.0, 30.0, 90.0)),
+    ("ground-sunset", view(0.002, 88.0, 0.0, 89.0, 0.0, 90.0)),
+    ("twilight", view(0.002, 80.0, 0.0, 96.0, 0.0, 90.0)),
+    ("airliner", view(10.0, 95.0, 0.0, 60.0, 90.0, 90.0)),
+    ("low-orbit", view(400.0, 105.0, 0.0, 70.0, 0.0, 90.0)),
+    ("space", view(40000.0, 180.0, 0.0, 60.0, 0.0, 30.0)),
+    ("far-space", view(1e6, 180.0, 0.0, 60.0, 0.0, 10.0)),
+];
+
+const fn view(
+    altitude_km: f64,
+    view_zenith_deg: f64,
+    view_azimuth_deg: f64,
+    sun_zenith_deg: f64,
+    sun_azimuth_deg: f64,
+    fov_deg: f64,
+) -> View {
+    View {
+        altitude_km,
+        view_zenith_deg,
+        view_azimuth_deg,
+        sun_zenith_deg,
+        sun_azimuth_deg,
+        fov_deg,
+    }
+}
+
+/// The named view called `name`.
+pub fn named_view(name: &str) -> Option<View> {
+    NAMED_VIEWS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, v)| *v)
+}
+
+/// Unit vector from a zenith angle and an azimuth (deg) in the local frame:
+/// `(sin θ cos φ, sin θ sin φ, cos θ)`.
+pub fn direction(zenith_deg: f64, azimuth_deg: f64) -> DVec3 {
+    let (st, ct) = zenith_deg.to_radians().sin_cos();
+    let (sp, cp) = azimuth_deg.to_radians().sin_cos();
+    DVec3::new(st * cp, st * sp, ct)
+}
+
+/// A pinhole camera: position (km), orthonormal basis, and the image plane scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub position: DVec3,
+    pub forward: DVec3,
+    pub right: DVec3,
+    pub up: DVec3,
+    /// `tan(fov/2)`, the half-height of the image plane at distance 1.
+    pub tan_half_fov: f64,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Camera {
+    /// The camera of `view` over a planet of radius `bottom_radius_km`, for a `width` ×
+    /// `height` image. The "up" of the image is the local zenith projected on the image plane
+    /// (or +y when looking straight up or down).
+    pub fn new(view: &View, bottom_radius_km: f64, width: usize, height: usize) -> Camera {
+        let position = DVec3::new(0.0, 0.0, bottom_radius_km + view.altitude_km.max(1e-6));
+        let forward = direction(view.view_zenith_deg, view.view_azimuth_deg);
+        let reference = if forward.z.abs() > 0.999_999 {
+            direction(90.0, view.view_azimuth_deg)
+        } else {
+            DVec3::Z
+        };
+        let right = forward.cross(reference).normalize();
+        let up = right.cross(forward);
+        Camera {
+            position,
+            forward,
+            right,
+            up,
+            tan_half_fov: (view.fov_deg.to_radians() * 0.5).tan(),
+            width,
+            height,
+        }
+    }
+
+    /// Unit direction through the centre of pixel (x, y), y = 0 the top row.
+    pub fn ray(&self, x: usize, y: usize) -> DVec3 {
+        let aspect = self.width as f64 / self.height as f64;
+        let sx = ((x as f64 + 0.5) / self.width as f64 * 2.0 - 1.0) * self.tan_half_fov * aspect;
+        let sy = (1.0 - (y as f64 + 0.5) / self.height as f64 * 2.0) * self.tan_half_fov;
+        (self.forward + self.right * sx + self.up * sy).normalize()
+    }
+}
+
+/// The sun direction of a view.
+pub fn sun_direction(view: &View) -> DVec3 {
+    direction(view.sun_zenith_deg, view.sun_azimuth_deg)
+}

@@ -1,0 +1,136 @@
+//! Scalar shading of one view ray from the tables (Bruneton 2017's `GetSkyRadiance`,
+//! `GetSkyRadianceToPoint`, `GetSunAndSkyIrradiance`): sky, ground through aerial
+//! perspective, the sun disc. This is the oracle the SIMD packets will be checked against.
+
+use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
+use crate::integrate::{self, smoothstep, transmittance_along_ray};
+use crate::mapping::{self, safe_sqrt};
+use crate::tables::TableSet;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// What shading needs besides the tables.
+pub struct Scene<'a> {
+    pub tables: &'a TableSet,
+    pub atmosphere: &'a BandAtmosphere,
+}
+
+impl Scene<'_> {
+    fn combined_radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3 {
+        let (scattering, mie) = self.tables.scattering(r, mu, mu_s, nu, ground);
+        scattering * rayleigh_phase(nu)
+            + mie * cornette_shanks_phase(self.atmosphere.mie_phase_g, nu)
+    }
+
+    /// Sky radiance along an infinite ray from `camera` (km) in direction `view` (unit), and
+    /// the transmittance to the top boundary (0 if the ray hits the ground). A camera above
+    /// the atmosphere is moved to where the ray enters it; a ray that misses it gives 0 and 1.
+    pub fn sky_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> (DVec3, DVec3) {
+        let shell = &self.tables.shell;
+        let r = camera.length();
+        let mu = camera.dot(view) / r;
+        let mu_s = camera.dot(sun) / r;
+        let nu = view.dot(sun);
+        let Some((r, mu, mu_s, _)) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu) else {
+            return (DVec3::ZERO, DVec3::ONE);
+        };
+        let ground = mapping::ray_intersects_ground(shell, r, mu);
+        let transmittance = if ground {
+            DVec3::ZERO
+        } else {
+            self.tables.transmittance_to_top(r, mu)
+        };
+        (
+            self.combined_radiance(r, mu, mu_s, nu, ground),
+            transmittance,
+        )
+    }
+
+    /// In-scattered radiance between `camera` and `point` (km) and the transmittance between
+    /// them: the difference of two table values, `S(x) − T(x, p)·S(p)`.
+    pub fn sky_radiance_to_point(&self, camera: DVec3, point: DVec3, sun: DVec3) -> (DVec3, DVec3) {
+        let shell = &self.tables.shell;
+        let view = (point - camera).normalize();
+        let r = camera.length();
+        let mu = camera.dot(view) / r;
+        let mu_s = camera.dot(sun) / r;
+        let nu = view.dot(sun);
+        let Some((r, mu, mu_s, entry)) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu) else {
+            return (DVec3::ZERO, DVec3::ONE);
+        };
+        let d = ((point - camera).length() - entry).max(0.0);
+        let ground = mapping::ray_intersects_ground(shell, r, mu);
+        let transmittance = transmittance_along_ray(self.tables, shell, r, mu, d, ground);
+        let (s0, m0) = self.tables.scattering(r, mu, mu_s, nu, ground);
+        let r_p = mapping::clamp_radius(shell, integrate::radius_along_ray(r, mu, d));
+        let mu_p = mapping::clamp_cosine((r * mu + d) / r_p);
+        let mu_s_p = mapping::clamp_cosine((r * mu_s + d * nu) / r_p);
+        let (s1, m1) = self.tables.scattering(r_p, mu_p, mu_s_p, nu, ground);
+        let scattering = (s0 - transmittance * s1).max(DVec3::ZERO);
+        // Bruneton's guard against single-Mie artefacts at sunset: fade it out below the horizon.
+        let mie = (m0 - transmittance * m1).max(DVec3::ZERO) * smoothstep(0.0, 0.01, mu_s);
+        (
+            scattering * rayleigh_phase(nu)
+                + mie * cornette_shanks_phase(self.atmosphere.mie_phase_g, nu),
+            transmittance,
+        )
+    }
+
+    /// Sun and sky irradiance on a surface at `point` with `normal`:
+    /// `E_sun = E_0 · T_sun(r, mu_s) · max(n·s, 0)`,
+    /// `E_sky = E_indirect(r, mu_s) · (1 + n·z)/2`.
+    pub fn sun_and_sky_irradiance(
+        &self,
+        point: DVec3,
+        normal: DVec3,
+        sun: DVec3,
+    ) -> (DVec3, DVec3) {
+        let r = point.length();
+        let mu_s = point.dot(sun) / r;
+        let sky = self.tables.irradiance(r, mu_s) * (1.0 + normal.dot(point) / r) * 0.5;
+        let sun_irradiance = self.atmosphere.solar_irradiance
+            * integrate::transmittance_to_sun(self.tables, self.atmosphere, r, mu_s)
+            * normal.dot(sun).max(0.0);
+        (sun_irradiance, sky)
+    }
+
+    /// Radiance reaching `camera` along `view`: sky, or the Lambertian ground seen through the
+    /// air, plus the sun disc (with limb darkening) where the ray points at it.
+    pub fn radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
+        let bottom = self.tables.shell.bottom_radius_km;
+        // Ground: the nearest intersection with the planet sphere.
+        let b = camera.dot(view);
+        let c = camera.length_squared() - bottom * bottom;
+        let discriminant = b * b - c;
+        if discriminant >= 0.0 {
+            let t = -b - discriminant.sqrt();
+            if t > 0.0 {
+                let point = camera + view * t;
+                let normal = point.normalize();
+                let (sun_e, sky_e) = self.sun_and_sky_irradiance(normal * bottom, normal, sun);
+                let ground = self.atmosphere.ground_albedo * (1.0 / PI) * (sun_e + sky_e);
+                let (in_scatter, transmittance) =
+                    self.sky_radiance_to_point(camera, normal * bottom, sun);
+                return ground * transmittance + in_scatter;
+            }
+        }
+        let (sky, transmittance) = self.sky_radiance(camera, view, sun);
+        sky + transmittance * self.sun_disc_radiance(view.dot(sun))
+    }
+
+    /// Radiance of the sun disc outside the atmosphere for a ray at cosine `cos_angle` from its
+    /// centre: `E_sun / (π α²)` times the limb darkening `1 − u(1 − sqrt(1 − (θ/α)²))`
+    /// with u = 0.6 (normalised so the disc still delivers E_sun), 0 outside the disc.
+    pub fn sun_disc_radiance(&self, cos_angle: f64) -> DVec3 {
+        let alpha = self.atmosphere.sun_angular_radius_rad;
+        let theta = cos_angle.clamp(-1.0, 1.0).acos();
+        if theta >= alpha {
+            return DVec3::ZERO;
+        }
+        const U: f64 = 0.6;
+        let x = theta / alpha;
+        let darkening = 1.0 - U * (1.0 - safe_sqrt(1.0 - x * x));
+        // ∫ over the disc of (1 − u(1 − sqrt(1 − x²))) 2x dx = 1 − u/3.
+        self.atmosphere.solar_irradiance / (PI * alpha * alpha) * (darkening / (1.0 - U / 3.0))
+    }
+}
