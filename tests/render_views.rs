@@ -28,7 +28,10 @@ fn every_named_view_shades_to_finite_physical_radiance() {
         for y in 0..36 {
             for x in 0..64 {
                 let l = scene.radiance(camera.position, camera.ray(x, y), sun);
-                assert!(l.is_finite() && l.min_element() >= 0.0, "{name} ({x}, {y}): {l}");
+                assert!(
+                    l.is_finite() && l.min_element() >= 0.0,
+                    "{name} ({x}, {y}): {l}"
+                );
             }
         }
     }
@@ -41,5 +44,8 @@ fn every_named_view_shades_to_finite_physical_radiance() {
     assert!(near_sun.x > near_sun.z, "{near_sun}");
     // Deep space away from the planet: black.
     let far = DVec3::new(0.0, 0.0, 1e6);
-    assert_eq!(scene.radiance(far, DVec3::Z, direction(60.0, 0.0)), DVec3::ZERO);
+    assert_eq!(
+        scene.radiance(far, DVec3::Z, direction(60.0, 0.0)),
+        DVec3::ZERO
+    );
 }

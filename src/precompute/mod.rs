@@ -325,44 +325,22 @@ pub fn precompute(
 /// Transmittance table: `T(r, mu) = exp(−τ)` with τ by adaptive quadrature
 /// ([`integrate::optical_depth_direct`], converged to 1e-10) at every texel centre.
 pub fn compute_transmittance(atm: &BandAtmosphere, shell: &Shell, sizes: &TableSizes) -> Table2 {
-    let mut table = Table2::zeros(sizes.transmittance_mu, sizes.transmittance_r);
-    let width = table.width;
-    table
-        .data
-        .par_chunks_mut(width * CHANNELS)
-        .enumerate()
-        .for_each(|(y, row)| {
-            for x in 0..width {
-                let u = (x as f64 + 0.5) / width as f64;
-                let v = (y as f64 + 0.5) / sizes.transmittance_r as f64;
-                let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
-                let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
-                let t = integrate::transmittance_from_optical_depth(
-                    integrate::optical_depth_direct(atm, r, mu, d),
-                );
-                row[x * CHANNELS..x * CHANNELS + 3].copy_from_slice(&t.as_vec3().to_array());
-            }
-        });
-    table
+    Table2::from_fn_par(sizes.transmittance_mu, sizes.transmittance_r, |x, y| {
+        let u = (x as f64 + 0.5) / sizes.transmittance_mu as f64;
+        let v = (y as f64 + 0.5) / sizes.transmittance_r as f64;
+        let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
+        let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
+        integrate::transmittance_from_optical_depth(integrate::optical_depth_direct(atm, r, mu, d))
+    })
 }
 
 /// Direct irradiance table (ground irradiance of order 0, used by order 2's ground bounce).
 pub fn compute_direct_irradiance(atm: &BandAtmosphere, lut: &TransmittanceLookup) -> Table2 {
     let sizes = lut.sizes;
-    let mut table = Table2::zeros(sizes.irradiance_mu_s, sizes.irradiance_r);
-    let width = table.width;
-    table
-        .data
-        .par_chunks_mut(width * CHANNELS)
-        .enumerate()
-        .for_each(|(y, row)| {
-            for x in 0..width {
-                let (r, mu_s) = irradiance_texel_params(&lut.shell, &sizes, x, y);
-                let e = integrate::direct_irradiance(lut, atm, r, mu_s);
-                row[x * CHANNELS..x * CHANNELS + 3].copy_from_slice(&e.as_vec3().to_array());
-            }
-        });
-    table
+    Table2::from_fn_par(sizes.irradiance_mu_s, sizes.irradiance_r, |x, y| {
+        let (r, mu_s) = irradiance_texel_params(&lut.shell, &sizes, x, y);
+        integrate::direct_irradiance(lut, atm, r, mu_s)
+    })
 }
 
 fn irradiance_texel_params(shell: &Shell, sizes: &TableSizes, x: usize, y: usize) -> (f64, f64) {
@@ -565,39 +543,26 @@ pub fn compute_indirect_irradiance(
 ) -> Table2 {
     let sizes = lut.sizes;
     let shell = lut.shell;
-    let mut table = Table2::zeros(sizes.irradiance_mu_s, sizes.irradiance_r);
-    let width = table.width;
-    table
-        .data
-        .par_chunks_mut(CHANNELS)
-        .enumerate()
-        .for_each(|(i, out)| {
-            let (r, mu_s) = irradiance_texel_params(&shell, &sizes, i % width, i / width);
-            let sky = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-                order_radiance(
-                    atm,
-                    &shell,
-                    &sizes,
-                    order,
-                    delta_rayleigh,
-                    delta_mie,
-                    delta_multiple,
-                    r,
-                    mu,
-                    mu_s,
-                    nu,
-                    ground,
-                )
-            };
-            let e = integrate::indirect_irradiance(
+    Table2::from_fn_par(sizes.irradiance_mu_s, sizes.irradiance_r, |x, y| {
+        let (r, mu_s) = irradiance_texel_params(&shell, &sizes, x, y);
+        let sky = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
+            order_radiance(
+                atm,
+                &shell,
+                &sizes,
+                order,
+                delta_rayleigh,
+                delta_mie,
+                delta_multiple,
                 r,
+                mu,
                 mu_s,
-                &sky,
-                bruneton_samples::INDIRECT_IRRADIANCE,
-            );
-            out.copy_from_slice(&e.as_vec3().to_array());
-        });
-    table
+                nu,
+                ground,
+            )
+        };
+        integrate::indirect_irradiance(r, mu_s, &sky, bruneton_samples::INDIRECT_IRRADIANCE)
+    })
 }
 
 /// `scattering += delta_multiple / P_R(nu)` (Bruneton's convention: the combined table is

@@ -87,6 +87,26 @@ impl Table2 {
         }
     }
 
+    /// The table whose texel (x, y) is `f(x, y)`, rows computed in parallel (rayon).
+    pub fn from_fn_par(
+        width: usize,
+        height: usize,
+        f: impl Fn(usize, usize) -> DVec3 + Sync,
+    ) -> Table2 {
+        use rayon::prelude::*;
+        let mut table = Table2::zeros(width, height);
+        table
+            .data
+            .par_chunks_mut(width * CHANNELS)
+            .enumerate()
+            .for_each(|(y, row)| {
+                for (x, texel) in row.chunks_exact_mut(CHANNELS).enumerate() {
+                    texel.copy_from_slice(&f(x, y).as_vec3().to_array());
+                }
+            });
+        table
+    }
+
     #[inline]
     pub fn texel(&self, x: usize, y: usize) -> DVec3 {
         let i = (y * self.width + x) * CHANNELS;
