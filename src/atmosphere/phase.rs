@@ -35,12 +35,11 @@ mod tests {
     #[test]
     fn phase_functions_are_normalised() {
         assert!((sphere_integral(rayleigh_phase) - 1.0).abs() < 1e-9);
-        // Cornette–Shanks is normalised exactly only for g = 0; for the Earth's g = 0.8 the
-        // integral is 1 within a few percent (known property of the Cornette-Shanks form).
-        assert!((sphere_integral(|nu| cornette_shanks_phase(0.0, nu)) - 1.0).abs() < 1e-9);
-        for g in [0.5, 0.8, -0.5] {
+        // Cornette–Shanks is normalised for every g; the midpoint rule resolves the forward
+        // peak of g = 0.8 to 1e-6 with 200 000 steps.
+        for g in [0.0, 0.5, 0.8, -0.5] {
             let i = sphere_integral(|nu| cornette_shanks_phase(g, nu));
-            assert!((i - 1.0).abs() < 0.1, "g = {g}: {i}");
+            assert!((i - 1.0).abs() < 1e-6, "g = {g}: {i}");
         }
     }
 }
