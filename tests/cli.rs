@@ -24,12 +24,8 @@ fn run(args: &[&str], stdin: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
+    // The command may exit (on a bad option) before reading its input: ignore a broken pipe.
+    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
     child.wait_with_output().unwrap()
 }
 
@@ -244,4 +240,101 @@ fn precompute_writes_a_file_that_probe_reads() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn render_writes_every_format_and_refuses_nonsense() {
+    let dir = cache_dir().join("render");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (view, file) in [
+        ("ground-sunset", "a.png"),
+        ("space", "b.exr"),
+        ("twilight", "c.hdr"),
+    ] {
+        let out_path = dir.join(file);
+        let out = run(
+            &[
+                "render",
+                "--size-scale",
+                "0.25",
+                "--view",
+                view,
+                "--size",
+                "48x27",
+                "--out",
+                out_path.to_str().unwrap(),
+            ],
+            "",
+        );
+        assert!(out.status.success(), "{view}: {}", text(&out.stderr));
+        assert!(image::open(&out_path).is_ok(), "{file} does not read back");
+    }
+    let env = dir.join("env.exr");
+    let out = run(
+        &[
+            "render",
+            "--size-scale",
+            "0.25",
+            "--projection",
+            "equirect",
+            "--size",
+            "32x16",
+            "--out",
+            env.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let png = dir.join("x.png");
+    let png = png.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--size", "8x8", "--view", "nope"],
+            "unknown view 'nope'",
+        ),
+        (vec!["--size", "0x0"], "each side must be 1 to"),
+        (vec!["--size=-5x3"], "--size must be WIDTHxHEIGHT"),
+        (vec!["--size", "100000x100000"], "each side must be 1 to"),
+        (vec!["--size", "8x8", "--fov", "0"], "--fov must lie in"),
+        (
+            vec!["--size", "8x8", "--sun-zenith", "NaN"],
+            "must be a finite number",
+        ),
+        (
+            vec!["--size", "8x8", "--exposure", "-1"],
+            "--exposure must be positive",
+        ),
+    ] {
+        let mut full = vec!["render", "--size-scale", "0.25", "--out", png];
+        full.extend(args.iter());
+        let out = run(&full, "");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        assert!(
+            text(&out.stderr).contains(needle),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+    let out = run(&["render", "--size", "8x8", "--out", "/tmp/x.jpg"], "");
+    assert_eq!(out.status.code(), Some(2));
+    let bad_dir = dir.join("a.png").join("x.png");
+    let out = run(
+        &[
+            "render",
+            "--size-scale",
+            "0.25",
+            "--size",
+            "8x8",
+            "--out",
+            bad_dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("cannot write"));
 }

@@ -3,7 +3,9 @@
 
 use super::{tables_arg, Failure, TableArgs};
 use rayon::prelude::*;
-use skyscatter::render::camera::{named_view, sun_direction, Camera, NAMED_VIEWS};
+use skyscatter::render::camera::{
+    named_view, sun_direction, Camera, Projection, View, NAMED_VIEWS,
+};
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::{white_balance_from_white_point, ToneCurve, ToneMapping};
@@ -23,11 +25,71 @@ pub struct RenderArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Exposure (multiplies radiance before the tone curve).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub exposure: f32,
     /// Tone curve: exponential, aces, clamp.
     #[arg(long, default_value = "exponential")]
     pub tone: ToneCurve,
+    /// `equirect` bakes a latitude-longitude environment map around the camera position.
+    #[arg(long, value_enum, default_value = "perspective")]
+    pub projection: Projection,
+    /// Override the view's altitude above the ground, km (below 1 mm is clamped to 1 mm).
+    #[arg(long, allow_negative_numbers = true)]
+    pub altitude_km: Option<f64>,
+    /// Override the view zenith angle, degrees.
+    #[arg(long, allow_negative_numbers = true)]
+    pub view_zenith: Option<f64>,
+    /// Override the view azimuth, degrees.
+    #[arg(long, allow_negative_numbers = true)]
+    pub view_azimuth: Option<f64>,
+    /// Override the sun zenith angle, degrees (> 90: below the horizon).
+    #[arg(long, allow_negative_numbers = true)]
+    pub sun_zenith: Option<f64>,
+    /// Override the sun azimuth, degrees.
+    #[arg(long, allow_negative_numbers = true)]
+    pub sun_azimuth: Option<f64>,
+    /// Override the vertical field of view, degrees, in (0, 179].
+    #[arg(long, allow_negative_numbers = true)]
+    pub fov: Option<f64>,
+}
+
+/// The named view with the command line's overrides, checked.
+fn view_with_overrides(args: &RenderArgs, mut view: View) -> Result<View, Failure> {
+    let finite = |name: &str, v: Option<f64>| match v {
+        Some(x) if !x.is_finite() => Err(Failure::input(format!(
+            "--{name} must be a finite number, got {x}"
+        ))),
+        _ => Ok(v),
+    };
+    if let Some(a) = finite("altitude-km", args.altitude_km)? {
+        if a > 1e9 {
+            return Err(Failure::input(format!(
+                "--altitude-km {a} is beyond 1e9 km"
+            )));
+        }
+        view.altitude_km = a.max(1e-6);
+    }
+    if let Some(v) = finite("view-zenith", args.view_zenith)? {
+        view.view_zenith_deg = v;
+    }
+    if let Some(v) = finite("view-azimuth", args.view_azimuth)? {
+        view.view_azimuth_deg = v;
+    }
+    if let Some(v) = finite("sun-zenith", args.sun_zenith)? {
+        view.sun_zenith_deg = v;
+    }
+    if let Some(v) = finite("sun-azimuth", args.sun_azimuth)? {
+        view.sun_azimuth_deg = v;
+    }
+    if let Some(f) = finite("fov", args.fov)? {
+        if !(f > 0.0 && f <= 179.0) {
+            return Err(Failure::input(format!(
+                "--fov must lie in (0, 179] degrees, got {f}"
+            )));
+        }
+        view.fov_deg = f;
+    }
+    Ok(view)
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
@@ -55,6 +117,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
             names.join(", ")
         ))
     })?;
+    let view = view_with_overrides(args, view)?;
     let (width, height) = parse_size(&args.size)?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
     if !(args.exposure.is_finite() && args.exposure > 0.0) {
@@ -78,7 +141,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         .enumerate()
         .for_each(|(y, row)| {
             for x in 0..width {
-                let l = scene.radiance(camera.position, camera.ray(x, y), sun);
+                let l = scene.radiance(camera.position, camera.ray_in(args.projection, x, y), sun);
                 row[x * 3..x * 3 + 3].copy_from_slice(&l.as_vec3().to_array());
             }
         });

@@ -108,6 +108,36 @@ impl Camera {
     }
 }
 
+/// How pixels map to directions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Projection {
+    /// Pinhole camera along the view direction.
+    Perspective,
+    /// Latitude–longitude environment map around the camera position: column x is the
+    /// azimuth `φ = 2π (x + 0.5)/W − π` (0 = +x), row y the elevation
+    /// `θ = π/2 − π (y + 0.5)/H`; direction `(cos θ cos φ, cos θ sin φ, sin θ)`.
+    Equirect,
+}
+
+impl Camera {
+    /// Direction of pixel (x, y) in `projection` (the view direction only matters in
+    /// perspective).
+    pub fn ray_in(&self, projection: Projection, x: usize, y: usize) -> DVec3 {
+        match projection {
+            Projection::Perspective => self.ray(x, y),
+            Projection::Equirect => {
+                let phi = std::f64::consts::TAU * (x as f64 + 0.5) / self.width as f64
+                    - std::f64::consts::PI;
+                let theta = std::f64::consts::FRAC_PI_2
+                    - std::f64::consts::PI * (y as f64 + 0.5) / self.height as f64;
+                let (st, ct) = theta.sin_cos();
+                let (sp, cp) = phi.sin_cos();
+                DVec3::new(ct * cp, ct * sp, st)
+            }
+        }
+    }
+}
+
 /// The sun direction of a view.
 pub fn sun_direction(view: &View) -> DVec3 {
     direction(view.sun_zenith_deg, view.sun_azimuth_deg)
