@@ -2,10 +2,10 @@
 //! Uses the scalar shading path (the oracle of the coming SIMD renderer).
 
 use super::{tables_arg, Failure, TableArgs};
-use rayon::prelude::*;
 use skyscatter::render::camera::{
     named_view, sun_direction, Camera, Projection, View, NAMED_VIEWS,
 };
+use skyscatter::render::frame::render_linear;
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::{white_balance_from_white_point, ToneCurve, ToneMapping};
@@ -135,16 +135,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);
-    image
-        .rgb
-        .par_chunks_mut(width * 3)
-        .enumerate()
-        .for_each(|(y, row)| {
-            for x in 0..width {
-                let l = scene.radiance(camera.position, camera.ray_in(args.projection, x, y), sun);
-                row[x * 3..x * 3 + 3].copy_from_slice(&l.as_vec3().to_array());
-            }
-        });
+    render_linear(&scene, &camera, sun, args.projection, &mut image);
     let tone = ToneMapping {
         exposure: args.exposure,
         // The sun's own colour is white.

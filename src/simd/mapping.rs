@@ -1,0 +1,267 @@
+//! Lane-wise twins of [`crate::mapping`]: physical ray parameters → table coordinates, 8 lanes
+//! at a time in f32, branch-free.
+//!
+//! Precision. The scalar mappings are f64; in f32 three of their expressions lose most of
+//! their bits, so the twins evaluate algebraically identical forms instead:
+//! * `r² − bottom²` is `(r − bottom)(r + bottom)` (`r − bottom` is exact for r in the shell);
+//! * the sky discriminant `r²mu² − r² + top²` is `(r·mu)² + (top − r)(top + r)`, a sum of two
+//!   non-negative terms inside the shell (no cancellation);
+//! * the ground discriminant `(r·mu)² − rho²` cancels completely at the horizon, where the
+//!   mappings take its square root: it is evaluated with error-free products and sums
+//!   (FMA two-product, two-sum), so its absolute error is ~ε²·rho² rather than ~ε·rho², and
+//!   the ground distance is `rho²/(−r·mu + sqrt(disc))` rather than `−r·mu − sqrt(disc)`.
+//!
+//! With these, the coordinates agree with the f64 mappings (on the same f32 inputs) to ~1e-6
+//! everywhere, horizon included (`tests/simd_agreement.rs`).
+
+use super::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, ShellX8};
+use crate::mapping::{ScatteringCoord, TableSizes};
+use wide::{f32x8, CmpGe, CmpGt, CmpLt};
+
+/// Scattering table coordinates of 8 samples (twin of [`ScatteringCoord`]), each in [0, 1].
+#[derive(Clone, Copy, Debug)]
+pub struct ScatteringCoordX8 {
+    pub u_r: f32x8,
+    pub u_mu: f32x8,
+    pub u_mu_s: f32x8,
+    pub u_nu: f32x8,
+}
+
+impl ScatteringCoordX8 {
+    /// Lane `i` as a scalar coordinate.
+    pub fn lane(&self, i: usize) -> ScatteringCoord {
+        ScatteringCoord {
+            u_r: self.u_r.as_array_ref()[i] as f64,
+            u_mu: self.u_mu.as_array_ref()[i] as f64,
+            u_mu_s: self.u_mu_s.as_array_ref()[i] as f64,
+            u_nu: self.u_nu.as_array_ref()[i] as f64,
+        }
+    }
+
+    /// Packs 8 scalar coordinates (rounded to f32).
+    pub fn from_lanes(c: &[ScatteringCoord; 8]) -> ScatteringCoordX8 {
+        ScatteringCoordX8 {
+            u_r: f32x8::from(c.map(|c| c.u_r as f32)),
+            u_mu: f32x8::from(c.map(|c| c.u_mu as f32)),
+            u_mu_s: f32x8::from(c.map(|c| c.u_mu_s as f32)),
+            u_nu: f32x8::from(c.map(|c| c.u_nu as f32)),
+        }
+    }
+}
+
+/// `a + b = s + e` exactly (Knuth's two-sum).
+#[inline(always)]
+fn two_sum(a: f32x8, b: f32x8) -> (f32x8, f32x8) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// The radial quantities of radius `r` (not clamped): `dr = r − bottom` and
+/// `rho² = (r − bottom)(r + bottom) = p + p_lo` (double-f32).
+#[inline(always)]
+fn radial(shell: &ShellX8, r: f32x8) -> (f32x8, f32x8, f32x8) {
+    let dr = (r - shell.bottom) - shell.bottom_lo;
+    let (rp, rp_lo) = two_sum(r, shell.bottom);
+    let p = dr * rp;
+    let p_lo = dr.mul_sub(rp, p) + dr * (rp_lo + shell.bottom_lo);
+    (dr, p, p_lo)
+}
+
+/// The ground discriminant `r²mu² − r² + bottom² = (r·mu)² − rho²` from `r·mu = s + s_lo`
+/// and `rho² = p + p_lo`, with the leading terms subtracted exactly.
+#[inline(always)]
+fn ground_discriminant(s: f32x8, s_lo: f32x8, p: f32x8, p_lo: f32x8) -> f32x8 {
+    let q = s * s;
+    let q_lo = s.mul_sub(s, q) + (s + s) * s_lo;
+    (q - p) + (q_lo - p_lo)
+}
+
+/// Distance to the ground from `s = r·mu`, its discriminant `disc = s² − rho²` and `rho²`:
+/// `−s − safe_sqrt(disc)`, evaluated for `s < 0` as `(s² − max(disc, 0))/(−s + sqrt(disc))`
+/// (`= rho²/(−s + sqrt(disc))` when disc ≥ 0), which does not cancel near `mu = −1`.
+/// Not clamped at 0.
+#[inline(always)]
+fn ground_distance(s: f32x8, disc: f32x8, rho2: f32x8) -> f32x8 {
+    let q = safe_sqrt(disc);
+    let naive = -s - q;
+    let num = disc.cmp_gt(f32x8::ZERO).blend(rho2, s * s);
+    let stable = num / (q - s);
+    s.cmp_lt(f32x8::ZERO).blend(stable, naive)
+}
+
+/// `(d − d_min)/(d_max − d_min)` clamped to [0, 1] (NaN → 0), 0 where the range is empty
+/// (twin of the scalar `normalise`).
+#[inline(always)]
+fn normalise(d: f32x8, d_min: f32x8, d_max: f32x8) -> f32x8 {
+    let range = d_max - d_min;
+    let t = clamp_unit((d - d_min) / range);
+    range.cmp_gt(f32x8::ZERO).blend(t, f32x8::ZERO)
+}
+
+/// `0.5/n + clamp(x, 0, 1)·(1 − 1/n)` (twin of [`crate::mapping::texcoord_from_unit_range`]).
+#[inline(always)]
+pub fn texcoord_from_unit_range_x8(x: f32x8, n: usize) -> f32x8 {
+    let n = n as f64;
+    clamp_unit(x).mul_add(
+        f32x8::splat((1.0 - 1.0 / n) as f32),
+        f32x8::splat((0.5 / n) as f32),
+    )
+}
+
+/// Distance (km) from radius `r` along `mu` to the top boundary,
+/// `d = max(−r·mu + sqrt(r²(mu² − 1) + top²), 0)`, r and mu not clamped (twin of
+/// [`crate::mapping::distance_to_top_atmosphere_boundary`]). The discriminant is evaluated as
+/// `(r·mu)² + (top − r)(top + r)`, exact to a few ulps for r ≤ top; for r > top it cancels
+/// like the scalar one does (absolute error ~ε·r², so ~sqrt(ε)·r in d for rays grazing the
+/// top from outside). NaN lanes give 0.
+#[inline]
+pub fn distance_to_top_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
+    let s = r * mu;
+    let disc = s.mul_add(s, (shell.top - r) * (shell.top + r));
+    max_zero(safe_sqrt(disc) - s)
+}
+
+/// Distance (km) from radius `r` along `mu` to the ground,
+/// `d = max(−r·mu − sqrt(r²(mu² − 1) + bottom²), 0)`, r and mu not clamped (twin of
+/// [`crate::mapping::distance_to_bottom_atmosphere_boundary`]). Uses the compensated
+/// discriminant and the non-cancelling form `rho²/(−r·mu + sqrt(disc))` (see the module doc).
+/// NaN lanes give 0.
+#[inline]
+pub fn distance_to_bottom_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
+    let (_, p, p_lo) = radial(shell, r);
+    let s = r * mu;
+    let s_lo = r.mul_sub(mu, s);
+    let disc = ground_discriminant(s, s_lo, p, p_lo);
+    max_zero(ground_distance(s, disc, p + p_lo))
+}
+
+/// Mask of the lanes whose ray hits the ground: `mu < 0 and r²(mu² − 1) + bottom² ≥ 0`, r and
+/// mu not clamped (twin of [`crate::mapping::ray_intersects_ground`]). The discriminant is
+/// compensated (see the module doc): it differs from the scalar f64 one by ~1e-7 km² at
+/// Earth's radius, so the two disagree only for rays within ~1e-11 of the horizon in mu.
+/// NaN lanes give false.
+#[inline]
+pub fn ray_intersects_ground_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
+    let (_, p, p_lo) = radial(shell, r);
+    let s = r * mu;
+    let s_lo = r.mul_sub(mu, s);
+    let disc = ground_discriminant(s, s_lo, p, p_lo);
+    mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO)
+}
+
+/// Transmittance table coordinates (u, v) of (r, mu) (twin of
+/// [`crate::mapping::transmittance_uv`]): r clamped to [bottom, top], mu to [−1, 1],
+/// `rho = sqrt(r² − bottom²)`, `d` the distance to the top, `u = texcoord((d − d_min)/(d_max −
+/// d_min))` with `d_min = top − r`, `d_max = rho + H`, and `v = texcoord(rho/H)`.
+#[inline]
+pub fn transmittance_uv_x8(
+    shell: &ShellX8,
+    sizes: &TableSizes,
+    r: f32x8,
+    mu: f32x8,
+) -> (f32x8, f32x8) {
+    let r = shell.clamp_radius(r);
+    let mu = clamp_cosine(mu);
+    let (_, p, p_lo) = radial(shell, r);
+    let rho = safe_sqrt(p + p_lo);
+    let d = distance_to_top_x8(shell, r, mu);
+    let x_mu = normalise(d, shell.top - r, rho + shell.horizon_distance);
+    let x_r = rho * shell.inv_horizon_distance;
+    (
+        texcoord_from_unit_range_x8(x_mu, sizes.transmittance_mu),
+        texcoord_from_unit_range_x8(x_r, sizes.transmittance_r),
+    )
+}
+
+/// The `u_mu_s` scattering coordinate alone (twin of [`crate::mapping::scattering_u_mu_s`]):
+/// mu_s clamped to [−1, 1], `d` the distance to the top from the ground along mu_s,
+/// `a = (d − d_min)/(d_max − d_min)` with `d_min = top − bottom`, `d_max = H`,
+/// `u_mu_s = texcoord(max(1 − a/A, 0)/(1 + a))`.
+#[inline]
+pub fn scattering_u_mu_s_x8(shell: &ShellX8, sizes: &TableSizes, mu_s: f32x8) -> f32x8 {
+    let mu_s = clamp_cosine(mu_s);
+    let s = shell.bottom * mu_s;
+    // bottom²(mu_s² − 1) + top² = (bottom·mu_s)² + H².
+    let d = s.mul_add(s, shell.horizon_distance_sq).sqrt() - s;
+    let a = (d - shell.thickness) / shell.mu_s_distance_range;
+    let x = max_zero(f32x8::ONE - a / shell.mu_s_min_unit_distance) / (f32x8::ONE + a);
+    texcoord_from_unit_range_x8(x, sizes.scattering_mu_s)
+}
+
+/// Scattering table coordinates of 8 samples (twin of [`crate::mapping::scattering_coord`],
+/// Bruneton's `GetScatteringTextureUvwzFromRMuMuSNu`), r clamped to [bottom, top] and the
+/// cosines to [−1, 1]:
+/// * `u_r = texcoord(rho/H)`, `rho = sqrt(r² − bottom²)`;
+/// * `u_mu` from the distance to the nearest boundary: for lanes set in `ground` (rays that
+///   hit the ground, a mask as from [`ray_intersects_ground_x8`]) `0.5 − 0.5·texcoord_{n/2}(
+///   (d − (r − bottom))/(rho − (r − bottom)))` with `d` the distance to the ground, otherwise
+///   `0.5 + 0.5·texcoord_{n/2}((d − (top − r))/(rho + H − (top − r)))` with `d` the distance
+///   to the top;
+/// * `u_mu_s` see [`scattering_u_mu_s_x8`];
+/// * `u_nu = (nu + 1)/2`.
+///
+/// Both halves are computed and the ground mask selects one per lane.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn scattering_coord_x8(
+    shell: &ShellX8,
+    sizes: &TableSizes,
+    r: f32x8,
+    mu: f32x8,
+    mu_s: f32x8,
+    nu: f32x8,
+    ground: f32x8,
+) -> ScatteringCoordX8 {
+    let r = shell.clamp_radius(r);
+    let mu = clamp_cosine(mu);
+    let nu = clamp_cosine(nu);
+    let (dr, p, p_lo) = radial(shell, r);
+    let dr = max_zero(dr);
+    let rho2 = p + p_lo;
+    let rho = safe_sqrt(rho2);
+    let u_r = texcoord_from_unit_range_x8(rho * shell.inv_horizon_distance, sizes.scattering_r);
+
+    let s = r * mu;
+    let s_lo = r.mul_sub(mu, s);
+    // Rays that hit the ground: distance to the ground in [r − bottom, rho].
+    let disc = ground_discriminant(s, s_lo, p, p_lo);
+    let d_ground = ground_distance(s, disc, rho2);
+    let x_ground = normalise(d_ground, dr, rho);
+    // Rays that do not: distance to the top in [top − r, rho + H].
+    let d_min_sky = shell.top - r;
+    let d_sky = safe_sqrt(s.mul_add(s, d_min_sky * (shell.top + r))) - s;
+    let x_sky = normalise(d_sky, d_min_sky, rho + shell.horizon_distance);
+
+    let x = ground.blend(x_ground, x_sky);
+    let half = f32x8::splat(0.5);
+    let sign = ground.blend(-half, half);
+    let t = texcoord_from_unit_range_x8(x, sizes.scattering_mu / 2);
+    ScatteringCoordX8 {
+        u_r,
+        u_mu: t.mul_add(sign, half),
+        u_mu_s: scattering_u_mu_s_x8(shell, sizes, mu_s),
+        u_nu: (nu + f32x8::ONE) * half,
+    }
+}
+
+/// Irradiance table coordinates (u, v) of (r, mu_s) (twin of
+/// [`crate::mapping::irradiance_uv`]): `u = texcoord((mu_s + 1)/2)`,
+/// `v = texcoord((r − bottom)/(top − bottom))`, r clamped to [bottom, top], mu_s to [−1, 1].
+#[inline]
+pub fn irradiance_uv_x8(
+    shell: &ShellX8,
+    sizes: &TableSizes,
+    r: f32x8,
+    mu_s: f32x8,
+) -> (f32x8, f32x8) {
+    let r = shell.clamp_radius(r);
+    let dr = max_zero((r - shell.bottom) - shell.bottom_lo);
+    let x_r = dr * shell.inv_thickness;
+    let half = f32x8::splat(0.5);
+    let x_mu_s = clamp_cosine(mu_s).mul_add(half, half);
+    (
+        texcoord_from_unit_range_x8(x_mu_s, sizes.irradiance_mu_s),
+        texcoord_from_unit_range_x8(x_r, sizes.irradiance_r),
+    )
+}

@@ -1,0 +1,175 @@
+//! SIMD building blocks of the real-time renderer: 8 rays (pixels) per packet, in SoA
+//! [`f32x8`] lanes (DESIGN.md §6).
+//!
+//! Every function here is the lane-wise twin of a scalar f64 function in [`crate::mapping`] or
+//! [`crate::tables`], which stays the oracle (`tests/simd_agreement.rs` checks them lane by
+//! lane). The twins are branch-free (masks and blends), total (NaN, ±inf and out-of-domain
+//! lanes are clamped by the same conventions as the scalar code: NaN → the low end), and
+//! computed in f32. Where the scalar formula loses more than a few f32 ulps, the twin uses an
+//! algebraically identical form that does not (documented on each function); the scalar f64
+//! code is left as it is.
+//!
+//! * [`mapping`]: physical ray parameters → table coordinates.
+//! * [`gather`]: bilinear (2D) and quadrilinear (4D) table lookups, indices computed in lanes
+//!   and gathered per lane.
+//!
+//! Masks are comparison masks (all bits set = true), as returned by `wide`'s `cmp_*`; a lane
+//! is "true" when its sign bit is set (what `blend` reads).
+
+pub mod gather;
+pub mod mapping;
+
+pub use gather::{
+    bilinear_x8, sample_irradiance_x8, sample_scattering_table_x8, sample_scattering_x8,
+    sample_transmittance_x8, GatherTexel,
+};
+pub use mapping::{
+    distance_to_bottom_x8, distance_to_top_x8, irradiance_uv_x8, ray_intersects_ground_x8,
+    scattering_coord_x8, scattering_u_mu_s_x8, transmittance_uv_x8, ScatteringCoordX8,
+};
+
+use crate::mapping::Shell;
+use wide::{f32x8, CmpGt, CmpLt};
+
+/// Lanes per packet.
+pub const LANES: usize = 8;
+
+/// Clamps into [lo, hi] lane-wise; NaN gives `lo` (twin of [`crate::mapping::clamp_nan_low`],
+/// `x.max(lo).min(hi)` in f64).
+///
+/// Not `x.max(lo).min(hi)` in `wide`: its `max` is `self < rhs ? rhs : self`, which keeps a
+/// NaN `self`, and the following `min` then returns `hi`. Here a lane is kept only where
+/// `x > lo` (false for NaN) and `x < hi`.
+#[inline(always)]
+pub fn clamp_nan_low(x: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
+    let x = x.cmp_gt(lo).blend(x, lo);
+    x.cmp_lt(hi).blend(x, hi)
+}
+
+/// `max(x, 0)` lane-wise with NaN → 0.
+#[inline(always)]
+pub fn max_zero(x: f32x8) -> f32x8 {
+    x.cmp_gt(f32x8::ZERO).blend(x, f32x8::ZERO)
+}
+
+/// `sqrt(max(x, 0))`, NaN → 0 (twin of [`crate::mapping::safe_sqrt`]).
+#[inline(always)]
+pub fn safe_sqrt(x: f32x8) -> f32x8 {
+    max_zero(x).sqrt()
+}
+
+/// Clamps a cosine into [−1, 1], NaN → −1 (twin of [`crate::mapping::clamp_cosine`]).
+#[inline(always)]
+pub fn clamp_cosine(mu: f32x8) -> f32x8 {
+    clamp_nan_low(mu, f32x8::splat(-1.0), f32x8::ONE)
+}
+
+/// Clamps into [0, 1], NaN → 0.
+#[inline(always)]
+pub fn clamp_unit(x: f32x8) -> f32x8 {
+    clamp_nan_low(x, f32x8::ZERO, f32x8::ONE)
+}
+
+/// A lane mask (all bits set where `b[i]`), the form `blend` and the `_x8` functions take.
+#[inline]
+pub fn mask_from_bools(b: [bool; LANES]) -> f32x8 {
+    let t = f32::from_bits(u32::MAX);
+    f32x8::from(b.map(|b| if b { t } else { 0.0 }))
+}
+
+/// The lanes of a mask as booleans (sign bit set = true, as `blend` reads it).
+#[inline]
+pub fn mask_to_bools(m: f32x8) -> [bool; LANES] {
+    let bits = m.move_mask();
+    std::array::from_fn(|i| bits & (1 << i) != 0)
+}
+
+/// The constants of a [`Shell`] splatted into lanes (computed in f64, rounded once to f32).
+///
+/// `bottom` is split into `bottom + bottom_lo` (the f32 nearest the f64 radius and the rest),
+/// so that `r − bottom` stays accurate near the ground even for radii that are not f32
+/// values (for the presets, `bottom_lo = 0`).
+#[derive(Clone, Copy, Debug)]
+pub struct ShellX8 {
+    /// Bottom radius (km), rounded to f32.
+    pub bottom: f32x8,
+    /// `bottom_radius_km − bottom` (km), the part of the radius f32 `bottom` misses.
+    pub bottom_lo: f32x8,
+    /// Top radius (km).
+    pub top: f32x8,
+    /// `H = sqrt(top² − bottom²)` (km).
+    pub horizon_distance: f32x8,
+    /// `H²` (km²).
+    pub horizon_distance_sq: f32x8,
+    /// `1/H` (0 for a degenerate shell, matching the scalar `if h > 0 { rho/h } else { 0 }`).
+    pub inv_horizon_distance: f32x8,
+    /// `1/(top − bottom)` (0 for a degenerate shell).
+    pub inv_thickness: f32x8,
+    /// `top − bottom` (km): `d_min` of the mu_s mapping.
+    pub thickness: f32x8,
+    /// `H − (top − bottom)` (km): `d_max − d_min` of the mu_s mapping.
+    pub mu_s_distance_range: f32x8,
+    /// Cosine of the lowest sun zenith angle the tables cover.
+    pub mu_s_min: f32x8,
+    /// `A` of the mu_s mapping (see [`Shell::mu_s_min_unit_distance`]).
+    pub mu_s_min_unit_distance: f32x8,
+}
+
+impl ShellX8 {
+    /// Splats the constants of `shell`.
+    pub fn new(shell: &Shell) -> ShellX8 {
+        let b = shell.bottom_radius_km;
+        let t = shell.top_radius_km;
+        let h = shell.horizon_distance_km;
+        let b32 = b as f32;
+        let s = |x: f64| f32x8::splat(x as f32);
+        ShellX8 {
+            bottom: f32x8::splat(b32),
+            bottom_lo: s(b - b32 as f64),
+            top: s(t),
+            horizon_distance: s(h),
+            horizon_distance_sq: s(h * h),
+            inv_horizon_distance: s(if h > 0.0 { 1.0 / h } else { 0.0 }),
+            inv_thickness: s(if t > b { 1.0 / (t - b) } else { 0.0 }),
+            thickness: s(t - b),
+            mu_s_distance_range: s(h - (t - b)),
+            mu_s_min: s(shell.mu_s_min),
+            mu_s_min_unit_distance: s(shell.mu_s_min_unit_distance),
+        }
+    }
+
+    /// Clamps a radius into [bottom, top], NaN → bottom (twin of
+    /// [`crate::mapping::clamp_radius`]).
+    #[inline(always)]
+    pub fn clamp_radius(&self, r: f32x8) -> f32x8 {
+        clamp_nan_low(r, self.bottom, self.top)
+    }
+}
+
+impl From<&Shell> for ShellX8 {
+    fn from(shell: &Shell) -> ShellX8 {
+        ShellX8::new(shell)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamp_nan_low_matches_scalar() {
+        let x = f32x8::from([f32::NAN, -2.0, 0.5, 3.0, f32::INFINITY, f32::NEG_INFINITY, -0.0, 1.0]);
+        let got = clamp_nan_low(x, f32x8::splat(-1.0), f32x8::ONE).to_array();
+        for (i, xi) in x.to_array().iter().enumerate() {
+            let want = crate::mapping::clamp_nan_low(*xi as f64, -1.0, 1.0) as f32;
+            assert_eq!(got[i], want, "lane {i}: {xi}");
+        }
+        assert_eq!(safe_sqrt(f32x8::splat(f32::NAN)).to_array(), [0.0; 8]);
+    }
+
+    #[test]
+    fn masks_round_trip() {
+        let b = [true, false, false, true, true, false, true, false];
+        assert_eq!(mask_to_bools(mask_from_bools(b)), b);
+    }
+}
