@@ -49,3 +49,61 @@ fn every_named_view_shades_to_finite_physical_radiance() {
         DVec3::ZERO
     );
 }
+
+/// Tile classification never changes a pixel: every named view (and a few poses that put the
+/// planet, limb or sun across tile corners) is identical bit for bit with classification off.
+#[test]
+fn tile_classification_never_changes_a_pixel() {
+    use skyscatter::render::camera::{Projection, View};
+    use skyscatter::render::frame::render_linear_with;
+    use skyscatter::render::output::LinearImage;
+    let atm = Atmosphere::preset("earth").unwrap().rgb();
+    let options = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.25),
+        orders: Orders::Fixed(2),
+        precision: Precision::F16,
+    };
+    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let scene = Scene {
+        tables: &tables,
+        atmosphere: &atm,
+    };
+    let mut views: Vec<View> = NAMED_VIEWS.iter().map(|(_, v)| *v).collect();
+    // The sun in the middle of the far-space frame, beside a small planet; an oblique limb.
+    let far = NAMED_VIEWS[6].1;
+    views.push(View {
+        view_zenith_deg: 178.0,
+        sun_zenith_deg: 178.5,
+        ..far
+    });
+    views.push(View {
+        // From 2000 km the limb is 49.5° from the nadir: it crosses this frame.
+        altitude_km: 2000.0,
+        view_zenith_deg: 130.0,
+        sun_zenith_deg: 100.0,
+        ..far
+    });
+    let (w, h) = (200, 120);
+    for view in &views {
+        let camera = Camera::new(view, atm.bottom_radius_km, w, h);
+        let sun = sun_direction(view);
+        let mut on = LinearImage::new(w, h);
+        let mut off = LinearImage::new(w, h);
+        render_linear_with(&scene, &camera, sun, Projection::Perspective, &mut on, true);
+        render_linear_with(
+            &scene,
+            &camera,
+            sun,
+            Projection::Perspective,
+            &mut off,
+            false,
+        );
+        let same = on
+            .rgb
+            .iter()
+            .zip(&off.rgb)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "{view:?}");
+        assert!(on.rgb.iter().any(|x| *x > 0.0), "{view:?} is black");
+    }
+}

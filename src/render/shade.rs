@@ -97,25 +97,48 @@ impl Scene<'_> {
     /// Radiance reaching `camera` along `view`: sky, or the Lambertian ground seen through the
     /// air, plus the sun disc (with limb darkening) where the ray points at it.
     pub fn radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
+        self.ground_radiance(camera, view, sun)
+            .unwrap_or_else(|| self.sky_and_sun_radiance(camera, view, sun, true))
+    }
+
+    /// The ground seen along the ray through the air, or `None` if the ray misses the planet:
+    /// `L = T(x, p) · (albedo/π)(E_sun + E_sky)(p) + S(x → p)`.
+    pub fn ground_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> Option<DVec3> {
         let bottom = self.tables.shell.bottom_radius_km;
-        // Ground: the nearest intersection with the planet sphere.
+        // The nearest intersection with the planet sphere, t = −b − sqrt(b² − c).
         let b = camera.dot(view);
         let c = camera.length_squared() - bottom * bottom;
         let discriminant = b * b - c;
-        if discriminant >= 0.0 {
-            let t = -b - discriminant.sqrt();
-            if t > 0.0 {
-                let point = camera + view * t;
-                let normal = point.normalize();
-                let (sun_e, sky_e) = self.sun_and_sky_irradiance(normal * bottom, normal, sun);
-                let ground = self.atmosphere.ground_albedo * (1.0 / PI) * (sun_e + sky_e);
-                let (in_scatter, transmittance) =
-                    self.sky_radiance_to_point(camera, normal * bottom, sun);
-                return ground * transmittance + in_scatter;
-            }
+        if discriminant < 0.0 {
+            return None;
         }
+        let t = -b - discriminant.sqrt();
+        if t <= 0.0 {
+            return None;
+        }
+        let normal = (camera + view * t).normalize();
+        let point = normal * bottom;
+        let (sun_e, sky_e) = self.sun_and_sky_irradiance(point, normal, sun);
+        let ground = self.atmosphere.ground_albedo * (1.0 / PI) * (sun_e + sky_e);
+        let (in_scatter, transmittance) = self.sky_radiance_to_point(camera, point, sun);
+        Some(ground * transmittance + in_scatter)
+    }
+
+    /// Sky radiance along a ray that does not meet the ground, plus the attenuated sun disc if
+    /// `with_sun_disc`.
+    pub fn sky_and_sun_radiance(
+        &self,
+        camera: DVec3,
+        view: DVec3,
+        sun: DVec3,
+        with_sun_disc: bool,
+    ) -> DVec3 {
         let (sky, transmittance) = self.sky_radiance(camera, view, sun);
-        sky + transmittance * self.sun_disc_radiance(view.dot(sun))
+        if with_sun_disc {
+            sky + transmittance * self.sun_disc_radiance(view.dot(sun))
+        } else {
+            sky
+        }
     }
 
     /// Radiance of the sun disc outside the atmosphere for a ray at cosine `cos_angle` from its
