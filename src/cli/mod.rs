@@ -1,9 +1,11 @@
 //! Subcommands of the `skyscatter` binary. Errors are reported plainly on stderr; exit code 2
 //! for bad input, 1 for other failures (never Rust's panic code 101).
 
+mod bench;
 mod probe;
 mod render;
 mod tables_arg;
+mod viewer;
 
 use clap::{Parser, Subcommand};
 use skyscatter::atmosphere::{scene::atmosphere_from_arg, Scene};
@@ -18,8 +20,9 @@ use std::path::PathBuf;
     about = "Physically based planetary atmospheres on the CPU (Bruneton & Neyret precomputed scattering)"
 )]
 struct Cli {
+    /// Without a subcommand, the interactive viewer starts with its defaults.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 /// Options shared by every command that needs tables.
@@ -70,6 +73,10 @@ enum Command {
     },
     /// Render a named view to a PNG, HDR or EXR file (scalar path).
     Render(render::RenderArgs),
+    /// Frame times of the named views, one JSON object per line.
+    Bench(bench::BenchArgs),
+    /// The interactive viewer (the default when no subcommand is given).
+    View(viewer::ViewArgs),
 }
 
 /// A failure with the exit code it deserves.
@@ -103,10 +110,13 @@ pub fn run() -> i32 {
         }
     };
     let result = match cli.command {
-        Command::Atmosphere { name, spectral } => print_atmosphere(&name, spectral),
-        Command::Precompute { tables, out } => tables_arg::precompute_command(&tables, &out),
-        Command::Probe { tables, method } => probe::run(&tables, method),
-        Command::Render(args) => render::run(&args),
+        None => viewer::run(&viewer::ViewArgs::defaults()),
+        Some(Command::View(args)) => viewer::run(&args),
+        Some(Command::Atmosphere { name, spectral }) => print_atmosphere(&name, spectral),
+        Some(Command::Precompute { tables, out }) => tables_arg::precompute_command(&tables, &out),
+        Some(Command::Probe { tables, method }) => probe::run(&tables, method),
+        Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Bench(args)) => bench::run(&args),
     };
     match result {
         Ok(()) => 0,

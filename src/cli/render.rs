@@ -92,7 +92,7 @@ fn view_with_overrides(args: &RenderArgs, mut view: View) -> Result<View, Failur
     Ok(view)
 }
 
-fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
+pub fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
     let bad = || {
         Failure::input(format!(
             "--size must be WIDTHxHEIGHT (e.g. 1280x720), got '{s}'"

@@ -1,0 +1,114 @@
+//! `skyscatter bench`: frame times of the named views, one JSON object per line.
+
+use super::{tables_arg, Failure, TableArgs};
+use skyscatter::render::camera::{named_view, sun_direction, Camera, Projection, NAMED_VIEWS};
+use skyscatter::render::frame::render_display;
+use skyscatter::render::output::{LinearImage, MAX_IMAGE_SIDE};
+use skyscatter::render::shade::Scene;
+use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub tables: TableArgs,
+    /// One named view (default: all of them).
+    #[arg(long)]
+    pub view: Option<String>,
+    /// Frame size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// Timed frames per view and path (after 3 warm-up frames).
+    #[arg(long, default_value_t = 30)]
+    pub frames: usize,
+    /// Threads of the rayon pool (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// `p`-quantile (0..=1) of sorted samples, nearest rank.
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+pub fn run(args: &BenchArgs) -> Result<(), Failure> {
+    let (width, height) = super::render::parse_size(&args.size)?;
+    if args.frames == 0 || args.frames > 100_000 {
+        return Err(Failure::input(format!(
+            "--frames must be 1 to 100000, got {}",
+            args.frames
+        )));
+    }
+    let threads = match args.threads {
+        Some(0) => return Err(Failure::input("--threads must be at least 1")),
+        Some(n) if n > 1024 => {
+            return Err(Failure::input(format!("--threads {n} is more than 1024")))
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    debug_assert!(width <= MAX_IMAGE_SIDE && height <= MAX_IMAGE_SIDE);
+    let views: Vec<(&str, _)> = match &args.view {
+        Some(name) => {
+            let view = named_view(name).ok_or_else(|| {
+                let names: Vec<&str> = NAMED_VIEWS.iter().map(|(n, _)| *n).collect();
+                Failure::input(format!(
+                    "unknown view '{name}' (known: {})",
+                    names.join(", ")
+                ))
+            })?;
+            vec![(name.as_str(), view)]
+        }
+        None => NAMED_VIEWS.iter().map(|(n, v)| (*n, *v)).collect(),
+    };
+    let atm = tables_arg::atmosphere(&args.tables)?.rgb();
+    let tables = tables_arg::load(&args.tables, &atm)?;
+    let scene = Scene {
+        tables: &tables,
+        atmosphere: &atm,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Failure::other(format!("cannot start {threads} threads: {e}")))?;
+    let tone = ToneMapping {
+        white_balance: white_balance_from_white_point(atm.solar_irradiance.as_vec3().to_array()),
+        ..Default::default()
+    };
+    let mut scratch = LinearImage::new(width, height);
+    let mut pixels = vec![0u32; width * height];
+    for (name, view) in views {
+        let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
+        let sun = sun_direction(&view);
+        let path = "scalar";
+        let mut times_ms = Vec::with_capacity(args.frames);
+        pool.install(|| {
+            for i in 0..args.frames + 3 {
+                let start = Instant::now();
+                render_display(
+                    &scene,
+                    &camera,
+                    sun,
+                    Projection::Perspective,
+                    &tone,
+                    &mut scratch,
+                    &mut pixels,
+                );
+                if i >= 3 {
+                    times_ms.push(start.elapsed().as_secs_f64() * 1e3);
+                }
+            }
+        });
+        times_ms.sort_by(f64::total_cmp);
+        let median = quantile(&times_ms, 0.5);
+        println!(
+            "{{\"view\":\"{name}\",\"path\":\"{path}\",\"width\":{width},\"height\":{height},\"threads\":{threads},\"frames\":{},\"median_ms\":{median:.3},\"p10_ms\":{:.3},\"p90_ms\":{:.3},\"mpix_per_s\":{:.2}}}",
+            args.frames,
+            quantile(&times_ms, 0.1),
+            quantile(&times_ms, 0.9),
+            (width * height) as f64 / (median * 1e-3) / 1e6
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,605 @@
+//! `skyscatter view` (and `skyscatter` with no arguments): the interactive minifb viewer.
+//!
+//! The camera always stands above `(0, 0, R + altitude)` (see [`camera`](skyscatter::render::camera));
+//! moving it is done by displacing that point and rotating the world so that the new position
+//! is back on the +z axis: the view and sun directions are expressed again in the new local
+//! frame. So W/S (along the view direction), A/D (sideways) and Q/E (along the local vertical)
+//! change the altitude, and travelling far over the ground also changes the local sun
+//! elevation, exactly as walking over a real sphere would.
+//!
+//! Nothing is rendered while neither the camera, the sun nor the settings change: the window
+//! keeps showing the last frame. The frame loop allocates nothing after the first frame
+//! (buffers are reallocated only on resize).
+//!
+//! Test helpers: `--frames N` exits after N presented frames, `--script` tours all named views,
+//! `--screenshot-after N FILE` writes the window's pixels to a PNG after N presented frames.
+
+use super::{tables_arg, Failure, TableArgs};
+use glam::{DQuat, DVec3};
+use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
+use skyscatter::render::camera::{
+    direction, named_view, sun_direction, Camera, Projection, View, NAMED_VIEWS,
+};
+use skyscatter::render::frame::render_display;
+use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
+use skyscatter::render::shade::Scene;
+use skyscatter::render::tonemap::{white_balance_from_white_point, ToneCurve, ToneMapping};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Lowest altitude the controls reach, km (1 m).
+const MIN_ALTITUDE_KM: f64 = 1e-3;
+/// Highest altitude the controls reach, km.
+const MAX_ALTITUDE_KM: f64 = 1e6;
+/// Factor of one altitude or exposure step.
+const STEP: f64 = 1.25;
+/// Frames between view switches in `--script` mode.
+const SCRIPT_FRAMES_PER_VIEW: u64 = 10;
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct ViewArgs {
+    #[command(flatten)]
+    pub tables: TableArgs,
+    /// Starting view: ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space.
+    #[arg(long, default_value = "ground-noon")]
+    pub view: String,
+    /// Initial window size, WIDTHxHEIGHT (the window is resizable).
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// Initial exposure (+/− change it by ×/÷ 1.25).
+    #[arg(long, default_value_t = 10.0)]
+    pub exposure: f32,
+    /// Tone curve: exponential, aces, clamp.
+    #[arg(long, default_value = "exponential")]
+    pub tone: ToneCurve,
+    /// Exit (code 0) after this many presented frames (for tests and soak runs).
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Tour the named views: switch view every 10 frames and turn a little on every frame,
+    /// so that each frame is rendered.
+    #[arg(long)]
+    pub script: bool,
+    /// After N presented frames, write the window's pixels to FILE (PNG).
+    #[arg(long, num_args = 2, value_names = ["N", "FILE"])]
+    pub screenshot_after: Option<Vec<String>>,
+}
+
+impl ViewArgs {
+    /// The arguments of `skyscatter` run without any.
+    pub fn defaults() -> ViewArgs {
+        #[derive(clap::Parser)]
+        struct Defaults {
+            #[command(flatten)]
+            args: ViewArgs,
+        }
+        <Defaults as clap::Parser>::parse_from(["skyscatter"]).args
+    }
+}
+
+const HELP: &str = "\
+skyscatter viewer controls
+  left drag             look around
+  shift + left drag     move the sun (also: arrow keys)
+  W / S                 move forward / back along the view direction
+  A / D                 move left / right
+  Q / E                 move down / up
+  PageUp / PageDown     altitude x / / 1.25 (also: mouse wheel up / down)
+  + / -                 exposure x / / 1.25 (keypad too)
+  1 .. 7                ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space
+  F1                    this help
+  F12                   save the frame as skyscatter-<unix-time>.png
+  Escape                quit
+Moving is done by rotating the world under the camera: travelling far over the ground changes
+the local sun elevation as on a real planet.";
+
+fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
+    let bad = || {
+        Failure::input(format!(
+            "--size must be WIDTHxHEIGHT (e.g. 1280x720), got '{s}'"
+        ))
+    };
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (usize, usize) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+        return Err(Failure::input(format!(
+            "--size {w}x{h}: each side must be 1 to {MAX_IMAGE_SIDE} pixels"
+        )));
+    }
+    Ok((w, h))
+}
+
+fn unknown_view(name: &str) -> Failure {
+    let names: Vec<&str> = NAMED_VIEWS.iter().map(|(n, _)| *n).collect();
+    Failure::input(format!(
+        "unknown view '{name}' (known: {})",
+        names.join(", ")
+    ))
+}
+
+fn parse_screenshot(v: &Option<Vec<String>>) -> Result<Option<(u64, PathBuf)>, Failure> {
+    let Some(v) = v else { return Ok(None) };
+    let (n, file) = match v.as_slice() {
+        [n, file] => (n, file),
+        _ => return Err(Failure::input("--screenshot-after takes N and FILE")),
+    };
+    let n: u64 = n.parse().map_err(|_| {
+        Failure::input(format!(
+            "--screenshot-after: N must be a frame count, got '{n}'"
+        ))
+    })?;
+    if n == 0 {
+        return Err(Failure::input("--screenshot-after: N must be at least 1"));
+    }
+    let file = PathBuf::from(file);
+    if !file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        return Err(Failure::input(format!(
+            "--screenshot-after: FILE must end in .png, got '{}'",
+            file.display()
+        )));
+    }
+    Ok(Some((n, file)))
+}
+
+/// Message for a machine without a display.
+fn no_display(reason: &str) -> Failure {
+    Failure::other(format!(
+        "cannot open the viewer window: {reason}.\n\
+         The viewer needs an X11 display. Without one, render still images instead, e.g.\n  \
+         skyscatter render --view ground-noon --out FILE.png"
+    ))
+}
+
+/// The viewer's pose and settings; `View` angles in degrees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct State {
+    view: View,
+    /// Named view the pose still equals, if any.
+    name: Option<&'static str>,
+    exposure: f32,
+}
+
+impl State {
+    fn jump(&mut self, index: usize) {
+        if let Some((name, v)) = NAMED_VIEWS.get(index) {
+            self.view = *v;
+            self.name = Some(name);
+        }
+    }
+
+    /// Moves the camera by `d` (km, local frame) and rotates the world so the camera is
+    /// above (0, 0, R) again.
+    fn translate(&mut self, d: DVec3, bottom_radius_km: f64) {
+        let v = &mut self.view;
+        let p = DVec3::new(0.0, 0.0, bottom_radius_km + v.altitude_km) + d;
+        let len = p.length();
+        if !(len.is_finite() && len > 0.0) {
+            return;
+        }
+        let q = DQuat::from_rotation_arc(p / len, DVec3::Z);
+        let forward = q * direction(v.view_zenith_deg, v.view_azimuth_deg);
+        let sun = q * sun_direction(v);
+        v.altitude_km = (len - bottom_radius_km).clamp(MIN_ALTITUDE_KM, MAX_ALTITUDE_KM);
+        let (zf, af) = angles(forward, v.view_azimuth_deg);
+        v.view_zenith_deg = zf;
+        v.view_azimuth_deg = af;
+        let (zs, az) = angles(sun, v.sun_azimuth_deg);
+        v.sun_zenith_deg = zs;
+        v.sun_azimuth_deg = az;
+    }
+
+    fn scale_altitude(&mut self, factor: f64) {
+        let a = &mut self.view.altitude_km;
+        *a = (*a * factor).clamp(MIN_ALTITUDE_KM, MAX_ALTITUDE_KM);
+    }
+}
+
+/// Zenith and azimuth (deg) of a unit vector; the azimuth is kept when it is undefined.
+fn angles(d: DVec3, previous_azimuth: f64) -> (f64, f64) {
+    let zenith = d.z.clamp(-1.0, 1.0).acos().to_degrees();
+    let azimuth = if d.x.hypot(d.y) > 1e-9 {
+        d.y.atan2(d.x).to_degrees()
+    } else {
+        previous_azimuth
+    };
+    (zenith, azimuth)
+}
+
+fn wrap_degrees(a: f64) -> f64 {
+    (a + 180.0).rem_euclid(360.0) - 180.0
+}
+
+/// Formats an altitude in km with a readable unit.
+fn write_altitude(out: &mut String, km: f64) {
+    let _ = if km < 0.1 {
+        write!(out, "{:.1} m", km * 1000.0)
+    } else if km < 1.0 {
+        write!(out, "{:.0} m", km * 1000.0)
+    } else if km < 100.0 {
+        write!(out, "{km:.1} km")
+    } else {
+        write!(out, "{km:.0} km")
+    };
+}
+
+fn unix_time() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
+}
+
+/// Writes 0x00RRGGBB pixels to a PNG.
+fn save_pixels(path: &Path, pixels: &[u32], width: usize, height: usize) -> Result<(), String> {
+    let mut bytes = Vec::with_capacity(pixels.len() * 3);
+    for p in pixels {
+        bytes.extend_from_slice(&[(p >> 16) as u8, (p >> 8) as u8, *p as u8]);
+    }
+    let img = image::RgbImage::from_raw(width as u32, height as u32, bytes)
+        .ok_or_else(|| "frame buffer of the wrong size".to_string())?;
+    img.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+pub fn run(args: &ViewArgs) -> Result<(), Failure> {
+    // Check every input before touching the display or the tables.
+    let start = named_view(&args.view).ok_or_else(|| unknown_view(&args.view))?;
+    let start_name = NAMED_VIEWS
+        .iter()
+        .find(|(n, _)| *n == args.view)
+        .map(|(n, _)| *n);
+    let (mut width, mut height) = parse_size(&args.size)?;
+    if !(args.exposure.is_finite() && args.exposure > 0.0) {
+        return Err(Failure::input(format!(
+            "--exposure must be positive, got {}",
+            args.exposure
+        )));
+    }
+    let screenshot = parse_screenshot(&args.screenshot_after)?;
+    let atm = tables_arg::atmosphere(&args.tables)?.rgb();
+    tables_arg::options(&args.tables)?;
+
+    match std::env::var_os("DISPLAY") {
+        Some(d) if !d.is_empty() => {}
+        _ => return Err(no_display("the DISPLAY environment variable is not set")),
+    }
+    let mut window = Window::new(
+        "skyscatter - loading tables...",
+        width,
+        height,
+        WindowOptions {
+            resize: true,
+            ..WindowOptions::default()
+        },
+    )
+    .map_err(|e| no_display(&e.to_string()))?;
+    window.set_target_fps(60);
+
+    // Load (or compute) the tables in the background so the window stays responsive.
+    let loader = {
+        let table_args = args.tables.clone();
+        let atm = atm.clone();
+        std::thread::spawn(move || tables_arg::load(&table_args, &atm))
+    };
+    let mut pixels = vec![0u32; width * height];
+    while !loader.is_finished() {
+        if !window.is_open() || window.is_key_down(Key::Escape) {
+            return Ok(());
+        }
+        let (w, h) = window.get_size();
+        if w > 0 && h > 0 && (w, h) != (width, height) {
+            (width, height) = (w, h);
+            pixels = vec![0u32; width * height];
+        }
+        window
+            .update_with_buffer(&pixels, width, height)
+            .map_err(|e| Failure::other(format!("window update failed: {e}")))?;
+    }
+    let tables = loader
+        .join()
+        .map_err(|_| Failure::other("loading the tables failed"))??;
+    let scene = Scene {
+        tables: &tables,
+        atmosphere: &atm,
+    };
+    let bottom = atm.bottom_radius_km;
+    let white_balance = white_balance_from_white_point(atm.solar_irradiance.as_vec3().to_array());
+
+    let mut state = State {
+        view: start,
+        name: start_name,
+        exposure: args.exposure,
+    };
+    let mut rendered: Option<(State, usize, usize)> = None;
+    let mut scratch = LinearImage::new(width, height);
+    let mut title = String::with_capacity(256);
+    let mut last_mouse: Option<(f32, f32)> = None;
+    let mut last_tick = Instant::now();
+    let mut frame_ms = 0.0f64;
+    let mut presented: u64 = 0;
+    let mut script_index = NAMED_VIEWS
+        .iter()
+        .position(|(n, _)| Some(*n) == start_name)
+        .unwrap_or(0);
+    if args.script {
+        state.jump(script_index);
+    }
+
+    while window.is_open() && !window.is_key_down(Key::Escape) {
+        let now = Instant::now();
+        let dt = now
+            .duration_since(last_tick)
+            .min(Duration::from_millis(250));
+        let dt = dt.as_secs_f64();
+        last_tick = now;
+        let before = state;
+
+        handle_input(&window, &mut state, &mut last_mouse, dt, bottom, height);
+        if window.is_key_pressed(Key::F1, KeyRepeat::No) {
+            println!("{HELP}");
+        }
+        if args.script && presented > 0 {
+            if presented % SCRIPT_FRAMES_PER_VIEW == 0 {
+                script_index = (script_index + 1) % NAMED_VIEWS.len();
+                state.jump(script_index);
+            } else {
+                state.view.view_azimuth_deg = wrap_degrees(state.view.view_azimuth_deg + 1.0);
+            }
+        }
+        if state.view != before.view {
+            // A pose that differs from every named view is "free".
+            state.name = NAMED_VIEWS
+                .iter()
+                .find(|(_, v)| *v == state.view)
+                .map(|(n, _)| *n);
+        }
+
+        let (w, h) = window.get_size();
+        if w > 0 && h > 0 && (w, h) != (width, height) {
+            (width, height) = (w, h);
+            scratch = LinearImage::new(width, height);
+            pixels = vec![0u32; width * height];
+        }
+
+        let tone = ToneMapping {
+            exposure: state.exposure,
+            white_balance,
+            curve: args.tone,
+        };
+        if rendered != Some((state, width, height)) {
+            let t0 = Instant::now();
+            let camera = Camera::new(&state.view, bottom, width, height);
+            render_display(
+                &scene,
+                &camera,
+                sun_direction(&state.view),
+                Projection::Perspective,
+                &tone,
+                &mut scratch,
+                &mut pixels,
+            );
+            frame_ms = t0.elapsed().as_secs_f64() * 1e3;
+            rendered = Some((state, width, height));
+            title.clear();
+            let _ = write!(title, "skyscatter - {frame_ms:.1} ms | altitude ");
+            write_altitude(&mut title, state.view.altitude_km);
+            let _ = write!(
+                title,
+                " | sun elevation {:.1} deg | {} | {width}x{height} | exposure {:.2} | F1 help",
+                90.0 - state.view.sun_zenith_deg,
+                state.name.unwrap_or("free"),
+                state.exposure
+            );
+            window.set_title(&title);
+            window
+                .update_with_buffer(&pixels, width, height)
+                .map_err(|e| Failure::other(format!("window update failed: {e}")))?;
+        } else {
+            window.update();
+        }
+        presented += 1;
+
+        if window.is_key_pressed(Key::F12, KeyRepeat::No) {
+            let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
+            match write_image(&path, &scratch, &tone) {
+                Ok(()) => println!("saved {}", path.display()),
+                Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
+            }
+        }
+        if let Some((n, file)) = &screenshot {
+            if presented == *n {
+                save_pixels(file, &pixels, width, height).map_err(Failure::other)?;
+                eprintln!(
+                    "skyscatter: wrote {} (last frame {frame_ms:.1} ms)",
+                    file.display()
+                );
+            }
+        }
+        if args.frames.is_some_and(|n| presented >= n) {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// Applies one frame of mouse and keyboard input to `state`.
+fn handle_input(
+    window: &Window,
+    state: &mut State,
+    last_mouse: &mut Option<(f32, f32)>,
+    dt: f64,
+    bottom: f64,
+    height: usize,
+) {
+    let shift = window.is_key_down(Key::LeftShift) || window.is_key_down(Key::RightShift);
+    let v = &mut state.view;
+
+    // Mouse drag: grab the sky (or, with shift, the sun).
+    let mouse = window.get_mouse_pos(MouseMode::Pass);
+    if window.get_mouse_down(MouseButton::Left) {
+        if let (Some((x0, y0)), Some((x1, y1))) = (*last_mouse, mouse) {
+            let (dx, dy) = ((x1 - x0) as f64, (y1 - y0) as f64);
+            if dx != 0.0 || dy != 0.0 {
+                let deg_per_px = v.fov_deg / height.max(1) as f64;
+                if shift {
+                    v.sun_azimuth_deg = wrap_degrees(v.sun_azimuth_deg - dx * deg_per_px);
+                    v.sun_zenith_deg = (v.sun_zenith_deg + dy * deg_per_px).clamp(0.0, 180.0);
+                } else {
+                    v.view_azimuth_deg = wrap_degrees(v.view_azimuth_deg + dx * deg_per_px);
+                    v.view_zenith_deg = (v.view_zenith_deg - dy * deg_per_px).clamp(0.0, 180.0);
+                }
+            }
+        }
+        *last_mouse = mouse;
+    } else {
+        *last_mouse = None;
+    }
+
+    // Arrow keys move the sun, 30°/s.
+    let sun_rate = 30.0 * dt;
+    if window.is_key_down(Key::Left) {
+        v.sun_azimuth_deg = wrap_degrees(v.sun_azimuth_deg + sun_rate);
+    }
+    if window.is_key_down(Key::Right) {
+        v.sun_azimuth_deg = wrap_degrees(v.sun_azimuth_deg - sun_rate);
+    }
+    if window.is_key_down(Key::Up) {
+        v.sun_zenith_deg = (v.sun_zenith_deg - sun_rate).clamp(0.0, 180.0);
+    }
+    if window.is_key_down(Key::Down) {
+        v.sun_zenith_deg = (v.sun_zenith_deg + sun_rate).clamp(0.0, 180.0);
+    }
+
+    // WASD/QE: speed grows with altitude (one altitude per second, at least 20 m/s).
+    let speed = v.altitude_km.max(0.02) * dt;
+    let forward = direction(v.view_zenith_deg, v.view_azimuth_deg);
+    let right = Camera::new(v, bottom, 1, 1).right;
+    let mut d = DVec3::ZERO;
+    let pairs = [
+        (Key::W, forward),
+        (Key::S, -forward),
+        (Key::D, right),
+        (Key::A, -right),
+        (Key::E, DVec3::Z),
+        (Key::Q, -DVec3::Z),
+    ];
+    for (key, dir) in pairs {
+        if window.is_key_down(key) {
+            d += dir;
+        }
+    }
+    if d != DVec3::ZERO {
+        state.translate(d * speed, bottom);
+    }
+
+    // Altitude steps.
+    let mut steps = 0.0;
+    if window.is_key_pressed(Key::PageUp, KeyRepeat::Yes) {
+        steps += 1.0;
+    }
+    if window.is_key_pressed(Key::PageDown, KeyRepeat::Yes) {
+        steps -= 1.0;
+    }
+    if let Some((_, wheel)) = window.get_scroll_wheel() {
+        steps += wheel.signum() as f64;
+    }
+    if steps != 0.0 {
+        state.scale_altitude(STEP.powf(steps));
+    }
+
+    // Exposure.
+    let up = [Key::Equal, Key::NumPadPlus];
+    let down = [Key::Minus, Key::NumPadMinus];
+    if up.iter().any(|k| window.is_key_pressed(*k, KeyRepeat::Yes)) {
+        state.exposure *= STEP as f32;
+    }
+    if down
+        .iter()
+        .any(|k| window.is_key_pressed(*k, KeyRepeat::Yes))
+    {
+        state.exposure /= STEP as f32;
+    }
+    state.exposure = state.exposure.clamp(1e-6, 1e9);
+
+    // Named views.
+    let digits = [
+        (Key::Key1, Key::NumPad1),
+        (Key::Key2, Key::NumPad2),
+        (Key::Key3, Key::NumPad3),
+        (Key::Key4, Key::NumPad4),
+        (Key::Key5, Key::NumPad5),
+        (Key::Key6, Key::NumPad6),
+        (Key::Key7, Key::NumPad7),
+    ];
+    for (i, (a, b)) in digits.into_iter().enumerate() {
+        if window.is_key_pressed(a, KeyRepeat::No) || window.is_key_pressed(b, KeyRepeat::No) {
+            state.jump(i);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> State {
+        State {
+            view: named_view("ground-noon").unwrap(),
+            name: Some("ground-noon"),
+            exposure: 10.0,
+        }
+    }
+
+    #[test]
+    fn moving_up_raises_the_camera_and_keeps_angles() {
+        let mut s = state();
+        let before = s.view;
+        s.translate(DVec3::Z * 1.0, 6360.0);
+        assert!((s.view.altitude_km - (before.altitude_km + 1.0)).abs() < 1e-9);
+        assert!((s.view.view_zenith_deg - before.view_zenith_deg).abs() < 1e-6);
+        assert!((s.view.sun_zenith_deg - before.sun_zenith_deg).abs() < 1e-6);
+    }
+
+    #[test]
+    fn travelling_over_the_ground_changes_the_local_sun() {
+        let mut s = state();
+        // Travel a tenth of a radian over the ground towards the sun's azimuth.
+        let sun_az = s.view.sun_azimuth_deg;
+        let d = direction(90.0, sun_az) * 6360.0 * 0.1;
+        s.translate(d, 6360.0);
+        assert!(s.view.sun_zenith_deg < 30.0 - 1.0, "{:?}", s.view);
+    }
+
+    #[test]
+    fn altitude_steps_are_clamped() {
+        let mut s = state();
+        for _ in 0..200 {
+            s.scale_altitude(STEP);
+        }
+        assert_eq!(s.view.altitude_km, MAX_ALTITUDE_KM);
+        for _ in 0..400 {
+            s.scale_altitude(1.0 / STEP);
+        }
+        assert_eq!(s.view.altitude_km, MIN_ALTITUDE_KM);
+    }
+
+    #[test]
+    fn sizes_and_screenshot_args_parse() {
+        assert!(matches!(parse_size("320x180"), Ok((320, 180))));
+        assert!(parse_size("0x10").is_err());
+        assert!(parse_size("big").is_err());
+        let ok = Some(vec!["3".to_string(), "a.png".to_string()]);
+        assert_eq!(
+            parse_screenshot(&ok).ok().flatten(),
+            Some((3, PathBuf::from("a.png")))
+        );
+        let bad = Some(vec!["3".to_string(), "a.jpg".to_string()]);
+        assert!(parse_screenshot(&bad).is_err());
+    }
+}

@@ -1,0 +1,164 @@
+//! The interactive viewer: without a display it fails cleanly (exit 1, a hint towards
+//! `skyscatter render`, never a panic); under Xvfb it opens, renders the ground-noon view (a
+//! blue sky over a lit ground), tours every named view and exits after `--frames N`.
+//!
+//! The Xvfb tests need `xvfb-run` (Debian packages `xvfb xauth`). When it is missing they print
+//! "skipping: xvfb-run not found" and pass, unless `SKYSCATTER_REQUIRE_XVFB` is set (as on CI),
+//! in which case they fail.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::{Mutex, OnceLock};
+
+fn cache_dir() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = std::env::temp_dir().join(format!("skyscatter-viewer-test-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    })
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn without_display(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_skyscatter"))
+        .args(args)
+        .env_remove("DISPLAY")
+        .env("SKYSCATTER_CACHE_DIR", cache_dir())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn view_without_display_exits_1_and_suggests_render() {
+    let out = without_display(&["view", "--frames", "1"]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
+    assert!(err.contains("skyscatter render"), "stderr: {err}");
+    assert!(err.contains("DISPLAY"), "stderr: {err}");
+    assert!(!err.contains("panicked"), "stderr: {err}");
+}
+
+#[test]
+fn no_arguments_runs_the_viewer() {
+    let out = without_display(&[]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
+    assert!(err.contains("skyscatter render"), "stderr: {err}");
+}
+
+#[test]
+fn bad_viewer_input_exits_2() {
+    for args in [
+        &["view", "--view", "nowhere"][..],
+        &["view", "--size", "12"],
+        &["view", "--exposure", "0"],
+        &["view", "--screenshot-after", "3", "shot.jpg"],
+    ] {
+        let out = without_display(args);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+}
+
+/// `xvfb-run` from PATH; `None` (after printing why) when the Xvfb tests should be skipped.
+fn xvfb_run() -> Option<PathBuf> {
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join("xvfb-run"))
+            .find(|p| p.is_file())
+    });
+    if found.is_none() {
+        if std::env::var_os("SKYSCATTER_REQUIRE_XVFB").is_some() {
+            panic!("xvfb-run not found but SKYSCATTER_REQUIRE_XVFB is set (apt-get install xvfb xauth)");
+        }
+        println!("skipping: xvfb-run not found");
+    }
+    found
+}
+
+/// Runs `skyscatter view ARGS` inside a fresh Xvfb server (one at a time: parallel
+/// `xvfb-run -a` can race for a display number).
+fn under_xvfb(xvfb: &Path, args: &[&str]) -> Output {
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    Command::new(xvfb)
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .arg(env!("CARGO_BIN_EXE_skyscatter"))
+        .arg("view")
+        .args(["--size-scale", "0.25"])
+        .args(args)
+        .env("SKYSCATTER_CACHE_DIR", cache_dir())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn xvfb_ground_noon_frame_is_blue_sky_over_lit_ground() {
+    let Some(xvfb) = xvfb_run() else { return };
+    let shot = cache_dir().join("ground-noon.png");
+    let _ = std::fs::remove_file(&shot);
+    let out = under_xvfb(
+        &xvfb,
+        &[
+            "--size",
+            "320x180",
+            "--frames",
+            "5",
+            "--screenshot-after",
+            "2",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr: {err}");
+    let img = image::open(&shot)
+        .unwrap_or_else(|e| panic!("{}: {e}; stderr: {err}", shot.display()))
+        .to_rgb8();
+    assert_eq!(img.dimensions(), (320, 180));
+    for x in [10, 160, 310] {
+        let [r, g, b] = img.get_pixel(x, 5).0;
+        assert!(
+            b > r && b > 60,
+            "top of the sky at x={x} is not blue: {r},{g},{b}"
+        );
+        let [r, g, b] = img.get_pixel(x, 175).0;
+        assert!(
+            u32::from(r) + u32::from(g) + u32::from(b) > 60,
+            "ground at x={x} is black: {r},{g},{b}"
+        );
+    }
+}
+
+#[test]
+fn xvfb_script_tours_every_named_view() {
+    let Some(xvfb) = xvfb_run() else { return };
+    let shot = cache_dir().join("script.png");
+    let _ = std::fs::remove_file(&shot);
+    // 7 views × 10 frames, then a screenshot back in the first view.
+    let out = under_xvfb(
+        &xvfb,
+        &[
+            "--size",
+            "96x54",
+            "--script",
+            "--frames",
+            "75",
+            "--screenshot-after",
+            "72",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr: {err}");
+    let img = image::open(&shot).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (96, 54));
+    assert!(img.pixels().any(|p| p.0 != [0, 0, 0]), "frame is all black");
+}
