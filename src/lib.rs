@@ -10,4 +10,5 @@ pub mod integrate;
 pub mod mapping;
 pub mod precompute;
 pub mod render;
+pub mod simd;
 pub mod tables;

@@ -140,13 +140,20 @@ pub fn distance_to_bottom_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
 /// mu not clamped (twin of [`crate::mapping::ray_intersects_ground`]). The discriminant is
 /// compensated (see the module doc): it differs from the scalar f64 one by ~1e-7 km² at
 /// Earth's radius, so the two disagree only for rays within ~1e-11 of the horizon in mu.
-/// NaN lanes give false.
+/// NaN lanes give false; lanes with an infinite r or mu use the plain formula in f32 (IEEE
+/// semantics as in the scalar: `mu = −inf` hits the ground, `r = ±inf` does not unless
+/// `mu < −1`).
 #[inline]
 pub fn ray_intersects_ground_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
     let (_, p, p_lo) = radial(shell, r);
     let s = r * mu;
     let s_lo = r.mul_sub(mu, s);
     let disc = ground_discriminant(s, s_lo, p, p_lo);
+    // Infinite inputs make the compensation terms NaN (inf − inf); there the plain formula
+    // has the scalar's IEEE semantics.
+    let b = shell.bottom;
+    let plain = (r * r).mul_add(mu.mul_sub(mu, f32x8::ONE), b * b);
+    let disc = disc.is_nan().blend(plain, disc);
     mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO)
 }
 

@@ -158,7 +158,16 @@ mod tests {
 
     #[test]
     fn clamp_nan_low_matches_scalar() {
-        let x = f32x8::from([f32::NAN, -2.0, 0.5, 3.0, f32::INFINITY, f32::NEG_INFINITY, -0.0, 1.0]);
+        let x = f32x8::from([
+            f32::NAN,
+            -2.0,
+            0.5,
+            3.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            1.0,
+        ]);
         let got = clamp_nan_low(x, f32x8::splat(-1.0), f32x8::ONE).to_array();
         for (i, xi) in x.to_array().iter().enumerate() {
             let want = crate::mapping::clamp_nan_low(*xi as f64, -1.0, 1.0) as f32;

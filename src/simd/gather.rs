@@ -1,0 +1,272 @@
+//! Table lookups for 8 lanes: bilinear on [`Table2`] (transmittance, irradiance) and
+//! quadrilinear on [`Table4`] (scattering), lane-wise twins of [`Table2::bilinear`] and
+//! [`Table4::sample`].
+//!
+//! Per lane the tap indices are computed in lanes (texel position `u·n − 0.5`, clamped,
+//! floored, converted to i32), then the taps are read per lane into SoA arrays and blended
+//! with FMAs. On each axis the first tap is clamped to `n − 2` (weight of the second up to 1)
+//! rather than the second to `n − 1` (as the scalar code does): the value is the same, and the
+//! two taps are always adjacent, so the two mu_s neighbours of a 4D tap (and the two x
+//! neighbours of a 2D tap) are one contiguous run of 6 elements (2 texels × 3 channels).
+//!
+//! The reads are unchecked (`get_unchecked`) after one bounds assertion per call on the
+//! table's shape, which together with the index clamp bounds every read; the `_checked`
+//! variants do the same with bounds-checked reads (see the throughput printed by
+//! `tests/simd_agreement.rs`).
+
+use super::mapping::ScatteringCoordX8;
+use super::{clamp_nan_low, ShellX8};
+use crate::mapping::TableSizes;
+use crate::tables::{ScatteringTable, Table2, Table4, Texel, CHANNELS};
+use half::f16;
+use half::slice::HalfFloatSliceExt;
+use wide::{f32x8, i32x8};
+
+/// A table element that can be converted 8 lanes at a time (f16 with F16C via `half`'s bulk
+/// conversion).
+pub trait GatherTexel: Texel + Default {
+    /// The 8 elements as f32 lanes.
+    fn to_f32x8(x: [Self; 8]) -> f32x8;
+}
+
+impl GatherTexel for f32 {
+    #[inline(always)]
+    fn to_f32x8(x: [f32; 8]) -> f32x8 {
+        f32x8::from(x)
+    }
+}
+
+impl GatherTexel for f16 {
+    #[inline(always)]
+    fn to_f32x8(x: [f16; 8]) -> f32x8 {
+        let mut out = [0.0f32; 8];
+        x.convert_to_f32_slice(&mut out);
+        f32x8::from(out)
+    }
+}
+
+/// The taps of 8 lanes on one axis: first texel (second = first + 1) and the weight of the
+/// second.
+#[derive(Clone, Copy, Debug)]
+pub struct AxisTapsX8 {
+    pub i0: i32x8,
+    pub f: f32x8,
+}
+
+/// Taps for a position `x` in texel units, clamped to [0, n − 1] (NaN → 0): `i0 =
+/// min(floor(x), n − 2)`, `f = x − i0` (twin of [`crate::tables::node_axis`], same value with
+/// the first tap clamped instead of the second). Needs n ≥ 2.
+#[inline(always)]
+pub fn node_axis_x8(x: f32x8, n: usize) -> AxisTapsX8 {
+    debug_assert!(n >= 2);
+    let x = clamp_nan_low(x, f32x8::ZERO, f32x8::splat((n - 1) as f32));
+    let i0 = x.floor().fast_min(f32x8::splat((n - 2) as f32));
+    AxisTapsX8 {
+        i0: i0.fast_trunc_int(),
+        f: x - i0,
+    }
+}
+
+/// Taps of texture coordinate `u` on an axis of `n` texels: position `u·n − 0.5` (twin of
+/// [`crate::tables::axis`]).
+#[inline(always)]
+pub fn axis_x8(u: f32x8, n: usize) -> AxisTapsX8 {
+    node_axis_x8(u.mul_add(f32x8::splat(n as f32), f32x8::splat(-0.5)), n)
+}
+
+/// Taps on the nu axis of a scattering table: position `u_nu·(n − 1)` (twin of
+/// [`crate::tables::nu_axis`]).
+#[inline(always)]
+pub fn nu_axis_x8(u_nu: f32x8, n: usize) -> AxisTapsX8 {
+    node_axis_x8(u_nu * f32x8::splat((n - 1) as f32), n)
+}
+
+/// `a + (b − a)·f`.
+#[inline(always)]
+fn lerp(a: f32x8, b: f32x8, f: f32x8) -> f32x8 {
+    (b - a).mul_add(f, a)
+}
+
+/// Reads, for each lane and each of the `K` offsets, the 6 elements at `base[lane] + offset`,
+/// transposed into lanes: `out[k][j]` lane `l` is `data[base[l] + offsets[k] + j]`.
+///
+/// `CHECKED = false` reads without bounds checks; the caller guarantees
+/// `base[l] + offsets[k] + 6 ≤ data.len()` for every lane and offset.
+#[inline(always)]
+fn gather6<T: GatherTexel, const K: usize, const CHECKED: bool>(
+    data: &[T],
+    base: i32x8,
+    offsets: &[usize; K],
+) -> [[f32x8; 6]; K] {
+    let mut raw = [[[T::default(); 8]; 6]; K];
+    for (lane, &b) in base.to_array().iter().enumerate() {
+        let b = b as usize;
+        for (k, &off) in offsets.iter().enumerate() {
+            let o = b + off;
+            let run: &[T] = if CHECKED {
+                &data[o..o + 6]
+            } else {
+                debug_assert!(o + 6 <= data.len(), "tap {o} of {}", data.len());
+                // SAFETY: the callers clamp every tap index so that `o + 6 ≤ data.len()`
+                // (each first tap is at most n − 2 on its axis, and they assert the table's
+                // shape against `data.len()` once per call; see `sample_scattering_impl` and
+                // `bilinear_impl`); checked above in debug builds.
+                unsafe { data.get_unchecked(o..o + 6) }
+            };
+            for (dst, &x) in raw[k].iter_mut().zip(run) {
+                dst[lane] = x;
+            }
+        }
+    }
+    raw.map(|taps| taps.map(T::to_f32x8))
+}
+
+#[inline(always)]
+fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
+    table: &Table4<T>,
+    c: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    let (n_r, n_mu, n_mu_s, n_nu) = (table.n_r, table.n_mu, table.n_mu_s, table.n_nu);
+    let len = n_r * n_mu * n_mu_s * n_nu * CHANNELS;
+    // Bounds every read below: with each first tap in [0, n − 2], the last element read is
+    // element 2 of texel (n_r − 1, n_mu − 1, n_mu_s − 1, n_nu − 1), index len − 1.
+    assert!(
+        n_r >= 2 && n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2,
+        "scattering table axes must have at least 2 texels"
+    );
+    assert!(
+        table.data.len() >= len && len <= i32::MAX as usize,
+        "scattering table data ({}) does not match its sizes ({len})",
+        table.data.len()
+    );
+    let r = axis_x8(c.u_r, n_r);
+    let mu = axis_x8(c.u_mu, n_mu);
+    let mu_s = axis_x8(c.u_mu_s, n_mu_s);
+    let nu = nu_axis_x8(c.u_nu, n_nu);
+    let base = ((((r.i0 * n_mu as i32) + mu.i0) * n_nu as i32 + nu.i0) * n_mu_s as i32 + mu_s.i0)
+        * CHANNELS as i32;
+    let s_nu = n_mu_s * CHANNELS;
+    let s_mu = n_nu * s_nu;
+    let s_r = n_mu * s_mu;
+    // Corner k = 4·(r + 1 tap) + 2·(mu + 1 tap) + (nu + 1 tap); each run holds both mu_s taps.
+    let offsets: [usize; 8] =
+        std::array::from_fn(|k| (k >> 2) * s_r + ((k >> 1) & 1) * s_mu + (k & 1) * s_nu);
+    let taps = gather6::<T, 8, CHECKED>(&table.data, base, &offsets);
+    let unscale = f32x8::splat(table.unscale() as f32);
+    std::array::from_fn(|ch| {
+        let t: [f32x8; 8] = std::array::from_fn(|k| lerp(taps[k][ch], taps[k][3 + ch], mu_s.f));
+        let trilinear = |n: usize| {
+            let a = lerp(t[n], t[2 + n], mu.f);
+            let b = lerp(t[4 + n], t[6 + n], mu.f);
+            lerp(a, b, r.f)
+        };
+        lerp(trilinear(0), trilinear(1), nu.f) * unscale
+    })
+}
+
+/// Quadrilinear lookup of 8 samples at (u_r, u_mu, u_mu_s, u_nu), RGB lanes (twin of
+/// [`Table4::sample`]): on each axis taps `i0 = min(floor(x), n − 2)`, `i0 + 1` with weight
+/// `f = x − i0`, `x = clamp(u·n − 0.5, 0, n − 1)` (nu: `x = clamp(u_nu·(n_nu − 1), 0, n_nu −
+/// 1)`); per lane 16 taps (2 nu slices × 8 (r, mu, mu_s) corners), blended in the order mu_s,
+/// mu, r, nu, times `2^−scale_log2`.
+///
+/// Panics if the table's data does not match its sizes or an axis has fewer than 2 texels.
+#[inline]
+pub fn sample_scattering_x8<T: GatherTexel>(
+    table: &Table4<T>,
+    coord: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    sample_scattering_impl::<T, false>(table, coord)
+}
+
+/// [`sample_scattering_x8`] with bounds-checked reads (same result).
+#[inline]
+pub fn sample_scattering_x8_checked<T: GatherTexel>(
+    table: &Table4<T>,
+    coord: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    sample_scattering_impl::<T, true>(table, coord)
+}
+
+/// [`sample_scattering_x8`] on a table of either precision (twin of
+/// [`ScatteringTable::sample`]).
+#[inline]
+pub fn sample_scattering_table_x8(
+    table: &ScatteringTable,
+    coord: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    match table {
+        ScatteringTable::F32(t) => sample_scattering_x8(t, coord),
+        ScatteringTable::F16(t) => sample_scattering_x8(t, coord),
+    }
+}
+
+#[inline(always)]
+fn bilinear_impl<const CHECKED: bool>(table: &Table2, u: f32x8, v: f32x8) -> [f32x8; 3] {
+    let (w, h) = (table.width, table.height);
+    let len = w * h * CHANNELS;
+    // Bounds every read below: with x0 ≤ w − 2 and y0 ≤ h − 2 the last element read is
+    // element 2 of texel (w − 1, h − 1), index len − 1.
+    assert!(
+        w >= 2 && h >= 2,
+        "2D table axes must have at least 2 texels"
+    );
+    assert!(
+        table.data.len() >= len && len <= i32::MAX as usize,
+        "2D table data ({}) does not match its sizes ({len})",
+        table.data.len()
+    );
+    let x = axis_x8(u, w);
+    let y = axis_x8(v, h);
+    let base = (y.i0 * w as i32 + x.i0) * CHANNELS as i32;
+    let rows = gather6::<f32, 2, CHECKED>(&table.data, base, &[0, w * CHANNELS]);
+    std::array::from_fn(|ch| {
+        let a = lerp(rows[0][ch], rows[0][3 + ch], x.f);
+        let b = lerp(rows[1][ch], rows[1][3 + ch], x.f);
+        lerp(a, b, y.f)
+    })
+}
+
+/// Bilinear lookup of 8 samples at texture coordinates (u, v), clamp-to-edge, RGB lanes (twin
+/// of [`Table2::bilinear`]): taps `x0 = min(floor(x), w − 2)`, `x0 + 1` with weight `x − x0`,
+/// `x = clamp(u·w − 0.5, 0, w − 1)`, the same in v; blended in u, then v.
+///
+/// Panics if the table's data does not match its sizes or an axis has fewer than 2 texels.
+#[inline]
+pub fn bilinear_x8(table: &Table2, u: f32x8, v: f32x8) -> [f32x8; 3] {
+    bilinear_impl::<false>(table, u, v)
+}
+
+/// [`bilinear_x8`] with bounds-checked reads (same result).
+#[inline]
+pub fn bilinear_x8_checked(table: &Table2, u: f32x8, v: f32x8) -> [f32x8; 3] {
+    bilinear_impl::<true>(table, u, v)
+}
+
+/// Transmittance to the top at texture coordinates (u, v) (see
+/// [`super::transmittance_uv_x8`]): [`bilinear_x8`] on the transmittance table.
+#[inline]
+pub fn sample_transmittance_x8(table: &Table2, u: f32x8, v: f32x8) -> [f32x8; 3] {
+    bilinear_x8(table, u, v)
+}
+
+/// Indirect ground irradiance at texture coordinates (u, v) (see
+/// [`super::irradiance_uv_x8`]): [`bilinear_x8`] on the irradiance table.
+#[inline]
+pub fn sample_irradiance_x8(table: &Table2, u: f32x8, v: f32x8) -> [f32x8; 3] {
+    bilinear_x8(table, u, v)
+}
+
+/// T(r, mu) to the top for 8 lanes (twin of [`crate::tables::TableSet::transmittance_to_top`]):
+/// [`super::transmittance_uv_x8`] then [`sample_transmittance_x8`].
+#[inline]
+pub fn transmittance_to_top_x8(
+    shell: &ShellX8,
+    sizes: &TableSizes,
+    table: &Table2,
+    r: f32x8,
+    mu: f32x8,
+) -> [f32x8; 3] {
+    let (u, v) = super::transmittance_uv_x8(shell, sizes, r, mu);
+    sample_transmittance_x8(table, u, v)
+}
