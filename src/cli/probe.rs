@@ -144,6 +144,21 @@ pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
 }
 
 /// Physics of one ray; see the issue text for the definition of each column.
+/// Where a probe takes its transmittance from.
+enum Source<'a> {
+    Direct(DirectTransmittance<'a>),
+    Tables(&'a TableSet),
+}
+
+impl TransmittanceSource for Source<'_> {
+    fn to_top(&self, r: f64, mu: f64) -> DVec3 {
+        match self {
+            Source::Direct(d) => d.to_top(r, mu),
+            Source::Tables(t) => t.transmittance_to_top(r, mu),
+        }
+    }
+}
+
 /// `single` is a table set of one scattering order (its combined table is single Rayleigh).
 fn probe_row(
     atm: &BandAtmosphere,
@@ -170,18 +185,10 @@ fn probe_row(
             if e.z > 0.0 { v.z / e.z } else { 0.0 },
         )
     };
-    let direct = DirectTransmittance::new(atm);
-    let source: &dyn Fn(f64, f64) -> DVec3 = match method {
-        Method::Direct => &|r, mu| direct.to_top(r, mu),
-        Method::Tables => &|r, mu| tables.transmittance_to_top(r, mu),
+    let source = match method {
+        Method::Direct => Source::Direct(DirectTransmittance::new(atm)),
+        Method::Tables => Source::Tables(tables),
     };
-    struct Source<'a>(&'a dyn Fn(f64, f64) -> DVec3);
-    impl TransmittanceSource for Source<'_> {
-        fn to_top(&self, r: f64, mu: f64) -> DVec3 {
-            (self.0)(r, mu)
-        }
-    }
-    let source = Source(source);
     let entry = mapping::enter_atmosphere(&shell, r, mu, mu_s, nu);
     let (transmittance, rayleigh, mie, sky) = match entry {
         None => (DVec3::ONE, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
