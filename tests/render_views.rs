@@ -55,7 +55,7 @@ fn every_named_view_shades_to_finite_physical_radiance() {
 #[test]
 fn tile_classification_never_changes_a_pixel() {
     use skyscatter::render::camera::{Projection, View};
-    use skyscatter::render::frame::render_linear_with;
+    use skyscatter::render::frame::{render_linear_with, FrameOptions};
     use skyscatter::render::output::LinearImage;
     let atm = Atmosphere::preset("earth").unwrap().rgb();
     let options = PrecomputeOptions {
@@ -89,15 +89,14 @@ fn tile_classification_never_changes_a_pixel() {
         let sun = sun_direction(view);
         let mut on = LinearImage::new(w, h);
         let mut off = LinearImage::new(w, h);
-        render_linear_with(&scene, &camera, sun, Projection::Perspective, &mut on, true);
-        render_linear_with(
-            &scene,
-            &camera,
-            sun,
-            Projection::Perspective,
-            &mut off,
-            false,
-        );
+        // Scalar shading both ways, so only the classification differs.
+        let scalar = |classify| FrameOptions {
+            classify,
+            simd: false,
+        };
+        let p = Projection::Perspective;
+        render_linear_with(&scene, &camera, sun, p, &mut on, scalar(true));
+        render_linear_with(&scene, &camera, sun, p, &mut off, scalar(false));
         let same = on
             .rgb
             .iter()
@@ -105,5 +104,66 @@ fn tile_classification_never_changes_a_pixel() {
             .all(|(a, b)| a.to_bits() == b.to_bits());
         assert!(same, "{view:?}");
         assert!(on.rgb.iter().any(|x| *x > 0.0), "{view:?} is black");
+    }
+}
+
+/// The packet (SIMD) path agrees with the scalar oracle pixel by pixel on every named view:
+/// within 2e-3 relative + 1e-6 of the frame's maximum per channel (f32 lanes against f64
+/// scalar arithmetic: the table coordinates agree to ~1e-6, which moves interpolated values by
+/// ~1e-4 where the tables are steep, at the horizon; the disc uses θ² ≈ 2(1 − cos θ)).
+#[test]
+fn simd_packets_agree_with_the_scalar_path_on_every_view() {
+    use skyscatter::render::camera::Projection;
+    use skyscatter::render::frame::{render_linear_with, FrameOptions};
+    use skyscatter::render::output::LinearImage;
+    let atm = Atmosphere::preset("earth").unwrap().rgb();
+    let options = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.5),
+        orders: Orders::Fixed(4),
+        precision: Precision::F16,
+    };
+    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let scene = Scene {
+        tables: &tables,
+        atmosphere: &atm,
+    };
+    let (w, h) = (160, 90);
+    for (name, view) in NAMED_VIEWS {
+        let camera = Camera::new(view, atm.bottom_radius_km, w, h);
+        let sun = sun_direction(view);
+        let mut simd = LinearImage::new(w, h);
+        let mut scalar = LinearImage::new(w, h);
+        let on = FrameOptions {
+            classify: true,
+            simd: true,
+        };
+        let off = FrameOptions {
+            classify: true,
+            simd: false,
+        };
+        render_linear_with(&scene, &camera, sun, Projection::Perspective, &mut simd, on);
+        render_linear_with(
+            &scene,
+            &camera,
+            sun,
+            Projection::Perspective,
+            &mut scalar,
+            off,
+        );
+        let max = scalar.rgb.iter().cloned().fold(0.0f32, f32::max);
+        let mut worst = 0.0f32;
+        for (i, (a, b)) in simd.rgb.iter().zip(&scalar.rgb).enumerate() {
+            assert!(a.is_finite() && *a >= 0.0, "{name}: pixel {} is {a}", i / 3);
+            let excess = (a - b).abs() - (2e-3 * b.abs() + 1e-6 * max);
+            worst = worst.max((a - b).abs() / (b.abs() + 1e-6 * max));
+            assert!(
+                excess <= 0.0,
+                "{name}: pixel ({}, {}) channel {}: simd {a} vs scalar {b}",
+                (i / 3) % w,
+                (i / 3) / w,
+                i % 3
+            );
+        }
+        eprintln!("{name}: worst simd/scalar relative difference {worst:e}");
     }
 }

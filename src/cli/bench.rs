@@ -2,7 +2,7 @@
 
 use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{named_view, sun_direction, Camera, Projection, NAMED_VIEWS};
-use skyscatter::render::frame::render_display;
+use skyscatter::render::frame::{render_display, FrameOptions};
 use skyscatter::render::output::{LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
@@ -78,37 +78,51 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     };
     let mut scratch = LinearImage::new(width, height);
     let mut pixels = vec![0u32; width * height];
+    // "simd" shades sky-only tiles in 8-lane packets (ground tiles still take the scalar
+    // path); "scalar" shades every tile with the scalar oracle.
+    let paths = [
+        ("simd", FrameOptions::default()),
+        (
+            "scalar",
+            FrameOptions {
+                simd: false,
+                ..FrameOptions::default()
+            },
+        ),
+    ];
     for (name, view) in views {
         let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
         let sun = sun_direction(&view);
-        let path = "scalar";
-        let mut times_ms = Vec::with_capacity(args.frames);
-        pool.install(|| {
-            for i in 0..args.frames + 3 {
-                let start = Instant::now();
-                render_display(
-                    &scene,
-                    &camera,
-                    sun,
-                    Projection::Perspective,
-                    &tone,
-                    &mut scratch,
-                    &mut pixels,
-                );
-                if i >= 3 {
-                    times_ms.push(start.elapsed().as_secs_f64() * 1e3);
+        for (path, options) in paths {
+            let mut times_ms = Vec::with_capacity(args.frames);
+            pool.install(|| {
+                for i in 0..args.frames + 3 {
+                    let start = Instant::now();
+                    render_display(
+                        &scene,
+                        &camera,
+                        sun,
+                        Projection::Perspective,
+                        &tone,
+                        options,
+                        &mut scratch,
+                        &mut pixels,
+                    );
+                    if i >= 3 {
+                        times_ms.push(start.elapsed().as_secs_f64() * 1e3);
+                    }
                 }
-            }
-        });
-        times_ms.sort_by(f64::total_cmp);
-        let median = quantile(&times_ms, 0.5);
-        println!(
-            "{{\"view\":\"{name}\",\"path\":\"{path}\",\"width\":{width},\"height\":{height},\"threads\":{threads},\"frames\":{},\"median_ms\":{median:.3},\"p10_ms\":{:.3},\"p90_ms\":{:.3},\"mpix_per_s\":{:.2}}}",
-            args.frames,
-            quantile(&times_ms, 0.1),
-            quantile(&times_ms, 0.9),
-            (width * height) as f64 / (median * 1e-3) / 1e6
-        );
+            });
+            times_ms.sort_by(f64::total_cmp);
+            let median = quantile(&times_ms, 0.5);
+            println!(
+                "{{\"view\":\"{name}\",\"path\":\"{path}\",\"width\":{width},\"height\":{height},\"threads\":{threads},\"frames\":{},\"median_ms\":{median:.3},\"p10_ms\":{:.3},\"p90_ms\":{:.3},\"mpix_per_s\":{:.2}}}",
+                args.frames,
+                quantile(&times_ms, 0.1),
+                quantile(&times_ms, 0.9),
+                (width * height) as f64 / (median * 1e-3) / 1e6
+            );
+        }
     }
     Ok(())
 }

@@ -20,7 +20,7 @@ use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
 use skyscatter::render::camera::{
     direction, named_view, sun_direction, Camera, Projection, View, NAMED_VIEWS,
 };
-use skyscatter::render::frame::render_display;
+use skyscatter::render::frame::{render_display, FrameOptions};
 use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::{white_balance_from_white_point, ToneCurve, ToneMapping};
@@ -381,6 +381,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
                 sun_direction(&state.view),
                 Projection::Perspective,
                 &tone,
+                FrameOptions::default(),
                 &mut scratch,
                 &mut pixels,
             );

@@ -10,10 +10,12 @@
 
 use super::camera::{Camera, Projection};
 use super::output::LinearImage;
+use super::packet::PacketScene;
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, ToneMapping};
 use glam::DVec3;
 use rayon::prelude::*;
+use wide::f32x8;
 
 /// Tile width in pixels (8 packets of 8 lanes).
 pub const TILE_WIDTH: usize = 64;
@@ -120,19 +122,46 @@ pub fn render_linear(
     projection: Projection,
     image: &mut LinearImage,
 ) {
-    render_linear_with(scene, camera, sun, projection, image, true)
+    render_linear_with(
+        scene,
+        camera,
+        sun,
+        projection,
+        image,
+        FrameOptions::default(),
+    )
 }
 
-/// [`render_linear`] with tile classification on or off (off: every tile shades everything;
-/// the tests compare the two).
+/// How a frame is shaded (the defaults are the fast path; the tests switch parts off).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameOptions {
+    /// Classify tiles before shading ([`classify_tile`]).
+    pub classify: bool,
+    /// Shade sky-only tiles in 8-lane packets ([`PacketScene`]); other tiles, and every tile
+    /// when false, take the scalar path.
+    pub simd: bool,
+}
+
+impl Default for FrameOptions {
+    fn default() -> Self {
+        FrameOptions {
+            classify: true,
+            simd: true,
+        }
+    }
+}
+
+/// [`render_linear`] with explicit [`FrameOptions`].
 pub fn render_linear_with(
     scene: &Scene,
     camera: &Camera,
     sun: DVec3,
     projection: Projection,
     image: &mut LinearImage,
-    classify: bool,
+    options: FrameOptions,
 ) {
+    let classify = options.classify;
+    let packets = PacketScene::new(scene);
     let width = image.width;
     debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
     image
@@ -150,6 +179,26 @@ pub fn render_linear_with(
                 } else {
                     TileClass::ALL
                 };
+                let packet_tile = options.simd
+                    && class.atmosphere
+                    && !class.ground
+                    && projection == Projection::Perspective;
+                if packet_tile {
+                    for dy in 0..band_height {
+                        let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
+                        shade_row_in_packets(
+                            &packets,
+                            camera,
+                            sun,
+                            class.sun,
+                            y0 + dy,
+                            x0,
+                            x1,
+                            row,
+                        );
+                    }
+                    continue;
+                }
                 for dy in 0..band_height {
                     let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
                     for x in x0..=x1 {
@@ -166,18 +215,51 @@ pub fn render_linear_with(
         });
 }
 
+/// Shades pixels x0..=x1 of image row `y` (sky only) 8 at a time; the last packet repeats
+/// pixel x1 in its unused lanes and writes only the used ones.
+#[allow(clippy::too_many_arguments)]
+fn shade_row_in_packets(
+    packets: &PacketScene,
+    camera: &Camera,
+    sun: DVec3,
+    with_sun_disc: bool,
+    y: usize,
+    x0: usize,
+    x1: usize,
+    row: &mut [f32],
+) {
+    for x in (x0..=x1).step_by(8) {
+        let mut d = [[0.0f32; 8]; 3];
+        for lane in 0..8 {
+            let ray = camera.ray((x + lane).min(x1), y).as_vec3().to_array();
+            for (axis, component) in d.iter_mut().zip(ray) {
+                axis[lane] = component;
+            }
+        }
+        let dir = d.map(f32x8::from);
+        let l = packets.sky_and_sun_radiance(camera.position, dir, sun, with_sun_disc);
+        let l = l.map(|c| c.to_array());
+        let used = 8.min(x1 + 1 - x);
+        for (lane, px) in row[x * 3..(x + used) * 3].chunks_exact_mut(3).enumerate() {
+            px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
+        }
+    }
+}
+
 /// Renders a display frame: linear radiance into `scratch`, then tone-mapped 0x00RRGGBB
 /// pixels into `out` (one per pixel of `scratch`), both in parallel bands.
+#[allow(clippy::too_many_arguments)] // the frame's inputs, settings and two output buffers
 pub fn render_display(
     scene: &Scene,
     camera: &Camera,
     sun: DVec3,
     projection: Projection,
     tone: &ToneMapping,
+    options: FrameOptions,
     scratch: &mut LinearImage,
     out: &mut [u32],
 ) {
-    render_linear(scene, camera, sun, projection, scratch);
+    render_linear_with(scene, camera, sun, projection, scratch, options);
     let width = scratch.width;
     scratch
         .rgb

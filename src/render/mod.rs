@@ -9,5 +9,6 @@
 pub mod camera;
 pub mod frame;
 pub mod output;
+pub mod packet;
 pub mod shade;
 pub mod tonemap;
