@@ -5,7 +5,7 @@ use skyscatter::render::camera::{named_view, sun_direction, Camera, Projection, 
 use skyscatter::render::frame::{render_display, FrameOptions};
 use skyscatter::render::output::{LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
-use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
+use skyscatter::render::tonemap::ToneMapping;
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -72,10 +72,11 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         .num_threads(threads)
         .build()
         .map_err(|e| Failure::other(format!("cannot start {threads} threads: {e}")))?;
-    let tone = ToneMapping {
-        white_balance: white_balance_from_white_point(atm.solar_irradiance.as_vec3().to_array()),
-        ..Default::default()
-    };
+    let tone = super::ToneArgs {
+        exposure: ToneMapping::default().exposure,
+        tone: Default::default(),
+    }
+    .tone_mapping(&atm)?;
     let mut scratch = LinearImage::new(width, height);
     let mut pixels = vec![0u32; width * height];
     // "simd" shades sky-only tiles in 8-lane packets (ground tiles still take the scalar

@@ -45,6 +45,41 @@ pub struct TableArgs {
     pub tables: Option<PathBuf>,
 }
 
+/// Options of everything that shows radiance to a person: exposure and tone curve. White
+/// balance is fixed: the sun's own colour is white.
+#[derive(clap::Args, Clone, Debug)]
+pub struct ToneArgs {
+    /// Exposure (multiplies radiance before the tone curve).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Tone curve: exponential, aces, clamp.
+    #[arg(long, default_value = "exponential")]
+    pub tone: skyscatter::render::tonemap::ToneCurve,
+}
+
+impl ToneArgs {
+    /// The tone mapping for `atmosphere`, after checking the exposure is a positive number.
+    pub fn tone_mapping(
+        &self,
+        atmosphere: &skyscatter::atmosphere::BandAtmosphere,
+    ) -> Result<skyscatter::render::tonemap::ToneMapping, Failure> {
+        use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
+        if !(self.exposure.is_finite() && self.exposure > 0.0) {
+            return Err(Failure::input(format!(
+                "--exposure must be positive, got {}",
+                self.exposure
+            )));
+        }
+        Ok(ToneMapping {
+            exposure: self.exposure,
+            white_balance: white_balance_from_white_point(
+                atmosphere.solar_irradiance.as_vec3().to_array(),
+            ),
+            curve: self.tone,
+        })
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Print a preset atmosphere as a TOML scene file (a starting point for your own).

@@ -8,7 +8,6 @@ use skyscatter::render::camera::{
 use skyscatter::render::frame::render_linear;
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
-use skyscatter::render::tonemap::{white_balance_from_white_point, ToneCurve, ToneMapping};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -24,12 +23,8 @@ pub struct RenderArgs {
     /// Output file: .png (8-bit sRGB, tone-mapped), .hdr or .exr (linear radiance).
     #[arg(long)]
     pub out: PathBuf,
-    /// Exposure (multiplies radiance before the tone curve).
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-    pub exposure: f32,
-    /// Tone curve: exponential, aces, clamp.
-    #[arg(long, default_value = "exponential")]
-    pub tone: ToneCurve,
+    #[command(flatten)]
+    pub tone: super::ToneArgs,
     /// `equirect` bakes a latitude-longitude environment map around the camera position.
     #[arg(long, value_enum, default_value = "perspective")]
     pub projection: Projection,
@@ -120,13 +115,8 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let view = view_with_overrides(args, view)?;
     let (width, height) = parse_size(&args.size)?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
-    if !(args.exposure.is_finite() && args.exposure > 0.0) {
-        return Err(Failure::input(format!(
-            "--exposure must be positive, got {}",
-            args.exposure
-        )));
-    }
     let atm = tables_arg::atmosphere(&args.tables)?.rgb();
+    let tone = args.tone.tone_mapping(&atm)?;
     let tables = tables_arg::load(&args.tables, &atm)?;
     let scene = Scene {
         tables: &tables,
@@ -136,11 +126,5 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);
     render_linear(&scene, &camera, sun, args.projection, &mut image);
-    let tone = ToneMapping {
-        exposure: args.exposure,
-        // The sun's own colour is white.
-        white_balance: white_balance_from_white_point(atm.solar_irradiance.as_vec3().to_array()),
-        curve: args.tone,
-    };
     write_image(&args.out, &image, &tone).map_err(Failure::other)
 }

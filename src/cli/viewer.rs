@@ -23,7 +23,7 @@ use skyscatter::render::camera::{
 use skyscatter::render::frame::{render_display, FrameOptions};
 use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
-use skyscatter::render::tonemap::{white_balance_from_white_point, ToneCurve, ToneMapping};
+use skyscatter::render::tonemap::ToneMapping;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -47,12 +47,8 @@ pub struct ViewArgs {
     /// Initial window size, WIDTHxHEIGHT (the window is resizable).
     #[arg(long, default_value = "1280x720")]
     pub size: String,
-    /// Initial exposure (+/− change it by ×/÷ 1.25).
-    #[arg(long, default_value_t = 10.0)]
-    pub exposure: f32,
-    /// Tone curve: exponential, aces, clamp.
-    #[arg(long, default_value = "exponential")]
-    pub tone: ToneCurve,
+    #[command(flatten)]
+    pub tone: super::ToneArgs,
     /// Exit (code 0) after this many presented frames (for tests and soak runs).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -255,14 +251,9 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         .find(|(n, _)| *n == args.view)
         .map(|(n, _)| *n);
     let (mut width, mut height) = parse_size(&args.size)?;
-    if !(args.exposure.is_finite() && args.exposure > 0.0) {
-        return Err(Failure::input(format!(
-            "--exposure must be positive, got {}",
-            args.exposure
-        )));
-    }
     let screenshot = parse_screenshot(&args.screenshot_after)?;
     let atm = tables_arg::atmosphere(&args.tables)?.rgb();
+    let base_tone = args.tone.tone_mapping(&atm)?;
     tables_arg::options(&args.tables)?;
 
     match std::env::var_os("DISPLAY") {
@@ -309,12 +300,11 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         atmosphere: &atm,
     };
     let bottom = atm.bottom_radius_km;
-    let white_balance = white_balance_from_white_point(atm.solar_irradiance.as_vec3().to_array());
 
     let mut state = State {
         view: start,
         name: start_name,
-        exposure: args.exposure,
+        exposure: args.tone.exposure,
     };
     let mut rendered: Option<(State, usize, usize)> = None;
     let mut scratch = LinearImage::new(width, height);
@@ -369,8 +359,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
 
         let tone = ToneMapping {
             exposure: state.exposure,
-            white_balance,
-            curve: args.tone,
+            ..base_tone
         };
         if rendered != Some((state, width, height)) {
             let t0 = Instant::now();
