@@ -3,24 +3,36 @@
 
 use glam::DVec3;
 use skyscatter::atmosphere::Atmosphere;
+use skyscatter::atmosphere::BandAtmosphere;
 use skyscatter::mapping::TableSizes;
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::camera::{direction, sun_direction, Camera, NAMED_VIEWS};
 use skyscatter::render::shade::Scene;
-use skyscatter::tables::Precision;
+use skyscatter::tables::{Precision, TableSet};
+use std::sync::OnceLock;
+
+/// Earth tables at half the default sizes, 4 orders, f16, computed once for all tests here.
+fn earth_tables() -> (&'static BandAtmosphere, &'static TableSet) {
+    static TABLES: OnceLock<(BandAtmosphere, TableSet)> = OnceLock::new();
+    let (atm, tables) = TABLES.get_or_init(|| {
+        let atm = Atmosphere::preset("earth").unwrap().rgb();
+        let options = PrecomputeOptions {
+            sizes: TableSizes::default().scaled(0.5),
+            orders: Orders::Fixed(4),
+            precision: Precision::F16,
+        };
+        let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+        (atm, tables)
+    });
+    (atm, tables)
+}
 
 #[test]
 fn every_named_view_shades_to_finite_physical_radiance() {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(4),
-        precision: Precision::F16,
-    };
-    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let (atm, tables) = earth_tables();
     let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
+        tables,
+        atmosphere: atm,
     };
     for (name, view) in NAMED_VIEWS {
         let camera = Camera::new(view, atm.bottom_radius_km, 64, 36);
@@ -57,16 +69,10 @@ fn tile_classification_never_changes_a_pixel() {
     use skyscatter::render::camera::{Projection, View};
     use skyscatter::render::frame::{render_linear_with, FrameOptions};
     use skyscatter::render::output::LinearImage;
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.25),
-        orders: Orders::Fixed(2),
-        precision: Precision::F16,
-    };
-    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let (atm, tables) = earth_tables();
     let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
+        tables,
+        atmosphere: atm,
     };
     let mut views: Vec<View> = NAMED_VIEWS.iter().map(|(_, v)| *v).collect();
     // The sun in the middle of the far-space frame, beside a small planet; an oblique limb.
@@ -116,16 +122,10 @@ fn simd_packets_agree_with_the_scalar_path_on_every_view() {
     use skyscatter::render::camera::Projection;
     use skyscatter::render::frame::{render_linear_with, FrameOptions};
     use skyscatter::render::output::LinearImage;
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(4),
-        precision: Precision::F16,
-    };
-    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let (atm, tables) = earth_tables();
     let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
+        tables,
+        atmosphere: atm,
     };
     let (w, h) = (160, 90);
     for (name, view) in NAMED_VIEWS {
