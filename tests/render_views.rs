@@ -117,6 +117,13 @@ fn tile_classification_never_changes_a_pixel() {
 /// within 2e-3 relative + 1e-6 of the frame's maximum per channel (f32 lanes against f64
 /// scalar arithmetic: the table coordinates agree to ~1e-6, which moves interpolated values by
 /// ~1e-4 where the tables are steep, at the horizon; the disc uses θ² ≈ 2(1 − cos θ)).
+///
+/// Where the radiance itself is ill-conditioned — rays that graze the planet, whose ground
+/// point moves by kilometres when the direction moves by 1e-7 rad — f32 directions cannot
+/// agree to 2e-3 with f64 ones. Such a pixel passes if the packet's value lies within the
+/// tolerance of the range the scalar oracle spans over the f32 direction error (rays tilted
+/// by ±2.4e-7 rad, 4 ulps of 1, along the image axes); at most 0.5 % of a frame's pixels may
+/// need that allowance.
 #[test]
 fn simd_packets_agree_with_the_scalar_path_on_every_view() {
     use skyscatter::render::camera::Projection;
@@ -151,19 +158,42 @@ fn simd_packets_agree_with_the_scalar_path_on_every_view() {
             off,
         );
         let max = scalar.rgb.iter().cloned().fold(0.0f32, f32::max);
+        let tolerance = |b: f32| 2e-3 * b.abs() + 1e-6 * max;
         let mut worst = 0.0f32;
+        let mut ill_conditioned = 0;
         for (i, (a, b)) in simd.rgb.iter().zip(&scalar.rgb).enumerate() {
-            assert!(a.is_finite() && *a >= 0.0, "{name}: pixel {} is {a}", i / 3);
-            let excess = (a - b).abs() - (2e-3 * b.abs() + 1e-6 * max);
-            worst = worst.max((a - b).abs() / (b.abs() + 1e-6 * max));
+            let (x, y, channel) = ((i / 3) % w, (i / 3) / w, i % 3);
             assert!(
-                excess <= 0.0,
-                "{name}: pixel ({}, {}) channel {}: simd {a} vs scalar {b}",
-                (i / 3) % w,
-                (i / 3) / w,
-                i % 3
+                a.is_finite() && *a >= 0.0,
+                "{name}: pixel ({x}, {y}) is {a}"
             );
+            if (a - b).abs() <= tolerance(*b) {
+                worst = worst.max((a - b).abs() / (b.abs() + 1e-6 * max));
+                continue;
+            }
+            const TILT_RAD: f64 = 2.4e-7;
+            let ray = camera.ray(x, y);
+            let (lo, hi) = [camera.right, -camera.right, camera.up, -camera.up]
+                .iter()
+                .map(|axis| {
+                    let tilted = (ray + *axis * TILT_RAD).normalize();
+                    scene.radiance(camera.position, tilted, sun).to_array()[channel] as f32
+                })
+                .fold((*b, *b), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            assert!(
+                *a >= lo - tolerance(lo) && *a <= hi + tolerance(hi),
+                "{name}: pixel ({x}, {y}) channel {channel}: simd {a} vs scalar {b} \
+                 (range {lo}..{hi} over the f32 direction error)"
+            );
+            ill_conditioned += 1;
         }
-        eprintln!("{name}: worst simd/scalar relative difference {worst:e}");
+        eprintln!(
+            "{name}: worst simd/scalar relative difference {worst:e}, {ill_conditioned} \
+             ill-conditioned channel values"
+        );
+        assert!(
+            ill_conditioned * 200 <= w * h * 3,
+            "{name}: {ill_conditioned} values needed the conditioning allowance"
+        );
     }
 }

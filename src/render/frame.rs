@@ -1,7 +1,7 @@
 //! Whole frames: the image is cut into tiles of [`TILE_WIDTH`] × [`TILE_HEIGHT`] pixels that
 //! rayon shares between cores; each band of tile rows is a disjoint slice of the frame.
-//! Shading is the scalar path of [`super::shade`] for now (the SIMD packets will replace it
-//! per tile, with this path as their oracle).
+//! Shading is in 8-lane packets ([`super::packet`]) or, with [`FrameOptions::simd`] off, the
+//! scalar oracle ([`super::shade`]) pixel by pixel.
 //!
 //! Before shading, each tile is classified from its corner rays so that a scene pays only
 //! for what it shows ([`classify_tile`]): a tile no ray of which can meet the atmosphere is
@@ -10,7 +10,7 @@
 
 use super::camera::{Camera, Projection};
 use super::output::LinearImage;
-use super::packet::PacketScene;
+use super::packet::{PacketCamera, PacketScene};
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, ToneMapping};
 use glam::DVec3;
@@ -137,8 +137,8 @@ pub fn render_linear(
 pub struct FrameOptions {
     /// Classify tiles before shading ([`classify_tile`]).
     pub classify: bool,
-    /// Shade sky-only tiles in 8-lane packets ([`PacketScene`]); other tiles, and every tile
-    /// when false, take the scalar path.
+    /// Shade in 8-lane packets ([`PacketScene`]); when false every pixel takes the scalar
+    /// path.
     pub simd: bool,
 }
 
@@ -162,6 +162,8 @@ pub fn render_linear_with(
 ) {
     let classify = options.classify;
     let packets = PacketScene::new(scene);
+    let packet_camera = PacketCamera::new(camera.position, sun);
+    let rays = PacketRays::new(camera, projection);
     let width = image.width;
     debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
     image
@@ -179,68 +181,110 @@ pub fn render_linear_with(
                 } else {
                     TileClass::ALL
                 };
-                let packet_tile = options.simd
-                    && class.atmosphere
-                    && !class.ground
-                    && projection == Projection::Perspective;
-                if packet_tile {
-                    for dy in 0..band_height {
-                        let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
-                        shade_row_in_packets(
-                            &packets,
-                            camera,
-                            sun,
-                            class.sun,
-                            y0 + dy,
-                            x0,
-                            x1,
-                            row,
-                        );
-                    }
-                    continue;
-                }
                 for dy in 0..band_height {
                     let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
-                    for x in x0..=x1 {
-                        let l = if !class.atmosphere && !class.sun {
-                            DVec3::ZERO
-                        } else {
+                    let pixels = &mut row[x0 * 3..(x1 + 1) * 3];
+                    if !class.atmosphere && !class.sun {
+                        // Empty space: black, nothing to shade.
+                        pixels.fill(0.0);
+                    } else if options.simd {
+                        let y = y0 + dy;
+                        shade_row_in_packets(&packets, &packet_camera, &rays, class, y, x0, pixels);
+                    } else {
+                        for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                             let ray = camera.ray_in(projection, x, y0 + dy);
-                            shade_in_tile(scene, class, camera.position, ray, sun)
-                        };
-                        row[x * 3..x * 3 + 3].copy_from_slice(&l.as_vec3().to_array());
+                            let l = shade_in_tile(scene, class, camera.position, ray, sun);
+                            px.copy_from_slice(&l.as_vec3().to_array());
+                        }
                     }
                 }
             }
         });
 }
 
-/// Shades pixels x0..=x1 of image row `y` (sky only) 8 at a time; the last packet repeats
-/// pixel x1 in its unused lanes and writes only the used ones.
-#[allow(clippy::too_many_arguments)]
+/// Pixel ray directions 8 at a time. A pinhole camera's unnormalised ray through pixel
+/// (x, y) is `F + R·sx + U·sy` with `sx = (x + 0.5)·kx − ax` and `sy = ay − (y + 0.5)·ky`
+/// (see [`Camera::ray`]): the row part `F + U·sy` is computed once per row in f64, the
+/// column part in f32 lanes, then the sum is normalised. Other projections take
+/// [`Camera::ray_in`] per lane.
+pub struct PacketRays<'a> {
+    camera: &'a Camera,
+    projection: Projection,
+    kx: f64,
+    ax: f64,
+    ky: f64,
+    ay: f64,
+}
+
+impl<'a> PacketRays<'a> {
+    pub fn new(camera: &'a Camera, projection: Projection) -> PacketRays<'a> {
+        let aspect = camera.width as f64 / camera.height as f64;
+        let ax = camera.tan_half_fov * aspect;
+        PacketRays {
+            camera,
+            projection,
+            kx: 2.0 * ax / camera.width as f64,
+            ax,
+            ky: 2.0 * camera.tan_half_fov / camera.height as f64,
+            ay: camera.tan_half_fov,
+        }
+    }
+
+    /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of row `y`.
+    #[inline]
+    pub fn directions(&self, x: usize, x_last: usize, y: usize) -> [f32x8; 3] {
+        let c = self.camera;
+        if self.projection != Projection::Perspective {
+            let mut d = [[0.0f32; 8]; 3];
+            for lane in 0..8 {
+                let ray = c.ray_in(self.projection, (x + lane).min(x_last), y);
+                for (axis, component) in d.iter_mut().zip(ray.as_vec3().to_array()) {
+                    axis[lane] = component;
+                }
+            }
+            return d.map(f32x8::from);
+        }
+        let sy = self.ay - (y as f64 + 0.5) * self.ky;
+        let row = (c.forward + c.up * sy).as_vec3();
+        let right = c.right.as_vec3();
+        let sx: [f32; 8] = std::array::from_fn(|lane| {
+            (((x + lane).min(x_last) as f64 + 0.5) * self.kx - self.ax) as f32
+        });
+        let sx = f32x8::from(sx);
+        let v = [
+            sx.mul_add(f32x8::splat(right.x), f32x8::splat(row.x)),
+            sx.mul_add(f32x8::splat(right.y), f32x8::splat(row.y)),
+            sx.mul_add(f32x8::splat(right.z), f32x8::splat(row.z)),
+        ];
+        let len = v[0].mul_add(v[0], v[1].mul_add(v[1], v[2] * v[2])).sqrt();
+        let inv = f32x8::ONE / len;
+        v.map(|a| a * inv)
+    }
+}
+
+/// Shades the pixels of `pixels` (RGB, starting at pixel x0 of image row `y`) 8 at a time;
+/// the last packet repeats the last pixel in its unused lanes and writes only the used ones.
 fn shade_row_in_packets(
     packets: &PacketScene,
-    camera: &Camera,
-    sun: DVec3,
-    with_sun_disc: bool,
+    camera: &PacketCamera,
+    rays: &PacketRays,
+    class: TileClass,
     y: usize,
     x0: usize,
-    x1: usize,
-    row: &mut [f32],
+    pixels: &mut [f32],
 ) {
-    for x in (x0..=x1).step_by(8) {
-        let mut d = [[0.0f32; 8]; 3];
-        for lane in 0..8 {
-            let ray = camera.ray((x + lane).min(x1), y).as_vec3().to_array();
-            for (axis, component) in d.iter_mut().zip(ray) {
-                axis[lane] = component;
-            }
-        }
-        let dir = d.map(f32x8::from);
-        let l = packets.sky_and_sun_radiance(camera.position, dir, sun, with_sun_disc);
+    let n = pixels.len() / 3;
+    let x_last = x0 + n - 1;
+    for (i, chunk) in pixels.chunks_mut(24).enumerate() {
+        let x = x0 + i * 8;
+        let dir = rays.directions(x, x_last, y);
+        let l = if class.atmosphere {
+            packets.radiance(camera, dir, class.ground, class.sun)
+        } else {
+            packets.space_radiance(camera, dir)
+        };
         let l = l.map(|c| c.to_array());
-        let used = 8.min(x1 + 1 - x);
-        for (lane, px) in row[x * 3..(x + used) * 3].chunks_exact_mut(3).enumerate() {
+        for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
             px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
         }
     }

@@ -1,16 +1,29 @@
 //! Shading 8 pixel rays at once in `f32x8` lanes (structure of arrays): the SIMD twin of
-//! [`super::shade::Scene::sky_and_sun_radiance`] for rays that do not meet the ground. The
-//! scalar path stays the oracle (`tests/render_views.rs` compares them per pixel).
+//! [`super::shade::Scene::radiance`] — sky, the ground through aerial perspective, the sun
+//! disc, and rays from outside the atmosphere. The scalar path stays the oracle
+//! (`tests/render_views.rs` compares them per pixel on every named view).
+//!
+//! Per packet the work follows what its lanes see: a packet none of whose rays meets the
+//! ground does one scattering lookup (camera) and one transmittance lookup (sun disc); a
+//! packet with a ground lane adds the lookup at the ground point, two transmittance lookups
+//! for the aerial perspective and two for the light at the ground, for all 8 lanes (the
+//! lanes that see the sky discard them).
 
 use super::shade::Scene;
-use crate::simd::gather::{sample_scattering_table_x8, transmittance_to_top_x8};
-use crate::simd::mapping::{ray_intersects_ground_x8, scattering_coord_x8};
-use crate::simd::{clamp_cosine, safe_sqrt, ShellX8};
-use glam::DVec3;
+use crate::mapping;
+use crate::simd::gather::{bilinear_x8, sample_scattering_pair_x8, transmittance_to_top_x8};
+use crate::simd::mapping::{
+    ground_hit_x8, irradiance_uv_x8, ray_intersects_ground_x8, scattering_coord_x8,
+    ScatteringCoordX8,
+};
+use crate::simd::{
+    clamp_cosine, clamp_unit, mask_from_bools, max_zero, safe_sqrt, RadiusX8, ShellX8,
+};
+use glam::{DVec3, Vec3};
 use std::f32::consts::PI;
-use wide::{f32x8, CmpGe, CmpGt, CmpLt};
+use wide::{f32x8, CmpGt};
 
-/// Per-frame constants of packet shading.
+/// Per-frame constants of packet shading (atmosphere, sun disc, tables).
 pub struct PacketScene<'a> {
     pub scene: &'a Scene<'a>,
     pub shell: ShellX8,
@@ -20,15 +33,84 @@ pub struct PacketScene<'a> {
     mie_k: f32x8,
     mie_1g2: f32x8,
     mie_m2g: f32x8,
-    /// `cos α` of the sun's angular radius α, `1/α²`, and the disc radiance
+    /// `cos α` of the sun's angular radius α, `1/α²`, α, and the disc radiance
     /// `E_sun / (π α² (1 − u/3))` per band.
     cos_sun_radius: f32x8,
     inv_alpha_sq: f32x8,
+    sun_radius: f32x8,
     sun_radiance: [f32x8; 3],
+    /// Solar irradiance `E_sun` and the ground's `albedo/π` per band.
+    solar_irradiance: [f32x8; 3],
+    albedo_over_pi: [f32x8; 3],
 }
 
 /// Limb-darkening coefficient u of the sun disc (as [`Scene::sun_disc_radiance`]).
 const LIMB_U: f32 = 0.6;
+
+/// Where the 8 rays of a packet start in the atmosphere: the camera, or for a camera above the
+/// top the point where each ray enters it.
+struct RayStart {
+    /// Radius (km, double-f32: see [`RadiusX8`]), view zenith cosine, sun zenith cosine at
+    /// the start, and nu.
+    r: RadiusX8,
+    mu: f32x8,
+    mu_s: f32x8,
+    nu: f32x8,
+    /// Lanes whose ray meets the atmosphere.
+    inside: f32x8,
+    /// Lanes whose ray meets the ground (a subset of `inside`).
+    ground: f32x8,
+}
+
+/// The camera of a frame as packet shading needs it: its radius and unit zenith (f64 math
+/// done once), the sun.
+#[derive(Clone, Copy, Debug)]
+pub struct PacketCamera {
+    /// Camera position (km).
+    pub position: DVec3,
+    /// `|position|` (km) and `position/|position|`.
+    r: f64,
+    zenith: Vec3,
+    /// Sun direction and the sun zenith cosine at the camera.
+    sun: Vec3,
+    mu_s: f32,
+    /// The same in f64, for the entry points of a camera above the atmosphere.
+    zenith_f64: DVec3,
+    sun_f64: DVec3,
+    mu_s_f64: f64,
+}
+
+impl PacketCamera {
+    /// The camera at `position` (km) with the sun along `sun` (unit).
+    pub fn new(position: DVec3, sun: DVec3) -> PacketCamera {
+        let r = position.length();
+        PacketCamera {
+            position,
+            r,
+            zenith: (position / r).as_vec3(),
+            sun: sun.as_vec3(),
+            mu_s: (position.dot(sun) / r) as f32,
+            zenith_f64: position / r,
+            sun_f64: sun,
+            mu_s_f64: position.dot(sun) / r,
+        }
+    }
+}
+
+/// `3t² − 2t³` of `t = clamp((x − a)/(b − a), 0, 1)` (GLSL smoothstep).
+#[inline(always)]
+fn smoothstep(a: f32, b: f32, x: f32x8) -> f32x8 {
+    let t = clamp_unit((x - f32x8::splat(a)) * f32x8::splat(1.0 / (b - a)));
+    t * t * f32x8::splat(3.0).mul_sub(f32x8::ONE, t + t)
+}
+
+/// Transmittance between two points from two transmittance-to-top values, `num/den` clamped
+/// to ≤ 1, 0 where `den` is 0 (twin of the scalar `safe_ratio`).
+#[inline(always)]
+fn safe_ratio(num: f32x8, den: f32x8) -> f32x8 {
+    den.cmp_gt(f32x8::ZERO)
+        .blend((num / den).fast_min(f32x8::ONE), f32x8::ZERO)
+}
 
 impl<'a> PacketScene<'a> {
     pub fn new(scene: &'a Scene<'a>) -> PacketScene<'a> {
@@ -38,6 +120,7 @@ impl<'a> PacketScene<'a> {
         let disc = atm.solar_irradiance
             / (std::f64::consts::PI * alpha * alpha)
             / (1.0 - LIMB_U as f64 / 3.0);
+        let lanes = |v: DVec3| v.to_array().map(|e| f32x8::splat(e as f32));
         PacketScene {
             scene,
             shell: ShellX8::new(&scene.tables.shell),
@@ -47,91 +130,226 @@ impl<'a> PacketScene<'a> {
             mie_m2g: f32x8::splat(-2.0 * g),
             cos_sun_radius: f32x8::splat(alpha.cos() as f32),
             inv_alpha_sq: f32x8::splat((1.0 / (alpha * alpha)) as f32),
-            sun_radiance: disc.to_array().map(|e| f32x8::splat(e as f32)),
+            sun_radius: f32x8::splat(alpha as f32),
+            sun_radiance: lanes(disc),
+            solar_irradiance: lanes(atm.solar_irradiance),
+            albedo_over_pi: lanes(atm.ground_albedo / std::f64::consts::PI),
         }
     }
 
-    /// Sky radiance (phase functions applied) plus, if `with_sun_disc`, the attenuated sun
-    /// disc, for 8 rays from `camera` (km) with directions `dir` (unit, SoA), none of which
-    /// meets the ground. Twin of [`Scene::sky_and_sun_radiance`]: a camera above the top is
-    /// moved per lane to where its ray enters the atmosphere
-    /// (`d = −r·mu − sqrt(r²mu² − r² + top²)`, `mu' = (r·mu + d)/top`,
-    /// `mu_s' = (r·mu_s + d·nu)/top`); lanes that miss it get 0 sky and transmittance 1. The
-    /// disc uses `θ² ≈ 2(1 − cos θ)` (relative error θ²/12 < 2e-6 inside the disc).
-    pub fn sky_and_sun_radiance(
-        &self,
-        camera: DVec3,
-        dir: [f32x8; 3],
-        sun: DVec3,
-        with_sun_disc: bool,
-    ) -> [f32x8; 3] {
-        let tables = self.scene.tables;
-        let sizes = &tables.sizes;
-        let r0 = camera.length();
-        let cam = (camera / r0).as_vec3();
-        let r0_x8 = f32x8::splat(r0 as f32);
-        let mu0 = dir[0].mul_add(
-            f32x8::splat(cam.x),
-            dir[1].mul_add(f32x8::splat(cam.y), dir[2] * f32x8::splat(cam.z)),
-        );
-        let s = sun.as_vec3();
-        let nu = clamp_cosine(dir[0].mul_add(
-            f32x8::splat(s.x),
-            dir[1].mul_add(f32x8::splat(s.y), dir[2] * f32x8::splat(s.z)),
-        ));
-        let mu_s0 = f32x8::splat((camera.dot(sun) / r0) as f32);
-        let top = self.shell.top;
-        let (r, mu, mu_s, inside) = if r0 <= tables.shell.top_radius_km {
-            (
-                r0_x8,
-                clamp_cosine(mu0),
-                clamp_cosine(mu_s0),
-                f32x8::splat(-1.0).cmp_lt(f32x8::ZERO),
-            )
-        } else {
-            let r_mu = r0_x8 * mu0;
-            let discriminant = r_mu.mul_add(r_mu, (top - r0_x8) * (top + r0_x8));
-            let d = -r_mu - safe_sqrt(discriminant);
-            let hit = discriminant.cmp_ge(f32x8::ZERO) & d.cmp_gt(f32x8::ZERO);
-            let inv_top = f32x8::splat(1.0) / top;
-            (
-                top,
-                clamp_cosine((r_mu + d) * inv_top),
-                clamp_cosine(r0_x8.mul_add(mu_s0, d * nu) * inv_top),
-                hit,
-            )
-        };
-        let ground = ray_intersects_ground_x8(&self.shell, r, mu);
-        let t = transmittance_to_top_x8(&self.shell, sizes, &tables.transmittance, r, mu);
-        let coord = scattering_coord_x8(&self.shell, sizes, r, mu, mu_s, nu, ground);
-        let scattering = sample_scattering_table_x8(&tables.scattering, &coord);
-        let mie = sample_scattering_table_x8(&tables.single_mie_scattering, &coord);
-        let one = f32x8::splat(1.0);
-        let one_plus_nu2 = nu.mul_add(nu, one);
-        let p_r = self.rayleigh_k * one_plus_nu2;
+    /// Phase functions at nu: Rayleigh `3/(16π)(1 + nu²)` and Cornette–Shanks
+    /// `3/(8π)(1 − g²)/(2 + g²)·(1 + nu²)/(1 + g² − 2g·nu)^{3/2}`.
+    #[inline(always)]
+    fn phases(&self, nu: f32x8) -> (f32x8, f32x8) {
+        let one_plus_nu2 = nu.mul_add(nu, f32x8::ONE);
         let denom = self
             .mie_m2g
             .mul_add(nu, self.mie_1g2)
             .max(f32x8::splat(1e-20));
-        let p_m = self.mie_k * one_plus_nu2 / (denom * denom.sqrt());
-        // Outside the disc (or sun-free tile) the disc term is zero.
-        let disc = if with_sun_disc {
-            let x2 = (f32x8::splat(2.0) * (one - nu) * self.inv_alpha_sq).min(one);
-            let darkening = one - f32x8::splat(LIMB_U) * (one - safe_sqrt(one - x2));
-            nu.cmp_gt(self.cos_sun_radius).blend(darkening, f32x8::ZERO)
+        (
+            self.rayleigh_k * one_plus_nu2,
+            self.mie_k * one_plus_nu2 / (denom * denom.sqrt()),
+        )
+    }
+
+    /// Limb darkening of the sun disc for rays at cosine nu from its centre, 0 outside it:
+    /// `1 − u(1 − sqrt(1 − θ²/α²))` with `θ² ≈ 2(1 − nu)` (relative error θ²/12 < 2e-6 inside
+    /// the disc).
+    #[inline(always)]
+    fn disc_darkening(&self, nu: f32x8) -> f32x8 {
+        let one = f32x8::ONE;
+        let x2 = (f32x8::splat(2.0) * (one - nu) * self.inv_alpha_sq).min(one);
+        let darkening = one - f32x8::splat(LIMB_U) * (one - safe_sqrt(one - x2));
+        nu.cmp_gt(self.cos_sun_radius).blend(darkening, f32x8::ZERO)
+    }
+
+    /// Radiance along 8 rays of a tile that cannot meet the atmosphere: the sun disc,
+    /// unattenuated, where a ray points at it (twin of [`Scene::sun_disc_radiance`]).
+    #[inline]
+    pub fn space_radiance(&self, camera: &PacketCamera, dir: [f32x8; 3]) -> [f32x8; 3] {
+        let s = camera.sun;
+        let nu = clamp_cosine(dir[0].mul_add(
+            f32x8::splat(s.x),
+            dir[1].mul_add(f32x8::splat(s.y), dir[2] * f32x8::splat(s.z)),
+        ));
+        let disc = self.disc_darkening(nu);
+        self.sun_radiance.map(|l| l * disc)
+    }
+
+    /// Where the rays `dir` (unit, SoA) from `camera` start in the atmosphere. A camera above
+    /// the top is moved per lane to where its ray enters it (`d = −r·mu − sqrt(r²mu² − r² +
+    /// top²)`, `mu' = (r·mu + d)/top`, `mu_s' = (r·mu_s + d·nu)/top`); lanes that miss it are
+    /// cleared in `inside`.
+    #[inline(always)]
+    fn ray_start(&self, camera: &PacketCamera, dir: &[f32x8; 3]) -> RayStart {
+        let dot = |v: Vec3| {
+            dir[0].mul_add(
+                f32x8::splat(v.x),
+                dir[1].mul_add(f32x8::splat(v.y), dir[2] * f32x8::splat(v.z)),
+            )
+        };
+        let mu0 = dot(camera.zenith);
+        let nu = clamp_cosine(dot(camera.sun));
+        let mu_s0 = f32x8::splat(camera.mu_s);
+        let top = self.shell.top;
+        let (r, mu, mu_s, inside) = if camera.r <= self.scene.tables.shell.top_radius_km {
+            (
+                RadiusX8::splat(camera.r),
+                clamp_cosine(mu0),
+                clamp_cosine(mu_s0),
+                f32x8::splat(-1.0).cmp_gt(f32x8::splat(-2.0)),
+            )
+        } else {
+            // From far away the entry point cancels badly in f32 (r² ≈ 1e12 km² at 10⁶ km),
+            // and a unit vector's f32 component along the zenith resolves small angles from
+            // it only to ~6e-8/θ rad (1e-5 rad at the 0.36° the planet spans from 10⁶ km): each
+            // lane takes the scalar f64 mapping on its f32 direction renormalised in f64
+            // (which keeps its angle exactly).
+            let (dx, dy, dz) = (dir[0].to_array(), dir[1].to_array(), dir[2].to_array());
+            let (mut mu, mut mu_s, mut hit) = ([0.0f32; 8], [0.0f32; 8], [false; 8]);
+            for lane in 0..8 {
+                let d = DVec3::new(dx[lane] as f64, dy[lane] as f64, dz[lane] as f64).normalize();
+                let entry = mapping::enter_atmosphere(
+                    &self.scene.tables.shell,
+                    camera.r,
+                    camera.zenith_f64.dot(d),
+                    camera.mu_s_f64,
+                    camera.sun_f64.dot(d).clamp(-1.0, 1.0),
+                );
+                if let Some((_, mu_top, mu_s_top, _)) = entry {
+                    (mu[lane], mu_s[lane], hit[lane]) = (mu_top as f32, mu_s_top as f32, true);
+                }
+            }
+            (
+                RadiusX8::from(top),
+                f32x8::from(mu),
+                f32x8::from(mu_s),
+                mask_from_bools(hit),
+            )
+        };
+        let ground = ray_intersects_ground_x8(&self.shell, r, mu) & inside;
+        RayStart {
+            r,
+            mu,
+            mu_s,
+            nu,
+            inside,
+            ground,
+        }
+    }
+
+    /// Radiance reaching the camera along 8 rays `dir` (unit, SoA): sky, or the Lambertian
+    /// ground seen through the air, plus the sun disc where a ray points at it (twin of
+    /// [`Scene::radiance`]). `may_see_ground` and `may_see_sun` come from the tile's
+    /// classification: when false, no lane may meet the ground / the disc.
+    #[inline]
+    pub fn radiance(
+        &self,
+        camera: &PacketCamera,
+        dir: [f32x8; 3],
+        may_see_ground: bool,
+        may_see_sun: bool,
+    ) -> [f32x8; 3] {
+        let start = self.ray_start(camera, &dir);
+        let any_ground = may_see_ground && start.ground.any();
+        let tables = self.scene.tables;
+        let sizes = &tables.sizes;
+        let coord = scattering_coord_x8(
+            &self.shell,
+            sizes,
+            start.r,
+            start.mu,
+            start.mu_s,
+            start.nu,
+            start.ground,
+        );
+        let (scattering, mie) =
+            sample_scattering_pair_x8(&tables.scattering, &tables.single_mie_scattering, &coord);
+        let (p_r, p_m) = self.phases(start.nu);
+        // Sky lanes: S·P_R + M·P_M + T(r, mu)·L_disc.
+        let mut out = [f32x8::ZERO; 3];
+        let disc = if may_see_sun {
+            self.disc_darkening(start.nu)
         } else {
             f32x8::ZERO
         };
-        let mut out = [f32x8::ZERO; 3];
+        let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
+        let t_top = if sun_in_packet {
+            transmittance_to_top_x8(&self.shell, sizes, &tables.transmittance, start.r, start.mu)
+        } else {
+            [f32x8::ZERO; 3]
+        };
         for c in 0..3 {
             let sky = scattering[c].mul_add(p_r, mie[c] * p_m);
-            // No transmittance for lanes whose ray meets the ground (none should here).
-            let transmittance = ground.blend(f32x8::ZERO, t[c]);
-            let with_disc = (transmittance * self.sun_radiance[c]).mul_add(disc, sky);
+            let with_disc = if sun_in_packet {
+                let t = start.ground.blend(f32x8::ZERO, t_top[c]);
+                (t * self.sun_radiance[c]).mul_add(disc, sky)
+            } else {
+                sky
+            };
             // Lanes that miss the atmosphere see the sun unattenuated.
-            let outside = self.sun_radiance[c] * disc;
-            out[c] = inside.blend(with_disc, outside);
+            out[c] = start.inside.blend(with_disc, self.sun_radiance[c] * disc);
+        }
+        if any_ground {
+            let ground = self.ground_radiance(&start, &scattering, &mie, p_r, p_m);
+            for c in 0..3 {
+                out[c] = start.ground.blend(ground[c], out[c]);
+            }
         }
         out
     }
+
+    /// The ground seen through the air, for the lanes of `start` that hit it (others get
+    /// garbage that the caller discards), given the scattering `s0`, `m0` at the start point
+    /// (twin of [`Scene::ground_radiance`]):
+    /// `L = T(x, p)·(albedo/π)(E_sun + E_sky)(p) + (S(x) − T(x, p)·S(p))·P_R +
+    /// (M(x) − T(x, p)·M(p))·P_M·smoothstep(0, 0.01, mu_s)`, with the ground point p at
+    /// distance d (radius `bottom`, `mu_p = (r·mu + d)/bottom`, `mu_s_p = (r·mu_s +
+    /// d·nu)/bottom`), `T(x, p) = T(bottom, −mu_p)/T(r, −mu)`,
+    /// `E_sun = E_0·T(bottom, mu_s_p)·smoothstep(−α, α, mu_s_p)·max(mu_s_p, 0)` and
+    /// `E_sky = E_indirect(bottom, mu_s_p)` (a horizontal surface: `(1 + n·z)/2 = 1`).
+    #[inline(always)]
+    fn ground_radiance(
+        &self,
+        start: &RayStart,
+        s0: &[f32x8; 3],
+        m0: &[f32x8; 3],
+        p_r: f32x8,
+        p_m: f32x8,
+    ) -> [f32x8; 3] {
+        let tables = self.scene.tables;
+        let sizes = &tables.sizes;
+        let shell = &self.shell;
+        let bottom = shell.bottom;
+        let (d, mu_p) = ground_hit_x8(shell, start.r, start.mu);
+        let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) / bottom);
+        let coord_p: ScatteringCoordX8 =
+            scattering_coord_x8(shell, sizes, bottom, mu_p, mu_s_p, start.nu, start.ground);
+        let (s1, m1) =
+            sample_scattering_pair_x8(&tables.scattering, &tables.single_mie_scattering, &coord_p);
+        let t = &tables.transmittance;
+        let t_num = transmittance_to_top_x8(shell, sizes, t, bottom, -mu_p);
+        let t_den = transmittance_to_top_x8(shell, sizes, t, start.r, -start.mu);
+        let t_sun = transmittance_to_top_x8(shell, sizes, t, bottom, mu_s_p);
+        let (u, v) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
+        let e_sky = bilinear_x8(&tables.irradiance, u, v);
+        let sun_factor = smoothstep_signed(self.sun_radius, mu_s_p) * max_zero(mu_s_p);
+        let mie_fade = smoothstep(0.0, 0.01, start.mu_s);
+        std::array::from_fn(|c| {
+            let t_view = safe_ratio(t_num[c], t_den[c]);
+            let e_sun = self.solar_irradiance[c] * t_sun[c] * sun_factor;
+            let reflected = self.albedo_over_pi[c] * (e_sun + e_sky[c]);
+            let scattering = max_zero(s0[c] - t_view * s1[c]);
+            let mie = max_zero(m0[c] - t_view * m1[c]) * mie_fade;
+            reflected.mul_add(t_view, scattering.mul_add(p_r, mie * p_m))
+        })
+    }
+}
+
+/// `smoothstep(−a, a, x)` for a per-lane half-width `a` (the visible fraction of the sun disc
+/// above a horizon at cosine 0).
+#[inline(always)]
+fn smoothstep_signed(a: f32x8, x: f32x8) -> f32x8 {
+    let t = clamp_unit((x + a) / (a + a));
+    t * t * f32x8::splat(3.0).mul_sub(f32x8::ONE, t + t)
 }

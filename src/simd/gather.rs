@@ -109,7 +109,7 @@ fn gather6<T: GatherTexel, const K: usize, const CHECKED: bool>(
                 debug_assert!(o + 6 <= data.len(), "tap {o} of {}", data.len());
                 // SAFETY: the callers clamp every tap index so that `o + 6 ≤ data.len()`
                 // (each first tap is at most n − 2 on its axis, and they assert the table's
-                // shape against `data.len()` once per call; see `sample_scattering_impl` and
+                // shape against `data.len()` once per call; see `checked_shape` and
                 // `bilinear_impl`); checked above in debug builds.
                 unsafe { data.get_unchecked(o..o + 6) }
             };
@@ -121,14 +121,26 @@ fn gather6<T: GatherTexel, const K: usize, const CHECKED: bool>(
     raw.map(|taps| taps.map(T::to_f32x8))
 }
 
+/// The taps of a quadrilinear lookup of 8 lanes in a table of a given shape: the element
+/// index of each lane's first corner, the offsets of the 8 (r, mu, nu) corners (each a run
+/// holding both mu_s taps), and the weights on each axis.
+#[derive(Clone, Copy, Debug)]
+struct QuadTaps {
+    base: i32x8,
+    offsets: [usize; 8],
+    r: f32x8,
+    mu: f32x8,
+    mu_s: f32x8,
+    nu: f32x8,
+}
+
+/// Checks that `table`'s data matches its sizes (which bounds every read of
+/// [`blend_quad`]; see its SAFETY comment) and returns its shape.
 #[inline(always)]
-fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
-    table: &Table4<T>,
-    c: &ScatteringCoordX8,
-) -> [f32x8; 3] {
+fn checked_shape<T: GatherTexel>(table: &Table4<T>) -> (usize, usize, usize, usize) {
     let (n_r, n_mu, n_mu_s, n_nu) = (table.n_r, table.n_mu, table.n_mu_s, table.n_nu);
     let len = n_r * n_mu * n_mu_s * n_nu * CHANNELS;
-    // Bounds every read below: with each first tap in [0, n − 2], the last element read is
+    // Bounds every read: with each first tap in [0, n − 2], the last element read is
     // element 2 of texel (n_r − 1, n_mu − 1, n_mu_s − 1, n_nu − 1), index len − 1.
     assert!(
         n_r >= 2 && n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2,
@@ -139,6 +151,14 @@ fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
         "scattering table data ({}) does not match its sizes ({len})",
         table.data.len()
     );
+    (n_r, n_mu, n_mu_s, n_nu)
+}
+
+#[inline(always)]
+fn quad_taps(
+    (n_r, n_mu, n_mu_s, n_nu): (usize, usize, usize, usize),
+    c: &ScatteringCoordX8,
+) -> QuadTaps {
     let r = axis_x8(c.u_r, n_r);
     let mu = axis_x8(c.u_mu, n_mu);
     let mu_s = axis_x8(c.u_mu_s, n_mu_s);
@@ -151,17 +171,75 @@ fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
     // Corner k = 4·(r + 1 tap) + 2·(mu + 1 tap) + (nu + 1 tap); each run holds both mu_s taps.
     let offsets: [usize; 8] =
         std::array::from_fn(|k| (k >> 2) * s_r + ((k >> 1) & 1) * s_mu + (k & 1) * s_nu);
-    let taps = gather6::<T, 8, CHECKED>(&table.data, base, &offsets);
+    QuadTaps {
+        base,
+        offsets,
+        r: r.f,
+        mu: mu.f,
+        mu_s: mu_s.f,
+        nu: nu.f,
+    }
+}
+
+/// Gathers the taps of `q` from `table` (whose shape [`checked_shape`] has checked and
+/// [`quad_taps`] has used) and blends them in the order mu_s, mu, r, nu.
+#[inline(always)]
+fn blend_quad<T: GatherTexel, const CHECKED: bool>(table: &Table4<T>, q: &QuadTaps) -> [f32x8; 3] {
+    let taps = gather6::<T, 8, CHECKED>(&table.data, q.base, &q.offsets);
     let unscale = f32x8::splat(table.unscale() as f32);
     std::array::from_fn(|ch| {
-        let t: [f32x8; 8] = std::array::from_fn(|k| lerp(taps[k][ch], taps[k][3 + ch], mu_s.f));
+        let t: [f32x8; 8] = std::array::from_fn(|k| lerp(taps[k][ch], taps[k][3 + ch], q.mu_s));
         let trilinear = |n: usize| {
-            let a = lerp(t[n], t[2 + n], mu.f);
-            let b = lerp(t[4 + n], t[6 + n], mu.f);
-            lerp(a, b, r.f)
+            let a = lerp(t[n], t[2 + n], q.mu);
+            let b = lerp(t[4 + n], t[6 + n], q.mu);
+            lerp(a, b, q.r)
         };
-        lerp(trilinear(0), trilinear(1), nu.f) * unscale
+        lerp(trilinear(0), trilinear(1), q.nu) * unscale
     })
+}
+
+#[inline(always)]
+fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
+    table: &Table4<T>,
+    c: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    let q = quad_taps(checked_shape(table), c);
+    blend_quad::<T, CHECKED>(table, &q)
+}
+
+/// Two quadrilinear lookups at the same coordinates in two tables of the same shape (the
+/// combined scattering and the single Mie scattering): the taps are computed once.
+#[inline(always)]
+fn sample_pair_impl<T: GatherTexel>(
+    a: &Table4<T>,
+    b: &Table4<T>,
+    c: &ScatteringCoordX8,
+) -> ([f32x8; 3], [f32x8; 3]) {
+    let shape = checked_shape(a);
+    assert_eq!(shape, checked_shape(b), "paired tables differ in shape");
+    let q = quad_taps(shape, c);
+    (blend_quad::<T, false>(a, &q), blend_quad::<T, false>(b, &q))
+}
+
+/// The combined scattering and the single Mie scattering at the same 8 coordinates (twin of
+/// [`crate::tables::TableSet::scattering`] after the mapping): one tap computation, two
+/// gathers. Tables of mixed precision take two separate lookups.
+///
+/// Panics if a table's data does not match its sizes, or the two differ in shape.
+#[inline]
+pub fn sample_scattering_pair_x8(
+    scattering: &ScatteringTable,
+    mie: &ScatteringTable,
+    coord: &ScatteringCoordX8,
+) -> ([f32x8; 3], [f32x8; 3]) {
+    match (scattering, mie) {
+        (ScatteringTable::F16(a), ScatteringTable::F16(b)) => sample_pair_impl(a, b, coord),
+        (ScatteringTable::F32(a), ScatteringTable::F32(b)) => sample_pair_impl(a, b, coord),
+        _ => (
+            sample_scattering_table_x8(scattering, coord),
+            sample_scattering_table_x8(mie, coord),
+        ),
+    }
 }
 
 /// Quadrilinear lookup of 8 samples at (u_r, u_mu, u_mu_s, u_nu), RGB lanes (twin of
@@ -264,7 +342,7 @@ pub fn transmittance_to_top_x8(
     shell: &ShellX8,
     sizes: &TableSizes,
     table: &Table2,
-    r: f32x8,
+    r: impl Into<super::RadiusX8>,
     mu: f32x8,
 ) -> [f32x8; 3] {
     let (u, v) = super::transmittance_uv_x8(shell, sizes, r, mu);

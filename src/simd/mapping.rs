@@ -14,7 +14,7 @@
 //! With these, the coordinates agree with the f64 mappings (on the same f32 inputs) to ~1e-6
 //! everywhere, horizon included (`tests/simd_agreement.rs`).
 
-use super::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, ShellX8};
+use super::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, RadiusX8, ShellX8};
 use crate::mapping::{ScatteringCoord, TableSizes};
 use wide::{f32x8, CmpGe, CmpGt, CmpLt};
 
@@ -57,15 +57,22 @@ fn two_sum(a: f32x8, b: f32x8) -> (f32x8, f32x8) {
     (s, (a - (s - bb)) + (b - bb))
 }
 
-/// The radial quantities of radius `r` (not clamped): `dr = r − bottom` and
+/// The radial quantities of radius `r = r.hi + r.lo` (not clamped): `dr = r − bottom` and
 /// `rho² = (r − bottom)(r + bottom) = p + p_lo` (double-f32).
 #[inline(always)]
-fn radial(shell: &ShellX8, r: f32x8) -> (f32x8, f32x8, f32x8) {
-    let dr = (r - shell.bottom) - shell.bottom_lo;
-    let (rp, rp_lo) = two_sum(r, shell.bottom);
+fn radial(shell: &ShellX8, r: RadiusX8) -> (f32x8, f32x8, f32x8) {
+    let dr = ((r.hi - shell.bottom) - shell.bottom_lo) + r.lo;
+    let (rp, rp_lo) = two_sum(r.hi, shell.bottom);
     let p = dr * rp;
-    let p_lo = dr.mul_sub(rp, p) + dr * (rp_lo + shell.bottom_lo);
+    let p_lo = dr.mul_sub(rp, p) + dr * (rp_lo + shell.bottom_lo + r.lo);
     (dr, p, p_lo)
+}
+
+/// `r·mu = s + s_lo` for a double-f32 radius (FMA two-product, plus `r.lo·mu`).
+#[inline(always)]
+fn radius_times_cosine(r: RadiusX8, mu: f32x8) -> (f32x8, f32x8) {
+    let s = r.hi * mu;
+    (s, r.hi.mul_sub(mu, s) + r.lo * mu)
 }
 
 /// The ground discriminant `r²mu² − r² + bottom² = (r·mu)² − rho²` from `r·mu = s + s_lo`
@@ -128,12 +135,29 @@ pub fn distance_to_top_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
 /// discriminant and the non-cancelling form `rho²/(−r·mu + sqrt(disc))` (see the module doc).
 /// NaN lanes give 0.
 #[inline]
-pub fn distance_to_bottom_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
+pub fn distance_to_bottom_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> f32x8 {
+    let r = r.into();
     let (_, p, p_lo) = radial(shell, r);
-    let s = r * mu;
-    let s_lo = r.mul_sub(mu, s);
+    let (s, s_lo) = radius_times_cosine(r, mu);
     let disc = ground_discriminant(s, s_lo, p, p_lo);
     max_zero(ground_distance(s, disc, p + p_lo))
+}
+
+/// Where a ray from radius `r` along `mu` meets the ground: the distance `d` (km, as
+/// [`distance_to_bottom_x8`]) and the cosine there, `mu_ground = (r·mu + d)/bottom =
+/// −sqrt(disc)/bottom` with `disc = (r·mu)² − (r² − bottom²)` compensated (the second form
+/// does not cancel: `r·mu + d` would lose every bit for rays looking straight down). Only
+/// meaningful for lanes whose ray hits the ground (see [`ray_intersects_ground_x8`]); the
+/// cosine is clamped to [−1, 0].
+#[inline]
+pub fn ground_hit_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> (f32x8, f32x8) {
+    let r = r.into();
+    let (_, p, p_lo) = radial(shell, r);
+    let (s, s_lo) = radius_times_cosine(r, mu);
+    let disc = ground_discriminant(s, s_lo, p, p_lo);
+    let d = max_zero(ground_distance(s, disc, p + p_lo));
+    let mu_ground = -(safe_sqrt(disc) / shell.bottom).fast_min(f32x8::ONE);
+    (d, mu_ground)
 }
 
 /// Mask of the lanes whose ray hits the ground: `mu < 0 and r²(mu² − 1) + bottom² ≥ 0`, r and
@@ -144,15 +168,15 @@ pub fn distance_to_bottom_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
 /// semantics as in the scalar: `mu = −inf` hits the ground, `r = ±inf` does not unless
 /// `mu < −1`).
 #[inline]
-pub fn ray_intersects_ground_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
+pub fn ray_intersects_ground_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> f32x8 {
+    let r = r.into();
     let (_, p, p_lo) = radial(shell, r);
-    let s = r * mu;
-    let s_lo = r.mul_sub(mu, s);
+    let (s, s_lo) = radius_times_cosine(r, mu);
     let disc = ground_discriminant(s, s_lo, p, p_lo);
     // Infinite inputs make the compensation terms NaN (inf − inf); there the plain formula
     // has the scalar's IEEE semantics.
     let b = shell.bottom;
-    let plain = (r * r).mul_add(mu.mul_sub(mu, f32x8::ONE), b * b);
+    let plain = (r.hi * r.hi).mul_add(mu.mul_sub(mu, f32x8::ONE), b * b);
     let disc = disc.is_nan().blend(plain, disc);
     mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO)
 }
@@ -165,15 +189,15 @@ pub fn ray_intersects_ground_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
 pub fn transmittance_uv_x8(
     shell: &ShellX8,
     sizes: &TableSizes,
-    r: f32x8,
+    r: impl Into<RadiusX8>,
     mu: f32x8,
 ) -> (f32x8, f32x8) {
-    let r = shell.clamp_radius(r);
+    let r = shell.clamp_radius_x2(r.into());
     let mu = clamp_cosine(mu);
     let (_, p, p_lo) = radial(shell, r);
     let rho = safe_sqrt(p + p_lo);
-    let d = distance_to_top_x8(shell, r, mu);
-    let x_mu = normalise(d, shell.top - r, rho + shell.horizon_distance);
+    let d = distance_to_top_x8(shell, r.hi, mu);
+    let x_mu = normalise(d, (shell.top - r.hi) - r.lo, rho + shell.horizon_distance);
     let x_r = rho * shell.inv_horizon_distance;
     (
         texcoord_from_unit_range_x8(x_mu, sizes.transmittance_mu),
@@ -214,13 +238,13 @@ pub fn scattering_u_mu_s_x8(shell: &ShellX8, sizes: &TableSizes, mu_s: f32x8) ->
 pub fn scattering_coord_x8(
     shell: &ShellX8,
     sizes: &TableSizes,
-    r: f32x8,
+    r: impl Into<RadiusX8>,
     mu: f32x8,
     mu_s: f32x8,
     nu: f32x8,
     ground: f32x8,
 ) -> ScatteringCoordX8 {
-    let r = shell.clamp_radius(r);
+    let r = shell.clamp_radius_x2(r.into());
     let mu = clamp_cosine(mu);
     let nu = clamp_cosine(nu);
     let (dr, p, p_lo) = radial(shell, r);
@@ -229,15 +253,14 @@ pub fn scattering_coord_x8(
     let rho = safe_sqrt(rho2);
     let u_r = texcoord_from_unit_range_x8(rho * shell.inv_horizon_distance, sizes.scattering_r);
 
-    let s = r * mu;
-    let s_lo = r.mul_sub(mu, s);
+    let (s, s_lo) = radius_times_cosine(r, mu);
     // Rays that hit the ground: distance to the ground in [r − bottom, rho].
     let disc = ground_discriminant(s, s_lo, p, p_lo);
     let d_ground = ground_distance(s, disc, rho2);
     let x_ground = normalise(d_ground, dr, rho);
     // Rays that do not: distance to the top in [top − r, rho + H].
-    let d_min_sky = shell.top - r;
-    let d_sky = safe_sqrt(s.mul_add(s, d_min_sky * (shell.top + r))) - s;
+    let d_min_sky = (shell.top - r.hi) - r.lo;
+    let d_sky = safe_sqrt(s.mul_add(s, d_min_sky * (shell.top + r.hi))) - s;
     let x_sky = normalise(d_sky, d_min_sky, rho + shell.horizon_distance);
 
     let x = ground.blend(x_ground, x_sky);

@@ -29,7 +29,7 @@ pub use mapping::{
 };
 
 use crate::mapping::Shell;
-use wide::{f32x8, CmpGt, CmpLt};
+use wide::{f32x8, CmpEq, CmpGt, CmpLt};
 
 /// Lanes per packet.
 pub const LANES: usize = 8;
@@ -143,6 +143,48 @@ impl ShellX8 {
     #[inline(always)]
     pub fn clamp_radius(&self, r: f32x8) -> f32x8 {
         clamp_nan_low(r, self.bottom, self.top)
+    }
+
+    /// [`Self::clamp_radius`] of a double-f32 radius: lanes clamped to a boundary (or NaN)
+    /// lose their `lo` part.
+    #[inline(always)]
+    pub fn clamp_radius_x2(&self, r: RadiusX8) -> RadiusX8 {
+        let hi = self.clamp_radius(r.hi);
+        let kept = hi.cmp_eq(r.hi);
+        RadiusX8 {
+            hi,
+            lo: kept.blend(r.lo, f32x8::ZERO),
+        }
+    }
+}
+
+/// A radius (km) in 8 lanes as an unevaluated sum `hi + lo` of two f32 (a "double-f32"):
+/// f32 alone resolves 0.5 m at Earth's radius, too coarse for a camera 1 m above the ground,
+/// so the camera's radius carries its rounding error in `lo` (0 for radii computed in lanes).
+#[derive(Clone, Copy, Debug)]
+pub struct RadiusX8 {
+    pub hi: f32x8,
+    pub lo: f32x8,
+}
+
+impl RadiusX8 {
+    /// The radius `r` (km, f64) split into `hi = f32(r)` and `lo = f32(r − hi)`.
+    pub fn splat(r: f64) -> RadiusX8 {
+        let hi = r as f32;
+        RadiusX8 {
+            hi: f32x8::splat(hi),
+            lo: f32x8::splat((r - hi as f64) as f32),
+        }
+    }
+}
+
+impl From<f32x8> for RadiusX8 {
+    #[inline(always)]
+    fn from(hi: f32x8) -> RadiusX8 {
+        RadiusX8 {
+            hi,
+            lo: f32x8::ZERO,
+        }
     }
 }
 
