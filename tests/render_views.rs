@@ -30,10 +30,7 @@ fn earth_tables() -> (&'static BandAtmosphere, &'static TableSet) {
 #[test]
 fn every_named_view_shades_to_finite_physical_radiance() {
     let (atm, tables) = earth_tables();
-    let scene = Scene {
-        tables,
-        atmosphere: atm,
-    };
+    let scene = Scene::new(tables, atm);
     for (name, view) in NAMED_VIEWS {
         let camera = Camera::new(view, atm.bottom_radius_km, 64, 36);
         let sun = sun_direction(view);
@@ -70,10 +67,7 @@ fn tile_classification_never_changes_a_pixel() {
     use skyscatter::render::frame::{render_linear_with, FrameOptions};
     use skyscatter::render::output::LinearImage;
     let (atm, tables) = earth_tables();
-    let scene = Scene {
-        tables,
-        atmosphere: atm,
-    };
+    let scene = Scene::new(tables, atm);
     let mut views: Vec<View> = NAMED_VIEWS.iter().map(|(_, v)| *v).collect();
     // The sun in the middle of the far-space frame, beside a small planet; an oblique limb.
     let far = NAMED_VIEWS[6].1;
@@ -130,10 +124,7 @@ fn simd_packets_agree_with_the_scalar_path_on_every_view() {
     use skyscatter::render::frame::{render_linear_with, FrameOptions};
     use skyscatter::render::output::LinearImage;
     let (atm, tables) = earth_tables();
-    let scene = Scene {
-        tables,
-        atmosphere: atm,
-    };
+    let scene = Scene::new(tables, atm);
     let (w, h) = (160, 90);
     for (name, view) in NAMED_VIEWS {
         let camera = Camera::new(view, atm.bottom_radius_km, w, h);

@@ -2,8 +2,9 @@
 
 use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{named_view, sun_direction, Camera, Projection, NAMED_VIEWS};
-use skyscatter::render::frame::{render_display, FrameOptions};
+use skyscatter::render::frame::{record_table_reads, render_display, FrameOptions};
 use skyscatter::render::output::{LinearImage, MAX_IMAGE_SIDE};
+use skyscatter::render::reads::replay;
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
 use std::time::Instant;
@@ -24,6 +25,18 @@ pub struct BenchArgs {
     /// Threads of the rayon pool (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Paths to time, comma-separated: simd (the real-time frame), scalar (the oracle),
+    /// roofline (only the frame's table reads).
+    #[arg(long, value_delimiter = ',', default_values = ["simd", "scalar", "roofline"])]
+    pub paths: Vec<BenchPath>,
+}
+
+/// A way of producing a frame that `bench` times.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchPath {
+    Simd,
+    Scalar,
+    Roofline,
 }
 
 /// `p`-quantile (0..=1) of sorted samples, nearest rank.
@@ -64,10 +77,7 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     };
     let atm = tables_arg::atmosphere(&args.tables)?.rgb();
     let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
-    };
+    let scene = Scene::new(&tables, &atm);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -79,43 +89,51 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     .tone_mapping(&atm)?;
     let mut scratch = LinearImage::new(width, height);
     let mut pixels = vec![0u32; width * height];
-    // "simd" shades sky-only tiles in 8-lane packets (ground tiles still take the scalar
-    // path); "scalar" shades every tile with the scalar oracle.
-    let paths = [
-        ("simd", FrameOptions::default()),
-        (
-            "scalar",
-            FrameOptions {
-                simd: false,
-                ..FrameOptions::default()
-            },
-        ),
-    ];
     for (name, view) in views {
         let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
         let sun = sun_direction(&view);
-        for (path, options) in paths {
+        for &path in &args.paths {
+            let options = FrameOptions {
+                simd: path != BenchPath::Scalar,
+                ..FrameOptions::default()
+            };
+            let (reads, slice) = if path == BenchPath::Roofline {
+                pool.install(|| record_table_reads(&scene, &camera, sun, Projection::Perspective))
+            } else {
+                (Vec::new(), None)
+            };
             let mut times_ms = Vec::with_capacity(args.frames);
+            let mut checksum = 0.0f32;
             pool.install(|| {
                 for i in 0..args.frames + 3 {
                     let start = Instant::now();
-                    render_display(
-                        &scene,
-                        &camera,
-                        sun,
-                        Projection::Perspective,
-                        &tone,
-                        options,
-                        &mut scratch,
-                        &mut pixels,
-                    );
+                    if path == BenchPath::Roofline {
+                        checksum += replay(&scene, slice.as_ref(), &reads);
+                    } else {
+                        render_display(
+                            &scene,
+                            &camera,
+                            sun,
+                            Projection::Perspective,
+                            &tone,
+                            options,
+                            &mut scratch,
+                            &mut pixels,
+                        );
+                    }
                     if i >= 3 {
                         times_ms.push(start.elapsed().as_secs_f64() * 1e3);
                     }
                 }
             });
+            std::hint::black_box(checksum);
             times_ms.sort_by(f64::total_cmp);
             let median = quantile(&times_ms, 0.5);
+            let path = match path {
+                BenchPath::Simd => "simd",
+                BenchPath::Scalar => "scalar",
+                BenchPath::Roofline => "roofline",
+            };
             println!(
                 "{{\"view\":\"{name}\",\"path\":\"{path}\",\"width\":{width},\"height\":{height},\"threads\":{threads},\"frames\":{},\"median_ms\":{median:.3},\"p10_ms\":{:.3},\"p90_ms\":{:.3},\"mpix_per_s\":{:.2}}}",
                 args.frames,

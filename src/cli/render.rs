@@ -118,10 +118,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let atm = tables_arg::atmosphere(&args.tables)?.rgb();
     let tone = args.tone.tone_mapping(&atm)?;
     let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
-    };
+    let scene = Scene::new(&tables, &atm);
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);

@@ -295,10 +295,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let tables = loader
         .join()
         .map_err(|_| Failure::other("loading the tables failed"))??;
-    let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
-    };
+    let scene = Scene::new(&tables, &atm);
     let bottom = atm.bottom_radius_km;
 
     let mut state = State {

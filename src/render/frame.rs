@@ -11,8 +11,10 @@
 use super::camera::{Camera, Projection};
 use super::output::LinearImage;
 use super::packet::{PacketCamera, PacketScene};
+use super::reads::{DirectReads, RecordedReads, TableReads};
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, ToneMapping};
+use crate::tables::lanes::CameraSlice;
 use glam::DVec3;
 use rayon::prelude::*;
 use wide::f32x8;
@@ -160,46 +162,135 @@ pub fn render_linear_with(
     image: &mut LinearImage,
     options: FrameOptions,
 ) {
-    let classify = options.classify;
-    let packets = PacketScene::new(scene);
-    let packet_camera = PacketCamera::new(camera.position, sun);
-    let rays = PacketRays::new(camera, projection);
-    let width = image.width;
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
     debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
     image
         .rgb
-        .par_chunks_mut(width * 3 * TILE_HEIGHT)
+        .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
         .enumerate()
-        .for_each(|(band, rows)| {
-            let y0 = band * TILE_HEIGHT;
-            let band_height = rows.len() / (width * 3);
-            for x0 in (0..width).step_by(TILE_WIDTH) {
-                let x1 = (x0 + TILE_WIDTH).min(width) - 1;
-                let class = if classify {
-                    let rect = (x0, y0, x1, y0 + band_height - 1);
-                    classify_tile(scene, camera, sun, projection, rect)
+        .for_each(|(band, rows)| frame.shade_band(band, rows, &mut DirectReads));
+}
+
+/// Renders a frame like [`render_linear`] (packet path) and returns, per band of tile rows,
+/// every table read it made, in order, and the camera's slice: the input of the `bench`
+/// roofline ([`super::reads::replay`]).
+pub fn record_table_reads(
+    scene: &Scene,
+    camera: &Camera,
+    sun: DVec3,
+    projection: Projection,
+) -> (Vec<RecordedReads>, Option<CameraSlice>) {
+    let options = FrameOptions::default();
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
+    let mut image = LinearImage::new(camera.width, camera.height);
+    let bands = image
+        .rgb
+        .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
+        .enumerate()
+        .map(|(band, rows)| {
+            let mut reads = RecordedReads::default();
+            frame.shade_band(band, rows, &mut reads);
+            reads
+        })
+        .collect();
+    (bands, frame.packet_camera.slice)
+}
+
+/// Everything a band of tile rows needs to be shaded.
+struct FrameShader<'a> {
+    scene: &'a Scene<'a>,
+    camera: &'a Camera,
+    sun: DVec3,
+    projection: Projection,
+    options: FrameOptions,
+    packets: PacketScene<'a>,
+    packet_camera: PacketCamera,
+    rays: PacketRays<'a>,
+}
+
+impl<'a> FrameShader<'a> {
+    fn new(
+        scene: &'a Scene<'a>,
+        camera: &'a Camera,
+        sun: DVec3,
+        projection: Projection,
+        options: FrameOptions,
+    ) -> FrameShader<'a> {
+        FrameShader {
+            scene,
+            camera,
+            sun,
+            projection,
+            options,
+            packets: PacketScene::new(scene),
+            packet_camera: PacketCamera::new(scene, camera.position, sun),
+            rays: PacketRays::new(camera, projection),
+        }
+    }
+
+    /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
+    fn shade_band(&self, band: usize, rows: &mut [f32], reads: &mut impl TableReads) {
+        let (scene, camera, sun) = (self.scene, self.camera, self.sun);
+        let width = camera.width;
+        let y0 = band * TILE_HEIGHT;
+        let band_height = rows.len() / (width * 3);
+        for x0 in (0..width).step_by(TILE_WIDTH) {
+            let x1 = (x0 + TILE_WIDTH).min(width) - 1;
+            let class = if self.options.classify {
+                let rect = (x0, y0, x1, y0 + band_height - 1);
+                classify_tile(scene, camera, sun, self.projection, rect)
+            } else {
+                TileClass::ALL
+            };
+            for dy in 0..band_height {
+                let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
+                let pixels = &mut row[x0 * 3..(x1 + 1) * 3];
+                let y = y0 + dy;
+                if !class.atmosphere && !class.sun {
+                    // Empty space: black, nothing to shade.
+                    pixels.fill(0.0);
+                } else if self.options.simd {
+                    self.shade_row_in_packets(class, y, x0, pixels, reads);
                 } else {
-                    TileClass::ALL
-                };
-                for dy in 0..band_height {
-                    let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
-                    let pixels = &mut row[x0 * 3..(x1 + 1) * 3];
-                    if !class.atmosphere && !class.sun {
-                        // Empty space: black, nothing to shade.
-                        pixels.fill(0.0);
-                    } else if options.simd {
-                        let y = y0 + dy;
-                        shade_row_in_packets(&packets, &packet_camera, &rays, class, y, x0, pixels);
-                    } else {
-                        for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
-                            let ray = camera.ray_in(projection, x, y0 + dy);
-                            let l = shade_in_tile(scene, class, camera.position, ray, sun);
-                            px.copy_from_slice(&l.as_vec3().to_array());
-                        }
+                    for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
+                        let ray = camera.ray_in(self.projection, x, y);
+                        let l = shade_in_tile(scene, class, camera.position, ray, sun);
+                        px.copy_from_slice(&l.as_vec3().to_array());
                     }
                 }
             }
-        });
+        }
+    }
+
+    /// Shades the pixels of `pixels` (RGB, starting at pixel x0 of image row `y`) 8 at a
+    /// time; the last packet repeats the last pixel in its unused lanes and writes only the
+    /// used ones.
+    fn shade_row_in_packets(
+        &self,
+        class: TileClass,
+        y: usize,
+        x0: usize,
+        pixels: &mut [f32],
+        reads: &mut impl TableReads,
+    ) {
+        let n = pixels.len() / 3;
+        let x_last = x0 + n - 1;
+        let camera = &self.packet_camera;
+        for (i, chunk) in pixels.chunks_mut(24).enumerate() {
+            let x = x0 + i * 8;
+            let dir = self.rays.directions(x, x_last, y);
+            let l = if class.atmosphere {
+                self.packets
+                    .radiance(camera, dir, class.ground, class.sun, reads)
+            } else {
+                self.packets.space_radiance(camera, dir)
+            };
+            let l = l.map(|c| c.to_array());
+            for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
+                px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
+            }
+        }
+    }
 }
 
 /// Pixel ray directions 8 at a time. A pinhole camera's unnormalised ray through pixel
@@ -259,34 +350,6 @@ impl<'a> PacketRays<'a> {
         let len = v[0].mul_add(v[0], v[1].mul_add(v[1], v[2] * v[2])).sqrt();
         let inv = f32x8::ONE / len;
         v.map(|a| a * inv)
-    }
-}
-
-/// Shades the pixels of `pixels` (RGB, starting at pixel x0 of image row `y`) 8 at a time;
-/// the last packet repeats the last pixel in its unused lanes and writes only the used ones.
-fn shade_row_in_packets(
-    packets: &PacketScene,
-    camera: &PacketCamera,
-    rays: &PacketRays,
-    class: TileClass,
-    y: usize,
-    x0: usize,
-    pixels: &mut [f32],
-) {
-    let n = pixels.len() / 3;
-    let x_last = x0 + n - 1;
-    for (i, chunk) in pixels.chunks_mut(24).enumerate() {
-        let x = x0 + i * 8;
-        let dir = rays.directions(x, x_last, y);
-        let l = if class.atmosphere {
-            packets.radiance(camera, dir, class.ground, class.sun)
-        } else {
-            packets.space_radiance(camera, dir)
-        };
-        let l = l.map(|c| c.to_array());
-        for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
-            px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
-        }
     }
 }
 

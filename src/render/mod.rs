@@ -10,5 +10,6 @@ pub mod camera;
 pub mod frame;
 pub mod output;
 pub mod packet;
+pub mod reads;
 pub mod shade;
 pub mod tonemap;

@@ -9,9 +9,9 @@
 //! for the aerial perspective and two for the light at the ground, for all 8 lanes (the
 //! lanes that see the sky discard them).
 
+use super::reads::{Cut, Cuts, TableReads};
 use super::shade::Scene;
 use crate::mapping;
-use crate::simd::gather::{bilinear_x8, sample_scattering_pair_x8, transmittance_to_top_x8};
 use crate::simd::mapping::{
     ground_hit_x8, irradiance_uv_x8, ray_intersects_ground_x8, scattering_coord_x8,
     ScatteringCoordX8,
@@ -19,6 +19,7 @@ use crate::simd::mapping::{
 use crate::simd::{
     clamp_cosine, clamp_unit, mask_from_bools, max_zero, safe_sqrt, RadiusX8, ShellX8,
 };
+use crate::tables::lanes::CameraSlice;
 use glam::{DVec3, Vec3};
 use std::f32::consts::PI;
 use wide::{f32x8, CmpGt};
@@ -63,8 +64,9 @@ struct RayStart {
 }
 
 /// The camera of a frame as packet shading needs it: its radius and unit zenith (f64 math
-/// done once), the sun.
-#[derive(Clone, Copy, Debug)]
+/// done once), the sun, and for a camera inside the atmosphere the slice of the scattering
+/// tables at its radius and sun angle.
+#[derive(Clone, Debug)]
 pub struct PacketCamera {
     /// Camera position (km).
     pub position: DVec3,
@@ -78,13 +80,19 @@ pub struct PacketCamera {
     zenith_f64: DVec3,
     sun_f64: DVec3,
     mu_s_f64: f64,
+    /// The (mu, nu) slice at the camera (`None` above the atmosphere).
+    pub slice: Option<CameraSlice>,
 }
 
 impl PacketCamera {
-    /// The camera at `position` (km) with the sun along `sun` (unit).
-    pub fn new(position: DVec3, sun: DVec3) -> PacketCamera {
+    /// The camera at `position` (km) with the sun along `sun` (unit) over `scene`'s tables.
+    pub fn new(scene: &Scene, position: DVec3, sun: DVec3) -> PacketCamera {
         let r = position.length();
+        let tables = scene.tables;
+        let slice = (r <= tables.shell.top_radius_km)
+            .then(|| CameraSlice::new(tables, r, position.dot(sun) / r));
         PacketCamera {
+            slice,
             position,
             r,
             zenith: (position / r).as_vec3(),
@@ -241,7 +249,8 @@ impl<'a> PacketScene<'a> {
     /// Radiance reaching the camera along 8 rays `dir` (unit, SoA): sky, or the Lambertian
     /// ground seen through the air, plus the sun disc where a ray points at it (twin of
     /// [`Scene::radiance`]). `may_see_ground` and `may_see_sun` come from the tile's
-    /// classification: when false, no lane may meet the ground / the disc.
+    /// classification: when false, no lane may meet the ground / the disc. The table values
+    /// come from `reads` ([`super::reads::DirectReads`] in a real frame).
     #[inline]
     pub fn radiance(
         &self,
@@ -249,6 +258,7 @@ impl<'a> PacketScene<'a> {
         dir: [f32x8; 3],
         may_see_ground: bool,
         may_see_sun: bool,
+        reads: &mut impl TableReads,
     ) -> [f32x8; 3] {
         let start = self.ray_start(camera, &dir);
         let any_ground = may_see_ground && start.ground.any();
@@ -263,8 +273,13 @@ impl<'a> PacketScene<'a> {
             start.nu,
             start.ground,
         );
-        let (scattering, mie) =
-            sample_scattering_pair_x8(&tables.scattering, &tables.single_mie_scattering, &coord);
+        let cuts = Cuts::new(self.scene, camera.slice.as_ref());
+        let start_cut = if camera.slice.is_some() {
+            Cut::Camera
+        } else {
+            Cut::Top
+        };
+        let (scattering, mie) = reads.scattering(&cuts, start_cut, &coord);
         let (p_r, p_m) = self.phases(start.nu);
         // Sky lanes: S·P_R + M·P_M + T(r, mu)·L_disc.
         let mut out = [f32x8::ZERO; 3];
@@ -275,7 +290,7 @@ impl<'a> PacketScene<'a> {
         };
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
         let t_top = if sun_in_packet {
-            transmittance_to_top_x8(&self.shell, sizes, &tables.transmittance, start.r, start.mu)
+            reads.transmittance_to_top(&self.shell, sizes, &cuts, start.r, start.mu)
         } else {
             [f32x8::ZERO; 3]
         };
@@ -291,7 +306,7 @@ impl<'a> PacketScene<'a> {
             out[c] = start.inside.blend(with_disc, self.sun_radiance[c] * disc);
         }
         if any_ground {
-            let ground = self.ground_radiance(&start, &scattering, &mie, p_r, p_m);
+            let ground = self.ground_radiance(reads, &cuts, &start, &scattering, &mie, p_r, p_m);
             for c in 0..3 {
                 out[c] = start.ground.blend(ground[c], out[c]);
             }
@@ -311,6 +326,8 @@ impl<'a> PacketScene<'a> {
     #[inline(always)]
     fn ground_radiance(
         &self,
+        reads: &mut impl TableReads,
+        cuts: &Cuts,
         start: &RayStart,
         s0: &[f32x8; 3],
         m0: &[f32x8; 3],
@@ -325,14 +342,12 @@ impl<'a> PacketScene<'a> {
         let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) / bottom);
         let coord_p: ScatteringCoordX8 =
             scattering_coord_x8(shell, sizes, bottom, mu_p, mu_s_p, start.nu, start.ground);
-        let (s1, m1) =
-            sample_scattering_pair_x8(&tables.scattering, &tables.single_mie_scattering, &coord_p);
-        let t = &tables.transmittance;
-        let t_num = transmittance_to_top_x8(shell, sizes, t, bottom, -mu_p);
-        let t_den = transmittance_to_top_x8(shell, sizes, t, start.r, -start.mu);
-        let t_sun = transmittance_to_top_x8(shell, sizes, t, bottom, mu_s_p);
+        let (s1, m1) = reads.scattering(cuts, Cut::Ground, &coord_p);
+        let t_num = reads.transmittance_to_top(shell, sizes, cuts, bottom, -mu_p);
+        let t_den = reads.transmittance_to_top(shell, sizes, cuts, start.r, -start.mu);
+        let t_sun = reads.transmittance_to_top(shell, sizes, cuts, bottom, mu_s_p);
         let (u, v) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
-        let e_sky = bilinear_x8(&tables.irradiance, u, v);
+        let e_sky = reads.irradiance(cuts, u, v);
         let sun_factor = smoothstep_signed(self.sun_radius, mu_s_p) * max_zero(mu_s_p);
         let mie_fade = smoothstep(0.0, 0.01, start.mu_s);
         std::array::from_fn(|c| {

@@ -5,17 +5,51 @@
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
+use crate::tables::lanes::{LaneTable2, ScatteringSlab};
 use crate::tables::TableSet;
 use glam::DVec3;
 use std::f64::consts::PI;
+use std::sync::OnceLock;
 
-/// What shading needs besides the tables.
+/// What shading needs: the tables, the atmosphere's band parameters, and (built on first use
+/// by the packet path) the slabs of the scattering tables at the ground and at the top.
 pub struct Scene<'a> {
     pub tables: &'a TableSet,
     pub atmosphere: &'a BandAtmosphere,
+    slabs: OnceLock<Slabs>,
 }
 
-impl Scene<'_> {
+/// The tables in the packet renderer's layout ([`crate::tables::lanes`]): the scattering
+/// tables at the first (ground) and last (top) texel of the r axis, and the 2D tables.
+#[derive(Debug)]
+pub struct Slabs {
+    pub ground: ScatteringSlab,
+    pub top: ScatteringSlab,
+    pub transmittance: LaneTable2,
+    pub irradiance: LaneTable2,
+}
+
+impl<'a> Scene<'a> {
+    /// The scene of `tables` computed for `atmosphere`.
+    pub fn new(tables: &'a TableSet, atmosphere: &'a BandAtmosphere) -> Scene<'a> {
+        Scene {
+            tables,
+            atmosphere,
+            slabs: OnceLock::new(),
+        }
+    }
+
+    /// The tables in the packet renderer's layout (built once on first use: ~2.6 MiB at the
+    /// default sizes, a few milliseconds).
+    pub fn slabs(&self) -> &Slabs {
+        self.slabs.get_or_init(|| Slabs {
+            ground: ScatteringSlab::at_radius_texel(self.tables, 0),
+            top: ScatteringSlab::at_radius_texel(self.tables, self.tables.sizes.scattering_r - 1),
+            transmittance: LaneTable2::new(&self.tables.transmittance),
+            irradiance: LaneTable2::new(&self.tables.irradiance),
+        })
+    }
+
     fn combined_radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3 {
         let (scattering, mie) = self.tables.scattering(r, mu, mu_s, nu, ground);
         scattering * rayleigh_phase(nu)

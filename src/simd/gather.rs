@@ -17,6 +17,7 @@
 use super::mapping::ScatteringCoordX8;
 use super::{clamp_nan_low, ShellX8};
 use crate::mapping::TableSizes;
+use crate::tables::lanes::{CameraSlice, LaneTable2, ScatteringSlab};
 use crate::tables::{ScatteringTable, Table2, Table4, Texel, CHANNELS};
 use half::f16;
 use half::slice::HalfFloatSliceExt;
@@ -347,4 +348,91 @@ pub fn transmittance_to_top_x8(
 ) -> [f32x8; 3] {
     let (u, v) = super::transmittance_uv_x8(shell, sizes, r, mu);
     sample_transmittance_x8(table, u, v)
+}
+
+/// `a + (b − a)·f` of one lane's 8 channels with a scalar weight.
+#[inline(always)]
+fn lerp_lanes(a: f32x8, b: f32x8, f: f32) -> f32x8 {
+    lerp(a, b, f32x8::splat(f))
+}
+
+/// The per-lane results (each an `f32x8` of `[S_r, S_g, S_b, M_r, M_g, M_b, 0, 0]`) as SoA
+/// lanes: (combined scattering RGB, single Mie RGB).
+#[inline(always)]
+fn texels_to_soa(per_lane: [f32x8; 8]) -> ([f32x8; 3], [f32x8; 3]) {
+    let t = f32x8::transpose(per_lane);
+    ([t[0], t[1], t[2]], [t[3], t[4], t[5]])
+}
+
+/// Trilinear lookup of 8 samples at (u_mu, u_mu_s, u_nu) in a scattering slab (twin of
+/// [`ScatteringSlab::sample`]): per lane 8 texels (each one `f32x8` holding both tables),
+/// blended in the order mu_s, mu, nu with the lane's weights broadcast, then transposed into
+/// SoA lanes. Returns (combined scattering, single Mie).
+#[inline]
+pub fn sample_slab_x8(slab: &ScatteringSlab, c: &ScatteringCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
+    let (n_mu, n_mu_s, n_nu) = (slab.n_mu, slab.n_mu_s, slab.n_nu);
+    assert!(n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2 && slab.texels.len() == n_mu * n_mu_s * n_nu);
+    let mu = axis_x8(c.u_mu, n_mu);
+    let mu_s = axis_x8(c.u_mu_s, n_mu_s);
+    let nu = nu_axis_x8(c.u_nu, n_nu);
+    let base = (mu.i0 * n_nu as i32 + nu.i0) * n_mu_s as i32 + mu_s.i0;
+    let (s_nu, s_mu) = (n_mu_s, n_nu * n_mu_s);
+    let (base, f_mu, f_mu_s, f_nu) = (
+        base.to_array(),
+        mu.f.to_array(),
+        mu_s.f.to_array(),
+        nu.f.to_array(),
+    );
+    let t = &slab.texels;
+    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+        let b = base[l] as usize;
+        let pair = |o: usize| lerp_lanes(t[b + o], t[b + o + 1], f_mu_s[l]);
+        let nu0 = lerp_lanes(pair(0), pair(s_mu), f_mu[l]);
+        let nu1 = lerp_lanes(pair(s_nu), pair(s_mu + s_nu), f_mu[l]);
+        lerp_lanes(nu0, nu1, f_nu[l])
+    });
+    texels_to_soa(per_lane)
+}
+
+/// Bilinear lookup of 8 samples at (u_mu, u_nu) in a camera slice (twin of
+/// [`CameraSlice::sample`]): per lane 4 texels blended in mu then nu, transposed into SoA
+/// lanes. Returns (combined scattering, single Mie).
+#[inline]
+pub fn sample_slice_x8(slice: &CameraSlice, c: &ScatteringCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
+    let (n_mu, n_nu) = (slice.n_mu, slice.n_nu);
+    assert!(n_mu >= 2 && n_nu >= 2 && slice.texels.len() == n_mu * n_nu);
+    let mu = axis_x8(c.u_mu, n_mu);
+    let nu = nu_axis_x8(c.u_nu, n_nu);
+    let base = (mu.i0 * n_nu as i32 + nu.i0).to_array();
+    let (f_mu, f_nu) = (mu.f.to_array(), nu.f.to_array());
+    let t = &slice.texels;
+    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+        let b = base[l] as usize;
+        let nu0 = lerp_lanes(t[b], t[b + n_nu], f_mu[l]);
+        let nu1 = lerp_lanes(t[b + 1], t[b + n_nu + 1], f_mu[l]);
+        lerp_lanes(nu0, nu1, f_nu[l])
+    });
+    texels_to_soa(per_lane)
+}
+
+/// Bilinear lookup of 8 samples at texture coordinates (u, v) in a [`LaneTable2`] (twin of
+/// [`Table2::bilinear`] on the table it was made from): per lane 4 texels blended in u then v
+/// with the lane's weights broadcast, transposed into SoA lanes.
+#[inline]
+pub fn bilinear_lanes_x8(table: &LaneTable2, u: f32x8, v: f32x8) -> [f32x8; 3] {
+    let (w, h) = (table.width, table.height);
+    assert!(w >= 2 && h >= 2 && table.texels.len() == w * h);
+    let x = axis_x8(u, w);
+    let y = axis_x8(v, h);
+    let base = (y.i0 * w as i32 + x.i0).to_array();
+    let (fx, fy) = (x.f.to_array(), y.f.to_array());
+    let t = &table.texels;
+    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+        let b = base[l] as usize;
+        let row0 = lerp_lanes(t[b], t[b + 1], fx[l]);
+        let row1 = lerp_lanes(t[b + w], t[b + w + 1], fx[l]);
+        lerp_lanes(row0, row1, fy[l])
+    });
+    let t = f32x8::transpose(per_lane);
+    [t[0], t[1], t[2]]
 }

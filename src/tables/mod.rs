@@ -5,6 +5,7 @@
 pub mod cache;
 pub mod file;
 pub mod hash;
+pub mod lanes;
 
 use crate::mapping::{self, Shell, TableSizes};
 use glam::DVec3;
@@ -310,6 +311,13 @@ impl ScatteringTable {
         match self {
             ScatteringTable::F32(t) => t.sample(c),
             ScatteringTable::F16(t) => t.sample(c),
+        }
+    }
+    /// The value of texel (i_r, i_mu, i_mu_s, i_nu) (unscaled).
+    pub fn texel(&self, i_r: usize, i_mu: usize, i_mu_s: usize, i_nu: usize) -> DVec3 {
+        match self {
+            ScatteringTable::F32(t) => t.texel_at(t.index(i_r, i_mu, i_mu_s, i_nu)),
+            ScatteringTable::F16(t) => t.texel_at(t.index(i_r, i_mu, i_mu_s, i_nu)),
         }
     }
     pub fn bytes(&self) -> usize {

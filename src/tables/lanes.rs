@@ -1,0 +1,201 @@
+//! The tables laid out for the 8-lane renderer: one `f32x8` per texel, so that each tap of a
+//! lane is one aligned 32-byte load, blended with the lane's weights broadcast and transposed
+//! into SoA lanes at the end (see `simd::gather`).
+//!
+//! Scattering: cuts of the 4D tables at a fixed radius (and for the camera, a fixed sun
+//! angle), which the renderer reads instead of the full quadrilinear lookup.
+//!
+//! Every scattering lookup of a frame is at one of three kinds of points: the camera (one
+//! radius r_c and one sun zenith cosine mu_s,c for the whole frame), the ground (r = bottom,
+//! the first texel on the r axis, weight exactly 0 of the second), or, for a camera above the
+//! atmosphere, the point where a ray enters it (r = top, the last texel). Interpolation is a
+//! tensor product, so a quadrilinear lookup at a fixed r equals a trilinear lookup in the slab
+//! of the table at that r ([`ScatteringSlab`], 8 taps instead of 16), and at fixed r and mu_s a
+//! bilinear lookup in a per-frame slice ([`CameraSlice`], 4 taps), whose texels are the (r,
+//! mu_s) interpolation done once per frame.
+//!
+//! Both store the combined scattering and the single Mie scattering of a texel side by side in
+//! one `f32x8` (`[S_r, S_g, S_b, M_r, M_g, M_b, 0, 0]`, values unscaled): one aligned 32-byte
+//! load per tap serves both tables, with no f16 conversion. A slab of the default sizes
+//! (128 × 32 × 8 texels) is 1 MiB and stays in the L2 cache; a slice (128 × 8) is 32 KiB.
+//!
+//! 2D tables (transmittance, irradiance): [`LaneTable2`], texel `[R, G, B, 0, 0, 0, 0, 0]`
+//! (512 KiB for the default 256 × 64 transmittance table).
+
+use super::{axis, ScatteringTable, Table2, TableSet};
+use crate::mapping;
+use glam::DVec3;
+use wide::f32x8;
+
+/// The 8 lanes of a texel: combined scattering and single Mie (unscaled), two zeros.
+#[inline]
+fn texel_lanes(s: DVec3, m: DVec3) -> f32x8 {
+    f32x8::from([
+        s.x as f32, s.y as f32, s.z as f32, m.x as f32, m.y as f32, m.z as f32, 0.0, 0.0,
+    ])
+}
+
+/// The 3D (mu, mu_s, nu) slab of the scattering tables at one texel of the r axis; texel
+/// (i_mu, i_mu_s, i_nu) at `(i_mu·n_nu + i_nu)·n_mu_s + i_mu_s` (the 4D layout without r).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScatteringSlab {
+    pub n_mu: usize,
+    pub n_mu_s: usize,
+    pub n_nu: usize,
+    pub texels: Vec<f32x8>,
+}
+
+impl ScatteringSlab {
+    /// The slab of `tables` at r texel `i_r` (0: the ground, `n_r − 1`: the top).
+    pub fn at_radius_texel(tables: &TableSet, i_r: usize) -> ScatteringSlab {
+        let s = &tables.sizes;
+        let (n_mu, n_mu_s, n_nu) = (s.scattering_mu, s.scattering_mu_s, s.scattering_nu);
+        assert!(i_r < s.scattering_r, "r texel {i_r} outside the table");
+        let mut texels = Vec::with_capacity(n_mu * n_mu_s * n_nu);
+        for i_mu in 0..n_mu {
+            for i_nu in 0..n_nu {
+                for i_mu_s in 0..n_mu_s {
+                    texels.push(texel_lanes(
+                        tables.scattering.texel(i_r, i_mu, i_mu_s, i_nu),
+                        tables.single_mie_scattering.texel(i_r, i_mu, i_mu_s, i_nu),
+                    ));
+                }
+            }
+        }
+        ScatteringSlab {
+            n_mu,
+            n_mu_s,
+            n_nu,
+            texels,
+        }
+    }
+
+    /// Index of texel (i_mu, i_mu_s, i_nu).
+    #[inline(always)]
+    pub fn index(&self, i_mu: usize, i_mu_s: usize, i_nu: usize) -> usize {
+        (i_mu * self.n_nu + i_nu) * self.n_mu_s + i_mu_s
+    }
+
+    /// Trilinear lookup at (u_mu, u_mu_s, u_nu), blended in the order mu_s, mu, nu (the
+    /// scalar twin of [`crate::simd::gather::sample_slab_x8`]): (combined, single Mie).
+    pub fn sample(&self, u_mu: f64, u_mu_s: f64, u_nu: f64) -> (DVec3, DVec3) {
+        let mu = axis(u_mu, self.n_mu);
+        let mu_s = axis(u_mu_s, self.n_mu_s);
+        let nu = super::nu_axis(u_nu, self.n_nu);
+        let t = |i_mu: usize, i_nu: usize| {
+            let a = self.texels[self.index(i_mu, mu_s.i0, i_nu)];
+            let b = self.texels[self.index(i_mu, mu_s.i1, i_nu)];
+            lanes_to_pair(a) * (1.0 - mu_s.f) + lanes_to_pair(b) * mu_s.f
+        };
+        let n0 = t(mu.i0, nu.i0) * (1.0 - mu.f) + t(mu.i1, nu.i0) * mu.f;
+        let n1 = t(mu.i0, nu.i1) * (1.0 - mu.f) + t(mu.i1, nu.i1) * mu.f;
+        split(n0 * (1.0 - nu.f) + n1 * nu.f)
+    }
+}
+
+/// The 2D (mu, nu) slice of the scattering tables at one radius and one sun zenith cosine
+/// (the camera's); texel (i_mu, i_nu) at `i_mu·n_nu + i_nu`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraSlice {
+    pub n_mu: usize,
+    pub n_nu: usize,
+    pub texels: Vec<f32x8>,
+}
+
+impl CameraSlice {
+    /// The slice at radius `r` (km, clamped to the shell) and sun zenith cosine `mu_s`: each
+    /// texel is the table interpolated in r and mu_s at the coordinates
+    /// [`mapping::scattering_coord`] gives them (bilinear in (r, mu_s), in f64).
+    pub fn new(tables: &TableSet, r: f64, mu_s: f64) -> CameraSlice {
+        let s = &tables.sizes;
+        let r = mapping::clamp_radius(&tables.shell, r);
+        let c = mapping::scattering_coord(&tables.shell, s, r, 1.0, mu_s, 1.0, false);
+        let r_taps = axis(c.u_r, s.scattering_r);
+        let mu_s_taps = axis(c.u_mu_s, s.scattering_mu_s);
+        let value = |table: &ScatteringTable, i_mu: usize, i_nu: usize| {
+            let at = |i_r: usize| {
+                table.texel(i_r, i_mu, mu_s_taps.i0, i_nu) * (1.0 - mu_s_taps.f)
+                    + table.texel(i_r, i_mu, mu_s_taps.i1, i_nu) * mu_s_taps.f
+            };
+            at(r_taps.i0) * (1.0 - r_taps.f) + at(r_taps.i1) * r_taps.f
+        };
+        let (n_mu, n_nu) = (s.scattering_mu, s.scattering_nu);
+        let mut texels = Vec::with_capacity(n_mu * n_nu);
+        for i_mu in 0..n_mu {
+            for i_nu in 0..n_nu {
+                texels.push(texel_lanes(
+                    value(&tables.scattering, i_mu, i_nu),
+                    value(&tables.single_mie_scattering, i_mu, i_nu),
+                ));
+            }
+        }
+        CameraSlice { n_mu, n_nu, texels }
+    }
+
+    /// Bilinear lookup at (u_mu, u_nu), blended in mu then nu (the scalar twin of
+    /// [`crate::simd::gather::sample_slice_x8`]): (combined, single Mie).
+    pub fn sample(&self, u_mu: f64, u_nu: f64) -> (DVec3, DVec3) {
+        let mu = axis(u_mu, self.n_mu);
+        let nu = super::nu_axis(u_nu, self.n_nu);
+        let t = |i_mu: usize, i_nu: usize| lanes_to_pair(self.texels[i_mu * self.n_nu + i_nu]);
+        let n0 = t(mu.i0, nu.i0) * (1.0 - mu.f) + t(mu.i1, nu.i0) * mu.f;
+        let n1 = t(mu.i0, nu.i1) * (1.0 - mu.f) + t(mu.i1, nu.i1) * mu.f;
+        split(n0 * (1.0 - nu.f) + n1 * nu.f)
+    }
+}
+
+/// The six value lanes of a texel in f64.
+#[inline]
+fn lanes_to_pair(x: f32x8) -> Pair {
+    let a = x.to_array();
+    Pair(std::array::from_fn(|i| a[i] as f64))
+}
+
+#[inline]
+fn split(p: Pair) -> (DVec3, DVec3) {
+    let a = p.0;
+    (DVec3::new(a[0], a[1], a[2]), DVec3::new(a[3], a[4], a[5]))
+}
+
+/// Six f64 values (combined scattering RGB, single Mie RGB) with the arithmetic a lerp needs.
+#[derive(Clone, Copy)]
+struct Pair([f64; 6]);
+
+impl std::ops::Mul<f64> for Pair {
+    type Output = Pair;
+    fn mul(self, k: f64) -> Pair {
+        Pair(self.0.map(|x| x * k))
+    }
+}
+
+impl std::ops::Add for Pair {
+    type Output = Pair;
+    fn add(self, o: Pair) -> Pair {
+        Pair(std::array::from_fn(|i| self.0[i] + o.0[i]))
+    }
+}
+
+/// A 2D RGB table with one `f32x8` per texel (`[R, G, B, 0, 0, 0, 0, 0]`), texel (x, y) at
+/// `y·width + x`: the layout of [`crate::simd::gather::bilinear_lanes_x8`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneTable2 {
+    pub width: usize,
+    pub height: usize,
+    pub texels: Vec<f32x8>,
+}
+
+impl LaneTable2 {
+    /// `table` in lanes (values unchanged).
+    pub fn new(table: &Table2) -> LaneTable2 {
+        let texels = table
+            .data
+            .chunks_exact(super::CHANNELS)
+            .map(|t| f32x8::from([t[0], t[1], t[2], 0.0, 0.0, 0.0, 0.0, 0.0]))
+            .collect();
+        LaneTable2 {
+            width: table.width,
+            height: table.height,
+            texels,
+        }
+    }
+}
