@@ -97,18 +97,18 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
                 simd: path != BenchPath::Scalar,
                 ..FrameOptions::default()
             };
-            let (reads, slice) = if path == BenchPath::Roofline {
+            let recorded = (path == BenchPath::Roofline).then(|| {
                 pool.install(|| record_table_reads(&scene, &camera, sun, Projection::Perspective))
-            } else {
-                (Vec::new(), None)
-            };
+            });
             let mut times_ms = Vec::with_capacity(args.frames);
             let mut checksum = 0.0f32;
             pool.install(|| {
                 for i in 0..args.frames + 3 {
                     let start = Instant::now();
                     if path == BenchPath::Roofline {
-                        checksum += replay(&scene, slice.as_ref(), &reads);
+                        if let Some((reads, packet_camera)) = &recorded {
+                            checksum += replay(&scene, packet_camera, reads);
+                        }
                     } else {
                         render_display(
                             &scene,

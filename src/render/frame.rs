@@ -14,7 +14,6 @@ use super::packet::{PacketCamera, PacketScene};
 use super::reads::{DirectReads, RecordedReads, TableReads};
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, ToneMapping};
-use crate::tables::lanes::CameraSlice;
 use glam::DVec3;
 use rayon::prelude::*;
 use wide::f32x8;
@@ -172,14 +171,14 @@ pub fn render_linear_with(
 }
 
 /// Renders a frame like [`render_linear`] (packet path) and returns, per band of tile rows,
-/// every table read it made, in order, and the camera's slice: the input of the `bench`
+/// every table read it made, in order, and the camera's cuts: the input of the `bench`
 /// roofline ([`super::reads::replay`]).
 pub fn record_table_reads(
     scene: &Scene,
     camera: &Camera,
     sun: DVec3,
     projection: Projection,
-) -> (Vec<RecordedReads>, Option<CameraSlice>) {
+) -> (Vec<RecordedReads>, PacketCamera) {
     let options = FrameOptions::default();
     let frame = FrameShader::new(scene, camera, sun, projection, options);
     let mut image = LinearImage::new(camera.width, camera.height);
@@ -193,7 +192,7 @@ pub fn record_table_reads(
             reads
         })
         .collect();
-    (bands, frame.packet_camera.slice)
+    (bands, frame.packet_camera)
 }
 
 /// Everything a band of tile rows needs to be shaded.
@@ -230,6 +229,19 @@ impl<'a> FrameShader<'a> {
 
     /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
     fn shade_band(&self, band: usize, rows: &mut [f32], reads: &mut impl TableReads) {
+        self.shade_band_into(band, rows, None, reads)
+    }
+
+    /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile,
+    /// and with `display` = (pixels of the band, tone mapping, the pixel value of black) also
+    /// tone-maps each tile row as soon as it is shaded; empty tiles get black without either.
+    fn shade_band_into(
+        &self,
+        band: usize,
+        rows: &mut [f32],
+        mut display: Option<(&mut [u32], &ToneMapping, u32)>,
+        reads: &mut impl TableReads,
+    ) {
         let (scene, camera, sun) = (self.scene, self.camera, self.sun);
         let width = camera.width;
         let y0 = band * TILE_HEIGHT;
@@ -242,11 +254,12 @@ impl<'a> FrameShader<'a> {
             } else {
                 TileClass::ALL
             };
+            let empty = !class.atmosphere && !class.sun;
             for dy in 0..band_height {
                 let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
                 let pixels = &mut row[x0 * 3..(x1 + 1) * 3];
                 let y = y0 + dy;
-                if !class.atmosphere && !class.sun {
+                if empty {
                     // Empty space: black, nothing to shade.
                     pixels.fill(0.0);
                 } else if self.options.simd {
@@ -256,6 +269,14 @@ impl<'a> FrameShader<'a> {
                         let ray = camera.ray_in(self.projection, x, y);
                         let l = shade_in_tile(scene, class, camera.position, ray, sun);
                         px.copy_from_slice(&l.as_vec3().to_array());
+                    }
+                }
+                if let Some((out, tone, black)) = display.as_mut() {
+                    let out = &mut out[dy * width + x0..=dy * width + x1];
+                    if empty {
+                        out.fill(*black);
+                    } else {
+                        encode_rgb_to_u32(pixels, out, tone);
                     }
                 }
             }
@@ -296,7 +317,7 @@ impl<'a> FrameShader<'a> {
 /// Pixel ray directions 8 at a time. A pinhole camera's unnormalised ray through pixel
 /// (x, y) is `F + R·sx + U·sy` with `sx = (x + 0.5)·kx − ax` and `sy = ay − (y + 0.5)·ky`
 /// (see [`Camera::ray`]): the row part `F + U·sy` is computed once per row in f64, the
-/// column part in f32 lanes, then the sum is normalised. Other projections take
+/// column part in f32 lanes (x exact in f32 below 2²⁴), then the sum is normalised. Other projections take
 /// [`Camera::ray_in`] per lane.
 pub struct PacketRays<'a> {
     camera: &'a Camera,
@@ -338,10 +359,10 @@ impl<'a> PacketRays<'a> {
         let sy = self.ay - (y as f64 + 0.5) * self.ky;
         let row = (c.forward + c.up * sy).as_vec3();
         let right = c.right.as_vec3();
-        let sx: [f32; 8] = std::array::from_fn(|lane| {
-            (((x + lane).min(x_last) as f64 + 0.5) * self.kx - self.ax) as f32
-        });
-        let sx = f32x8::from(sx);
+        const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
+        let sx = (column + f32x8::splat(0.5))
+            .mul_add(f32x8::splat(self.kx as f32), f32x8::splat(-self.ax as f32));
         let v = [
             sx.mul_add(f32x8::splat(right.x), f32x8::splat(row.x)),
             sx.mul_add(f32x8::splat(right.y), f32x8::splat(row.y)),
@@ -354,7 +375,7 @@ impl<'a> PacketRays<'a> {
 }
 
 /// Renders a display frame: linear radiance into `scratch`, then tone-mapped 0x00RRGGBB
-/// pixels into `out` (one per pixel of `scratch`), both in parallel bands.
+/// pixels into `out` (one per pixel of `scratch`), band by band in parallel.
 #[allow(clippy::too_many_arguments)] // the frame's inputs, settings and two output buffers
 pub fn render_display(
     scene: &Scene,
@@ -366,11 +387,22 @@ pub fn render_display(
     scratch: &mut LinearImage,
     out: &mut [u32],
 ) {
-    render_linear_with(scene, camera, sun, projection, scratch, options);
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
+    debug_assert_eq!(
+        (camera.width, camera.height),
+        (scratch.width, scratch.height)
+    );
     let width = scratch.width;
+    let mut black = [0u32; 1];
+    encode_rgb_to_u32(&[0.0; 3], &mut black, tone);
+    // Each tile row is tone-mapped right after it is shaded, while it is still in the cache.
     scratch
         .rgb
-        .par_chunks(width * 3 * TILE_HEIGHT)
+        .par_chunks_mut(width * 3 * TILE_HEIGHT)
         .zip(out.par_chunks_mut(width * TILE_HEIGHT))
-        .for_each(|(linear, pixels)| encode_rgb_to_u32(linear, pixels, tone));
+        .enumerate()
+        .for_each(|(band, (linear, pixels))| {
+            let display = Some((pixels, tone, black[0]));
+            frame.shade_band_into(band, linear, display, &mut DirectReads);
+        });
 }

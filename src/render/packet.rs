@@ -9,17 +9,17 @@
 //! for the aerial perspective and two for the light at the ground, for all 8 lanes (the
 //! lanes that see the sky discard them).
 
-use super::reads::{Cut, Cuts, TableReads};
+use super::reads::{Cut, Cuts, Row, TableReads};
 use super::shade::Scene;
 use crate::mapping;
 use crate::simd::mapping::{
-    ground_hit_x8, irradiance_uv_x8, ray_intersects_ground_x8, scattering_coord_x8,
-    ScatteringCoordX8,
+    ground_hit_x8, irradiance_uv_x8, ray_intersects_ground_x8, scattering_u_mu_s_x8,
+    scattering_u_mu_x8, scattering_u_nu_x8, CutCoordX8,
 };
 use crate::simd::{
     clamp_cosine, clamp_unit, mask_from_bools, max_zero, safe_sqrt, RadiusX8, ShellX8,
 };
-use crate::tables::lanes::CameraSlice;
+use crate::tables::lanes::{CameraSlice, LaneRow};
 use glam::{DVec3, Vec3};
 use std::f32::consts::PI;
 use wide::{f32x8, CmpGt};
@@ -82,6 +82,9 @@ pub struct PacketCamera {
     mu_s_f64: f64,
     /// The (mu, nu) slice at the camera (`None` above the atmosphere).
     pub slice: Option<CameraSlice>,
+    /// The transmittance table's row at the radius where the rays start (the camera's,
+    /// clamped to the shell).
+    pub transmittance_row: LaneRow,
 }
 
 impl PacketCamera {
@@ -91,8 +94,11 @@ impl PacketCamera {
         let tables = scene.tables;
         let slice = (r <= tables.shell.top_radius_km)
             .then(|| CameraSlice::new(tables, r, position.dot(sun) / r));
+        let r_start = mapping::clamp_radius(&tables.shell, r);
+        let (_, v) = mapping::transmittance_uv(&tables.shell, &tables.sizes, r_start, 1.0);
         PacketCamera {
             slice,
+            transmittance_row: LaneRow::at(&tables.transmittance, v),
             position,
             r,
             zenith: (position / r).as_vec3(),
@@ -264,20 +270,20 @@ impl<'a> PacketScene<'a> {
         let any_ground = may_see_ground && start.ground.any();
         let tables = self.scene.tables;
         let sizes = &tables.sizes;
-        let coord = scattering_coord_x8(
-            &self.shell,
-            sizes,
-            start.r,
-            start.mu,
-            start.mu_s,
-            start.nu,
-            start.ground,
-        );
-        let cuts = Cuts::new(self.scene, camera.slice.as_ref());
-        let start_cut = if camera.slice.is_some() {
-            Cut::Camera
+        let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
+        // Inside the atmosphere the camera's slice is at its (fixed) mu_s: no u_mu_s per lane.
+        let (start_cut, u_mu_s) = if camera.slice.is_some() {
+            (Cut::Camera, f32x8::ZERO)
         } else {
-            Cut::Top
+            (
+                Cut::Top,
+                scattering_u_mu_s_x8(&self.shell, sizes, start.mu_s),
+            )
+        };
+        let coord = CutCoordX8 {
+            u_mu: scattering_u_mu_x8(&self.shell, sizes, start.r, start.mu, start.ground),
+            u_mu_s,
+            u_nu: scattering_u_nu_x8(start.nu),
         };
         let (scattering, mie) = reads.scattering(&cuts, start_cut, &coord);
         let (p_r, p_m) = self.phases(start.nu);
@@ -290,7 +296,7 @@ impl<'a> PacketScene<'a> {
         };
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
         let t_top = if sun_in_packet {
-            reads.transmittance_to_top(&self.shell, sizes, &cuts, start.r, start.mu)
+            reads.transmittance_to_top(&self.shell, sizes, &cuts, Row::Start, start.r, start.mu)
         } else {
             [f32x8::ZERO; 3]
         };
@@ -306,7 +312,8 @@ impl<'a> PacketScene<'a> {
             out[c] = start.inside.blend(with_disc, self.sun_radiance[c] * disc);
         }
         if any_ground {
-            let ground = self.ground_radiance(reads, &cuts, &start, &scattering, &mie, p_r, p_m);
+            let ground =
+                self.ground_radiance(reads, &cuts, &start, (&scattering, &mie), (p_r, p_m));
             for c in 0..3 {
                 out[c] = start.ground.blend(ground[c], out[c]);
             }
@@ -329,10 +336,8 @@ impl<'a> PacketScene<'a> {
         reads: &mut impl TableReads,
         cuts: &Cuts,
         start: &RayStart,
-        s0: &[f32x8; 3],
-        m0: &[f32x8; 3],
-        p_r: f32x8,
-        p_m: f32x8,
+        (s0, m0): (&[f32x8; 3], &[f32x8; 3]),
+        (p_r, p_m): (f32x8, f32x8),
     ) -> [f32x8; 3] {
         let tables = self.scene.tables;
         let sizes = &tables.sizes;
@@ -340,14 +345,24 @@ impl<'a> PacketScene<'a> {
         let bottom = shell.bottom;
         let (d, mu_p) = ground_hit_x8(shell, start.r, start.mu);
         let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) / bottom);
-        let coord_p: ScatteringCoordX8 =
-            scattering_coord_x8(shell, sizes, bottom, mu_p, mu_s_p, start.nu, start.ground);
-        let (s1, m1) = reads.scattering(cuts, Cut::Ground, &coord_p);
-        let t_num = reads.transmittance_to_top(shell, sizes, cuts, bottom, -mu_p);
-        let t_den = reads.transmittance_to_top(shell, sizes, cuts, start.r, -start.mu);
-        let t_sun = reads.transmittance_to_top(shell, sizes, cuts, bottom, mu_s_p);
-        let (u, v) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
-        let e_sky = reads.irradiance(cuts, u, v);
+        // S(p), M(p) for the ground point p along a ray that hits the ground: the ground half
+        // of the ground slab, rays of zero length, which hold 0 (checked when the slab is
+        // built); read only if they do not.
+        let (s1, m1) = if cuts.ground_rays_scatter {
+            let coord_p = CutCoordX8 {
+                u_mu: scattering_u_mu_x8(shell, sizes, bottom, mu_p, start.ground),
+                u_mu_s: scattering_u_mu_s_x8(shell, sizes, mu_s_p),
+                u_nu: scattering_u_nu_x8(start.nu),
+            };
+            reads.scattering(cuts, Cut::Ground, &coord_p)
+        } else {
+            ([f32x8::ZERO; 3], [f32x8::ZERO; 3])
+        };
+        let t_num = reads.transmittance_to_top(shell, sizes, cuts, Row::Ground, bottom, -mu_p);
+        let t_den = reads.transmittance_to_top(shell, sizes, cuts, Row::Start, start.r, -start.mu);
+        let t_sun = reads.transmittance_to_top(shell, sizes, cuts, Row::Ground, bottom, mu_s_p);
+        let (u, _) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
+        let e_sky = reads.irradiance(cuts, u);
         let sun_factor = smoothstep_signed(self.sun_radius, mu_s_p) * max_zero(mu_s_p);
         let mie_fade = smoothstep(0.0, 0.01, start.mu_s);
         std::array::from_fn(|c| {

@@ -4,13 +4,14 @@
 //! (no ray math, no mappings, no tone mapping), measures how close a frame is to the cost of
 //! its irreducible work.
 
+use super::packet::PacketCamera;
 use super::shade::Scene;
 use crate::mapping::TableSizes;
-use crate::simd::gather::{bilinear_lanes_x8, sample_slab_x8, sample_slice_x8};
-use crate::simd::mapping::ScatteringCoordX8;
+use crate::simd::gather::{linear_lanes_x8, sample_slab_x8, sample_slice_x8};
+use crate::simd::mapping::CutCoordX8;
 use crate::simd::transmittance_uv_x8;
 use crate::simd::{RadiusX8, ShellX8};
-use crate::tables::lanes::{CameraSlice, LaneTable2, ScatteringSlab};
+use crate::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use rayon::prelude::*;
 use wide::f32x8;
 
@@ -25,27 +26,47 @@ pub enum Cut {
     Top,
 }
 
-/// The tables of one frame in the renderer's layout: the scattering cuts and the 2D tables.
+/// Which row of the transmittance table a lookup reads: every transmittance of a frame is
+/// at the radius where the rays start (the camera, or the top for a camera above it) or at the
+/// ground.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Row {
+    Start,
+    Ground,
+}
+
+/// The tables of one frame in the renderer's layout: the scattering cuts and the rows of the
+/// 2D tables.
 #[derive(Clone, Copy)]
 pub struct Cuts<'a> {
     /// `None` for a camera above the atmosphere (its rays start at the top).
     pub camera: Option<&'a CameraSlice>,
     pub ground: &'a ScatteringSlab,
+    /// See [`super::shade::Slabs::ground_rays_scatter`].
+    pub ground_rays_scatter: bool,
     pub top: &'a ScatteringSlab,
-    pub transmittance: &'a LaneTable2,
-    pub irradiance: &'a LaneTable2,
+    /// Transmittance at the rays' start radius and at the ground, irradiance at the ground.
+    pub transmittance_start: &'a LaneRow,
+    pub transmittance_ground: &'a LaneRow,
+    pub irradiance_ground: &'a LaneRow,
 }
 
 impl<'a> Cuts<'a> {
-    /// The cuts of `scene` with the camera slice `camera`.
-    pub fn new(scene: &'a Scene, camera: Option<&'a CameraSlice>) -> Cuts<'a> {
+    /// The cuts of `scene` with the camera's slice and transmittance row.
+    pub fn new(
+        scene: &'a Scene,
+        camera: Option<&'a CameraSlice>,
+        transmittance_start: &'a LaneRow,
+    ) -> Cuts<'a> {
         let slabs = scene.slabs();
         Cuts {
             camera,
             ground: &slabs.ground,
+            ground_rays_scatter: slabs.ground_rays_scatter,
             top: &slabs.top,
-            transmittance: &slabs.transmittance,
-            irradiance: &slabs.irradiance,
+            transmittance_start,
+            transmittance_ground: &slabs.transmittance_ground,
+            irradiance_ground: &slabs.irradiance_ground,
         }
     }
 }
@@ -53,30 +74,29 @@ impl<'a> Cuts<'a> {
 /// Where packet shading gets its table values from.
 pub trait TableReads {
     /// Combined scattering and single Mie scattering at `coord` in `cut` (phase not applied;
-    /// the camera slice ignores `u_r` and `u_mu_s`, the slabs `u_r`).
-    fn scattering(
-        &mut self,
-        cuts: &Cuts,
-        cut: Cut,
-        coord: &ScatteringCoordX8,
-    ) -> ([f32x8; 3], [f32x8; 3]);
-    /// Transmittance-table value at texture coordinates (u, v).
-    fn transmittance(&mut self, cuts: &Cuts, u: f32x8, v: f32x8) -> [f32x8; 3];
-    /// Irradiance-table value at texture coordinates (u, v).
-    fn irradiance(&mut self, cuts: &Cuts, u: f32x8, v: f32x8) -> [f32x8; 3];
+    /// the camera slice ignores `u_mu_s`).
+    fn scattering(&mut self, cuts: &Cuts, cut: Cut, coord: &CutCoordX8)
+        -> ([f32x8; 3], [f32x8; 3]);
+    /// Transmittance-table value at texture coordinate u in `row`.
+    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3];
+    /// Irradiance-table value at the ground at texture coordinate u.
+    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3];
 
-    /// T(r, mu) to the top: the transmittance mapping, then [`Self::transmittance`].
+    /// T(r, mu) to the top with r the radius of `row`: the transmittance mapping, then
+    /// [`Self::transmittance`].
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn transmittance_to_top(
         &mut self,
         shell: &ShellX8,
         sizes: &TableSizes,
         cuts: &Cuts,
+        row: Row,
         r: impl Into<RadiusX8>,
         mu: f32x8,
     ) -> [f32x8; 3] {
-        let (u, v) = transmittance_uv_x8(shell, sizes, r, mu);
-        self.transmittance(cuts, u, v)
+        let (u, _) = transmittance_uv_x8(shell, sizes, r, mu);
+        self.transmittance(cuts, row, u)
     }
 }
 
@@ -90,7 +110,7 @@ impl TableReads for DirectReads {
         &mut self,
         cuts: &Cuts,
         cut: Cut,
-        coord: &ScatteringCoordX8,
+        coord: &CutCoordX8,
     ) -> ([f32x8; 3], [f32x8; 3]) {
         match (cut, cuts.camera) {
             (Cut::Camera, Some(slice)) => sample_slice_x8(slice, coord),
@@ -100,21 +120,24 @@ impl TableReads for DirectReads {
         }
     }
     #[inline(always)]
-    fn transmittance(&mut self, cuts: &Cuts, u: f32x8, v: f32x8) -> [f32x8; 3] {
-        bilinear_lanes_x8(cuts.transmittance, u, v)
+    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3] {
+        match row {
+            Row::Start => linear_lanes_x8(cuts.transmittance_start, u),
+            Row::Ground => linear_lanes_x8(cuts.transmittance_ground, u),
+        }
     }
     #[inline(always)]
-    fn irradiance(&mut self, cuts: &Cuts, u: f32x8, v: f32x8) -> [f32x8; 3] {
-        bilinear_lanes_x8(cuts.irradiance, u, v)
+    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3] {
+        linear_lanes_x8(cuts.irradiance_ground, u)
     }
 }
 
 /// One table read of a packet, with its coordinates.
 #[derive(Clone, Copy, Debug)]
 pub enum Read {
-    Scattering(Cut, ScatteringCoordX8),
-    Transmittance(f32x8, f32x8),
-    Irradiance(f32x8, f32x8),
+    Scattering(Cut, CutCoordX8),
+    Transmittance(Row, f32x8),
+    Irradiance(f32x8),
 }
 
 /// Reads the tables and records every read in order.
@@ -128,26 +151,26 @@ impl TableReads for RecordedReads {
         &mut self,
         cuts: &Cuts,
         cut: Cut,
-        coord: &ScatteringCoordX8,
+        coord: &CutCoordX8,
     ) -> ([f32x8; 3], [f32x8; 3]) {
         self.reads.push(Read::Scattering(cut, *coord));
         DirectReads.scattering(cuts, cut, coord)
     }
-    fn transmittance(&mut self, cuts: &Cuts, u: f32x8, v: f32x8) -> [f32x8; 3] {
-        self.reads.push(Read::Transmittance(u, v));
-        DirectReads.transmittance(cuts, u, v)
+    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3] {
+        self.reads.push(Read::Transmittance(row, u));
+        DirectReads.transmittance(cuts, row, u)
     }
-    fn irradiance(&mut self, cuts: &Cuts, u: f32x8, v: f32x8) -> [f32x8; 3] {
-        self.reads.push(Read::Irradiance(u, v));
-        DirectReads.irradiance(cuts, u, v)
+    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3] {
+        self.reads.push(Read::Irradiance(u));
+        DirectReads.irradiance(cuts, u)
     }
 }
 
 /// Replays recorded reads (one list per band of the frame, bands shared by rayon as in the
-/// frame) on `scene`'s tables with the frame's camera slice, and returns the sum of every
+/// frame) on `scene`'s tables with the frame's camera cuts, and returns the sum of every
 /// value read, so that none of the work can be optimised away.
-pub fn replay(scene: &Scene, camera: Option<&CameraSlice>, bands: &[RecordedReads]) -> f32 {
-    let cuts = Cuts::new(scene, camera);
+pub fn replay(scene: &Scene, camera: &PacketCamera, bands: &[RecordedReads]) -> f32 {
+    let cuts = Cuts::new(scene, camera.slice.as_ref(), &camera.transmittance_row);
     bands
         .par_iter()
         .map(|band| {
@@ -159,8 +182,8 @@ pub fn replay(scene: &Scene, camera: Option<&CameraSlice>, bands: &[RecordedRead
                         let (s, m) = reads.scattering(&cuts, *cut, coord);
                         [s[0] + m[0], s[1] + m[1], s[2] + m[2]]
                     }
-                    Read::Transmittance(u, v) => reads.transmittance(&cuts, *u, *v),
-                    Read::Irradiance(u, v) => reads.irradiance(&cuts, *u, *v),
+                    Read::Transmittance(row, u) => reads.transmittance(&cuts, *row, *u),
+                    Read::Irradiance(u) => reads.irradiance(&cuts, *u),
                 };
                 sum += values[0] + values[1] + values[2];
             }

@@ -5,7 +5,7 @@
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
-use crate::tables::lanes::{LaneTable2, ScatteringSlab};
+use crate::tables::lanes::{LaneRow, ScatteringSlab};
 use crate::tables::TableSet;
 use glam::DVec3;
 use std::f64::consts::PI;
@@ -20,13 +20,17 @@ pub struct Scene<'a> {
 }
 
 /// The tables in the packet renderer's layout ([`crate::tables::lanes`]): the scattering
-/// tables at the first (ground) and last (top) texel of the r axis, and the 2D tables.
+/// tables at the first (ground) and last (top) texel of the r axis, and the ground rows of
+/// the transmittance and irradiance tables.
 #[derive(Debug)]
 pub struct Slabs {
     pub ground: ScatteringSlab,
+    /// Whether any texel of the ground slab's ground half (rays from the ground into the
+    /// ground: zero length) is non-zero; precomputation makes them 0.
+    pub ground_rays_scatter: bool,
     pub top: ScatteringSlab,
-    pub transmittance: LaneTable2,
-    pub irradiance: LaneTable2,
+    pub transmittance_ground: LaneRow,
+    pub irradiance_ground: LaneRow,
 }
 
 impl<'a> Scene<'a> {
@@ -39,14 +43,24 @@ impl<'a> Scene<'a> {
         }
     }
 
-    /// The tables in the packet renderer's layout (built once on first use: ~2.6 MiB at the
+    /// The tables in the packet renderer's layout (built once on first use: ~2 MiB at the
     /// default sizes, a few milliseconds).
     pub fn slabs(&self) -> &Slabs {
-        self.slabs.get_or_init(|| Slabs {
-            ground: ScatteringSlab::at_radius_texel(self.tables, 0),
-            top: ScatteringSlab::at_radius_texel(self.tables, self.tables.sizes.scattering_r - 1),
-            transmittance: LaneTable2::new(&self.tables.transmittance),
-            irradiance: LaneTable2::new(&self.tables.irradiance),
+        let t = self.tables;
+        self.slabs.get_or_init(|| {
+            let ground = ScatteringSlab::at_radius_texel(t, 0);
+            let ground_rays_scatter = ground.ground_half_is_nonzero();
+            Slabs {
+                ground,
+                ground_rays_scatter,
+                top: ScatteringSlab::at_radius_texel(t, t.sizes.scattering_r - 1),
+                // The ground is row 0 of both 2D tables (v = 0.5/height).
+                transmittance_ground: LaneRow::at(
+                    &t.transmittance,
+                    0.5 / t.transmittance.height as f64,
+                ),
+                irradiance_ground: LaneRow::at(&t.irradiance, 0.5 / t.irradiance.height as f64),
+            }
         })
     }
 

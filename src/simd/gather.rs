@@ -14,10 +14,10 @@
 //! variants do the same with bounds-checked reads (see the throughput printed by
 //! `tests/simd_agreement.rs`).
 
-use super::mapping::ScatteringCoordX8;
+use super::mapping::{CutCoordX8, ScatteringCoordX8};
 use super::{clamp_nan_low, ShellX8};
 use crate::mapping::TableSizes;
-use crate::tables::lanes::{CameraSlice, LaneTable2, ScatteringSlab};
+use crate::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use crate::tables::{ScatteringTable, Table2, Table4, Texel, CHANNELS};
 use half::f16;
 use half::slice::HalfFloatSliceExt;
@@ -369,7 +369,7 @@ fn texels_to_soa(per_lane: [f32x8; 8]) -> ([f32x8; 3], [f32x8; 3]) {
 /// blended in the order mu_s, mu, nu with the lane's weights broadcast, then transposed into
 /// SoA lanes. Returns (combined scattering, single Mie).
 #[inline]
-pub fn sample_slab_x8(slab: &ScatteringSlab, c: &ScatteringCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
+pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
     let (n_mu, n_mu_s, n_nu) = (slab.n_mu, slab.n_mu_s, slab.n_nu);
     assert!(n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2 && slab.texels.len() == n_mu * n_mu_s * n_nu);
     let mu = axis_x8(c.u_mu, n_mu);
@@ -398,7 +398,7 @@ pub fn sample_slab_x8(slab: &ScatteringSlab, c: &ScatteringCoordX8) -> ([f32x8; 
 /// [`CameraSlice::sample`]): per lane 4 texels blended in mu then nu, transposed into SoA
 /// lanes. Returns (combined scattering, single Mie).
 #[inline]
-pub fn sample_slice_x8(slice: &CameraSlice, c: &ScatteringCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
+pub fn sample_slice_x8(slice: &CameraSlice, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
     let (n_mu, n_nu) = (slice.n_mu, slice.n_nu);
     assert!(n_mu >= 2 && n_nu >= 2 && slice.texels.len() == n_mu * n_nu);
     let mu = axis_x8(c.u_mu, n_mu);
@@ -415,23 +415,19 @@ pub fn sample_slice_x8(slice: &CameraSlice, c: &ScatteringCoordX8) -> ([f32x8; 3
     texels_to_soa(per_lane)
 }
 
-/// Bilinear lookup of 8 samples at texture coordinates (u, v) in a [`LaneTable2`] (twin of
-/// [`Table2::bilinear`] on the table it was made from): per lane 4 texels blended in u then v
-/// with the lane's weights broadcast, transposed into SoA lanes.
+/// Linear lookup of 8 samples at texture coordinate u in a [`LaneRow`] (twin of
+/// [`LaneRow::sample`], and of [`Table2::bilinear`] at the row's v): per lane 2 texels blended
+/// with the lane's weight broadcast, transposed into SoA lanes.
 #[inline]
-pub fn bilinear_lanes_x8(table: &LaneTable2, u: f32x8, v: f32x8) -> [f32x8; 3] {
-    let (w, h) = (table.width, table.height);
-    assert!(w >= 2 && h >= 2 && table.texels.len() == w * h);
-    let x = axis_x8(u, w);
-    let y = axis_x8(v, h);
-    let base = (y.i0 * w as i32 + x.i0).to_array();
-    let (fx, fy) = (x.f.to_array(), y.f.to_array());
-    let t = &table.texels;
+pub fn linear_lanes_x8(row: &LaneRow, u: f32x8) -> [f32x8; 3] {
+    let n = row.texels.len();
+    assert!(n >= 2);
+    let x = axis_x8(u, n);
+    let (base, f) = (x.i0.to_array(), x.f.to_array());
+    let t = &row.texels;
     let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
         let b = base[l] as usize;
-        let row0 = lerp_lanes(t[b], t[b + 1], fx[l]);
-        let row1 = lerp_lanes(t[b + w], t[b + w + 1], fx[l]);
-        lerp_lanes(row0, row1, fy[l])
+        lerp_lanes(t[b], t[b + 1], f[l])
     });
     let t = f32x8::transpose(per_lane);
     [t[0], t[1], t[2]]

@@ -49,6 +49,16 @@ impl ScatteringCoordX8 {
     }
 }
 
+/// Coordinates of 8 samples in a cut of the scattering tables at a fixed radius
+/// ([`crate::tables::lanes`]): u_mu, u_mu_s, u_nu as in [`ScatteringCoordX8`] (the camera
+/// slice, at a fixed mu_s too, reads only u_mu and u_nu).
+#[derive(Clone, Copy, Debug)]
+pub struct CutCoordX8 {
+    pub u_mu: f32x8,
+    pub u_mu_s: f32x8,
+    pub u_nu: f32x8,
+}
+
 /// `a + b = s + e` exactly (Knuth's two-sum).
 #[inline(always)]
 fn two_sum(a: f32x8, b: f32x8) -> (f32x8, f32x8) {
@@ -224,15 +234,9 @@ pub fn scattering_u_mu_s_x8(shell: &ShellX8, sizes: &TableSizes, mu_s: f32x8) ->
 /// Bruneton's `GetScatteringTextureUvwzFromRMuMuSNu`), r clamped to [bottom, top] and the
 /// cosines to [−1, 1]:
 /// * `u_r = texcoord(rho/H)`, `rho = sqrt(r² − bottom²)`;
-/// * `u_mu` from the distance to the nearest boundary: for lanes set in `ground` (rays that
-///   hit the ground, a mask as from [`ray_intersects_ground_x8`]) `0.5 − 0.5·texcoord_{n/2}(
-///   (d − (r − bottom))/(rho − (r − bottom)))` with `d` the distance to the ground, otherwise
-///   `0.5 + 0.5·texcoord_{n/2}((d − (top − r))/(rho + H − (top − r)))` with `d` the distance
-///   to the top;
+/// * `u_mu` see [`scattering_u_mu_x8`];
 /// * `u_mu_s` see [`scattering_u_mu_s_x8`];
 /// * `u_nu = (nu + 1)/2`.
-///
-/// Both halves are computed and the ground mask selects one per lane.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn scattering_coord_x8(
@@ -245,14 +249,42 @@ pub fn scattering_coord_x8(
     ground: f32x8,
 ) -> ScatteringCoordX8 {
     let r = shell.clamp_radius_x2(r.into());
+    let (_, p, p_lo) = radial(shell, r);
+    let rho = safe_sqrt(p + p_lo);
+    ScatteringCoordX8 {
+        u_r: texcoord_from_unit_range_x8(rho * shell.inv_horizon_distance, sizes.scattering_r),
+        u_mu: scattering_u_mu_x8(shell, sizes, r, mu, ground),
+        u_mu_s: scattering_u_mu_s_x8(shell, sizes, mu_s),
+        u_nu: scattering_u_nu_x8(nu),
+    }
+}
+
+/// `u_nu = (clamp(nu, −1, 1) + 1)/2`.
+#[inline(always)]
+pub fn scattering_u_nu_x8(nu: f32x8) -> f32x8 {
+    (clamp_cosine(nu) + f32x8::ONE) * f32x8::splat(0.5)
+}
+
+/// The `u_mu` scattering coordinate alone, r clamped to [bottom, top] and mu to [−1, 1], from
+/// the distance to the nearest boundary: for lanes set in `ground` (rays that hit the ground,
+/// a mask as from [`ray_intersects_ground_x8`]) `0.5 − 0.5·texcoord_{n/2}((d − (r −
+/// bottom))/(rho − (r − bottom)))` with `d` the distance to the ground, otherwise `0.5 +
+/// 0.5·texcoord_{n/2}((d − (top − r))/(rho + H − (top − r)))` with `d` the distance to the
+/// top. Both halves are computed and the ground mask selects one per lane.
+#[inline]
+pub fn scattering_u_mu_x8(
+    shell: &ShellX8,
+    sizes: &TableSizes,
+    r: impl Into<RadiusX8>,
+    mu: f32x8,
+    ground: f32x8,
+) -> f32x8 {
+    let r = shell.clamp_radius_x2(r.into());
     let mu = clamp_cosine(mu);
-    let nu = clamp_cosine(nu);
     let (dr, p, p_lo) = radial(shell, r);
     let dr = max_zero(dr);
     let rho2 = p + p_lo;
     let rho = safe_sqrt(rho2);
-    let u_r = texcoord_from_unit_range_x8(rho * shell.inv_horizon_distance, sizes.scattering_r);
-
     let (s, s_lo) = radius_times_cosine(r, mu);
     // Rays that hit the ground: distance to the ground in [r − bottom, rho].
     let disc = ground_discriminant(s, s_lo, p, p_lo);
@@ -267,12 +299,7 @@ pub fn scattering_coord_x8(
     let half = f32x8::splat(0.5);
     let sign = ground.blend(-half, half);
     let t = texcoord_from_unit_range_x8(x, sizes.scattering_mu / 2);
-    ScatteringCoordX8 {
-        u_r,
-        u_mu: t.mul_add(sign, half),
-        u_mu_s: scattering_u_mu_s_x8(shell, sizes, mu_s),
-        u_nu: (nu + f32x8::ONE) * half,
-    }
+    t.mul_add(sign, half)
 }
 
 /// Irradiance table coordinates (u, v) of (r, mu_s) (twin of

@@ -19,8 +19,9 @@
 //! load per tap serves both tables, with no f16 conversion. A slab of the default sizes
 //! (128 × 32 × 8 texels) is 1 MiB and stays in the L2 cache; a slice (128 × 8) is 32 KiB.
 //!
-//! 2D tables (transmittance, irradiance): [`LaneTable2`], texel `[R, G, B, 0, 0, 0, 0, 0]`
-//! (512 KiB for the default 256 × 64 transmittance table).
+//! 2D tables (transmittance, irradiance): every lookup of a frame is at the radius where the
+//! rays start or at the ground, so a row of the table at that radius ([`LaneRow`], texel
+//! `[R, G, B, 0, 0, 0, 0, 0]`) turns the bilinear lookup into a linear one.
 
 use super::{axis, ScatteringTable, Table2, TableSet};
 use crate::mapping;
@@ -68,6 +69,15 @@ impl ScatteringSlab {
             n_nu,
             texels,
         }
+    }
+
+    /// Whether any texel of the ground half (i_mu < n_mu/2: rays that hit the ground) is
+    /// non-zero. At the ground those rays have zero length, so precomputed tables hold 0.
+    pub fn ground_half_is_nonzero(&self) -> bool {
+        let half = self.index(self.n_mu / 2, 0, 0);
+        self.texels[..half]
+            .iter()
+            .any(|t| t.to_array().iter().any(|x| *x != 0.0))
     }
 
     /// Index of texel (i_mu, i_mu_s, i_nu).
@@ -175,27 +185,37 @@ impl std::ops::Add for Pair {
     }
 }
 
-/// A 2D RGB table with one `f32x8` per texel (`[R, G, B, 0, 0, 0, 0, 0]`), texel (x, y) at
-/// `y·width + x`: the layout of [`crate::simd::gather::bilinear_lanes_x8`].
+/// One row of a 2D RGB table with one `f32x8` per texel (`[R, G, B, 0, …]`): the
+/// transmittance or irradiance table at a fixed radius, where a bilinear lookup is a linear one
+/// along u (the layout of [`crate::simd::gather::linear_lanes_x8`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct LaneTable2 {
-    pub width: usize,
-    pub height: usize,
+pub struct LaneRow {
     pub texels: Vec<f32x8>,
 }
 
-impl LaneTable2 {
-    /// `table` in lanes (values unchanged).
-    pub fn new(table: &Table2) -> LaneTable2 {
-        let texels = table
-            .data
-            .chunks_exact(super::CHANNELS)
-            .map(|t| f32x8::from([t[0], t[1], t[2], 0.0, 0.0, 0.0, 0.0, 0.0]))
+impl LaneRow {
+    /// The row of `table` at texture coordinate `v`: texel x is the table interpolated
+    /// linearly in v between the two rows around `v·height − 0.5` (a row itself when v falls
+    /// on one, as at the ground, `v = 0.5/height`, and at the top, `v = 1 − 0.5/height`).
+    pub fn at(table: &Table2, v: f64) -> LaneRow {
+        let y = axis(v, table.height);
+        let texels = (0..table.width)
+            .map(|x| {
+                let t = table.texel(x, y.i0).lerp(table.texel(x, y.i1), y.f);
+                f32x8::from([t.x as f32, t.y as f32, t.z as f32, 0.0, 0.0, 0.0, 0.0, 0.0])
+            })
             .collect();
-        LaneTable2 {
-            width: table.width,
-            height: table.height,
-            texels,
-        }
+        LaneRow { texels }
+    }
+
+    /// Linear lookup at texture coordinate u (the scalar twin of
+    /// [`crate::simd::gather::linear_lanes_x8`]).
+    pub fn sample(&self, u: f64) -> DVec3 {
+        let x = axis(u, self.texels.len());
+        let t = |i: usize| {
+            let a = self.texels[i].to_array();
+            DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64)
+        };
+        t(x.i0).lerp(t(x.i1), x.f)
     }
 }
