@@ -9,6 +9,7 @@ pub mod atmosphere;
 pub mod integrate;
 pub mod mapping;
 pub mod precompute;
+pub mod reference;
 pub mod render;
 pub mod simd;
 pub mod tables;

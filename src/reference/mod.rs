@@ -1,0 +1,686 @@
+//! Reference radiance with no tables: a spectral Monte-Carlo path tracer of the same
+//! atmosphere as [`Atmosphere`] (Rayleigh, Mie and absorbing ozone with the preset's density
+//! profiles, a spherical planet with a Lambertian ground of the preset's albedo, the sun as a
+//! uniform disc of the preset's angular radius and spectral irradiance). Slow, unbiased, and
+//! the judge of everything the tables do.
+//!
+//! # The estimator
+//! The radiance reaching the camera along the unit direction ω is
+//! `L(x, ω) = T(x, x_b) L_b + ∫_0^{d_b} T(x, y) σ_s(y) ∫_{4π} p(y; ω·ω') L_i(y, ω') dω' dt`
+//! (km, km⁻¹, W m⁻² sr⁻¹ nm⁻¹), with `y = x + tω`, `x_b` where the ray leaves the atmosphere
+//! (ground or top), `T = exp(−∫σ_t)` and `p = (β_R ρ_R P_R + β_M ρ_M P_M)/σ_s`.
+//! - Camera segment: the boundary transmittance `T(x, x_b)` is exact (adaptive quadrature of
+//!   the optical depth); the in-scattering integral is importance-sampled: `t` is drawn from a
+//!   piecewise-constant pdf `q(t)` built once per ray from `σ_s·T` on 512 intervals, and the
+//!   sample is weighted by the exact `T(x, y)·σ_s(y)/q(t)` (unbiased whatever `q` is, since
+//!   `q > 0` wherever the integrand is).
+//! - Every later segment: free flight by delta tracking with the majorant
+//!   `σ̄ = β_R + β_M,ext + β_O` (densities are clamped to [0, 1]); a real collision multiplies
+//!   the path throughput by the single-scattering albedo `σ_s/σ_t`.
+//! - Next-event estimation at every vertex (medium or ground): with [`Lighting::Sun`] a
+//!   direction ω_l uniform in the sun's cone (pdf 1/Ω), contribution
+//!   `f(ω_l) · L_sun · Ω · T_shadow(y, ω_l)` with `L_sun = E_sun/(π sin²α)` (so that the disc
+//!   delivers `E_sun` at normal incidence); with [`Lighting::UniformEnvironment`] ω_l is drawn
+//!   from `f` itself (contribution `albedo · L_env · T_shadow`). `f` is the phase mixture
+//!   (sr⁻¹) in the medium and `albedo·cosθ/π` on the ground. `T_shadow` is exact (adaptive
+//!   quadrature, [`crate::integrate::density_integrals_direct`]) and 0 if the shadow ray meets
+//!   the ground. Light reaching a vertex by an escaping continuation is not counted (it was
+//!   counted by NEE): each path of order n contributes exactly once.
+//! - Continuation directions are drawn exactly from the phase mixture (Rayleigh by inverting
+//!   its CDF, Cornette–Shanks by rejection from Henyey–Greenstein) and from the cosine
+//!   hemisphere on the ground (throughput × albedo).
+//!
+//! # Truncation of the orders
+//! From order [`RUSSIAN_ROULETTE_START`] on, a path survives with probability
+//! `q = min(1, throughput)` and its throughput is divided by q: unbiased. A path that reaches
+//! `max_orders` vertices is stopped; the mean throughput of the stopped paths is returned as
+//! [`Estimate::truncated_throughput`]. Since the scattering operator does not create light,
+//! the radiance lost to the cap is at most `truncated_throughput × L_max`, with `L_max` the
+//! largest in-scattered radiance anywhere (`L_env` exactly with the uniform environment,
+//! below `E_sun`·max p for the sun). Dense haze (many orders) shows up as a non-zero
+//! `truncated_throughput`: raise `max_orders` until it is negligible.
+//!
+//! # Determinism
+//! Each sample has its own generator, seeded by a hash of the options' seed, the ray, the
+//! wavelength and the sample index; samples are summed in index order. The result does not
+//! depend on the number of threads.
+
+mod medium;
+pub mod rng;
+pub mod sampling;
+
+#[cfg(test)]
+mod tests;
+
+use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, spectra, Atmosphere};
+use glam::DVec3;
+pub use medium::{Monochromatic, Profiles};
+use rayon::prelude::*;
+use rng::{hash_words, Rng};
+use sampling::{
+    sample_cone, sample_cornette_shanks_cosine, sample_cosine_hemisphere, sample_rayleigh_cosine,
+};
+use std::f64::consts::PI;
+
+/// Order (vertex count) from which Russian roulette may stop a path.
+pub const RUSSIAN_ROULETTE_START: usize = 4;
+
+/// Intervals of the camera-segment proposal pdf.
+const PROPOSAL_INTERVALS: usize = 512;
+
+/// Samples handed to one rayon task.
+const SAMPLES_PER_TASK: usize = 32;
+
+/// Range of wavelengths sampled by [`Reference::radiance_xyz`], nm (that of the CIE tables).
+pub const XYZ_WAVELENGTH_RANGE_NM: (f64, f64) = (360.0, 830.0);
+
+/// What lights the atmosphere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Lighting {
+    /// The sun: a uniform disc of the atmosphere's angular radius whose irradiance at normal
+    /// incidence is the atmosphere's solar spectrum, in the direction passed to each call.
+    Sun,
+    /// A uniform environment of the given radiance (W m⁻² sr⁻¹ nm⁻¹) in every direction
+    /// outside the atmosphere, at every wavelength (the white-furnace test).
+    UniformEnvironment { radiance: f64 },
+}
+
+/// Options of the reference path tracer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceOptions {
+    /// Paths per estimate (per wavelength for [`Reference::radiance`]).
+    pub samples: usize,
+    /// Hard cap on the vertices (scattering events and ground reflections) of a path.
+    pub max_orders: usize,
+    pub seed: u64,
+    pub lighting: Lighting,
+    /// Count the light reflected by a ground point the view ray hits (the surface seen
+    /// through the air). Off, the estimate is the in-scattered sky radiance along the ray,
+    /// the quantity the scattering tables hold.
+    pub include_ground_surface: bool,
+    /// Add the sun disc, attenuated, when the view ray points at it.
+    pub include_sun_disc: bool,
+}
+
+impl Default for ReferenceOptions {
+    fn default() -> Self {
+        ReferenceOptions {
+            samples: 1024,
+            max_orders: 256,
+            seed: 0,
+            lighting: Lighting::Sun,
+            include_ground_surface: true,
+            include_sun_disc: false,
+        }
+    }
+}
+
+impl ReferenceOptions {
+    /// The in-scattered sky radiance only (no ground surface, no sun disc): comparable with
+    /// the tables' `sky_radiance`.
+    pub fn sky_only(samples: usize, seed: u64) -> ReferenceOptions {
+        ReferenceOptions {
+            samples,
+            seed,
+            include_ground_surface: false,
+            include_sun_disc: false,
+            ..Default::default()
+        }
+    }
+}
+
+/// Monte-Carlo estimates, one entry per wavelength: the sample mean, its standard error
+/// `sqrt(Σ(x − x̄)² / (n(n − 1)))`, and the mean throughput of the paths stopped by
+/// `max_orders` (see the module documentation). Radiance in W m⁻² sr⁻¹ nm⁻¹.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    pub mean: Vec<f64>,
+    pub stderr: Vec<f64>,
+    pub truncated_throughput: Vec<f64>,
+}
+
+/// CIE 1931 XYZ of the radiance spectrum, `X = ∫_{360}^{830} L(λ) x̄(λ) dλ` (W m⁻² sr⁻¹;
+/// luminance in cd m⁻² is `683·Y`), with standard errors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct XyzEstimate {
+    pub mean: [f64; 3],
+    pub stderr: [f64; 3],
+    pub truncated_throughput: f64,
+}
+
+/// The reference renderer of one atmosphere.
+pub struct Reference {
+    atmosphere: Atmosphere,
+    profiles: Profiles,
+    pub options: ReferenceOptions,
+}
+
+/// A scattering vertex of a path.
+#[derive(Clone, Copy)]
+enum Vertex {
+    /// In the air, with the constituent densities there.
+    Medium { densities: DVec3 },
+    /// On the ground, with the outward normal.
+    Ground { normal: DVec3 },
+}
+
+/// How a free flight ends.
+enum Flight {
+    Escape,
+    Ground(DVec3),
+    Collision(DVec3, DVec3),
+}
+
+/// The camera segment, wavelength-independent part: the entry point, the direction, where
+/// it leaves, the exact density integrals over the whole segment, and the densities on the
+/// proposal grid `t_i = i·d/PROPOSAL_INTERVALS`.
+struct CameraSegment {
+    origin: DVec3,
+    direction: DVec3,
+    length: f64,
+    hits_ground: bool,
+    total_density_integrals: DVec3,
+    grid_densities: Vec<DVec3>,
+}
+
+/// The camera segment's proposal pdf at one wavelength: cumulative bin masses.
+struct Proposal {
+    cumulative: Vec<f64>,
+    bin_width: f64,
+}
+
+impl Proposal {
+    /// Bin masses `m_i = Δ · max(g_i, g_{i+1})` of `g = σ_s · exp(−τ_trapezoid)` on the grid,
+    /// floored at 1e-3 of the mean mass so that q > 0 everywhere (uniform if all are 0).
+    fn new(segment: &CameraSegment, mono: &Monochromatic) -> Proposal {
+        let n = PROPOSAL_INTERVALS;
+        let dt = segment.length / n as f64;
+        let mut tau = 0.0;
+        let mut g = Vec::with_capacity(n + 1);
+        for (i, rho) in segment.grid_densities.iter().enumerate() {
+            if i > 0 {
+                let previous = mono.extinction(segment.grid_densities[i - 1]);
+                tau += 0.5 * dt * (previous + mono.extinction(*rho));
+            }
+            let (s_r, s_m) = mono.scattering(*rho);
+            g.push((s_r + s_m) * (-tau).exp());
+        }
+        let masses: Vec<f64> = g.windows(2).map(|w| dt * w[0].max(w[1])).collect();
+        let total: f64 = masses.iter().sum();
+        let floor = if total > 0.0 {
+            1e-3 * total / n as f64
+        } else {
+            1.0
+        };
+        let mut cumulative = Vec::with_capacity(n + 1);
+        let mut sum = 0.0;
+        cumulative.push(0.0);
+        for m in masses {
+            sum += m + floor;
+            cumulative.push(sum);
+        }
+        Proposal {
+            cumulative,
+            bin_width: dt,
+        }
+    }
+
+    /// A distance `t` and its pdf `q(t)` (km⁻¹).
+    fn sample(&self, rng: &mut Rng) -> (f64, f64) {
+        let total = self.cumulative[self.cumulative.len() - 1];
+        let target = rng.uniform() * total;
+        // First bin whose upper cumulative mass exceeds the target.
+        let upper = self.cumulative.partition_point(|c| *c <= target);
+        let bin = upper.saturating_sub(1).min(self.cumulative.len() - 2);
+        let mass = self.cumulative[bin + 1] - self.cumulative[bin];
+        let t = (bin as f64 + rng.uniform()) * self.bin_width;
+        (t, mass / (total * self.bin_width))
+    }
+}
+
+impl Reference {
+    /// A reference renderer of `atmosphere` (validated by the caller, see
+    /// [`Atmosphere::validate`]).
+    pub fn new(atmosphere: &Atmosphere, options: ReferenceOptions) -> Reference {
+        Reference {
+            atmosphere: atmosphere.clone(),
+            profiles: Profiles::of(atmosphere),
+            options,
+        }
+    }
+
+    /// The atmosphere at one wavelength.
+    pub fn monochromatic(&self, wavelength_nm: f64) -> Monochromatic {
+        Monochromatic::at(&self.atmosphere, &self.profiles, wavelength_nm)
+    }
+
+    /// Radiance (W m⁻² sr⁻¹ nm⁻¹) reaching `camera_km` (planet centre at the origin) along the
+    /// unit direction `view`, at each of `wavelengths_nm`, with the sun in the unit direction
+    /// `sun` (ignored by [`Lighting::UniformEnvironment`]). A camera above the atmosphere is
+    /// moved to where the ray enters it; a ray that misses it gives 0 (plus the sun disc if
+    /// asked for). Each wavelength gets `options.samples` independent paths.
+    pub fn radiance(
+        &self,
+        camera_km: DVec3,
+        view: DVec3,
+        sun: DVec3,
+        wavelengths_nm: &[f64],
+    ) -> Estimate {
+        let view = view.normalize();
+        let sun = sun.normalize();
+        let segment = self.camera_segment(camera_km, view);
+        let mut estimate = Estimate {
+            mean: Vec::new(),
+            stderr: Vec::new(),
+            truncated_throughput: Vec::new(),
+        };
+        for &lambda in wavelengths_nm {
+            let mono = self.monochromatic(lambda);
+            let proposal = segment.as_ref().map(|s| Proposal::new(s, &mono));
+            let key = self.ray_key(camera_km, view, sun, lambda);
+            let (mean, stderr, truncated) = self.accumulate(|index| {
+                let mut rng = Rng::new(hash_words(&[key, index as u64]));
+                let (value, truncated) = match (&segment, &proposal) {
+                    (Some(s), Some(p)) => self.sample_camera_ray(s, p, &mono, sun, &mut rng),
+                    _ => (0.0, 0.0),
+                };
+                ([value, 0.0, 0.0], truncated)
+            });
+            let fixed = self.deterministic_terms(segment.as_ref(), view, sun, &mono);
+            estimate.mean.push(mean[0] + fixed);
+            estimate.stderr.push(stderr[0]);
+            estimate.truncated_throughput.push(truncated);
+        }
+        estimate
+    }
+
+    /// CIE 1931 XYZ of the radiance spectrum along the ray (see [`XyzEstimate`]): each of
+    /// `options.samples` paths draws its wavelength uniformly in 360–830 nm (pdf 1/470 nm⁻¹)
+    /// and contributes `470 · L(λ) · (x̄, ȳ, z̄)(λ)`.
+    pub fn radiance_xyz(&self, camera_km: DVec3, view: DVec3, sun: DVec3) -> XyzEstimate {
+        let view = view.normalize();
+        let sun = sun.normalize();
+        let segment = self.camera_segment(camera_km, view);
+        let (lo, hi) = XYZ_WAVELENGTH_RANGE_NM;
+        let cmf = spectra::cie_1931();
+        let key = self.ray_key(camera_km, view, sun, -1.0);
+        let (mean, stderr, truncated) = self.accumulate(|index| {
+            let mut rng = Rng::new(hash_words(&[key, index as u64]));
+            let lambda = lo + (hi - lo) * rng.uniform();
+            let mono = self.monochromatic(lambda);
+            let (mut value, truncated) = match &segment {
+                Some(s) => {
+                    let proposal = Proposal::new(s, &mono);
+                    self.sample_camera_ray(s, &proposal, &mono, sun, &mut rng)
+                }
+                None => (0.0, 0.0),
+            };
+            value += self.deterministic_terms(segment.as_ref(), view, sun, &mono);
+            let bar = cmf.at(lambda);
+            let weight = (hi - lo) * value;
+            (bar.map(|b| b * weight), truncated)
+        });
+        XyzEstimate {
+            mean,
+            stderr,
+            truncated_throughput: truncated,
+        }
+    }
+
+    /// A key identifying the ray and the wavelength, for the per-sample seeds.
+    fn ray_key(&self, camera: DVec3, view: DVec3, sun: DVec3, lambda: f64) -> u64 {
+        let mut words = vec![self.options.seed];
+        for v in [camera, view, sun] {
+            words.extend(v.to_array().map(f64::to_bits));
+        }
+        words.push(lambda.to_bits());
+        hash_words(&words)
+    }
+
+    /// Runs `options.samples` samples (in parallel, summed in index order) and returns the
+    /// mean, the standard error of the mean and the mean truncated throughput.
+    fn accumulate(
+        &self,
+        sample: impl Fn(usize) -> ([f64; 3], f64) + Sync,
+    ) -> ([f64; 3], [f64; 3], f64) {
+        let n = self.options.samples.max(1);
+        let tasks = n.div_ceil(SAMPLES_PER_TASK);
+        let partial: Vec<([f64; 3], [f64; 3], f64)> = (0..tasks)
+            .into_par_iter()
+            .map(|task| {
+                let mut sum = [0.0; 3];
+                let mut sum_sq = [0.0; 3];
+                let mut truncated = 0.0;
+                for index in task * SAMPLES_PER_TASK..((task + 1) * SAMPLES_PER_TASK).min(n) {
+                    let (v, t) = sample(index);
+                    for k in 0..3 {
+                        sum[k] += v[k];
+                        sum_sq[k] += v[k] * v[k];
+                    }
+                    truncated += t;
+                }
+                (sum, sum_sq, truncated)
+            })
+            .collect();
+        let mut sum = [0.0; 3];
+        let mut sum_sq = [0.0; 3];
+        let mut truncated = 0.0;
+        for (s, q, t) in partial {
+            for k in 0..3 {
+                sum[k] += s[k];
+                sum_sq[k] += q[k];
+            }
+            truncated += t;
+        }
+        let nf = n as f64;
+        let mean = sum.map(|s| s / nf);
+        let mut stderr = [0.0; 3];
+        for k in 0..3 {
+            let variance = if n > 1 {
+                ((sum_sq[k] - nf * mean[k] * mean[k]) / (nf - 1.0)).max(0.0)
+            } else {
+                0.0
+            };
+            stderr[k] = (variance / nf).sqrt();
+        }
+        (mean, stderr, truncated / nf)
+    }
+
+    /// The camera ray inside the atmosphere, or `None` if it misses it.
+    fn camera_segment(&self, camera: DVec3, view: DVec3) -> Option<CameraSegment> {
+        let p = &self.profiles;
+        // A camera inside the planet is moved up to the ground.
+        let bottom = p.bottom_radius_km();
+        let camera = if camera.length() < bottom {
+            camera.normalize_or(DVec3::Z) * bottom
+        } else {
+            camera
+        };
+        let origin = p.enter(camera, view)?;
+        let (length, hits_ground) = p.segment(origin, view);
+        let n = PROPOSAL_INTERVALS;
+        let grid_densities = (0..=n)
+            .map(|i| p.densities_at(origin + view * (length * i as f64 / n as f64)))
+            .collect();
+        Some(CameraSegment {
+            origin,
+            direction: view,
+            length,
+            hits_ground,
+            total_density_integrals: p.density_integrals(origin, view, length),
+            grid_densities,
+        })
+    }
+
+    /// The noise-free terms: `T(x, x_b) · L_env` for a ray that escapes into the uniform
+    /// environment, and `T(x, x_b) · L_sun` if the sun disc is asked for and the ray points at
+    /// it (a ray that misses the atmosphere has T = 1).
+    fn deterministic_terms(
+        &self,
+        segment: Option<&CameraSegment>,
+        view: DVec3,
+        sun: DVec3,
+        mono: &Monochromatic,
+    ) -> f64 {
+        let transmittance = match segment {
+            None => 1.0,
+            Some(s) if s.hits_ground => 0.0,
+            Some(s) => (-mono.optical_depth(s.total_density_integrals)).exp(),
+        };
+        match self.options.lighting {
+            Lighting::UniformEnvironment { radiance } => transmittance * radiance,
+            Lighting::Sun => {
+                let alpha = self.atmosphere.sun_angular_radius_rad;
+                if self.options.include_sun_disc && view.dot(sun) >= alpha.cos() {
+                    transmittance * self.sun_radiance(mono)
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Radiance of the uniform sun disc, `L_sun = E_sun / (π sin²α)` (W m⁻² sr⁻¹ nm⁻¹): the
+    /// irradiance `∫_disc L cosθ dω = L π sin²α` at normal incidence is `E_sun`.
+    pub fn sun_radiance(&self, mono: &Monochromatic) -> f64 {
+        let sin_alpha = self.atmosphere.sun_angular_radius_rad.sin();
+        mono.solar_irradiance / (PI * sin_alpha * sin_alpha)
+    }
+
+    /// `1 − cos α = 2 sin²(α/2)` of the sun's angular radius α.
+    fn sun_one_minus_cos(&self) -> f64 {
+        2.0 * (0.5 * self.atmosphere.sun_angular_radius_rad).sin().powi(2)
+    }
+
+    /// One sample of the camera ray's random part: the in-scattering along the segment (a
+    /// distance from the proposal, weight `T σ_s / q`), plus, if the ground surface is asked
+    /// for and the ray hits it, the ground vertex with throughput `T(x, x_b)`. Returns the
+    /// value and the throughput stopped by the order cap.
+    fn sample_camera_ray(
+        &self,
+        segment: &CameraSegment,
+        proposal: &Proposal,
+        mono: &Monochromatic,
+        sun: DVec3,
+        rng: &mut Rng,
+    ) -> (f64, f64) {
+        let mut value = 0.0;
+        let mut truncated = 0.0;
+        let (t, pdf) = proposal.sample(rng);
+        let y = segment.origin + segment.direction * t;
+        let rho = self.profiles.densities_at(y);
+        let (s_r, s_m) = mono.scattering(rho);
+        if s_r + s_m > 0.0 && pdf > 0.0 {
+            let tau = mono.optical_depth(self.profiles.density_integrals(
+                segment.origin,
+                segment.direction,
+                t,
+            ));
+            let throughput = (-tau).exp() * (s_r + s_m) / pdf;
+            let (v, tr) = self.trace(
+                mono,
+                sun,
+                y,
+                segment.direction,
+                Vertex::Medium { densities: rho },
+                throughput,
+                rng,
+            );
+            value += v;
+            truncated += tr;
+        }
+        if self.options.include_ground_surface && segment.hits_ground {
+            let transmittance = (-mono.optical_depth(segment.total_density_integrals)).exp();
+            if transmittance > 0.0 {
+                let end = segment.origin + segment.direction * segment.length;
+                let normal = end.normalize();
+                let (v, tr) = self.trace(
+                    mono,
+                    sun,
+                    normal * self.profiles.bottom_radius_km(),
+                    segment.direction,
+                    Vertex::Ground { normal },
+                    transmittance,
+                    rng,
+                );
+                value += v;
+                truncated += tr;
+            }
+        }
+        (value, truncated)
+    }
+
+    /// The rest of a path from its first vertex at `x`, reached travelling along `direction`
+    /// with `throughput`: NEE at every vertex, continuation by phase / cosine sampling, free
+    /// flight by delta tracking, Russian roulette, order cap. Returns the radiance and the
+    /// throughput of a path stopped by the cap (0 if it ended naturally).
+    #[allow(clippy::too_many_arguments)] // one path's state
+    fn trace(
+        &self,
+        mono: &Monochromatic,
+        sun: DVec3,
+        mut x: DVec3,
+        mut direction: DVec3,
+        mut vertex: Vertex,
+        mut throughput: f64,
+        rng: &mut Rng,
+    ) -> (f64, f64) {
+        let mut value = 0.0;
+        let mut order = 1;
+        loop {
+            let continuation = match vertex {
+                Vertex::Medium { densities } => {
+                    self.sample_phase_mixture(mono, densities, direction, rng)
+                }
+                Vertex::Ground { normal } => sample_cosine_hemisphere(normal, rng),
+            };
+            value +=
+                throughput * self.next_event(mono, sun, x, direction, continuation, vertex, rng);
+            if order >= self.options.max_orders {
+                return (value, throughput);
+            }
+            direction = continuation;
+            if let Vertex::Ground { .. } = vertex {
+                throughput *= mono.ground_albedo;
+            }
+            if order >= RUSSIAN_ROULETTE_START {
+                let survival = throughput.min(1.0);
+                if survival <= 0.0 || rng.uniform() >= survival {
+                    return (value, 0.0);
+                }
+                throughput /= survival;
+            }
+            if throughput == 0.0 {
+                return (value, 0.0);
+            }
+            match self.free_flight(mono, x, direction, rng) {
+                Flight::Escape => return (value, 0.0),
+                Flight::Ground(point) => {
+                    let normal = point.normalize();
+                    x = normal * self.profiles.bottom_radius_km();
+                    vertex = Vertex::Ground { normal };
+                }
+                Flight::Collision(point, densities) => {
+                    let (s_r, s_m) = mono.scattering(densities);
+                    throughput *= (s_r + s_m) / mono.extinction(densities);
+                    x = point;
+                    vertex = Vertex::Medium { densities };
+                }
+            }
+            order += 1;
+        }
+    }
+
+    /// Delta tracking from `x` along `direction`: tentative collisions at exponential steps of
+    /// rate σ̄ ([`Monochromatic::majorant`]), each real with probability `σ_t(y)/σ̄`.
+    fn free_flight(
+        &self,
+        mono: &Monochromatic,
+        x: DVec3,
+        direction: DVec3,
+        rng: &mut Rng,
+    ) -> Flight {
+        let (length, hits_ground) = self.profiles.segment(x, direction);
+        let majorant = mono.majorant();
+        let mut t = 0.0;
+        if majorant > 0.0 {
+            loop {
+                t -= rng.uniform_open_low().ln() / majorant;
+                if t >= length {
+                    break;
+                }
+                let y = x + direction * t;
+                let rho = self.profiles.densities_at(y);
+                let extinction = mono.extinction(rho);
+                if rng.uniform() * majorant < extinction {
+                    return Flight::Collision(y, rho);
+                }
+            }
+        }
+        if hits_ground {
+            Flight::Ground(x + direction * length)
+        } else {
+            Flight::Escape
+        }
+    }
+
+    /// A continuation direction drawn from the phase mixture at densities ρ:
+    /// Rayleigh with probability `β_R ρ_R / σ_s`, else Cornette–Shanks, about `direction`.
+    fn sample_phase_mixture(
+        &self,
+        mono: &Monochromatic,
+        densities: DVec3,
+        direction: DVec3,
+        rng: &mut Rng,
+    ) -> DVec3 {
+        let (s_r, s_m) = mono.scattering(densities);
+        let nu = if rng.uniform() * (s_r + s_m) < s_r {
+            sample_rayleigh_cosine(rng.uniform())
+        } else {
+            sample_cornette_shanks_cosine(mono.mie_phase_g, rng)
+        };
+        sampling::direction_about(direction, nu, 2.0 * PI * rng.uniform())
+    }
+
+    /// The phase mixture `p(ν) = (β_R ρ_R P_R(ν) + β_M ρ_M P_M(g, ν)) / σ_s` (sr⁻¹).
+    fn phase_mixture(&self, mono: &Monochromatic, densities: DVec3, nu: f64) -> f64 {
+        let (s_r, s_m) = mono.scattering(densities);
+        (s_r * rayleigh_phase(nu) + s_m * cornette_shanks_phase(mono.mie_phase_g, nu)) / (s_r + s_m)
+    }
+
+    /// Transmittance from `x` along `w` out of the atmosphere: `exp(−τ)` by adaptive
+    /// quadrature, 0 if the ray meets the ground.
+    pub fn shadow_transmittance(&self, mono: &Monochromatic, x: DVec3, w: DVec3) -> f64 {
+        if self.profiles.distance_to_ground(x, w).is_some() {
+            return 0.0;
+        }
+        let d = self.profiles.distance_to_top(x, w);
+        (-mono.optical_depth(self.profiles.density_integrals(x, w, d))).exp()
+    }
+
+    /// Next-event estimate of the light scattered at a vertex towards the camera (the
+    /// direction of travel is `direction`), see the module documentation. `continuation` is
+    /// the direction the path goes on in, drawn from the vertex's phase function or cosine
+    /// lobe: the uniform environment's NEE uses it as its light direction (each term stays
+    /// unbiased, and the two are negatively correlated: a ray that sees the sky escapes).
+    #[allow(clippy::too_many_arguments)] // the vertex and its two directions
+    fn next_event(
+        &self,
+        mono: &Monochromatic,
+        sun: DVec3,
+        x: DVec3,
+        direction: DVec3,
+        continuation: DVec3,
+        vertex: Vertex,
+        rng: &mut Rng,
+    ) -> f64 {
+        match self.options.lighting {
+            Lighting::Sun => {
+                let one_minus_cos = self.sun_one_minus_cos();
+                let light = sample_cone(sun, one_minus_cos, rng);
+                let solid_angle = 2.0 * PI * one_minus_cos;
+                let f = match vertex {
+                    Vertex::Medium { densities } => {
+                        self.phase_mixture(mono, densities, direction.dot(light))
+                    }
+                    Vertex::Ground { normal } => {
+                        mono.ground_albedo / PI * normal.dot(light).max(0.0)
+                    }
+                };
+                if f == 0.0 {
+                    return 0.0;
+                }
+                f * self.sun_radiance(mono)
+                    * solid_angle
+                    * self.shadow_transmittance(mono, x, light)
+            }
+            Lighting::UniformEnvironment { radiance } => {
+                let weight = match vertex {
+                    Vertex::Medium { .. } => 1.0,
+                    Vertex::Ground { .. } => mono.ground_albedo,
+                };
+                weight * radiance * self.shadow_transmittance(mono, x, continuation)
+            }
+        }
+    }
+}

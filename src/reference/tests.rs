@@ -1,0 +1,241 @@
+//! Validation of the reference path tracer: single scattering against the deterministic
+//! integrator, energy conservation in a white furnace, no NaN anywhere, determinism.
+
+use super::*;
+use crate::atmosphere::RGB_WAVELENGTHS_NM;
+use crate::integrate::{
+    single_scattering_direct, single_scattering_radiance, view_and_sun_directions,
+};
+use crate::mapping::{ray_intersects_ground, Shell};
+
+/// Camera, view and sun of the ray parameters (r, mu, mu_s, nu): camera at `(0, 0, r)`.
+fn ray(r: f64, mu: f64, mu_s: f64, nu: f64) -> (DVec3, DVec3, DVec3) {
+    let (view, sun) = view_and_sun_directions(mu, mu_s, nu);
+    (DVec3::new(0.0, 0.0, r), view, sun)
+}
+
+/// With one scattering order the path tracer estimates the single-scattering integral that
+/// `integrate::single_scattering_direct` computes by adaptive quadrature (converged to 1e-7).
+/// Pass: |reference − direct| ≤ 4 standard errors + 1e-4·direct (the sun is a disc in the
+/// tracer and a point with a smoothstep horizon in the integrator: a difference of order
+/// α² ≈ 2e-5 relative away from the horizon), and the standard error is below 2 % so the test
+/// can fail. Rays: zenith at noon, the horizon, looking down from 10 km, low sun near the
+/// forward Mie peak, and down through the atmosphere from its top.
+#[test]
+fn one_order_matches_the_direct_single_scattering_integrator() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let bands = atmosphere.rgb();
+    let shell = Shell::of(&bands);
+    let options = ReferenceOptions {
+        max_orders: 1,
+        ..ReferenceOptions::sky_only(8000, 11)
+    };
+    let reference = Reference::new(&atmosphere, options);
+    let rays = [
+        (6360.001, 1.0, 0.5, 0.5),
+        (6360.001, 0.0, 0.2, 0.1),
+        (6370.0, -0.5, 0.6, 0.3),
+        (6360.5, 0.1, 0.05, 0.9),
+        (6420.0, -0.2, 0.3, 0.5),
+    ];
+    for (r, mu, mu_s, nu) in rays {
+        let ground = ray_intersects_ground(&shell, r, mu);
+        let (rayleigh, mie) = single_scattering_direct(&bands, r, mu, mu_s, nu, ground);
+        let want = single_scattering_radiance(&bands, rayleigh, mie, nu);
+        let (camera, view, sun) = ray(r, mu, mu_s, nu);
+        let got = reference.radiance(camera, view, sun, &RGB_WAVELENGTHS_NM);
+        for band in 0..3 {
+            let (m, s, w) = (got.mean[band], got.stderr[band], want[band]);
+            assert!(
+                (m - w).abs() <= 4.0 * s + 1e-4 * w,
+                "ray {:?} band {band}: reference {m} ± {s}, direct {w}",
+                (r, mu, mu_s, nu)
+            );
+            assert!(
+                s < 0.02 * w,
+                "ray {:?} band {band}: stderr {s} of {w}",
+                (r, mu, mu_s, nu)
+            );
+            assert_eq!(got.truncated_throughput[band] > 0.0, m > 0.0);
+        }
+    }
+}
+
+/// The Earth without absorption (ozone and Mie absorption 0), ground albedo 1, lit by a
+/// uniform environment of radiance 1: nothing creates or destroys light, so the radiance is 1
+/// along every ray (the white furnace). Pass: |L − 1| < 1 % with a standard error below
+/// 0.25 % (so the test can fail), and the light lost to the order cap below 1e-3.
+#[test]
+fn white_furnace_returns_the_environment_radiance() {
+    let mut atmosphere = Atmosphere::preset("earth").unwrap();
+    let s = &mut atmosphere.spectrum;
+    s.absorption_extinction_per_m
+        .iter_mut()
+        .for_each(|v| *v = 0.0);
+    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
+    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
+    atmosphere.validate().unwrap();
+    let options = ReferenceOptions {
+        samples: 80_000,
+        seed: 5,
+        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
+        ..Default::default()
+    };
+    let reference = Reference::new(&atmosphere, options);
+    let sun = DVec3::Z;
+    let rays = [
+        // Zenith and horizon from the ground, down from 10 km, down from orbit, the limb
+        // from orbit, and a ray that misses the atmosphere.
+        (DVec3::new(0.0, 0.0, 6360.001), DVec3::Z),
+        (DVec3::new(0.0, 0.0, 6360.001), DVec3::X),
+        (DVec3::new(0.0, 0.0, 6370.0), DVec3::new(0.6, 0.0, -0.8)),
+        (DVec3::new(0.0, 0.0, 8000.0), -DVec3::Z),
+        (DVec3::new(0.0, -8000.0, 6380.0), DVec3::Y),
+        (DVec3::new(0.0, -8000.0, 7000.0), DVec3::Y),
+    ];
+    for (camera, view) in rays {
+        let got = reference.radiance(camera, view, sun, &[440.0, 680.0]);
+        for k in 0..2 {
+            let (m, s, t) = (got.mean[k], got.stderr[k], got.truncated_throughput[k]);
+            assert!(
+                (m - 1.0).abs() < 0.01 && s < 0.0025 && t < 1e-3,
+                "camera {camera} view {view} band {k}: {m} ± {s}, truncated {t}"
+            );
+        }
+    }
+}
+
+/// The same furnace in the dense-haze preset (vertical optical depth ≈ 1.6 of aerosols, many
+/// orders): still 1 within 1 %, and the order cap of 256 loses less than 1e-3.
+#[test]
+fn white_furnace_holds_in_dense_haze() {
+    let mut atmosphere = Atmosphere::preset("dense-haze").unwrap();
+    let s = &mut atmosphere.spectrum;
+    s.absorption_extinction_per_m
+        .iter_mut()
+        .for_each(|v| *v = 0.0);
+    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
+    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
+    let options = ReferenceOptions {
+        samples: 120_000,
+        seed: 6,
+        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
+        ..Default::default()
+    };
+    let reference = Reference::new(&atmosphere, options);
+    for (camera, view) in [
+        (DVec3::new(0.0, 0.0, 6360.001), DVec3::new(0.0, 0.6, 0.8)),
+        (DVec3::new(0.0, 0.0, 6365.0), -DVec3::Z),
+    ] {
+        let got = reference.radiance(camera, view, DVec3::Z, &[550.0]);
+        let (m, s, t) = (got.mean[0], got.stderr[0], got.truncated_throughput[0]);
+        assert!(
+            (m - 1.0).abs() < 0.01 && s < 0.0025 && t < 1e-3,
+            "dense haze, camera {camera} view {view}: {m} ± {s}, truncated {t}"
+        );
+    }
+}
+
+/// Every preset, grazing and degenerate geometry (camera on the ground looking along it, on
+/// the top boundary, a view tangent to the top, far outside, inside the planet), the sun
+/// above and below the horizon, with the sun disc and the ground: finite, non-negative
+/// estimates and standard errors, and XYZ too.
+#[test]
+fn no_nan_in_awkward_geometry() {
+    for name in ["earth", "mars", "dense-haze"] {
+        let atmosphere = Atmosphere::preset(name).unwrap();
+        let options = ReferenceOptions {
+            samples: 24,
+            include_sun_disc: true,
+            ..Default::default()
+        };
+        let reference = Reference::new(&atmosphere, options);
+        let bottom = atmosphere.bottom_radius_km;
+        let top = atmosphere.top_radius_km;
+        let cameras = [
+            DVec3::new(0.0, 0.0, bottom),
+            DVec3::new(0.0, 0.0, top),
+            DVec3::new(0.0, 0.0, 1e6),
+            DVec3::new(0.0, 0.0, bottom * 0.5),
+        ];
+        let views = [
+            DVec3::X,
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::new(1.0, 0.0, -1e-9).normalize(),
+        ];
+        let suns = [DVec3::Z, DVec3::new(1.0, 0.0, -0.1).normalize(), DVec3::X];
+        for camera in cameras {
+            for view in views {
+                for sun in suns {
+                    let e = reference.radiance(camera, view, sun, &[360.0, 555.0, 830.0]);
+                    for v in e
+                        .mean
+                        .iter()
+                        .chain(&e.stderr)
+                        .chain(&e.truncated_throughput)
+                    {
+                        assert!(
+                            v.is_finite() && *v >= 0.0,
+                            "{name} {camera} {view} {sun}: {e:?}"
+                        );
+                    }
+                }
+            }
+        }
+        // Tangent to the top boundary from far away.
+        let tangent_camera = DVec3::new(-1e4, 0.0, top);
+        let xyz = reference.radiance_xyz(tangent_camera, DVec3::X, DVec3::Z);
+        for v in xyz.mean.iter().chain(&xyz.stderr) {
+            assert!(v.is_finite() && *v >= 0.0, "{name}: {xyz:?}");
+        }
+    }
+}
+
+/// The sun disc seen from space through no air has the radiance E_sun/(π sin²α) (its
+/// irradiance at normal incidence is E_sun), and 0 one disc radius beside it.
+#[test]
+fn sun_disc_from_space_delivers_the_solar_irradiance() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let options = ReferenceOptions {
+        samples: 4,
+        include_sun_disc: true,
+        ..Default::default()
+    };
+    let reference = Reference::new(&atmosphere, options);
+    let alpha = atmosphere.sun_angular_radius_rad;
+    let e = reference.radiance(DVec3::new(0.0, 0.0, 1e5), DVec3::Z, DVec3::Z, &[550.0]);
+    let want = 1.8504 / (PI * alpha.sin().powi(2)); // E_sun(550 nm) quoted in atmosphere::tests
+    assert!(
+        (e.mean[0] - want).abs() < 1e-9 * want,
+        "{} vs {want}",
+        e.mean[0]
+    );
+    let beside = DVec3::new((2.0 * alpha).sin(), 0.0, (2.0 * alpha).cos());
+    let e = reference.radiance(DVec3::new(0.0, 0.0, 1e5), beside, DVec3::Z, &[550.0]);
+    assert_eq!(e.mean[0], 0.0);
+}
+
+/// The same options give the same numbers bit for bit on one thread and on the default pool.
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let reference = Reference::new(&atmosphere, ReferenceOptions::sky_only(200, 3));
+    let (camera, view, sun) = ray(6361.0, 0.2, 0.3, 0.4);
+    let parallel = reference.radiance(camera, view, sun, &RGB_WAVELENGTHS_NM);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let serial = pool.install(|| reference.radiance(camera, view, sun, &RGB_WAVELENGTHS_NM));
+    assert_eq!(parallel, serial);
+    assert!(parallel.mean.iter().all(|m| *m > 0.0));
+    // A different seed gives a different (but statistically compatible) estimate.
+    let other = Reference::new(&atmosphere, ReferenceOptions::sky_only(200, 4)).radiance(
+        camera,
+        view,
+        sun,
+        &RGB_WAVELENGTHS_NM,
+    );
+    assert_ne!(other.mean, parallel.mean);
+}
