@@ -102,9 +102,12 @@ enum Command {
     Probe {
         #[command(flatten)]
         tables: TableArgs,
-        /// `direct` integrates transmittance and single scattering without tables.
+        /// `direct` integrates transmittance and single scattering without tables;
+        /// `reference` adds the path-traced sky radiance and its standard error.
         #[arg(long, default_value = "tables")]
         method: probe::Method,
+        #[command(flatten)]
+        reference: probe::ReferenceArgs,
     },
     /// Render a named view to a PNG, HDR or EXR file (scalar path).
     Render(render::RenderArgs),
@@ -149,7 +152,11 @@ pub fn run() -> i32 {
         Some(Command::View(args)) => viewer::run(&args),
         Some(Command::Atmosphere { name, spectral }) => print_atmosphere(&name, spectral),
         Some(Command::Precompute { tables, out }) => tables_arg::precompute_command(&tables, &out),
-        Some(Command::Probe { tables, method }) => probe::run(&tables, method),
+        Some(Command::Probe {
+            tables,
+            method,
+            reference,
+        }) => probe::run(&tables, method, reference),
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
     };

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use skyscatter::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use skyscatter::integrate::{self, DirectTransmittance, TransmittanceSource};
 use skyscatter::mapping::{self, Shell};
+use skyscatter::reference::{Reference, ReferenceOptions};
 use skyscatter::tables::TableSet;
 use std::io::{Read, Write};
 
@@ -16,6 +17,20 @@ pub enum Method {
     Direct,
     /// Everything from the precomputed tables.
     Tables,
+    /// Sky radiance by the Monte-Carlo path tracer (`skyscatter::reference`, no tables, all
+    /// orders), with its standard error; the other columns as `direct`.
+    Reference,
+}
+
+/// Options of `--method reference`.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct ReferenceArgs {
+    /// Monte-Carlo paths per ray and band (`--method reference`).
+    #[arg(long, default_value_t = 4096)]
+    pub samples: usize,
+    /// Seed of the Monte-Carlo paths (`--method reference`).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 /// One input ray.
@@ -32,6 +47,9 @@ transmittance_r,transmittance_g,transmittance_b,\
 rayleigh_r,rayleigh_g,rayleigh_b,mie_r,mie_g,mie_b,\
 irradiance_direct_r,irradiance_direct_g,irradiance_direct_b,\
 sky_radiance_r,sky_radiance_g,sky_radiance_b";
+
+/// Extra columns of `--method reference`.
+const STDERR_HEADER: &str = "sky_radiance_stderr_r,sky_radiance_stderr_g,sky_radiance_stderr_b";
 
 /// Parses the whole input first, so that bad input produces no output at all.
 fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
@@ -106,13 +124,28 @@ fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
     Ok(rays)
 }
 
-pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
+pub fn run(args: &TableArgs, method: Method, reference: ReferenceArgs) -> Result<(), Failure> {
     let mut input = String::new();
     std::io::stdin()
         .read_to_string(&mut input)
         .map_err(|e| Failure::input(format!("cannot read stdin: {e}")))?;
     let rays = parse_input(&input)?;
-    let atm = tables_arg::atmosphere(args)?.rgb();
+    if reference.samples == 0 {
+        return Err(Failure::input("--samples must be at least 1"));
+    }
+    let spectral = tables_arg::atmosphere(args)?;
+    let atm = spectral.rgb();
+    if method == Method::Reference {
+        let tracer = Reference::new(
+            &spectral,
+            ReferenceOptions::sky_only(reference.samples, reference.seed),
+        );
+        let rows: Vec<String> = rays
+            .par_iter()
+            .map(|ray| probe_row(&atm, Physics::Reference(&tracer), ray))
+            .collect();
+        return write_rows(&format!("{OUTPUT_HEADER},{STDERR_HEADER}"), rows);
+    }
     let tables = tables_arg::load(args, &atm)?;
     // Single Rayleigh scattering is not a table of its own in an N-order set (the combined
     // table adds the multiple orders to it); an order-1 set's combined table is exactly it.
@@ -127,15 +160,23 @@ pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
         None
     };
     let single = single_order.as_ref().unwrap_or(&tables);
+    let physics = match method {
+        Method::Direct => Physics::Direct(&tables),
+        _ => Physics::Tables(&tables, single),
+    };
     let rows: Vec<String> = rays
         .par_iter()
-        .map(|ray| probe_row(&atm, &tables, single, method, ray))
+        .map(|ray| probe_row(&atm, physics, ray))
         .collect();
+    write_rows(OUTPUT_HEADER, rows)
+}
+
+fn write_rows(header: &str, rows: Vec<String>) -> Result<(), Failure> {
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let write = |out: &mut dyn Write, s: &str| {
         writeln!(out, "{s}").map_err(|e| Failure::other(format!("cannot write stdout: {e}")))
     };
-    write(&mut out, OUTPUT_HEADER)?;
+    write(&mut out, header)?;
     for row in rows {
         write(&mut out, &row)?;
     }
@@ -159,14 +200,19 @@ impl TransmittanceSource for Source<'_> {
     }
 }
 
-/// `single` is a table set of one scattering order (its combined table is single Rayleigh).
-fn probe_row(
-    atm: &BandAtmosphere,
-    tables: &TableSet,
-    single: &TableSet,
-    method: Method,
-    ray: &Ray,
-) -> String {
+/// What a probe row is computed from.
+#[derive(Clone, Copy)]
+enum Physics<'a> {
+    /// Quadrature; the sky radiance from the tables.
+    Direct(&'a TableSet),
+    /// The tables, and a table set of one scattering order (its combined table is single
+    /// Rayleigh).
+    Tables(&'a TableSet, &'a TableSet),
+    /// Quadrature; the sky radiance from the path tracer.
+    Reference(&'a Reference),
+}
+
+fn probe_row(atm: &BandAtmosphere, physics: Physics, ray: &Ray) -> String {
     let shell = Shell::of(atm);
     let mu = mapping::clamp_cosine(ray.mu);
     let mu_s = mapping::clamp_cosine(ray.mu_s);
@@ -185,24 +231,34 @@ fn probe_row(
             if e.z > 0.0 { v.z / e.z } else { 0.0 },
         )
     };
-    let source = match method {
-        Method::Direct => Source::Direct(DirectTransmittance::new(atm)),
-        Method::Tables => Source::Tables(tables),
+    let source = match physics {
+        Physics::Tables(tables, _) => Source::Tables(tables),
+        _ => Source::Direct(DirectTransmittance::new(atm)),
     };
+    let mut sky_stderr = None;
     let entry = mapping::enter_atmosphere(&shell, r, mu, mu_s, nu);
     let (transmittance, rayleigh, mie, sky) = match entry {
         None => (DVec3::ONE, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
         Some((r_a, mu_a, mu_s_a, _)) => {
             let transmittance = source.to_top(r_a, mu_a);
-            let (rayleigh, mie) = match method {
-                Method::Direct => {
-                    integrate::single_scattering_direct(atm, r_a, mu_a, mu_s_a, nu, ground)
-                }
-                Method::Tables => single.scattering(r_a, mu_a, mu_s_a, nu, ground),
+            let (rayleigh, mie) = match physics {
+                Physics::Tables(_, single) => single.scattering(r_a, mu_a, mu_s_a, nu, ground),
+                _ => integrate::single_scattering_direct(atm, r_a, mu_a, mu_s_a, nu, ground),
             };
-            let (scattering, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
-            let sky = scattering * rayleigh_phase(nu)
-                + single_mie * cornette_shanks_phase(atm.mie_phase_g, nu);
+            let sky = match physics {
+                Physics::Direct(tables) | Physics::Tables(tables, _) => {
+                    let (scattering, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
+                    scattering * rayleigh_phase(nu)
+                        + single_mie * cornette_shanks_phase(atm.mie_phase_g, nu)
+                }
+                Physics::Reference(tracer) => {
+                    let (view, sun) = integrate::view_and_sun_directions(mu_a, mu_s_a, nu);
+                    let camera = DVec3::new(0.0, 0.0, r_a);
+                    let e = tracer.radiance(camera, view, sun, &atm.wavelengths_nm);
+                    sky_stderr = Some(DVec3::from_slice(&e.stderr));
+                    DVec3::from_slice(&e.mean)
+                }
+            };
             (transmittance, rayleigh, mie, sky)
         }
     };
@@ -223,6 +279,10 @@ fn probe_row(
         per_sun(sky),
     ] {
         fields.extend(v.to_array().iter().map(|x| format!("{x:e}")));
+    }
+    if let Physics::Reference(_) = physics {
+        let stderr = per_sun(sky_stderr.unwrap_or(DVec3::ZERO));
+        fields.extend(stderr.to_array().iter().map(|x| format!("{x:e}")));
     }
     fields.join(",")
 }
