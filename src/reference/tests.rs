@@ -75,25 +75,30 @@ fn white_furnace_returns_the_environment_radiance() {
     s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
     s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
     atmosphere.validate().unwrap();
-    let options = ReferenceOptions {
-        samples: 80_000,
-        seed: 5,
-        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
-        ..Default::default()
-    };
-    let reference = Reference::new(&atmosphere, options);
     let sun = DVec3::Z;
+    // Zenith and horizon from the ground, down from 10 km, down from orbit, the limb from
+    // orbit, and a ray that misses the atmosphere; with the samples each needs for a standard
+    // error below 0.25 % (the horizon has the most orders).
     let rays = [
-        // Zenith and horizon from the ground, down from 10 km, down from orbit, the limb
-        // from orbit, and a ray that misses the atmosphere.
-        (DVec3::new(0.0, 0.0, 6360.001), DVec3::Z),
-        (DVec3::new(0.0, 0.0, 6360.001), DVec3::X),
-        (DVec3::new(0.0, 0.0, 6370.0), DVec3::new(0.6, 0.0, -0.8)),
-        (DVec3::new(0.0, 0.0, 8000.0), -DVec3::Z),
-        (DVec3::new(0.0, -8000.0, 6380.0), DVec3::Y),
-        (DVec3::new(0.0, -8000.0, 7000.0), DVec3::Y),
+        (DVec3::new(0.0, 0.0, 6360.001), DVec3::Z, 20_000),
+        (DVec3::new(0.0, 0.0, 6360.001), DVec3::X, 80_000),
+        (
+            DVec3::new(0.0, 0.0, 6370.0),
+            DVec3::new(0.6, 0.0, -0.8),
+            60_000,
+        ),
+        (DVec3::new(0.0, 0.0, 8000.0), -DVec3::Z, 60_000),
+        (DVec3::new(0.0, -8000.0, 6380.0), DVec3::Y, 30_000),
+        (DVec3::new(0.0, -8000.0, 7000.0), DVec3::Y, 16),
     ];
-    for (camera, view) in rays {
+    for (camera, view, samples) in rays {
+        let options = ReferenceOptions {
+            samples,
+            seed: 5,
+            lighting: Lighting::UniformEnvironment { radiance: 1.0 },
+            ..Default::default()
+        };
+        let reference = Reference::new(&atmosphere, options);
         let got = reference.radiance(camera, view, sun, &[440.0, 680.0]);
         for k in 0..2 {
             let (m, s, t) = (got.mean[k], got.stderr[k], got.truncated_throughput[k]);
@@ -238,4 +243,49 @@ fn results_do_not_depend_on_the_thread_count() {
         &RGB_WAVELENGTHS_NM,
     );
     assert_ne!(other.mean, parallel.mean);
+}
+
+/// XYZ in the white furnace (radiance 1 at every wavelength): the expected value is
+/// `∫_{360}^{830} (x̄, ȳ, z̄) dλ` of the linearly interpolated CIE table, which is the
+/// trapezoid rule on its 5 nm samples (ȳ integrates to 106.86 nm). Pass: within 4 standard
+/// errors per component, and the standard error below 2 % (so the test can fail).
+#[test]
+fn xyz_of_the_white_furnace_is_the_integral_of_the_colour_matching_functions() {
+    let mut atmosphere = Atmosphere::preset("earth").unwrap();
+    let s = &mut atmosphere.spectrum;
+    s.absorption_extinction_per_m
+        .iter_mut()
+        .for_each(|v| *v = 0.0);
+    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
+    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
+    let options = ReferenceOptions {
+        samples: 20_000,
+        seed: 8,
+        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
+        ..Default::default()
+    };
+    let reference = Reference::new(&atmosphere, options);
+    let cmf = spectra::cie_1931();
+    let trapezoid =
+        |values: &[f64]| -> f64 { values.windows(2).map(|w| 2.5 * (w[0] + w[1])).sum() };
+    let want = [
+        trapezoid(&cmf.x_bar),
+        trapezoid(&cmf.y_bar),
+        trapezoid(&cmf.z_bar),
+    ];
+    assert!((want[1] - 106.86).abs() < 0.1, "∫ȳ = {}", want[1]);
+    let got = reference.radiance_xyz(
+        DVec3::new(0.0, 0.0, 6361.0),
+        DVec3::new(0.6, 0.0, 0.8),
+        DVec3::Z,
+    );
+    for (k, want) in want.iter().enumerate() {
+        assert!(
+            (got.mean[k] - want).abs() < 4.0 * got.stderr[k] && got.stderr[k] < 0.02 * want,
+            "component {k}: {} ± {} vs {}",
+            got.mean[k],
+            got.stderr[k],
+            want
+        );
+    }
 }
