@@ -4,6 +4,7 @@
 //! Data flow: [`atmosphere`] (parameters) → [`precompute`] (look-up tables, with rayon) →
 //! [`tables`] (storage, files, cache) → rendering. [`mapping`] converts between physical
 //! ray parameters and table coordinates; [`integrate`] holds the physics as plain functions.
+//! [`spectral`] adds N-band tables, CIE XYZ / sRGB conversion and precomputed luminance.
 
 pub mod atmosphere;
 pub mod integrate;
@@ -11,4 +12,5 @@ pub mod mapping;
 pub mod precompute;
 pub mod render;
 pub mod simd;
+pub mod spectral;
 pub mod tables;

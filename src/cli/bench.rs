@@ -75,7 +75,8 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         }
         None => NAMED_VIEWS.iter().map(|(n, v)| (*n, *v)).collect(),
     };
-    let atm = tables_arg::atmosphere(&args.tables)?.rgb();
+    let mode = tables_arg::mode(&args.tables)?;
+    let atm = tables_arg::shading_atmosphere(&args.tables)?;
     let tables = tables_arg::load(&args.tables, &atm)?;
     let scene = Scene::new(&tables, &atm);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -86,7 +87,7 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         exposure: ToneMapping::default().exposure,
         tone: Default::default(),
     }
-    .tone_mapping(&atm)?;
+    .tone_mapping(&atm, mode)?;
     let mut scratch = LinearImage::new(width, height);
     let mut pixels = vec![0u32; width * height];
     for (name, view) in views {

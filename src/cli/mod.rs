@@ -43,6 +43,15 @@ pub struct TableArgs {
     /// Load the tables from this file instead of the cache.
     #[arg(long)]
     pub tables: Option<PathBuf>,
+    /// Wavelength bands: 3 = the RGB mode (680, 550, 440 nm); N > 3 = N equal-width bands
+    /// over 360-830 nm, precomputed 3 at a time (render's slow spectral path, unless
+    /// --luminance folds them).
+    #[arg(long)]
+    pub bands: Option<usize>,
+    /// Precomputed luminance: fold the bands (15 unless --bands says otherwise) into one
+    /// table set holding linear sRGB (transmittance at 680, 550, 440 nm).
+    #[arg(long)]
+    pub luminance: bool,
 }
 
 /// Options of everything that shows radiance to a person: exposure and tone curve. White
@@ -58,10 +67,14 @@ pub struct ToneArgs {
 }
 
 impl ToneArgs {
-    /// The tone mapping for `atmosphere`, after checking the exposure is a positive number.
+    /// The tone mapping for `atmosphere` shaded in `mode`, after checking the exposure is a
+    /// positive number. The white point is the atmosphere's `solar_irradiance` (the sun at the
+    /// three bands, or the sun's linear sRGB in the sRGB modes); the exposure is scaled by
+    /// [`SpectralMode::exposure_scale`](skyscatter::spectral::SpectralMode::exposure_scale).
     pub fn tone_mapping(
         &self,
         atmosphere: &skyscatter::atmosphere::BandAtmosphere,
+        mode: skyscatter::spectral::SpectralMode,
     ) -> Result<skyscatter::render::tonemap::ToneMapping, Failure> {
         use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
         if !(self.exposure.is_finite() && self.exposure > 0.0) {
@@ -71,7 +84,7 @@ impl ToneArgs {
             )));
         }
         Ok(ToneMapping {
-            exposure: self.exposure,
+            exposure: (f64::from(self.exposure) * mode.exposure_scale()) as f32,
             white_balance: white_balance_from_white_point(
                 atmosphere.solar_irradiance.as_vec3().to_array(),
             ),

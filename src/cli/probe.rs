@@ -112,7 +112,7 @@ pub fn run(args: &TableArgs, method: Method) -> Result<(), Failure> {
         .read_to_string(&mut input)
         .map_err(|e| Failure::input(format!("cannot read stdin: {e}")))?;
     let rays = parse_input(&input)?;
-    let atm = tables_arg::atmosphere(args)?.rgb();
+    let atm = tables_arg::shading_atmosphere(args)?;
     let tables = tables_arg::load(args, &atm)?;
     // Single Rayleigh scattering is not a table of its own in an N-order set (the combined
     // table adds the multiple orders to it); an order-1 set's combined table is exactly it.

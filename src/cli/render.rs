@@ -1,5 +1,6 @@
 //! `skyscatter render`: one named view to a PNG (tone-mapped), HDR or EXR (linear) file.
-//! Uses the scalar shading path (the oracle of the coming SIMD renderer).
+//! Uses the scalar shading path (the oracle of the coming SIMD renderer); `--bands N > 3`
+//! shades every pixel with each triplet's tables and writes absolute linear sRGB.
 
 use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{
@@ -8,6 +9,8 @@ use skyscatter::render::camera::{
 use skyscatter::render::frame::render_linear;
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
+use skyscatter::spectral::shade::render_linear_spectral;
+use skyscatter::spectral::{luminance_atmosphere, SpectralMode, SpectralScene};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -115,13 +118,38 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let view = view_with_overrides(args, view)?;
     let (width, height) = parse_size(&args.size)?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
-    let atm = tables_arg::atmosphere(&args.tables)?.rgb();
-    let tone = args.tone.tone_mapping(&atm)?;
+    let mode = tables_arg::mode(&args.tables)?;
+    if let SpectralMode::Bands(_) = mode {
+        return render_spectral(args, &view, (width, height), mode);
+    }
+    let atm = tables_arg::shading_atmosphere(&args.tables)?;
+    let tone = args.tone.tone_mapping(&atm, mode)?;
     let tables = tables_arg::load(&args.tables, &atm)?;
     let scene = Scene::new(&tables, &atm);
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);
     render_linear(&scene, &camera, sun, args.projection, &mut image);
+    write_image(&args.out, &image, &tone).map_err(Failure::other)
+}
+
+/// `render --bands N` (N > 3, no `--luminance`): every pixel shaded with each triplet's tables
+/// ([`SpectralScene::radiance_srgb`]), absolute linear sRGB; the tone mapping white-balances
+/// to the sun's sRGB in the same band quadrature.
+fn render_spectral(
+    args: &RenderArgs,
+    view: &View,
+    (width, height): (usize, usize),
+    mode: SpectralMode,
+) -> Result<(), Failure> {
+    let spectral = tables_arg::atmosphere(&args.tables)?;
+    let sun_atm = luminance_atmosphere(&spectral, &mode.bands());
+    let tone = args.tone.tone_mapping(&sun_atm, mode)?;
+    let (tables, atmospheres) = tables_arg::load_spectral(&args.tables)?;
+    let scene = SpectralScene::new(&tables, &atmospheres);
+    let camera = Camera::new(view, spectral.bottom_radius_km, width, height);
+    let sun = sun_direction(view);
+    let mut image = LinearImage::new(width, height);
+    render_linear_spectral(&scene, &camera, sun, args.projection, &mut image);
     write_image(&args.out, &image, &tone).map_err(Failure::other)
 }

@@ -252,8 +252,10 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         .map(|(n, _)| *n);
     let (mut width, mut height) = parse_size(&args.size)?;
     let screenshot = parse_screenshot(&args.screenshot_after)?;
-    let atm = tables_arg::atmosphere(&args.tables)?.rgb();
-    let base_tone = args.tone.tone_mapping(&atm)?;
+    let mode = tables_arg::mode(&args.tables)?;
+    let atm = tables_arg::shading_atmosphere(&args.tables)?;
+    let base_tone = args.tone.tone_mapping(&atm, mode)?;
+    let exposure_scale = mode.exposure_scale() as f32;
     tables_arg::options(&args.tables)?;
 
     match std::env::var_os("DISPLAY") {
@@ -355,7 +357,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         }
 
         let tone = ToneMapping {
-            exposure: state.exposure,
+            exposure: state.exposure * exposure_scale,
             ..base_tone
         };
         if rendered != Some((state, width, height)) {
