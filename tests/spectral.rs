@@ -248,6 +248,20 @@ fn folded_tables_give_the_per_triplet_srgb_on_sky_rays() {
         }
     }
     println!("folded vs per-triplet sky sRGB: worst relative difference {worst:.2e}");
+    // Folded then stored as f16 (11-bit significand, scaled): within 2⁻¹⁰ of the largest
+    // channel, plus the interpolation of rounded texels (2e-3 allowed).
+    let hash = luminance_parameter_hash(&earth(), &spectral.bands(), &options(4));
+    let half = fold_to_luminance(&earth(), spectral, Precision::F16, hash);
+    assert_eq!(half.tables.precision(), Precision::F16);
+    for (camera, view, sun) in ray_grid() {
+        let want = reference.sky_radiance_srgb(camera, view, sun);
+        let got = half.scene().sky_radiance(camera, view, sun).0;
+        let err = (got - want).abs().max_element();
+        assert!(
+            err <= 2e-3 * want.abs().max_element() + 1e-6,
+            "f16: camera {camera} view {view} sun {sun}: {got} vs {want}"
+        );
+    }
     // The irradiance table folds exactly too.
     let r = earth().bottom_radius_km;
     for mu_s in [-0.1, 0.0, 0.3, 0.9] {

@@ -1,5 +1,6 @@
 //! `skyscatter probe`: the numerical window onto the core. CSV rays in, CSV physics out.
-//! Every radiance and irradiance is divided by the solar irradiance of its band.
+//! Every radiance and irradiance is divided by the solar irradiance of its band (with
+//! `--luminance`: by the sun's linear sRGB, channel by channel).
 
 use super::{tables_arg, Failure, TableArgs};
 use glam::DVec3;
