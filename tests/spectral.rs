@@ -325,10 +325,7 @@ fn rgb_mode_against_fifteen_bands_on_the_named_views() {
     let (spectral, atmospheres) = fifteen_bands();
     let reference = SpectralScene::new(spectral, atmospheres);
     let (atm, tables) = rgb_tables();
-    let rgb = Scene {
-        tables,
-        atmosphere: atm,
-    };
+    let rgb = Scene::new(tables, atm);
     let (mut worst_dy, mut worst_duv) = (0.0f64, 0.0f64);
     println!("view,ray,Y_15_cd_m2,Y_rgb_rel_diff,delta_u'v'");
     for (name, view) in NAMED_VIEWS {

@@ -67,10 +67,7 @@ pub struct LuminanceTables {
 impl LuminanceTables {
     /// The ordinary scalar shading scene of the folded tables (linear sRGB out).
     pub fn scene(&self) -> Scene<'_> {
-        Scene {
-            tables: &self.tables,
-            atmosphere: &self.atmosphere,
-        }
+        Scene::new(&self.tables, &self.atmosphere)
     }
 }
 

@@ -19,6 +19,8 @@ use super::tables::SpectralTables;
 pub struct SpectralScene<'a> {
     pub tables: &'a SpectralTables,
     pub atmospheres: &'a [BandAtmosphere],
+    /// The ordinary scene of each triplet.
+    scenes: Vec<Scene<'a>>,
     /// `W_k`: columns are the XYZ weights of triplet k's channels (lm W⁻¹ nm).
     xyz_matrices: Vec<DMat3>,
 }
@@ -34,26 +36,30 @@ impl<'a> SpectralScene<'a> {
                 DMat3::from_cols(col(0), col(1), col(2))
             })
             .collect();
+        let scenes = tables
+            .sets
+            .iter()
+            .zip(atmospheres)
+            .map(|(t, a)| Scene::new(t, a))
+            .collect();
         SpectralScene {
             tables,
             atmospheres,
+            scenes,
             xyz_matrices,
         }
     }
 
     /// The ordinary scene of triplet k.
-    pub fn triplet(&self, k: usize) -> Scene<'a> {
-        Scene {
-            tables: &self.tables.sets[k],
-            atmosphere: &self.atmospheres[k],
-        }
+    pub fn triplet(&self, k: usize) -> &Scene<'a> {
+        &self.scenes[k]
     }
 
     /// The N band values of `shade` evaluated on every triplet's scene.
     pub fn bands_of(&self, shade: impl Fn(&Scene) -> DVec3) -> Vec<f64> {
         let n = self.tables.band_count();
         let mut out: Vec<f64> = (0..self.tables.sets.len())
-            .flat_map(|k| shade(&self.triplet(k)).to_array())
+            .flat_map(|k| shade(self.triplet(k)).to_array())
             .collect();
         out.truncate(n);
         out
@@ -62,7 +68,7 @@ impl<'a> SpectralScene<'a> {
     /// CIE XYZ of `shade` evaluated on every triplet: `Σ_k W_k shade(scene_k)`.
     pub fn xyz_of(&self, shade: impl Fn(&Scene) -> DVec3) -> DVec3 {
         (0..self.tables.sets.len())
-            .map(|k| self.xyz_matrices[k] * shade(&self.triplet(k)))
+            .map(|k| self.xyz_matrices[k] * shade(self.triplet(k)))
             .sum()
     }
 
