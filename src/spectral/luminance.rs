@@ -142,6 +142,9 @@ fn fold_channels(matrices: &[DMat3], tables: &[&[f32]]) -> Vec<f32> {
 /// and irradiance are `Σ_k A_k · table_k`; the transmittance is recomputed at 680, 550,
 /// 440 nm. The 4D tables are stored at `precision`; the result's `parameter_hash` is
 /// `parameter_hash` and its `orders` the most orders any triplet summed.
+///
+/// # Panics
+/// If `spectral` has no table set, or its sets differ in sizes.
 pub fn fold_to_luminance(
     atmosphere: &Atmosphere,
     spectral: &SpectralTables,
@@ -152,6 +155,10 @@ pub fn fold_to_luminance(
     let matrices = triplet_to_srgb_matrices(&bands);
     let first = &spectral.sets[0];
     let sizes = first.sizes;
+    assert!(
+        spectral.sets.iter().all(|s| s.sizes == sizes),
+        "fold_to_luminance: the triplets' tables differ in sizes"
+    );
     let scattering: Vec<Cow<Table4<f32>>> = spectral
         .sets
         .iter()
