@@ -170,6 +170,16 @@ mod tests {
     }
 
     #[test]
+    fn rgb_mode_channels_have_their_colours() {
+        // Channel order (680, 550, 440 nm): the 680 nm sample is red, 440 nm blue, 550 nm
+        // the greenest (sRGB of each channel's weight alone).
+        let [red, green, blue] = rgb_mode_xyz_weights().map(xyz_to_linear_srgb);
+        assert!(red.x > red.y && red.x > red.z, "{red}");
+        assert!(green.y > green.x && green.y > green.z, "{green}");
+        assert!(blue.z > blue.x && blue.z > blue.y, "{blue}");
+    }
+
+    #[test]
     fn srgb_matrix_round_trips() {
         let xyz = DVec3::new(0.3, 0.5, 0.9);
         assert!((linear_srgb_to_xyz(xyz_to_linear_srgb(xyz)) - xyz).length() < 1e-12);
