@@ -35,7 +35,7 @@ type ViewAt = Box<dyn Fn(f64) -> Option<DVec3>>;
 
 fn scene() -> Scene<'static> {
     let (atmosphere, tables) = earth_tables();
-    Scene { tables, atmosphere }
+    Scene::new(tables, atmosphere)
 }
 
 /// Rec. 709 luminance of the three bands (680, 550, 440 nm) taken as R, G, B.

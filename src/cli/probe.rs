@@ -1,5 +1,6 @@
 //! `skyscatter probe`: the numerical window onto the core. CSV rays in, CSV physics out.
-//! Every radiance and irradiance is divided by the solar irradiance of its band.
+//! Every radiance and irradiance is divided by the solar irradiance of its band (with
+//! `--luminance`: by the sun's linear sRGB, channel by channel).
 
 use super::{tables_arg, Failure, TableArgs};
 use glam::DVec3;
@@ -133,9 +134,9 @@ pub fn run(args: &TableArgs, method: Method, reference: ReferenceArgs) -> Result
     if reference.samples == 0 {
         return Err(Failure::input("--samples must be at least 1"));
     }
-    let spectral = tables_arg::atmosphere(args)?;
-    let atm = spectral.rgb();
     if method == Method::Reference {
+        let spectral = tables_arg::atmosphere(args)?;
+        let atm = spectral.rgb();
         let tracer = Reference::new(
             &spectral,
             ReferenceOptions::sky_only(reference.samples, reference.seed),
@@ -146,6 +147,7 @@ pub fn run(args: &TableArgs, method: Method, reference: ReferenceArgs) -> Result
             .collect();
         return write_rows(&format!("{OUTPUT_HEADER},{STDERR_HEADER}"), rows);
     }
+    let atm = tables_arg::shading_atmosphere(args)?;
     let tables = tables_arg::load(args, &atm)?;
     // Single Rayleigh scattering is not a table of its own in an N-order set (the combined
     // table adds the multiple orders to it); an order-1 set's combined table is exactly it.
