@@ -10,9 +10,9 @@
 //! ```
 //!
 //! [`encode_pixel`] evaluates this exactly (in `f64`) and is the oracle; [`encode_rgb_to_u32`]
-//! is the per-frame hot path (8 pixels per step with `wide::f32x8`, the OETF through a
-//! [`OETF_LUT_SIZE`]-entry table) and agrees with the oracle to within one code value per
-//! channel.
+//! is the per-frame hot path (8 pixels per step with `wide::f32x8`, the tone curve and the
+//! OETF together through an [`OETF_LUT_SIZE`]-entry table per curve) and agrees with the
+//! oracle to within one code value per channel.
 
 use std::fmt;
 use std::str::FromStr;
@@ -230,8 +230,9 @@ fn srgb8_exact(t: f64) -> u8 {
     (255.0 * linear_to_srgb_f64(t.clamp(0.0, 1.0))).round() as u8
 }
 
-/// The OETF table (built once, lazily, shared by all `ToneMapping`s: it does not depend on
-/// their parameters).
+/// The OETF table indexed by `√t` (built once, lazily): the tests' reference for the
+/// display tables' resolution.
+#[cfg(test)]
 fn oetf_lut() -> &'static [u8; OETF_LUT_SIZE] {
     static LUT: OnceLock<Box<[u8; OETF_LUT_SIZE]>> = OnceLock::new();
     LUT.get_or_init(|| {
@@ -240,6 +241,36 @@ fn oetf_lut() -> &'static [u8; OETF_LUT_SIZE] {
         for (i, e) in lut.iter_mut().enumerate() {
             let u = i as f64 / n1;
             *e = srgb8_exact(u * u);
+        }
+        lut
+    })
+}
+
+/// The display table of a tone curve (built once per curve, lazily): entry `i` holds the
+/// whole display transform of the scene value `v = u/(1 − u)`, `u = (i/(N − 1))²`,
+/// `round(255 · srgb_oetf(curve(v)))`, so the hot path looks a scene value up at
+/// `i = round(√(v/(1 + v)) · (N − 1))` with no transcendental function. `v/(1 + v)` maps
+/// [0, ∞) onto [0, 1); near black it is `v` as in [`OETF_LUT_SIZE`]'s table, and the code as
+/// a function of the index has slope at most ≈ 900 codes per unit (the clamp curve at v = 1;
+/// the exponential and ACES curves ≈ 450), so the look-up error stays below 0.06 code values.
+fn display_lut(curve: ToneCurve) -> &'static [u8; OETF_LUT_SIZE] {
+    static LUTS: [OnceLock<Box<[u8; OETF_LUT_SIZE]>>; 3] =
+        [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    let slot = ToneCurve::ALL
+        .iter()
+        .position(|c| *c == curve)
+        .expect("every curve is in ToneCurve::ALL");
+    LUTS[slot].get_or_init(|| {
+        let mut lut = Box::new([0u8; OETF_LUT_SIZE]);
+        let n1 = (OETF_LUT_SIZE - 1) as f64;
+        for (i, e) in lut.iter_mut().enumerate() {
+            let u = (i as f64 / n1).powi(2);
+            let v = if u < 1.0 {
+                (u / (1.0 - u)).min(SCENE_MAX as f64)
+            } else {
+                SCENE_MAX as f64
+            };
+            *e = srgb8_exact(curve.apply_f64(v));
         }
         lut
     })
@@ -281,8 +312,8 @@ pub fn to_srgb8(rgb: [f32; 3], tm: &ToneMapping) -> [u8; 3] {
 /// The fast path: encodes `n` interleaved linear RGB pixels (`linear_rgb.len() == 3 n`,
 /// row-major, any order really) into `out` (`n` pixels, `0x00RRGGBB` as minifb wants) with
 /// the display transform of the module doc:
-/// `code_c = LUT[round(√curve(min(max(L_c · s_c, 0), 10⁴)) · (N − 1))]`, with the
-/// [`OETF_LUT_SIZE`]-entry OETF table. The result is within one code value per channel of
+/// `code_c = LUT_curve[round(√(v/(1 + v)) · (N − 1))]` with `v = min(max(L_c · s_c, 0), 10⁴)`
+/// and the curve's [`OETF_LUT_SIZE`]-entry display table (tone curve and OETF together). The result is within one code value per channel of
 /// [`encode_pixel`] (and usually equal to it).
 ///
 /// Works 8 pixels (24 floats = three `f32x8`) at a time directly on the interleaved data (the
@@ -304,18 +335,7 @@ pub fn encode_rgb_to_u32(linear_rgb: &[f32], out: &mut [u32], tm: &ToneMapping) 
         linear_rgb.len(),
         out.len()
     );
-    match tm.curve {
-        ToneCurve::Exponential => encode_with(linear_rgb, out, tm, |v| f32x8::ONE - (-v).exp()),
-        ToneCurve::AcesFitted => encode_with(linear_rgb, out, tm, |v| {
-            let num = v * v.mul_add(f32x8::splat(2.51), f32x8::splat(0.03));
-            let den = v.mul_add(
-                v.mul_add(f32x8::splat(2.43), f32x8::splat(0.59)),
-                f32x8::splat(0.14),
-            );
-            (num / den).fast_min(f32x8::ONE)
-        }),
-        ToneCurve::Clamp => encode_with(linear_rgb, out, tm, |v| v.fast_min(f32x8::ONE)),
-    }
+    encode_with(linear_rgb, out, tm)
 }
 
 /// The per-channel scale as three vectors matching the interleaved layout: lane `j` of vector
@@ -326,40 +346,29 @@ fn interleaved_scale(s: [f32; 3]) -> [f32x8; 3] {
 
 /// Monomorphised driver of [`encode_rgb_to_u32`] for one curve.
 #[inline(always)]
-fn encode_with(
-    linear_rgb: &[f32],
-    out: &mut [u32],
-    tm: &ToneMapping,
-    curve: impl Fn(f32x8) -> f32x8 + Copy,
-) {
+fn encode_with(linear_rgb: &[f32], out: &mut [u32], tm: &ToneMapping) {
     let scale = interleaved_scale(tm.channel_scale());
-    let lut = oetf_lut();
+    let lut = display_lut(tm.curve);
     let mut src_chunks = linear_rgb.chunks_exact(24);
     let mut dst_chunks = out.chunks_exact_mut(8);
     for (src, dst) in (&mut src_chunks).zip(&mut dst_chunks) {
         let src: &[f32; 24] = src.try_into().expect("chunk of 24");
         let dst: &mut [u32; 8] = dst.try_into().expect("chunk of 8");
-        encode8(src, dst, &scale, lut, curve);
+        encode8(src, dst, &scale, lut);
     }
     let (src, dst) = (src_chunks.remainder(), dst_chunks.into_remainder());
     if !dst.is_empty() {
         let mut s = [0f32; 24];
         s[..src.len()].copy_from_slice(src);
         let mut d = [0u32; 8];
-        encode8(&s, &mut d, &scale, lut, curve);
+        encode8(&s, &mut d, &scale, lut);
         dst.copy_from_slice(&d[..dst.len()]);
     }
 }
 
 /// Encodes 8 interleaved pixels. See [`encode_rgb_to_u32`].
 #[inline(always)]
-fn encode8(
-    src: &[f32; 24],
-    dst: &mut [u32; 8],
-    scale: &[f32x8; 3],
-    lut: &[u8; OETF_LUT_SIZE],
-    curve: impl Fn(f32x8) -> f32x8,
-) {
+fn encode8(src: &[f32; 24], dst: &mut [u32; 8], scale: &[f32x8; 3], lut: &[u8; OETF_LUT_SIZE]) {
     const MASK: usize = OETF_LUT_SIZE - 1;
     let zero = f32x8::ZERO;
     let lut_scale = f32x8::splat((OETF_LUT_SIZE - 1) as f32);
@@ -374,8 +383,8 @@ fn encode8(
         let v = x * scale[k];
         // `cmp_gt` is false for NaN and negatives → 0; `inf` (overflow) → SCENE_MAX.
         let v = v.cmp_gt(zero).blend(v, zero).fast_min(scene_max);
-        let t = curve(v);
-        let i = t
+        // The display table is indexed by w = √(v/(1 + v)) (see `display_lut`).
+        let i = (v / (v + f32x8::ONE))
             .sqrt()
             .mul_add(lut_scale, half)
             .fast_trunc_int()
