@@ -1,12 +1,13 @@
 //! `skyscatter bench`: frame times of the named views, one JSON object per line.
 
 use super::{tables_arg, Failure, TableArgs};
-use skyscatter::render::camera::{named_view, sun_direction, Camera, Projection, NAMED_VIEWS};
+use skyscatter::render::camera::{
+    named_view, named_view_exposure, sun_direction, Camera, Projection, NAMED_VIEWS,
+};
 use skyscatter::render::frame::{record_table_reads, render_display, FrameOptions};
 use skyscatter::render::output::{LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::reads::replay;
 use skyscatter::render::shade::Scene;
-use skyscatter::render::tonemap::ToneMapping;
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -83,14 +84,14 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         .num_threads(threads)
         .build()
         .map_err(|e| Failure::other(format!("cannot start {threads} threads: {e}")))?;
-    let tone = super::ToneArgs {
-        exposure: ToneMapping::default().exposure,
-        tone: Default::default(),
-    }
-    .tone_mapping(&atm, mode)?;
     let mut scratch = LinearImage::new(width, height);
     let mut pixels = vec![0u32; width * height];
     for (name, view) in views {
+        let tone = super::ToneArgs {
+            exposure: None,
+            tone: Default::default(),
+        }
+        .tone_mapping(&atm, mode, named_view_exposure(name))?;
         let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
         let sun = sun_direction(&view);
         for &path in &args.paths {

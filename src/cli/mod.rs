@@ -58,33 +58,41 @@ pub struct TableArgs {
 /// balance is fixed: the sun's own colour is white.
 #[derive(clap::Args, Clone, Debug)]
 pub struct ToneArgs {
-    /// Exposure (multiplies radiance before the tone curve).
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-    pub exposure: f32,
+    /// Exposure (multiplies radiance before the tone curve); default: the view's own (10 by
+    /// day, 400 at twilight, 4 from space).
+    #[arg(long, allow_negative_numbers = true)]
+    pub exposure: Option<f32>,
     /// Tone curve: exponential, aces, clamp.
     #[arg(long, default_value = "exponential")]
     pub tone: skyscatter::render::tonemap::ToneCurve,
 }
 
 impl ToneArgs {
-    /// The tone mapping for `atmosphere` shaded in `mode`, after checking the exposure is a
-    /// positive number. The white point is the atmosphere's `solar_irradiance` (the sun at the
+    /// `--exposure`, or `view_exposure` if it is not given; an error unless positive.
+    pub fn exposure_or(&self, view_exposure: f32) -> Result<f32, Failure> {
+        let exposure = self.exposure.unwrap_or(view_exposure);
+        if !(exposure.is_finite() && exposure > 0.0) {
+            return Err(Failure::input(format!(
+                "--exposure must be positive, got {exposure}"
+            )));
+        }
+        Ok(exposure)
+    }
+
+    /// The tone mapping for `atmosphere` shaded in `mode` at `--exposure` (or `view_exposure`
+    /// if it is not given), after checking the exposure is a positive number. The white point is the atmosphere's `solar_irradiance` (the sun at the
     /// three bands, or the sun's linear sRGB in the sRGB modes); the exposure is scaled by
     /// [`SpectralMode::exposure_scale`](skyscatter::spectral::SpectralMode::exposure_scale).
     pub fn tone_mapping(
         &self,
         atmosphere: &skyscatter::atmosphere::BandAtmosphere,
         mode: skyscatter::spectral::SpectralMode,
+        view_exposure: f32,
     ) -> Result<skyscatter::render::tonemap::ToneMapping, Failure> {
         use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
-        if !(self.exposure.is_finite() && self.exposure > 0.0) {
-            return Err(Failure::input(format!(
-                "--exposure must be positive, got {}",
-                self.exposure
-            )));
-        }
+        let exposure = self.exposure_or(view_exposure)?;
         Ok(ToneMapping {
-            exposure: (f64::from(self.exposure) * mode.exposure_scale()) as f32,
+            exposure: (f64::from(exposure) * mode.exposure_scale()) as f32,
             white_balance: white_balance_from_white_point(
                 atmosphere.solar_irradiance.as_vec3().to_array(),
             ),

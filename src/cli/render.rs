@@ -4,7 +4,7 @@
 
 use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{
-    named_view, sun_direction, Camera, Projection, View, NAMED_VIEWS,
+    named_view, named_view_exposure, sun_direction, Camera, Projection, View, NAMED_VIEWS,
 };
 use skyscatter::render::frame::render_linear;
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
@@ -123,7 +123,9 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         return render_spectral(args, &view, (width, height), mode);
     }
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
-    let tone = args.tone.tone_mapping(&atm, mode)?;
+    let tone = args
+        .tone
+        .tone_mapping(&atm, mode, named_view_exposure(&args.view))?;
     let tables = tables_arg::load(&args.tables, &atm)?;
     let scene = Scene::new(&tables, &atm);
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
@@ -144,7 +146,9 @@ fn render_spectral(
 ) -> Result<(), Failure> {
     let spectral = tables_arg::atmosphere(&args.tables)?;
     let sun_atm = luminance_atmosphere(&spectral, &mode.bands());
-    let tone = args.tone.tone_mapping(&sun_atm, mode)?;
+    let tone = args
+        .tone
+        .tone_mapping(&sun_atm, mode, named_view_exposure(&args.view))?;
     let (tables, atmospheres) = tables_arg::load_spectral(&args.tables)?;
     let scene = SpectralScene::new(&tables, &atmospheres);
     let camera = Camera::new(view, spectral.bottom_radius_km, width, height);

@@ -18,7 +18,8 @@ use super::{tables_arg, Failure, TableArgs};
 use glam::{DQuat, DVec3};
 use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
 use skyscatter::render::camera::{
-    direction, named_view, sun_direction, Camera, Projection, View, NAMED_VIEWS,
+    direction, named_view, named_view_exposure, sun_direction, Camera, Projection, View,
+    NAMED_VIEWS,
 };
 use skyscatter::render::frame::{render_display, FrameOptions};
 use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
@@ -166,6 +167,7 @@ impl State {
         if let Some((name, v)) = NAMED_VIEWS.get(index) {
             self.view = *v;
             self.name = Some(name);
+            self.exposure = named_view_exposure(name);
         }
     }
 
@@ -254,7 +256,9 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let screenshot = parse_screenshot(&args.screenshot_after)?;
     let mode = tables_arg::mode(&args.tables)?;
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
-    let base_tone = args.tone.tone_mapping(&atm, mode)?;
+    let base_tone = args
+        .tone
+        .tone_mapping(&atm, mode, named_view_exposure(&args.view))?;
     let exposure_scale = mode.exposure_scale() as f32;
     tables_arg::options(&args.tables)?;
 
@@ -303,7 +307,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let mut state = State {
         view: start,
         name: start_name,
-        exposure: args.tone.exposure,
+        exposure: args.tone.exposure_or(named_view_exposure(&args.view))?,
     };
     let mut rendered: Option<(State, usize, usize)> = None;
     let mut scratch = LinearImage::new(width, height);

@@ -45,6 +45,28 @@ const fn view(
     }
 }
 
+/// The exposure each named view is shown at (the default of `render`, `view` and `bench`
+/// unless `--exposure` is given): 10 (Bruneton's demo) by day; the sky 6° after sunset is
+/// about 40× darker; the lit planet from far away is brighter than any part of the sky from the
+/// ground.
+pub const NAMED_EXPOSURES: &[(&str, f32)] = &[
+    ("ground-noon", 10.0),
+    ("ground-sunset", 10.0),
+    ("twilight", 400.0),
+    ("airliner", 10.0),
+    ("low-orbit", 10.0),
+    ("space", 4.0),
+    ("far-space", 4.0),
+];
+
+/// The exposure of the named view `name` ([`NAMED_EXPOSURES`]), 10 for any other name.
+pub fn named_view_exposure(name: &str) -> f32 {
+    NAMED_EXPOSURES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map_or(10.0, |(_, e)| *e)
+}
+
 /// The named view called `name`.
 pub fn named_view(name: &str) -> Option<View> {
     NAMED_VIEWS
