@@ -57,7 +57,7 @@ fn frames(c: &mut Criterion) {
     for (name, view) in NAMED_VIEWS {
         g.bench_function(*name, |b| b.iter(|| frame(view, FrameOptions::default())));
     }
-    // The scalar oracle is ~10× slower: one frame per sample.
+    // The scalar oracle is an order of magnitude slower: one frame per sample.
     g.sampling_mode(SamplingMode::Flat);
     let noon = NAMED_VIEWS
         .iter()

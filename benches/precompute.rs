@@ -32,6 +32,9 @@ fn stages(c: &mut Criterion) {
     g.bench_function("transmittance", |b| {
         b.iter(|| black_box(compute_transmittance(&atm, &shell, &sizes)))
     });
+    g.bench_function("direct_irradiance", |b| {
+        b.iter(|| black_box(compute_direct_irradiance(&atm, &lut)))
+    });
     g.bench_function("single_scattering", |b| {
         b.iter(|| black_box(compute_single_scattering(&atm, &lut)))
     });
