@@ -74,9 +74,9 @@
 //!     let want = scene.radiance(camera.position, *ray, sun);
 //!     for c in 0..3 {
 //!         let got = l[c].to_array()[lane] as f64;
-//!         // f32 lanes against the f64 scalar oracle: within 0.2 %.
+//!         // f32 lanes against the f64 scalar oracle: within 0.01 % (here ~2e-6).
 //!         let error = (got - want[c]).abs() / want[c];
-//!         assert!(error <= 2e-3, "lane {lane}, channel {c}: {got} vs {}", want[c]);
+//!         assert!(error <= 1e-4, "lane {lane}, channel {c}: {got} vs {}", want[c]);
 //!     }
 //! }
 //! ```
