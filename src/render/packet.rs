@@ -14,7 +14,7 @@ use super::shade::Scene;
 use crate::mapping;
 use crate::simd::mapping::{
     ground_hit_x8, irradiance_uv_x8, ray_intersects_ground_x8, scattering_u_mu_s_x8,
-    scattering_u_mu_x8, scattering_u_nu_x8, CutCoordX8,
+    scattering_u_mu_x8, scattering_u_nu_x8, CameraRowX8, CutCoordX8, TransmittanceURow,
 };
 use crate::simd::{
     clamp_cosine, clamp_unit, mask_from_bools, max_zero, safe_sqrt, RadiusX8, ShellX8,
@@ -22,7 +22,7 @@ use crate::simd::{
 use crate::tables::lanes::{CameraSlice, LaneRow};
 use glam::{DVec3, Vec3};
 use std::f32::consts::PI;
-use wide::{f32x8, CmpGt};
+use wide::{f32x8, CmpEq, CmpGt};
 
 /// Per-frame constants of packet shading (atmosphere, sun disc, tables).
 pub struct PacketScene<'a> {
@@ -40,6 +40,8 @@ pub struct PacketScene<'a> {
     inv_alpha_sq: f32x8,
     sun_radius: f32x8,
     sun_radiance: [f32x8; 3],
+    /// The transmittance table's u mapping at the ground.
+    ground_u: TransmittanceURow,
     /// Solar irradiance `E_sun` and the ground's `albedo/π` per band.
     solar_irradiance: [f32x8; 3],
     albedo_over_pi: [f32x8; 3],
@@ -50,7 +52,7 @@ const LIMB_U: f32 = 0.6;
 
 /// Where the 8 rays of a packet start in the atmosphere: the camera, or for a camera above the
 /// top the point where each ray enters it.
-struct RayStart {
+struct RayStart<'c> {
     /// Radius (km, double-f32: see [`RadiusX8`]), view zenith cosine, sun zenith cosine at
     /// the start, and nu.
     r: RadiusX8,
@@ -61,6 +63,13 @@ struct RayStart {
     inside: f32x8,
     /// Lanes whose ray meets the ground (a subset of `inside`).
     ground: f32x8,
+    /// The transmittance u mapping at the start radius.
+    start_u: &'c TransmittanceURow,
+    /// The scattering u_mu coordinate; for ground lanes the distance to the ground (km) and
+    /// the view cosine there (computed only if some lane hits the ground).
+    u_mu: f32x8,
+    d_ground: f32x8,
+    mu_ground: f32x8,
 }
 
 /// The camera of a frame as packet shading needs it: its radius and unit zenith (f64 math
@@ -83,8 +92,11 @@ pub struct PacketCamera {
     /// The (mu, nu) slice at the camera (`None` above the atmosphere).
     pub slice: Option<CameraSlice>,
     /// The transmittance table's row at the radius where the rays start (the camera's,
-    /// clamped to the shell).
+    /// clamped to the shell), and its u mapping.
     pub transmittance_row: LaneRow,
+    start_u: TransmittanceURow,
+    /// The radial constants of the view mappings at the camera (`None` above the atmosphere).
+    row: Option<CameraRowX8>,
 }
 
 impl PacketCamera {
@@ -99,6 +111,9 @@ impl PacketCamera {
         PacketCamera {
             slice,
             transmittance_row: LaneRow::at(&tables.transmittance, v),
+            start_u: TransmittanceURow::new(&tables.shell, &tables.sizes, r_start),
+            row: (r <= tables.shell.top_radius_km)
+                .then(|| CameraRowX8::new(&tables.shell, &tables.sizes, r)),
             position,
             r,
             zenith: (position / r).as_vec3(),
@@ -138,6 +153,11 @@ impl<'a> PacketScene<'a> {
         PacketScene {
             scene,
             shell: ShellX8::new(&scene.tables.shell),
+            ground_u: TransmittanceURow::new(
+                &scene.tables.shell,
+                &scene.tables.sizes,
+                scene.tables.shell.bottom_radius_km,
+            ),
             rayleigh_k: f32x8::splat(3.0 / (16.0 * PI)),
             mie_k: f32x8::splat(3.0 / (8.0 * PI) * (1.0 - g * g) / (2.0 + g * g)),
             mie_1g2: f32x8::splat(1.0 + g * g),
@@ -195,7 +215,7 @@ impl<'a> PacketScene<'a> {
     /// top²)`, `mu' = (r·mu + d)/top`, `mu_s' = (r·mu_s + d·nu)/top`); lanes that miss it are
     /// cleared in `inside`.
     #[inline(always)]
-    fn ray_start(&self, camera: &PacketCamera, dir: &[f32x8; 3]) -> RayStart {
+    fn ray_start<'c>(&self, camera: &'c PacketCamera, dir: &[f32x8; 3]) -> RayStart<'c> {
         let dot = |v: Vec3| {
             dir[0].mul_add(
                 f32x8::splat(v.x),
@@ -206,49 +226,61 @@ impl<'a> PacketScene<'a> {
         let nu = clamp_cosine(dot(camera.sun));
         let mu_s0 = f32x8::splat(camera.mu_s);
         let top = self.shell.top;
-        let (r, mu, mu_s, inside) = if camera.r <= self.scene.tables.shell.top_radius_km {
-            (
-                RadiusX8::splat(camera.r),
-                clamp_cosine(mu0),
-                clamp_cosine(mu_s0),
-                f32x8::splat(-1.0).cmp_gt(f32x8::splat(-2.0)),
-            )
-        } else {
-            // From far away the entry point cancels badly in f32 (r² ≈ 1e12 km² at 10⁶ km),
-            // and a unit vector's f32 component along the zenith resolves small angles from
-            // it only to ~6e-8/θ rad (1e-5 rad at the 0.36° the planet spans from 10⁶ km): each
-            // lane takes the scalar f64 mapping on its f32 direction renormalised in f64
-            // (which keeps its angle exactly).
-            let (dx, dy, dz) = (dir[0].to_array(), dir[1].to_array(), dir[2].to_array());
-            let (mut mu, mut mu_s, mut hit) = ([0.0f32; 8], [0.0f32; 8], [false; 8]);
-            for lane in 0..8 {
-                let d = DVec3::new(dx[lane] as f64, dy[lane] as f64, dz[lane] as f64).normalize();
-                let entry = mapping::enter_atmosphere(
-                    &self.scene.tables.shell,
-                    camera.r,
-                    camera.zenith_f64.dot(d),
-                    camera.mu_s_f64,
-                    camera.sun_f64.dot(d).clamp(-1.0, 1.0),
-                );
-                if let Some((_, mu_top, mu_s_top, _)) = entry {
-                    (mu[lane], mu_s[lane], hit[lane]) = (mu_top as f32, mu_s_top as f32, true);
-                }
+        if let Some(row) = &camera.row {
+            // Inside the atmosphere: one shared discriminant per lane (see `CameraRowX8`).
+            let mu = clamp_cosine(mu0);
+            let view = row.view(mu);
+            return RayStart {
+                r: RadiusX8::splat(camera.r),
+                mu,
+                mu_s: clamp_cosine(mu_s0),
+                nu,
+                inside: f32x8::ZERO.cmp_eq(f32x8::ZERO),
+                ground: view.ground,
+                start_u: &camera.start_u,
+                u_mu: view.u_mu,
+                d_ground: view.d_ground,
+                mu_ground: view.mu_ground,
+            };
+        }
+        // From far away the entry point cancels badly in f32 (r² ≈ 1e12 km² at 10⁶ km), and a
+        // unit vector's f32 component along the zenith resolves small angles from it only to
+        // ~6e-8/θ rad (1e-5 rad at the 0.36° the planet spans from 10⁶ km): each lane takes the
+        // scalar f64 mapping on its f32 direction renormalised in f64 (which keeps its angle
+        // exactly).
+        let (dx, dy, dz) = (dir[0].to_array(), dir[1].to_array(), dir[2].to_array());
+        let (mut mu, mut mu_s, mut hit) = ([0.0f32; 8], [0.0f32; 8], [false; 8]);
+        for lane in 0..8 {
+            let d = DVec3::new(dx[lane] as f64, dy[lane] as f64, dz[lane] as f64).normalize();
+            let entry = mapping::enter_atmosphere(
+                &self.scene.tables.shell,
+                camera.r,
+                camera.zenith_f64.dot(d),
+                camera.mu_s_f64,
+                camera.sun_f64.dot(d).clamp(-1.0, 1.0),
+            );
+            if let Some((_, mu_top, mu_s_top, _)) = entry {
+                (mu[lane], mu_s[lane], hit[lane]) = (mu_top as f32, mu_s_top as f32, true);
             }
-            (
-                RadiusX8::from(top),
-                f32x8::from(mu),
-                f32x8::from(mu_s),
-                mask_from_bools(hit),
-            )
+        }
+        let (mu, inside) = (f32x8::from(mu), mask_from_bools(hit));
+        let ground = ray_intersects_ground_x8(&self.shell, top, mu) & inside;
+        let (d_ground, mu_ground) = if ground.any() {
+            ground_hit_x8(&self.shell, top, mu)
+        } else {
+            (f32x8::ZERO, f32x8::ZERO)
         };
-        let ground = ray_intersects_ground_x8(&self.shell, r, mu) & inside;
         RayStart {
-            r,
+            r: RadiusX8::from(top),
             mu,
-            mu_s,
+            mu_s: f32x8::from(mu_s),
             nu,
             inside,
             ground,
+            start_u: &camera.start_u,
+            u_mu: scattering_u_mu_x8(&self.shell, &self.scene.tables.sizes, top, mu, ground),
+            d_ground,
+            mu_ground,
         }
     }
 
@@ -281,7 +313,7 @@ impl<'a> PacketScene<'a> {
             )
         };
         let coord = CutCoordX8 {
-            u_mu: scattering_u_mu_x8(&self.shell, sizes, start.r, start.mu, start.ground),
+            u_mu: start.u_mu,
             u_mu_s,
             u_nu: scattering_u_nu_x8(start.nu),
         };
@@ -296,7 +328,7 @@ impl<'a> PacketScene<'a> {
         };
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
         let t_top = if sun_in_packet {
-            reads.transmittance_to_top(&self.shell, sizes, &cuts, Row::Start, start.r, start.mu)
+            reads.transmittance(&cuts, Row::Start, camera.start_u.u(start.mu))
         } else {
             [f32x8::ZERO; 3]
         };
@@ -343,7 +375,7 @@ impl<'a> PacketScene<'a> {
         let sizes = &tables.sizes;
         let shell = &self.shell;
         let bottom = shell.bottom;
-        let (d, mu_p) = ground_hit_x8(shell, start.r, start.mu);
+        let (d, mu_p) = (start.d_ground, start.mu_ground);
         let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) / bottom);
         // S(p), M(p) for the ground point p along a ray that hits the ground: the ground half
         // of the ground slab, rays of zero length, which hold 0 (checked when the slab is
@@ -358,9 +390,9 @@ impl<'a> PacketScene<'a> {
         } else {
             ([f32x8::ZERO; 3], [f32x8::ZERO; 3])
         };
-        let t_num = reads.transmittance_to_top(shell, sizes, cuts, Row::Ground, bottom, -mu_p);
-        let t_den = reads.transmittance_to_top(shell, sizes, cuts, Row::Start, start.r, -start.mu);
-        let t_sun = reads.transmittance_to_top(shell, sizes, cuts, Row::Ground, bottom, mu_s_p);
+        let t_num = reads.transmittance(cuts, Row::Ground, self.ground_u.u(-mu_p));
+        let t_den = reads.transmittance(cuts, Row::Start, start.start_u.u(-start.mu));
+        let t_sun = reads.transmittance(cuts, Row::Ground, self.ground_u.u(mu_s_p));
         let (u, _) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
         let e_sky = reads.irradiance(cuts, u);
         let sun_factor = smoothstep_signed(self.sun_radius, mu_s_p) * max_zero(mu_s_p);

@@ -6,11 +6,8 @@
 
 use super::packet::PacketCamera;
 use super::shade::Scene;
-use crate::mapping::TableSizes;
 use crate::simd::gather::{linear_lanes_x8, sample_slab_x8, sample_slice_x8};
 use crate::simd::mapping::CutCoordX8;
-use crate::simd::transmittance_uv_x8;
-use crate::simd::{RadiusX8, ShellX8};
 use crate::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use rayon::prelude::*;
 use wide::f32x8;
@@ -81,23 +78,6 @@ pub trait TableReads {
     fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3];
     /// Irradiance-table value at the ground at texture coordinate u.
     fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3];
-
-    /// T(r, mu) to the top with r the radius of `row`: the transmittance mapping, then
-    /// [`Self::transmittance`].
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn transmittance_to_top(
-        &mut self,
-        shell: &ShellX8,
-        sizes: &TableSizes,
-        cuts: &Cuts,
-        row: Row,
-        r: impl Into<RadiusX8>,
-        mu: f32x8,
-    ) -> [f32x8; 3] {
-        let (u, _) = transmittance_uv_x8(shell, sizes, r, mu);
-        self.transmittance(cuts, row, u)
-    }
 }
 
 /// Reads the tables (the real-time path).

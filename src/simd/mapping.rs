@@ -322,3 +322,139 @@ pub fn irradiance_uv_x8(
         texcoord_from_unit_range_x8(x_r, sizes.irradiance_r),
     )
 }
+
+/// The transmittance table's u coordinate for 8 view cosines at one fixed radius r (twin of
+/// the u of [`crate::mapping::transmittance_uv`]): with r fixed, `rho`, `d_min = top − r`,
+/// `d_max = rho + H` and `top² − r²` are per-frame constants, and per lane
+/// `d = max(sqrt((r·mu)² + top² − r²) − r·mu, 0)`,
+/// `u = texcoord(clamp((d − d_min)/(d_max − d_min), 0, 1))` (0 where the range is empty).
+#[derive(Clone, Copy, Debug)]
+pub struct TransmittanceURow {
+    r: f32x8,
+    top2_minus_r2: f32x8,
+    d_min: f32x8,
+    inv_range: f32x8,
+    texcoord_scale: f32x8,
+    texcoord_offset: f32x8,
+}
+
+impl TransmittanceURow {
+    /// The row at radius `r` (km, clamped to the shell), constants in f64.
+    pub fn new(shell: &crate::mapping::Shell, sizes: &TableSizes, r: f64) -> TransmittanceURow {
+        let r = crate::mapping::clamp_radius(shell, r);
+        let (bottom, top) = (shell.bottom_radius_km, shell.top_radius_km);
+        let rho = ((r - bottom) * (r + bottom)).max(0.0).sqrt();
+        let d_min = top - r;
+        let range = rho + shell.horizon_distance_km - d_min;
+        let n = sizes.transmittance_mu as f64;
+        let s = |x: f64| f32x8::splat(x as f32);
+        TransmittanceURow {
+            r: s(r),
+            top2_minus_r2: s((top - r) * (top + r)),
+            d_min: s(d_min),
+            inv_range: s(if range > 0.0 { 1.0 / range } else { 0.0 }),
+            texcoord_scale: s(1.0 - 1.0 / n),
+            texcoord_offset: s(0.5 / n),
+        }
+    }
+
+    /// u of 8 view cosines (clamped to [−1, 1]; NaN → u of 0 distance).
+    #[inline(always)]
+    pub fn u(&self, mu: f32x8) -> f32x8 {
+        let s = self.r * clamp_cosine(mu);
+        let d = max_zero(safe_sqrt(s.mul_add(s, self.top2_minus_r2)) - s);
+        let x = clamp_unit((d - self.d_min) * self.inv_range);
+        x.mul_add(self.texcoord_scale, self.texcoord_offset)
+    }
+}
+
+/// What the renderer needs of 8 view rays from one fixed radius r (the camera inside the
+/// atmosphere): [`CameraRowX8::view`].
+#[derive(Clone, Copy, Debug)]
+pub struct CameraRayX8 {
+    /// Lanes whose ray hits the ground (as [`ray_intersects_ground_x8`]).
+    pub ground: f32x8,
+    /// The scattering `u_mu` coordinate (as [`scattering_u_mu_x8`] with that mask).
+    pub u_mu: f32x8,
+    /// For ground lanes: the distance to the ground (km) and the view cosine there (as
+    /// [`ground_hit_x8`]); other lanes hold unused values.
+    pub d_ground: f32x8,
+    pub mu_ground: f32x8,
+}
+
+/// The radial constants of the scattering `u_mu` mapping and of the ground intersection at one
+/// fixed radius r (km, clamped to the shell), computed once per frame in f64: `rho² = r² −
+/// bottom²` as a double-f32, `rho`, `r − bottom`, `top − r`, `top + r` and the reciprocals of
+/// the two distance ranges, so that per lane only the terms in mu remain (one compensated
+/// discriminant shared by the ground test, the ground distance, `u_mu` and the cosine at the
+/// ground).
+#[derive(Clone, Copy, Debug)]
+pub struct CameraRowX8 {
+    r: RadiusX8,
+    p: f32x8,
+    p_lo: f32x8,
+    dr: f32x8,
+    inv_ground_range: f32x8,
+    d_min_sky: f32x8,
+    top_plus_r: f32x8,
+    inv_sky_range: f32x8,
+    inv_bottom: f32x8,
+    half_scale: f32x8,
+    half_offset: f32x8,
+}
+
+impl CameraRowX8 {
+    /// The constants at radius `r` (km, clamped to the shell).
+    pub fn new(shell: &crate::mapping::Shell, sizes: &TableSizes, r: f64) -> CameraRowX8 {
+        let r = crate::mapping::clamp_radius(shell, r);
+        let (bottom, top, h) = (
+            shell.bottom_radius_km,
+            shell.top_radius_km,
+            shell.horizon_distance_km,
+        );
+        let rho2 = ((r - bottom) * (r + bottom)).max(0.0);
+        let rho = rho2.sqrt();
+        let dr = (r - bottom).max(0.0);
+        let d_min_sky = top - r;
+        let inv = |range: f64| if range > 0.0 { 1.0 / range } else { 0.0 };
+        let s = |x: f64| f32x8::splat(x as f32);
+        let p = rho2 as f32;
+        let n = (sizes.scattering_mu / 2) as f64;
+        CameraRowX8 {
+            r: RadiusX8::splat(r),
+            p: f32x8::splat(p),
+            p_lo: s(rho2 - p as f64),
+            dr: s(dr),
+            inv_ground_range: s(inv(rho - dr)),
+            d_min_sky: s(d_min_sky),
+            top_plus_r: s(top + r),
+            inv_sky_range: s(inv(rho + h - d_min_sky)),
+            inv_bottom: s(1.0 / bottom),
+            half_scale: s(1.0 - 1.0 / n),
+            half_offset: s(0.5 / n),
+        }
+    }
+
+    /// The ground test, `u_mu`, the distance to the ground and the cosine there for 8 view
+    /// cosines (clamped to [−1, 1]).
+    #[inline(always)]
+    pub fn view(&self, mu: f32x8) -> CameraRayX8 {
+        let mu = clamp_cosine(mu);
+        let (s, s_lo) = radius_times_cosine(self.r, mu);
+        let disc = ground_discriminant(s, s_lo, self.p, self.p_lo);
+        let ground = mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO);
+        let d_ground = max_zero(ground_distance(s, disc, self.p + self.p_lo));
+        let x_ground = clamp_unit((d_ground - self.dr) * self.inv_ground_range);
+        let d_sky = safe_sqrt(s.mul_add(s, self.d_min_sky * self.top_plus_r)) - s;
+        let x_sky = clamp_unit((d_sky - self.d_min_sky) * self.inv_sky_range);
+        let x = ground.blend(x_ground, x_sky);
+        let half = f32x8::splat(0.5);
+        let t = x.mul_add(self.half_scale, self.half_offset);
+        CameraRayX8 {
+            ground,
+            u_mu: t.mul_add(ground.blend(-half, half), half),
+            d_ground,
+            mu_ground: -(safe_sqrt(disc) * self.inv_bottom).fast_min(f32x8::ONE),
+        }
+    }
+}
