@@ -9,6 +9,7 @@ pub mod presets;
 pub mod profile;
 pub mod scene;
 pub mod spectra;
+pub mod stress;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
