@@ -6,6 +6,8 @@
 //! ray parameters and table coordinates; [`integrate`] holds the physics as plain functions.
 
 pub mod atmosphere;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod integrate;
 pub mod mapping;
 pub mod precompute;

@@ -88,7 +88,8 @@ impl TableSizes {
             transmittance_mu: s(self.transmittance_mu, 2),
             transmittance_r: s(self.transmittance_r, 2),
             scattering_r: s(self.scattering_r, 2),
-            scattering_mu: s(self.scattering_mu / 2, 1) * 2,
+            // Each half of the mu axis (ground, sky) needs 2 texels: `validate` asks for 4.
+            scattering_mu: s(self.scattering_mu / 2, 2) * 2,
             scattering_mu_s: s(self.scattering_mu_s, 2),
             scattering_nu: s(self.scattering_nu, 2),
             irradiance_mu_s: s(self.irradiance_mu_s, 2),
@@ -523,6 +524,22 @@ mod tests {
         assert!((c.u_mu_s - 0.5 / 32.0).abs() < 1e-9, "{c:?}");
         assert!((c.u_mu - (0.5 + 0.25 / 64.0)).abs() < 1e-12, "{c:?}");
         assert_eq!(c.u_nu, 0.0);
+    }
+
+    #[test]
+    fn scaled_sizes_are_valid_at_any_scale() {
+        // Bug found by issue 5: `scaled(0.01)` gave scattering_mu = 2, which `validate`
+        // rejects (each half of the axis needs 2 texels), so tiny tables could not be built.
+        for scale in [1e-9, 0.01, 0.02, 0.0625, 0.125, 0.25, 0.5, 1.0, 2.0, 4.0] {
+            let z = TableSizes::default().scaled(scale);
+            assert!(
+                z.validate().is_ok(),
+                "scale {scale}: {z:?} {:?}",
+                z.validate()
+            );
+        }
+        assert_eq!(TableSizes::default().scaled(0.01).scattering_mu, 4);
+        assert_eq!(TableSizes::default().scaled(1.0), TableSizes::default());
     }
 
     #[test]
