@@ -530,7 +530,8 @@ mod tests {
     fn scaled_sizes_are_valid_at_any_scale() {
         // Bug found by issue 5: `scaled(0.01)` gave scattering_mu = 2, which `validate`
         // rejects (each half of the axis needs 2 texels), so tiny tables could not be built.
-        for scale in [1e-9, 0.01, 0.02, 0.0625, 0.125, 0.25, 0.5, 1.0, 2.0, 4.0] {
+        // (Above 2 the 4D table outgrows MAX_SCATTERING_TEXELS, which `validate` reports.)
+        for scale in [1e-9, 0.01, 0.02, 0.0625, 0.125, 0.25, 0.5, 1.0, 2.0] {
             let z = TableSizes::default().scaled(scale);
             assert!(
                 z.validate().is_ok(),
