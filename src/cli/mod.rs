@@ -2,6 +2,7 @@
 //! for bad input, 1 for other failures (never Rust's panic code 101).
 
 mod bench;
+mod out_path;
 mod probe;
 mod render;
 mod tables_arg;

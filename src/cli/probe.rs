@@ -68,6 +68,14 @@ fn parse_input(text: &str) -> Result<Vec<Ray>, Failure> {
             continue;
         }
         let fields: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
+        // More fields than the header names: a misplaced comma, not data to ignore.
+        if fields.len() > names.len() {
+            return Err(Failure::input(format!(
+                "line {line_no}: {} fields, but the header has {} columns: '{line}'",
+                fields.len(),
+                names.len()
+            )));
+        }
         let mut values = [0.0; 4];
         for (k, &c) in cols.iter().enumerate() {
             let name = ["r_km", "mu", "mu_s", "nu"][k];

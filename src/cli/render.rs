@@ -115,6 +115,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let view = view_with_overrides(args, view)?;
     let (width, height) = parse_size(&args.size)?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
+    super::out_path::check_writable(&args.out)?;
     let atm = tables_arg::atmosphere(&args.tables)?.rgb();
     let tone = args.tone.tone_mapping(&atm)?;
     let tables = tables_arg::load(&args.tables, &atm)?;

@@ -83,6 +83,7 @@ pub fn precompute_command(args: &TableArgs, out: &Path) -> Result<(), Failure> {
     }
     let atm = atmosphere(args)?.rgb();
     let options = options(args)?;
+    super::out_path::check_writable(out)?;
     let (tables, report) = compute_with_progress(&atm, &options)?;
     file::save(&tables, out).map_err(Failure::other)?;
     println!("stage,seconds");

@@ -140,6 +140,7 @@ fn parse_screenshot(v: &Option<Vec<String>>) -> Result<Option<(u64, PathBuf)>, F
             file.display()
         )));
     }
+    super::out_path::check_writable(&file)?;
     Ok(Some((n, file)))
 }
 
@@ -255,6 +256,13 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let atm = tables_arg::atmosphere(&args.tables)?.rgb();
     let base_tone = args.tone.tone_mapping(&atm)?;
     tables_arg::options(&args.tables)?;
+    // A table file given with --tables is read now, so that a missing, corrupt or mismatched
+    // one is reported as such (exit 2) and not after a window opened; computing tables (or
+    // reading the cache) runs in the background below.
+    let preloaded = match &args.tables.tables {
+        Some(_) => Some(tables_arg::load(&args.tables, &atm)?),
+        None => None,
+    };
 
     match std::env::var_os("DISPLAY") {
         Some(d) if !d.is_empty() => {}
@@ -276,7 +284,10 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let loader = {
         let table_args = args.tables.clone();
         let atm = atm.clone();
-        std::thread::spawn(move || tables_arg::load(&table_args, &atm))
+        std::thread::spawn(move || match preloaded {
+            Some(tables) => Ok(tables),
+            None => tables_arg::load(&table_args, &atm),
+        })
     };
     let mut pixels = vec![0u32; width * height];
     while !loader.is_finished() {
