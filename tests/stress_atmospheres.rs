@@ -81,27 +81,32 @@ fn stress_atmospheres_precompute_and_render_finite() {
         );
         counts.push((*name, report.orders));
 
-        let scene = Scene {
-            tables: &tables,
-            atmosphere: &atm,
-        };
-        for (view_name, view) in NAMED_VIEWS {
-            let camera = Camera::new(view, atm.bottom_radius_km, 64, 36);
-            let mut image = LinearImage::new(64, 36);
-            render_linear(
-                &scene,
-                &camera,
-                sun_direction(view),
-                Projection::Perspective,
-                &mut image,
-            );
-            if let Some(i) = image.rgb.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
-                panic!(
-                    "{name}, view {view_name}: pixel ({}, {}) has {}",
-                    (i / 3) % 64,
-                    i / 3 / 64,
-                    image.rgb[i]
+        // The f32 tables, and the f16 ones the real-time path uses (their scale exponent
+        // must keep every stress atmosphere's range finite).
+        let f16 = tables.with_precision(Precision::F16);
+        for (precision, tables) in [("f32", &tables), ("f16", &f16)] {
+            let scene = Scene {
+                tables,
+                atmosphere: &atm,
+            };
+            for (view_name, view) in NAMED_VIEWS {
+                let camera = Camera::new(view, atm.bottom_radius_km, 64, 36);
+                let mut image = LinearImage::new(64, 36);
+                render_linear(
+                    &scene,
+                    &camera,
+                    sun_direction(view),
+                    Projection::Perspective,
+                    &mut image,
                 );
+                if let Some(i) = image.rgb.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+                    panic!(
+                        "{name} ({precision}), view {view_name}: pixel ({}, {}) has {}",
+                        (i / 3) % 64,
+                        i / 3 / 64,
+                        image.rgb[i]
+                    );
+                }
             }
         }
     }

@@ -59,6 +59,11 @@ pub struct ViewArgs {
     /// After N presented frames, write the window's pixels to FILE (PNG).
     #[arg(long, num_args = 2, value_names = ["N", "FILE"])]
     pub screenshot_after: Option<Vec<String>>,
+    /// Print the process's peak and current resident memory (VmHWM and VmRSS from
+    /// /proc/self/status) on stderr after 1 000 presented frames and every 10 000 (for soak
+    /// runs: memory must stay flat).
+    #[arg(long)]
+    pub report_memory: bool,
 }
 
 impl ViewArgs {
@@ -405,6 +410,9 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
             window.update();
         }
         presented += 1;
+        if args.report_memory && (presented == 1000 || presented % 10_000 == 0) {
+            report_memory(presented);
+        }
 
         if window.is_key_pressed(Key::F12, KeyRepeat::No) {
             let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
@@ -427,6 +435,32 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// `(VmHWM, VmRSS)` of this process in kB, from `/proc/self/status` (Linux); `None` elsewhere.
+fn memory_kb() -> Option<(u64, u64)> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let field = |name: &str| -> Option<u64> {
+        let line = status.lines().find(|l| l.starts_with(name))?;
+        line[name.len()..]
+            .trim()
+            .trim_end_matches("kB")
+            .trim()
+            .parse()
+            .ok()
+    };
+    Some((field("VmHWM:")?, field("VmRSS:")?))
+}
+
+/// One line on stderr, parsed by `.ci/run`'s soak step:
+/// `skyscatter: memory at frame N: peak RSS X kB, RSS Y kB`.
+fn report_memory(frame: u64) {
+    match memory_kb() {
+        Some((peak, now)) => {
+            eprintln!("skyscatter: memory at frame {frame}: peak RSS {peak} kB, RSS {now} kB")
+        }
+        None => eprintln!("skyscatter: memory at frame {frame}: unknown (no /proc/self/status)"),
+    }
 }
 
 /// Applies one frame of mouse and keyboard input to `state`.
@@ -588,6 +622,17 @@ mod tests {
             s.scale_altitude(1.0 / STEP);
         }
         assert_eq!(s.view.altitude_km, MIN_ALTITUDE_KM);
+    }
+
+    #[test]
+    fn memory_is_read_from_proc() {
+        // On Linux the peak is at least the current resident size, and a test process holds
+        // more than 100 kB and less than 100 GB.
+        if let Some((peak, now)) = memory_kb() {
+            assert!(peak >= now && now > 100 && peak < 100 << 20, "{peak} {now}");
+        } else {
+            assert!(!std::path::Path::new("/proc/self/status").exists());
+        }
     }
 
     #[test]
