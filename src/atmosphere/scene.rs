@@ -8,6 +8,18 @@ use std::path::Path;
 /// Largest scene file read, bytes (a scene is a few kB; this bounds memory on bad input).
 pub const MAX_SCENE_FILE_BYTES: u64 = 4 << 20;
 
+/// Longest TOML error message kept, characters. The parser quotes the offending line, and a
+/// scene squeezed onto one line (a 4 MB one, say) would otherwise be quoted whole.
+pub const MAX_TOML_ERROR_CHARS: usize = 2000;
+
+/// `text` cut to at most `max` characters (plus an ellipsis if it was cut).
+fn shorten(text: &str, max: usize) -> String {
+    match text.char_indices().nth(max) {
+        Some((end, _)) => format!("{}…", &text[..end]),
+        None => text.to_string(),
+    }
+}
+
 /// What a scene file describes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -18,8 +30,8 @@ pub struct Scene {
 impl Scene {
     /// Parses and validates a scene from TOML text.
     pub fn from_toml(text: &str) -> Result<Scene, AtmosphereError> {
-        let scene: Scene =
-            toml::from_str(text).map_err(|e| AtmosphereError::Toml(e.to_string()))?;
+        let scene: Scene = toml::from_str(text)
+            .map_err(|e| AtmosphereError::Toml(shorten(&e.to_string(), MAX_TOML_ERROR_CHARS)))?;
         scene.atmosphere.validate()?;
         Ok(scene)
     }
@@ -95,5 +107,26 @@ mod tests {
             Scene::load(Path::new("/nonexistent/scene.toml")),
             Err(AtmosphereError::Io { .. })
         ));
+    }
+
+    #[test]
+    fn errors_on_huge_lines_stay_short() {
+        // Issue 5: the parser quotes the offending line; a 1 MB line made a 1 MB message.
+        let text = format!("a = {}", "[".repeat(1 << 20));
+        let raw = toml::from_str::<Scene>(&text).unwrap_err().to_string();
+        assert!(
+            raw.len() > 1 << 20,
+            "the parser quotes the line: {}",
+            raw.len()
+        );
+        let message = Scene::from_toml(&text).unwrap_err().to_string();
+        assert!(message.contains("TOML parse error"), "{message}");
+        assert!(
+            message.chars().count() <= MAX_TOML_ERROR_CHARS + 40,
+            "{}",
+            message.len()
+        );
+        assert_eq!(shorten("abcdef", 3), "abc…");
+        assert_eq!(shorten("héé", 3), "héé");
     }
 }
