@@ -247,6 +247,11 @@ fn impossible_atmospheres_are_rejected_with_the_field_named() {
             "solar_irradiance_w_m2_nm",
         ),
         (
+            "a sun that overflows f32 tables",
+            |a| a.spectrum.solar_irradiance_w_m2_nm[7] = 1e300,
+            "solar_irradiance_w_m2_nm",
+        ),
+        (
             "albedo > 1",
             |a| a.spectrum.ground_albedo[0] = 1.01,
             "ground_albedo",

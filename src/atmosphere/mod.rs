@@ -193,6 +193,21 @@ impl Atmosphere {
                 });
             }
         }
+        // The tables are f32: radiance up to ~1e38. 1e9 W m⁻² nm⁻¹ is ~5e8 times the Sun
+        // seen from the Earth, far beyond any planet, and keeps every table value finite even
+        // for a tiny sun disc (its radiance is E/(π α²)). Issue 5: 1e300 overflowed.
+        const MAX_SOLAR_IRRADIANCE: f64 = 1e9;
+        if let Some(index) = s
+            .solar_irradiance_w_m2_nm
+            .iter()
+            .position(|e| *e > MAX_SOLAR_IRRADIANCE)
+        {
+            return Err(AtmosphereError::OutOfRange {
+                field: "solar_irradiance_w_m2_nm",
+                range: "[0, 1e9] W m⁻² nm⁻¹",
+                value: s.solar_irradiance_w_m2_nm[index],
+            });
+        }
         // Coefficients above 1 m⁻¹ (visibility of a few metres) are outside what the
         // tables can resolve; they are almost always a unit mistake (km⁻¹ given as m⁻¹).
         for (field, values) in [

@@ -18,6 +18,7 @@
 //! | `albedo-1` | white ground |
 //! | `mie-g-0.99` | a Mie phase function peaked within ~8° of the sun |
 //! | `mie-g-minus-0.5` | aerosols that scatter backwards |
+//! | `mie-g-0.999999` | the limit of a delta peak: aerosols that only extinguish, in effect |
 
 use super::presets::earth;
 use super::{Atmosphere, AtmosphereError, DensityProfile};
@@ -37,6 +38,7 @@ pub const STRESS_NAMES: &[&str] = &[
     "albedo-1",
     "mie-g-0.99",
     "mie-g-minus-0.5",
+    "mie-g-0.999999",
 ];
 
 /// The stress atmosphere called `name` (see the module table).
@@ -69,6 +71,7 @@ pub fn by_name(name: &str) -> Result<Atmosphere, AtmosphereError> {
         "albedo-1" => s.ground_albedo.iter_mut().for_each(|x| *x = 1.0),
         "mie-g-0.99" => a.mie_phase_g = 0.99,
         "mie-g-minus-0.5" => a.mie_phase_g = -0.5,
+        "mie-g-0.999999" => a.mie_phase_g = 0.999_999,
         other => return Err(AtmosphereError::UnknownPreset(other.to_string())),
     }
     a.name = name.to_string();

@@ -27,7 +27,7 @@ use std::time::Instant;
 
 /// Bumped whenever the numbers the precomputation produces change, so cached tables made by
 /// an older version are not reused.
-pub const INTEGRATOR_VERSION: u64 = 2;
+pub const INTEGRATOR_VERSION: u64 = 3;
 
 /// Default tolerance of `--orders auto`: stop once an order adds less than this fraction of
 /// the radiance of all lower orders (summed over the table, per band).
@@ -95,6 +95,13 @@ pub enum PrecomputeError {
     ZeroOrders,
     #[error("invalid order tolerance {0}: must be a finite number in (0, 1)")]
     Tolerance(f64),
+    #[error(
+        "multiple scattering grows from order to order (order {order} added {ratio:.2}× the \
+         radiance of order {}): the atmosphere is too optically thick for these table \
+         sizes (use larger tables or a thinner atmosphere)",
+        order - 1
+    )]
+    Diverged { order: u32, ratio: f64 },
     #[error("the {table} table contains a non-finite value at element {index} (a bug; please report the atmosphere)")]
     NonFinite { table: &'static str, index: usize },
 }
@@ -246,7 +253,10 @@ pub fn precompute(
 
     let texel_nu = texel_nu_values(&shell, &sizes);
     let mut scattering = delta_rayleigh.clone();
-    let mut radiance_so_far = single_scattering_energy(atm, &delta_rayleigh, &delta_mie, &texel_nu);
+    let mut radiance_so_far = single_scattering_energy(&delta_rayleigh, &delta_mie);
+    // Radiance of the previous order, and how many orders in a row have grown.
+    let mut previous_added = radiance_so_far;
+    let mut growing_orders = 0;
     let mut delta_multiple: Table4<f32> = Table4::zeros(&sizes);
     let mut orders_done = 1;
     for order in 2..=max_orders {
@@ -286,6 +296,20 @@ pub fn precompute(
         let contribution = (added / radiance_so_far.max(DVec3::splat(1e-300))).max_element();
         report.order_contributions.push(contribution);
         radiance_so_far += added;
+        // With albedos ≤ 1 each order carries less light than the one before (every
+        // scattering or ground bounce loses some); an order that outgrows the previous one
+        // three times in a row is the quadrature failing on an optically thick medium, and
+        // left alone it grows geometrically until the tables overflow (issue 5: Mie
+        // extinction 0.01 m⁻¹ at albedo 1 reached inf by order 40). Growth by a few per
+        // cent is a real transient of optically thick air (`dense-haze` grows by ~1 % at
+        // orders 4–6 while the light settles into its slowest-decaying distribution), hence
+        // the 10 % margin.
+        let ratio = (added / previous_added.max(DVec3::splat(1e-300))).max_element();
+        growing_orders = if ratio > 1.1 { growing_orders + 1 } else { 0 };
+        if growing_orders >= 3 {
+            return Err(PrecomputeError::Diverged { order, ratio });
+        }
+        previous_added = added;
         if let Orders::Auto { tolerance, .. } = options.orders {
             if contribution < tolerance {
                 break;
@@ -581,28 +605,16 @@ fn accumulate_multiple(scattering: &mut Table4<f32>, delta: &Table4<f32>, texel_
         });
 }
 
-/// Σ over texels of the single-scattering radiance `R·P_R(ν) + M·P_M(ν)`, per band.
-fn single_scattering_energy(
-    atm: &BandAtmosphere,
-    rayleigh: &Table4<f32>,
-    mie: &Table4<f32>,
-    texel_nu: &[f64],
-) -> DVec3 {
-    rayleigh
-        .data
-        .par_chunks(CHANNELS)
-        .zip(mie.data.par_chunks(CHANNELS))
-        .zip(texel_nu.par_iter())
-        .map(|((r, m), nu)| {
-            let pr = rayleigh_phase(*nu);
-            let pm = cornette_shanks_phase(atm.mie_phase_g, *nu);
-            DVec3::new(
-                r[0] as f64 * pr + m[0] as f64 * pm,
-                r[1] as f64 * pr + m[1] as f64 * pm,
-                r[2] as f64 * pr + m[2] as f64 * pm,
-            )
-        })
-        .reduce(|| DVec3::ZERO, |a, b| a + b)
+/// Σ over texels of the single-scattering radiance averaged over the scattering angle,
+/// `(R + M)/(4π)` per band (both phase functions integrate to 1 over the sphere).
+///
+/// Not `R·P_R(ν) + M·P_M(ν)` at the texels' ν: the ν axis has texels at exactly ±1, where a
+/// sharp Mie peak dominates such a sum (P_M(1) ≈ 10¹² sr⁻¹ for g = 0.999999), so every later
+/// order looked negligible and `--orders auto` stopped after 2 orders although Rayleigh
+/// multiple scattering still added 30 % (issue 5).
+fn single_scattering_energy(rayleigh: &Table4<f32>, mie: &Table4<f32>) -> DVec3 {
+    let sum = |t: &Table4<f32>| table_energy(t);
+    (sum(rayleigh) + sum(mie)) / (4.0 * PI)
 }
 
 /// Σ over texels of a radiance table, per band.

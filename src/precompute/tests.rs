@@ -309,3 +309,56 @@ fn bad_options_are_errors() {
         }
     );
 }
+
+/// Issue 5: an optically very thick atmosphere (Mie extinction = scattering = 0.01 m⁻¹, a
+/// visibility of 400 m, vertical optical depth 12) makes the order-to-order quadrature gain
+/// exceed 1 at a quarter of the default sizes (order 4 adds 2.1× order 3); the precomputation says so instead of
+/// summing until the tables overflow to infinity.
+#[test]
+fn diverging_orders_are_an_error_not_infinite_tables() {
+    let mut a = Atmosphere::preset("earth").unwrap();
+    for v in a
+        .spectrum
+        .mie_extinction_per_m
+        .iter_mut()
+        .chain(a.spectrum.mie_scattering_per_m.iter_mut())
+    {
+        *v = 0.01;
+    }
+    a.validate().unwrap();
+    let options = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.25),
+        orders: Orders::Fixed(40),
+        precision: Precision::F32,
+    };
+    match precompute(&a.rgb(), &options, &|_| {}) {
+        Err(PrecomputeError::Diverged { order, ratio }) => {
+            assert!((4..40).contains(&order) && ratio > 1.1, "{order} {ratio}");
+            let message = PrecomputeError::Diverged { order, ratio }.to_string();
+            assert!(message.contains("too optically thick"), "{message}");
+        }
+        other => panic!("{:?}", other.map(|(_, r)| r)),
+    }
+}
+
+/// Issue 5: with g = 0.999999 the Mie phase function at the ν = 1 texels is ~10¹² sr⁻¹;
+/// the auto-order criterion must not let that peak make multiple scattering look negligible.
+/// Expected: about as many orders as Earth needs (7 at these sizes, from
+/// `tests/stress_atmospheres.rs`), certainly more than 2 (Rayleigh's order 2 alone adds
+/// ~30 % of single scattering).
+#[test]
+fn a_sharp_mie_peak_does_not_stop_auto_orders_early() {
+    let mut a = Atmosphere::preset("earth").unwrap();
+    a.mie_phase_g = 0.999_999;
+    let options = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.25),
+        orders: Orders::Auto {
+            tolerance: DEFAULT_ORDER_TOLERANCE,
+            max: 32,
+        },
+        precision: Precision::F32,
+    };
+    let (_, report) = precompute(&a.rgb(), &options, &|_| {}).unwrap();
+    assert!(report.orders >= 5, "{report:?}");
+    assert!(report.order_contributions[0] > 0.1, "{report:?}");
+}
