@@ -158,10 +158,7 @@ fn a_million_random_poses_shade_to_finite_non_negative_radiance() {
         .into_par_iter()
         .filter_map(|i| {
             let (name, atm, tables) = &sets[i % sets.len()];
-            let scene = Scene {
-                tables,
-                atmosphere: atm,
-            };
+            let scene = Scene::new(tables, atm);
             let mut rng = Rng(i as u64);
             let (camera, view, sun) = pose(atm, &mut rng);
             let camera = clamped(atm, camera);
@@ -194,10 +191,7 @@ fn a_million_random_poses_shade_to_finite_non_negative_radiance() {
 #[ignore = "fails until render/shade.rs clamps the camera onto the ground (issue 5 report)"]
 fn raw_cameras_at_the_ground() {
     let (_, atm, tables) = &scenes()[1];
-    let scene = Scene {
-        tables,
-        atmosphere: atm,
-    };
+    let scene = Scene::new(tables, atm);
     let bottom = atm.bottom_radius_km;
     let mut bad = Vec::new();
     for i in 0..100_000u64 {
@@ -232,10 +226,7 @@ fn ten_thousand_small_frames_are_finite_and_non_negative() {
     let mut pixels = 0;
     for i in 0..FRAMES {
         let (name, atm, tables) = &sets[i % sets.len()];
-        let scene = Scene {
-            tables,
-            atmosphere: atm,
-        };
+        let scene = Scene::new(tables, atm);
         let mut rng = Rng(0xf4a3e ^ i as u64);
         let pick = |rng: &mut Rng, special: &[f64], lo: f64, hi: f64| {
             let k = rng.below(special.len() as u64 + 2) as usize;
@@ -284,10 +275,7 @@ fn ten_thousand_small_frames_are_finite_and_non_negative() {
 #[test]
 fn a_camera_below_the_ground_is_clamped_onto_it() {
     let (_, atm, tables) = &scenes()[1];
-    let scene = Scene {
-        tables,
-        atmosphere: atm,
-    };
+    let scene = Scene::new(tables, atm);
     // Looking straight down at noon: the lit ground, L ≈ albedo/π · E (~0.1/π · 1.5 W m⁻²
     // nm⁻¹ sr⁻¹ per band before the sun's cosine), never black.
     let looking_down = |altitude_km: f64| {

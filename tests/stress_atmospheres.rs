@@ -85,10 +85,7 @@ fn stress_atmospheres_precompute_and_render_finite() {
         // must keep every stress atmosphere's range finite).
         let f16 = tables.with_precision(Precision::F16);
         for (precision, tables) in [("f32", &tables), ("f16", &f16)] {
-            let scene = Scene {
-                tables,
-                atmosphere: &atm,
-            };
+            let scene = Scene::new(tables, &atm);
             for (view_name, view) in NAMED_VIEWS {
                 let camera = Camera::new(view, atm.bottom_radius_km, 64, 36);
                 let mut image = LinearImage::new(64, 36);

@@ -44,6 +44,15 @@ pub struct TableArgs {
     /// Load the tables from this file instead of the cache.
     #[arg(long)]
     pub tables: Option<PathBuf>,
+    /// Wavelength bands: 3 = the RGB mode (680, 550, 440 nm); N > 3 = N equal-width bands
+    /// over 360-830 nm, precomputed 3 at a time (render's slow spectral path, unless
+    /// --luminance folds them).
+    #[arg(long)]
+    pub bands: Option<usize>,
+    /// Precomputed luminance: fold the bands (15 unless --bands says otherwise) into one
+    /// table set holding linear sRGB (transmittance at 680, 550, 440 nm).
+    #[arg(long)]
+    pub luminance: bool,
 }
 
 /// Options of everything that shows radiance to a person: exposure and tone curve. White
@@ -59,10 +68,14 @@ pub struct ToneArgs {
 }
 
 impl ToneArgs {
-    /// The tone mapping for `atmosphere`, after checking the exposure is a positive number.
+    /// The tone mapping for `atmosphere` shaded in `mode`, after checking the exposure is a
+    /// positive number. The white point is the atmosphere's `solar_irradiance` (the sun at the
+    /// three bands, or the sun's linear sRGB in the sRGB modes); the exposure is scaled by
+    /// [`SpectralMode::exposure_scale`](skyscatter::spectral::SpectralMode::exposure_scale).
     pub fn tone_mapping(
         &self,
         atmosphere: &skyscatter::atmosphere::BandAtmosphere,
+        mode: skyscatter::spectral::SpectralMode,
     ) -> Result<skyscatter::render::tonemap::ToneMapping, Failure> {
         use skyscatter::render::tonemap::{white_balance_from_white_point, ToneMapping};
         if !(self.exposure.is_finite() && self.exposure > 0.0) {
@@ -72,7 +85,7 @@ impl ToneArgs {
             )));
         }
         Ok(ToneMapping {
-            exposure: self.exposure,
+            exposure: (f64::from(self.exposure) * mode.exposure_scale()) as f32,
             white_balance: white_balance_from_white_point(
                 atmosphere.solar_irradiance.as_vec3().to_array(),
             ),
@@ -103,9 +116,12 @@ enum Command {
     Probe {
         #[command(flatten)]
         tables: TableArgs,
-        /// `direct` integrates transmittance and single scattering without tables.
+        /// `direct` integrates transmittance and single scattering without tables;
+        /// `reference` adds the path-traced sky radiance and its standard error.
         #[arg(long, default_value = "tables")]
         method: probe::Method,
+        #[command(flatten)]
+        reference: probe::ReferenceArgs,
     },
     /// Render a named view to a PNG, HDR or EXR file (scalar path).
     Render(render::RenderArgs),
@@ -150,7 +166,11 @@ pub fn run() -> i32 {
         Some(Command::View(args)) => viewer::run(&args),
         Some(Command::Atmosphere { name, spectral }) => print_atmosphere(&name, spectral),
         Some(Command::Precompute { tables, out }) => tables_arg::precompute_command(&tables, &out),
-        Some(Command::Probe { tables, method }) => probe::run(&tables, method),
+        Some(Command::Probe {
+            tables,
+            method,
+            reference,
+        }) => probe::run(&tables, method, reference),
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
     };

@@ -258,8 +258,10 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         .map(|(n, _)| *n);
     let (mut width, mut height) = parse_size(&args.size)?;
     let screenshot = parse_screenshot(&args.screenshot_after)?;
-    let atm = tables_arg::atmosphere(&args.tables)?.rgb();
-    let base_tone = args.tone.tone_mapping(&atm)?;
+    let mode = tables_arg::mode(&args.tables)?;
+    let atm = tables_arg::shading_atmosphere(&args.tables)?;
+    let base_tone = args.tone.tone_mapping(&atm, mode)?;
+    let exposure_scale = mode.exposure_scale() as f32;
     tables_arg::options(&args.tables)?;
     // A table file given with --tables is read now, so that a missing, corrupt or mismatched
     // one is reported as such (exit 2) and not after a window opened; computing tables (or
@@ -311,10 +313,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let tables = loader
         .join()
         .map_err(|_| Failure::other("loading the tables failed"))??;
-    let scene = Scene {
-        tables: &tables,
-        atmosphere: &atm,
-    };
+    let scene = Scene::new(&tables, &atm);
     let bottom = atm.bottom_radius_km;
 
     let mut state = State {
@@ -374,7 +373,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         }
 
         let tone = ToneMapping {
-            exposure: state.exposure,
+            exposure: state.exposure * exposure_scale,
             ..base_tone
         };
         if rendered != Some((state, width, height)) {

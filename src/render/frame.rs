@@ -1,7 +1,7 @@
 //! Whole frames: the image is cut into tiles of [`TILE_WIDTH`] × [`TILE_HEIGHT`] pixels that
 //! rayon shares between cores; each band of tile rows is a disjoint slice of the frame.
-//! Shading is the scalar path of [`super::shade`] for now (the SIMD packets will replace it
-//! per tile, with this path as their oracle).
+//! Shading is in 8-lane packets ([`super::packet`]) or, with [`FrameOptions::simd`] off, the
+//! scalar oracle ([`super::shade`]) pixel by pixel.
 //!
 //! Before shading, each tile is classified from its corner rays so that a scene pays only
 //! for what it shows ([`classify_tile`]): a tile no ray of which can meet the atmosphere is
@@ -10,7 +10,8 @@
 
 use super::camera::{Camera, Projection};
 use super::output::LinearImage;
-use super::packet::PacketScene;
+use super::packet::{PacketCamera, PacketScene};
+use super::reads::{DirectReads, RecordedReads, TableReads};
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, ToneMapping};
 use glam::DVec3;
@@ -137,8 +138,8 @@ pub fn render_linear(
 pub struct FrameOptions {
     /// Classify tiles before shading ([`classify_tile`]).
     pub classify: bool,
-    /// Shade sky-only tiles in 8-lane packets ([`PacketScene`]); other tiles, and every tile
-    /// when false, take the scalar path.
+    /// Shade in 8-lane packets ([`PacketScene`]); when false every pixel takes the scalar
+    /// path.
     pub simd: bool,
 }
 
@@ -160,94 +161,221 @@ pub fn render_linear_with(
     image: &mut LinearImage,
     options: FrameOptions,
 ) {
-    let classify = options.classify;
-    let packets = PacketScene::new(scene);
-    let width = image.width;
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
     debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
     image
         .rgb
-        .par_chunks_mut(width * 3 * TILE_HEIGHT)
+        .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
         .enumerate()
-        .for_each(|(band, rows)| {
-            let y0 = band * TILE_HEIGHT;
-            let band_height = rows.len() / (width * 3);
-            for x0 in (0..width).step_by(TILE_WIDTH) {
-                let x1 = (x0 + TILE_WIDTH).min(width) - 1;
-                let class = if classify {
-                    let rect = (x0, y0, x1, y0 + band_height - 1);
-                    classify_tile(scene, camera, sun, projection, rect)
-                } else {
-                    TileClass::ALL
-                };
-                let packet_tile = options.simd
-                    && class.atmosphere
-                    && !class.ground
-                    && projection == Projection::Perspective;
-                if packet_tile {
-                    for dy in 0..band_height {
-                        let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
-                        shade_row_in_packets(
-                            &packets,
-                            camera,
-                            sun,
-                            class.sun,
-                            y0 + dy,
-                            x0,
-                            x1,
-                            row,
-                        );
-                    }
-                    continue;
-                }
-                for dy in 0..band_height {
-                    let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
-                    for x in x0..=x1 {
-                        let l = if !class.atmosphere && !class.sun {
-                            DVec3::ZERO
-                        } else {
-                            let ray = camera.ray_in(projection, x, y0 + dy);
-                            shade_in_tile(scene, class, camera.position, ray, sun)
-                        };
-                        row[x * 3..x * 3 + 3].copy_from_slice(&l.as_vec3().to_array());
-                    }
-                }
-            }
-        });
+        .for_each(|(band, rows)| frame.shade_band(band, rows, &mut DirectReads));
 }
 
-/// Shades pixels x0..=x1 of image row `y` (sky only) 8 at a time; the last packet repeats
-/// pixel x1 in its unused lanes and writes only the used ones.
-#[allow(clippy::too_many_arguments)]
-fn shade_row_in_packets(
-    packets: &PacketScene,
+/// Renders a frame like [`render_linear`] (packet path) and returns, per band of tile rows,
+/// every table read it made, in order, and the camera's cuts: the input of the `bench`
+/// roofline ([`super::reads::replay`]).
+pub fn record_table_reads(
+    scene: &Scene,
     camera: &Camera,
     sun: DVec3,
-    with_sun_disc: bool,
-    y: usize,
-    x0: usize,
-    x1: usize,
-    row: &mut [f32],
-) {
-    for x in (x0..=x1).step_by(8) {
-        let mut d = [[0.0f32; 8]; 3];
-        for lane in 0..8 {
-            let ray = camera.ray((x + lane).min(x1), y).as_vec3().to_array();
-            for (axis, component) in d.iter_mut().zip(ray) {
-                axis[lane] = component;
+    projection: Projection,
+) -> (Vec<RecordedReads>, PacketCamera) {
+    let options = FrameOptions::default();
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
+    let mut image = LinearImage::new(camera.width, camera.height);
+    let bands = image
+        .rgb
+        .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
+        .enumerate()
+        .map(|(band, rows)| {
+            let mut reads = RecordedReads::default();
+            frame.shade_band(band, rows, &mut reads);
+            reads
+        })
+        .collect();
+    (bands, frame.packet_camera)
+}
+
+/// Everything a band of tile rows needs to be shaded.
+struct FrameShader<'a> {
+    scene: &'a Scene<'a>,
+    camera: &'a Camera,
+    sun: DVec3,
+    projection: Projection,
+    options: FrameOptions,
+    packets: PacketScene<'a>,
+    packet_camera: PacketCamera,
+    rays: PacketRays<'a>,
+}
+
+impl<'a> FrameShader<'a> {
+    fn new(
+        scene: &'a Scene<'a>,
+        camera: &'a Camera,
+        sun: DVec3,
+        projection: Projection,
+        options: FrameOptions,
+    ) -> FrameShader<'a> {
+        FrameShader {
+            scene,
+            camera,
+            sun,
+            projection,
+            options,
+            packets: PacketScene::new(scene),
+            packet_camera: PacketCamera::new(scene, camera.position, sun),
+            rays: PacketRays::new(camera, projection),
+        }
+    }
+
+    /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
+    fn shade_band(&self, band: usize, rows: &mut [f32], reads: &mut impl TableReads) {
+        self.shade_band_into(band, rows, None, reads)
+    }
+
+    /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile,
+    /// and with `display` = (pixels of the band, tone mapping, the pixel value of black) also
+    /// tone-maps each tile row as soon as it is shaded; empty tiles get black without either.
+    fn shade_band_into(
+        &self,
+        band: usize,
+        rows: &mut [f32],
+        mut display: Option<(&mut [u32], &ToneMapping, u32)>,
+        reads: &mut impl TableReads,
+    ) {
+        let (scene, camera, sun) = (self.scene, self.camera, self.sun);
+        let width = camera.width;
+        let y0 = band * TILE_HEIGHT;
+        let band_height = rows.len() / (width * 3);
+        for x0 in (0..width).step_by(TILE_WIDTH) {
+            let x1 = (x0 + TILE_WIDTH).min(width) - 1;
+            let class = if self.options.classify {
+                let rect = (x0, y0, x1, y0 + band_height - 1);
+                classify_tile(scene, camera, sun, self.projection, rect)
+            } else {
+                TileClass::ALL
+            };
+            let empty = !class.atmosphere && !class.sun;
+            for dy in 0..band_height {
+                let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
+                let pixels = &mut row[x0 * 3..(x1 + 1) * 3];
+                let y = y0 + dy;
+                if empty {
+                    // Empty space: black, nothing to shade.
+                    pixels.fill(0.0);
+                } else if self.options.simd {
+                    self.shade_row_in_packets(class, y, x0, pixels, reads);
+                } else {
+                    for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
+                        let ray = camera.ray_in(self.projection, x, y);
+                        let l = shade_in_tile(scene, class, camera.position, ray, sun);
+                        px.copy_from_slice(&l.as_vec3().to_array());
+                    }
+                }
+                if let Some((out, tone, black)) = display.as_mut() {
+                    let out = &mut out[dy * width + x0..=dy * width + x1];
+                    if empty {
+                        out.fill(*black);
+                    } else {
+                        encode_rgb_to_u32(pixels, out, tone);
+                    }
+                }
             }
         }
-        let dir = d.map(f32x8::from);
-        let l = packets.sky_and_sun_radiance(camera.position, dir, sun, with_sun_disc);
-        let l = l.map(|c| c.to_array());
-        let used = 8.min(x1 + 1 - x);
-        for (lane, px) in row[x * 3..(x + used) * 3].chunks_exact_mut(3).enumerate() {
-            px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
+    }
+
+    /// Shades the pixels of `pixels` (RGB, starting at pixel x0 of image row `y`) 8 at a
+    /// time; the last packet repeats the last pixel in its unused lanes and writes only the
+    /// used ones.
+    fn shade_row_in_packets(
+        &self,
+        class: TileClass,
+        y: usize,
+        x0: usize,
+        pixels: &mut [f32],
+        reads: &mut impl TableReads,
+    ) {
+        let n = pixels.len() / 3;
+        let x_last = x0 + n - 1;
+        let camera = &self.packet_camera;
+        for (i, chunk) in pixels.chunks_mut(24).enumerate() {
+            let x = x0 + i * 8;
+            let dir = self.rays.directions(x, x_last, y);
+            let l = if class.atmosphere {
+                self.packets
+                    .radiance(camera, dir, class.ground, class.sun, reads)
+            } else {
+                self.packets.space_radiance(camera, dir)
+            };
+            let l = l.map(|c| c.to_array());
+            for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
+                px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
+            }
         }
     }
 }
 
+/// Pixel ray directions 8 at a time. A pinhole camera's unnormalised ray through pixel
+/// (x, y) is `F + R·sx + U·sy` with `sx = (x + 0.5)·kx − ax` and `sy = ay − (y + 0.5)·ky`
+/// (see [`Camera::ray`]): the row part `F + U·sy` is computed once per row in f64, the
+/// column part in f32 lanes (x exact in f32 below 2²⁴), then the sum is normalised. Other projections take
+/// [`Camera::ray_in`] per lane.
+pub struct PacketRays<'a> {
+    camera: &'a Camera,
+    projection: Projection,
+    kx: f64,
+    ax: f64,
+    ky: f64,
+    ay: f64,
+}
+
+impl<'a> PacketRays<'a> {
+    pub fn new(camera: &'a Camera, projection: Projection) -> PacketRays<'a> {
+        let aspect = camera.width as f64 / camera.height as f64;
+        let ax = camera.tan_half_fov * aspect;
+        PacketRays {
+            camera,
+            projection,
+            kx: 2.0 * ax / camera.width as f64,
+            ax,
+            ky: 2.0 * camera.tan_half_fov / camera.height as f64,
+            ay: camera.tan_half_fov,
+        }
+    }
+
+    /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of row `y`.
+    #[inline]
+    pub fn directions(&self, x: usize, x_last: usize, y: usize) -> [f32x8; 3] {
+        let c = self.camera;
+        if self.projection != Projection::Perspective {
+            let mut d = [[0.0f32; 8]; 3];
+            for lane in 0..8 {
+                let ray = c.ray_in(self.projection, (x + lane).min(x_last), y);
+                for (axis, component) in d.iter_mut().zip(ray.as_vec3().to_array()) {
+                    axis[lane] = component;
+                }
+            }
+            return d.map(f32x8::from);
+        }
+        let sy = self.ay - (y as f64 + 0.5) * self.ky;
+        let row = (c.forward + c.up * sy).as_vec3();
+        let right = c.right.as_vec3();
+        const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
+        let sx = (column + f32x8::splat(0.5))
+            .mul_add(f32x8::splat(self.kx as f32), f32x8::splat(-self.ax as f32));
+        let v = [
+            sx.mul_add(f32x8::splat(right.x), f32x8::splat(row.x)),
+            sx.mul_add(f32x8::splat(right.y), f32x8::splat(row.y)),
+            sx.mul_add(f32x8::splat(right.z), f32x8::splat(row.z)),
+        ];
+        let len = v[0].mul_add(v[0], v[1].mul_add(v[1], v[2] * v[2])).sqrt();
+        let inv = f32x8::ONE / len;
+        v.map(|a| a * inv)
+    }
+}
+
 /// Renders a display frame: linear radiance into `scratch`, then tone-mapped 0x00RRGGBB
-/// pixels into `out` (one per pixel of `scratch`), both in parallel bands.
+/// pixels into `out` (one per pixel of `scratch`), band by band in parallel.
 #[allow(clippy::too_many_arguments)] // the frame's inputs, settings and two output buffers
 pub fn render_display(
     scene: &Scene,
@@ -259,11 +387,22 @@ pub fn render_display(
     scratch: &mut LinearImage,
     out: &mut [u32],
 ) {
-    render_linear_with(scene, camera, sun, projection, scratch, options);
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
+    debug_assert_eq!(
+        (camera.width, camera.height),
+        (scratch.width, scratch.height)
+    );
     let width = scratch.width;
+    let mut black = [0u32; 1];
+    encode_rgb_to_u32(&[0.0; 3], &mut black, tone);
+    // Each tile row is tone-mapped right after it is shaded, while it is still in the cache.
     scratch
         .rgb
-        .par_chunks(width * 3 * TILE_HEIGHT)
+        .par_chunks_mut(width * 3 * TILE_HEIGHT)
         .zip(out.par_chunks_mut(width * TILE_HEIGHT))
-        .for_each(|(linear, pixels)| encode_rgb_to_u32(linear, pixels, tone));
+        .enumerate()
+        .for_each(|(band, (linear, pixels))| {
+            let display = Some((pixels, tone, black[0]));
+            frame.shade_band_into(band, linear, display, &mut DirectReads);
+        });
 }

@@ -5,17 +5,65 @@
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
+use crate::tables::lanes::{LaneRow, ScatteringSlab};
 use crate::tables::TableSet;
 use glam::DVec3;
 use std::f64::consts::PI;
+use std::sync::OnceLock;
 
-/// What shading needs besides the tables.
+/// What shading needs: the tables, the atmosphere's band parameters, and (built on first use
+/// by the packet path) the slabs of the scattering tables at the ground and at the top.
 pub struct Scene<'a> {
     pub tables: &'a TableSet,
     pub atmosphere: &'a BandAtmosphere,
+    slabs: OnceLock<Slabs>,
 }
 
-impl Scene<'_> {
+/// The tables in the packet renderer's layout ([`crate::tables::lanes`]): the scattering
+/// tables at the first (ground) and last (top) texel of the r axis, and the ground rows of
+/// the transmittance and irradiance tables.
+#[derive(Debug)]
+pub struct Slabs {
+    pub ground: ScatteringSlab,
+    /// Whether any texel of the ground slab's ground half (rays from the ground into the
+    /// ground: zero length) is non-zero; precomputation makes them 0.
+    pub ground_rays_scatter: bool,
+    pub top: ScatteringSlab,
+    pub transmittance_ground: LaneRow,
+    pub irradiance_ground: LaneRow,
+}
+
+impl<'a> Scene<'a> {
+    /// The scene of `tables` computed for `atmosphere`.
+    pub fn new(tables: &'a TableSet, atmosphere: &'a BandAtmosphere) -> Scene<'a> {
+        Scene {
+            tables,
+            atmosphere,
+            slabs: OnceLock::new(),
+        }
+    }
+
+    /// The tables in the packet renderer's layout (built once on first use: ~2 MiB at the
+    /// default sizes, a few milliseconds).
+    pub fn slabs(&self) -> &Slabs {
+        let t = self.tables;
+        self.slabs.get_or_init(|| {
+            let ground = ScatteringSlab::at_radius_texel(t, 0);
+            let ground_rays_scatter = ground.ground_half_is_nonzero();
+            Slabs {
+                ground,
+                ground_rays_scatter,
+                top: ScatteringSlab::at_radius_texel(t, t.sizes.scattering_r - 1),
+                // The ground is row 0 of both 2D tables (v = 0.5/height).
+                transmittance_ground: LaneRow::at(
+                    &t.transmittance,
+                    0.5 / t.transmittance.height as f64,
+                ),
+                irradiance_ground: LaneRow::at(&t.irradiance, 0.5 / t.irradiance.height as f64),
+            }
+        })
+    }
+
     fn combined_radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3 {
         let (scattering, mie) = self.tables.scattering(r, mu, mu_s, nu, ground);
         scattering * rayleigh_phase(nu)

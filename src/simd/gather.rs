@@ -14,9 +14,10 @@
 //! variants do the same with bounds-checked reads (see the throughput printed by
 //! `tests/simd_agreement.rs`).
 
-use super::mapping::ScatteringCoordX8;
+use super::mapping::{CutCoordX8, ScatteringCoordX8};
 use super::{clamp_nan_low, ShellX8};
 use crate::mapping::TableSizes;
+use crate::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use crate::tables::{ScatteringTable, Table2, Table4, Texel, CHANNELS};
 use half::f16;
 use half::slice::HalfFloatSliceExt;
@@ -109,7 +110,7 @@ fn gather6<T: GatherTexel, const K: usize, const CHECKED: bool>(
                 debug_assert!(o + 6 <= data.len(), "tap {o} of {}", data.len());
                 // SAFETY: the callers clamp every tap index so that `o + 6 ≤ data.len()`
                 // (each first tap is at most n − 2 on its axis, and they assert the table's
-                // shape against `data.len()` once per call; see `sample_scattering_impl` and
+                // shape against `data.len()` once per call; see `checked_shape` and
                 // `bilinear_impl`); checked above in debug builds.
                 unsafe { data.get_unchecked(o..o + 6) }
             };
@@ -121,14 +122,26 @@ fn gather6<T: GatherTexel, const K: usize, const CHECKED: bool>(
     raw.map(|taps| taps.map(T::to_f32x8))
 }
 
+/// The taps of a quadrilinear lookup of 8 lanes in a table of a given shape: the element
+/// index of each lane's first corner, the offsets of the 8 (r, mu, nu) corners (each a run
+/// holding both mu_s taps), and the weights on each axis.
+#[derive(Clone, Copy, Debug)]
+struct QuadTaps {
+    base: i32x8,
+    offsets: [usize; 8],
+    r: f32x8,
+    mu: f32x8,
+    mu_s: f32x8,
+    nu: f32x8,
+}
+
+/// Checks that `table`'s data matches its sizes (which bounds every read of
+/// [`blend_quad`]; see its SAFETY comment) and returns its shape.
 #[inline(always)]
-fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
-    table: &Table4<T>,
-    c: &ScatteringCoordX8,
-) -> [f32x8; 3] {
+fn checked_shape<T: GatherTexel>(table: &Table4<T>) -> (usize, usize, usize, usize) {
     let (n_r, n_mu, n_mu_s, n_nu) = (table.n_r, table.n_mu, table.n_mu_s, table.n_nu);
     let len = n_r * n_mu * n_mu_s * n_nu * CHANNELS;
-    // Bounds every read below: with each first tap in [0, n − 2], the last element read is
+    // Bounds every read: with each first tap in [0, n − 2], the last element read is
     // element 2 of texel (n_r − 1, n_mu − 1, n_mu_s − 1, n_nu − 1), index len − 1.
     assert!(
         n_r >= 2 && n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2,
@@ -139,6 +152,14 @@ fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
         "scattering table data ({}) does not match its sizes ({len})",
         table.data.len()
     );
+    (n_r, n_mu, n_mu_s, n_nu)
+}
+
+#[inline(always)]
+fn quad_taps(
+    (n_r, n_mu, n_mu_s, n_nu): (usize, usize, usize, usize),
+    c: &ScatteringCoordX8,
+) -> QuadTaps {
     let r = axis_x8(c.u_r, n_r);
     let mu = axis_x8(c.u_mu, n_mu);
     let mu_s = axis_x8(c.u_mu_s, n_mu_s);
@@ -151,17 +172,75 @@ fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
     // Corner k = 4·(r + 1 tap) + 2·(mu + 1 tap) + (nu + 1 tap); each run holds both mu_s taps.
     let offsets: [usize; 8] =
         std::array::from_fn(|k| (k >> 2) * s_r + ((k >> 1) & 1) * s_mu + (k & 1) * s_nu);
-    let taps = gather6::<T, 8, CHECKED>(&table.data, base, &offsets);
+    QuadTaps {
+        base,
+        offsets,
+        r: r.f,
+        mu: mu.f,
+        mu_s: mu_s.f,
+        nu: nu.f,
+    }
+}
+
+/// Gathers the taps of `q` from `table` (whose shape [`checked_shape`] has checked and
+/// [`quad_taps`] has used) and blends them in the order mu_s, mu, r, nu.
+#[inline(always)]
+fn blend_quad<T: GatherTexel, const CHECKED: bool>(table: &Table4<T>, q: &QuadTaps) -> [f32x8; 3] {
+    let taps = gather6::<T, 8, CHECKED>(&table.data, q.base, &q.offsets);
     let unscale = f32x8::splat(table.unscale() as f32);
     std::array::from_fn(|ch| {
-        let t: [f32x8; 8] = std::array::from_fn(|k| lerp(taps[k][ch], taps[k][3 + ch], mu_s.f));
+        let t: [f32x8; 8] = std::array::from_fn(|k| lerp(taps[k][ch], taps[k][3 + ch], q.mu_s));
         let trilinear = |n: usize| {
-            let a = lerp(t[n], t[2 + n], mu.f);
-            let b = lerp(t[4 + n], t[6 + n], mu.f);
-            lerp(a, b, r.f)
+            let a = lerp(t[n], t[2 + n], q.mu);
+            let b = lerp(t[4 + n], t[6 + n], q.mu);
+            lerp(a, b, q.r)
         };
-        lerp(trilinear(0), trilinear(1), nu.f) * unscale
+        lerp(trilinear(0), trilinear(1), q.nu) * unscale
     })
+}
+
+#[inline(always)]
+fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
+    table: &Table4<T>,
+    c: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    let q = quad_taps(checked_shape(table), c);
+    blend_quad::<T, CHECKED>(table, &q)
+}
+
+/// Two quadrilinear lookups at the same coordinates in two tables of the same shape (the
+/// combined scattering and the single Mie scattering): the taps are computed once.
+#[inline(always)]
+fn sample_pair_impl<T: GatherTexel>(
+    a: &Table4<T>,
+    b: &Table4<T>,
+    c: &ScatteringCoordX8,
+) -> ([f32x8; 3], [f32x8; 3]) {
+    let shape = checked_shape(a);
+    assert_eq!(shape, checked_shape(b), "paired tables differ in shape");
+    let q = quad_taps(shape, c);
+    (blend_quad::<T, false>(a, &q), blend_quad::<T, false>(b, &q))
+}
+
+/// The combined scattering and the single Mie scattering at the same 8 coordinates (twin of
+/// [`crate::tables::TableSet::scattering`] after the mapping): one tap computation, two
+/// gathers. Tables of mixed precision take two separate lookups.
+///
+/// Panics if a table's data does not match its sizes, or the two differ in shape.
+#[inline]
+pub fn sample_scattering_pair_x8(
+    scattering: &ScatteringTable,
+    mie: &ScatteringTable,
+    coord: &ScatteringCoordX8,
+) -> ([f32x8; 3], [f32x8; 3]) {
+    match (scattering, mie) {
+        (ScatteringTable::F16(a), ScatteringTable::F16(b)) => sample_pair_impl(a, b, coord),
+        (ScatteringTable::F32(a), ScatteringTable::F32(b)) => sample_pair_impl(a, b, coord),
+        _ => (
+            sample_scattering_table_x8(scattering, coord),
+            sample_scattering_table_x8(mie, coord),
+        ),
+    }
 }
 
 /// Quadrilinear lookup of 8 samples at (u_r, u_mu, u_mu_s, u_nu), RGB lanes (twin of
@@ -264,9 +343,92 @@ pub fn transmittance_to_top_x8(
     shell: &ShellX8,
     sizes: &TableSizes,
     table: &Table2,
-    r: f32x8,
+    r: impl Into<super::RadiusX8>,
     mu: f32x8,
 ) -> [f32x8; 3] {
     let (u, v) = super::transmittance_uv_x8(shell, sizes, r, mu);
     sample_transmittance_x8(table, u, v)
+}
+
+/// `a + (b − a)·f` of one lane's 8 channels with a scalar weight.
+#[inline(always)]
+fn lerp_lanes(a: f32x8, b: f32x8, f: f32) -> f32x8 {
+    lerp(a, b, f32x8::splat(f))
+}
+
+/// The per-lane results (each an `f32x8` of `[S_r, S_g, S_b, M_r, M_g, M_b, 0, 0]`) as SoA
+/// lanes: (combined scattering RGB, single Mie RGB).
+#[inline(always)]
+fn texels_to_soa(per_lane: [f32x8; 8]) -> ([f32x8; 3], [f32x8; 3]) {
+    let t = f32x8::transpose(per_lane);
+    ([t[0], t[1], t[2]], [t[3], t[4], t[5]])
+}
+
+/// Trilinear lookup of 8 samples at (u_mu, u_mu_s, u_nu) in a scattering slab (twin of
+/// [`ScatteringSlab::sample`]): per lane 8 texels (each one `f32x8` holding both tables),
+/// blended in the order mu_s, mu, nu with the lane's weights broadcast, then transposed into
+/// SoA lanes. Returns (combined scattering, single Mie).
+#[inline]
+pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
+    let (n_mu, n_mu_s, n_nu) = (slab.n_mu, slab.n_mu_s, slab.n_nu);
+    assert!(n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2 && slab.texels.len() == n_mu * n_mu_s * n_nu);
+    let mu = axis_x8(c.u_mu, n_mu);
+    let mu_s = axis_x8(c.u_mu_s, n_mu_s);
+    let nu = nu_axis_x8(c.u_nu, n_nu);
+    let base = (mu.i0 * n_nu as i32 + nu.i0) * n_mu_s as i32 + mu_s.i0;
+    let (s_nu, s_mu) = (n_mu_s, n_nu * n_mu_s);
+    let (base, f_mu, f_mu_s, f_nu) = (
+        base.to_array(),
+        mu.f.to_array(),
+        mu_s.f.to_array(),
+        nu.f.to_array(),
+    );
+    let t = &slab.texels;
+    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+        let b = base[l] as usize;
+        let pair = |o: usize| lerp_lanes(t[b + o], t[b + o + 1], f_mu_s[l]);
+        let nu0 = lerp_lanes(pair(0), pair(s_mu), f_mu[l]);
+        let nu1 = lerp_lanes(pair(s_nu), pair(s_mu + s_nu), f_mu[l]);
+        lerp_lanes(nu0, nu1, f_nu[l])
+    });
+    texels_to_soa(per_lane)
+}
+
+/// Bilinear lookup of 8 samples at (u_mu, u_nu) in a camera slice (twin of
+/// [`CameraSlice::sample`]): per lane 4 texels blended in mu then nu, transposed into SoA
+/// lanes. Returns (combined scattering, single Mie).
+#[inline]
+pub fn sample_slice_x8(slice: &CameraSlice, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
+    let (n_mu, n_nu) = (slice.n_mu, slice.n_nu);
+    assert!(n_mu >= 2 && n_nu >= 2 && slice.texels.len() == n_mu * n_nu);
+    let mu = axis_x8(c.u_mu, n_mu);
+    let nu = nu_axis_x8(c.u_nu, n_nu);
+    let base = (mu.i0 * n_nu as i32 + nu.i0).to_array();
+    let (f_mu, f_nu) = (mu.f.to_array(), nu.f.to_array());
+    let t = &slice.texels;
+    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+        let b = base[l] as usize;
+        let nu0 = lerp_lanes(t[b], t[b + n_nu], f_mu[l]);
+        let nu1 = lerp_lanes(t[b + 1], t[b + n_nu + 1], f_mu[l]);
+        lerp_lanes(nu0, nu1, f_nu[l])
+    });
+    texels_to_soa(per_lane)
+}
+
+/// Linear lookup of 8 samples at texture coordinate u in a [`LaneRow`] (twin of
+/// [`LaneRow::sample`], and of [`Table2::bilinear`] at the row's v): per lane 2 texels blended
+/// with the lane's weight broadcast, transposed into SoA lanes.
+#[inline]
+pub fn linear_lanes_x8(row: &LaneRow, u: f32x8) -> [f32x8; 3] {
+    let n = row.texels.len();
+    assert!(n >= 2);
+    let x = axis_x8(u, n);
+    let (base, f) = (x.i0.to_array(), x.f.to_array());
+    let t = &row.texels;
+    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+        let b = base[l] as usize;
+        lerp_lanes(t[b], t[b + 1], f[l])
+    });
+    let t = f32x8::transpose(per_lane);
+    [t[0], t[1], t[2]]
 }
