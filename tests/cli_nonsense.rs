@@ -136,6 +136,10 @@ fn table_command_cases(command: &str, out: Option<&str>) -> Vec<Case> {
         with(&["--size-scale", "inf"], "--size-scale"),
         with(&["--size-scale", "1e300"], "--size-scale"),
         with(&["--no-such-option"], "unexpected argument"),
+        with(&["--bands", "0"], "bands"),
+        with(&["--bands=-1"], "bands"),
+        with(&["--bands", "100000"], "bands"),
+        with(&["--bands", "NaN", "--luminance"], "bands"),
     ];
     if command != "precompute" {
         cases.extend([
