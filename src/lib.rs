@@ -82,6 +82,8 @@
 //! ```
 
 pub mod atmosphere;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod integrate;
 pub mod mapping;
 pub mod precompute;

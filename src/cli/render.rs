@@ -118,6 +118,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let view = view_with_overrides(args, view)?;
     let (width, height) = parse_size(&args.size)?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
+    super::out_path::check_writable(&args.out)?;
     let mode = tables_arg::mode(&args.tables)?;
     if let SpectralMode::Bands(_) = mode {
         return render_spectral(args, &view, (width, height), mode);

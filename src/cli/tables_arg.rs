@@ -182,6 +182,8 @@ pub fn precompute_command(args: &TableArgs, out: &Path) -> Result<(), Failure> {
             "precompute writes tables; --tables makes no sense here",
         ));
     }
+    // Before any precomputation, for every mode (the triplet files of --bands go next to OUT).
+    super::out_path::check_writable(out)?;
     match mode(args)? {
         SpectralMode::Rgb => {}
         SpectralMode::Luminance(n) => return precompute_luminance_command(args, n, out),
