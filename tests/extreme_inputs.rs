@@ -175,20 +175,12 @@ fn a_million_random_poses_shade_to_finite_non_negative_radiance() {
     );
 }
 
-/// `Scene::radiance` given a camera *at* or *below* the ground without the clamp. Fails
-/// today, in `render/shade.rs` (not this branch's to edit; see the issue 5 report):
-/// * at the ground (r = bottom to within rounding) looking down, `ground_radiance` finds the
-///   ground at t ≈ 1e-12 km, and `sky_radiance_to_point` normalises `point − camera`, a zero
-///   vector: NaN;
-/// * 1 mm below the ground looking down, `ground_radiance` sees no intersection ahead
-///   (t < 0) and the sky path returns the degenerate ground half of the table: black where
-///   the camera 1 mm above sees the lit ground.
-///
-/// The clamp belongs at the top of `Scene::radiance` (and of `ground_radiance`,
-/// `sky_radiance`, `sky_radiance_to_point`, which take camera positions too): `camera =
-/// camera / r · max(r, bottom + 1 mm)`, the same as `Camera::new`.
+/// `Scene::radiance` given a camera *at* or *below* the ground (no clamp by the caller) sees
+/// what the camera 1 mm above it sees: `Scene::clamp_camera` lifts it. Without that lift, at
+/// the ground looking down `ground_radiance` found the ground at t ≈ 1e-12 km and normalised
+/// a zero vector (NaN), and 1 mm below it found no intersection ahead and returned the
+/// degenerate ground half of the table (black).
 #[test]
-#[ignore = "fails until render/shade.rs clamps the camera onto the ground (issue 5 report)"]
 fn raw_cameras_at_the_ground() {
     let (_, atm, tables) = &scenes()[1];
     let scene = Scene::new(tables, atm);

@@ -100,8 +100,10 @@ pub struct PacketCamera {
 }
 
 impl PacketCamera {
-    /// The camera at `position` (km) with the sun along `sun` (unit) over `scene`'s tables.
+    /// The camera at `position` (km; lifted as by [`Scene::clamp_camera`]) with the sun along
+    /// `sun` (unit) over `scene`'s tables.
     pub fn new(scene: &Scene, position: DVec3, sun: DVec3) -> PacketCamera {
+        let position = scene.clamp_camera(position);
         let r = position.length();
         let tables = scene.tables;
         let slice = (r <= tables.shell.top_radius_km)

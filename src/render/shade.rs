@@ -11,6 +11,9 @@ use glam::DVec3;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
+/// The lowest camera altitude (km) shading handles; lower cameras are lifted to it.
+pub const MIN_CAMERA_ALTITUDE_KM: f64 = 1e-6;
+
 /// What shading needs: the tables, the atmosphere's band parameters, and (built on first use
 /// by the packet path) the slabs of the scattering tables at the ground and at the top.
 pub struct Scene<'a> {
@@ -64,6 +67,23 @@ impl<'a> Scene<'a> {
         })
     }
 
+    /// A camera position lifted onto the lowest altitude shading handles, 1 mm (as
+    /// [`super::camera::Camera::new`]): `camera / r · max(r, bottom + 1e-6 km)`. Below or at
+    /// the ground the ground hit is at distance ≤ 0 (or ~1e-12 km, where the direction to it
+    /// is noise); a camera at the centre (or non-finite) stands on the +z axis.
+    pub fn clamp_camera(&self, camera: DVec3) -> DVec3 {
+        let lowest = self.tables.shell.bottom_radius_km + MIN_CAMERA_ALTITUDE_KM;
+        let r = camera.length();
+        if !(r.is_finite() && r > 0.0) {
+            return DVec3::new(0.0, 0.0, lowest);
+        }
+        if r >= lowest {
+            camera
+        } else {
+            camera * (lowest / r)
+        }
+    }
+
     fn combined_radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3 {
         let (scattering, mie) = self.tables.scattering(r, mu, mu_s, nu, ground);
         scattering * rayleigh_phase(nu)
@@ -74,6 +94,7 @@ impl<'a> Scene<'a> {
     /// the transmittance to the top boundary (0 if the ray hits the ground). A camera above
     /// the atmosphere is moved to where the ray enters it; a ray that misses it gives 0 and 1.
     pub fn sky_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> (DVec3, DVec3) {
+        let camera = self.clamp_camera(camera);
         let shell = &self.tables.shell;
         let r = camera.length();
         let mu = camera.dot(view) / r;
@@ -97,6 +118,7 @@ impl<'a> Scene<'a> {
     /// In-scattered radiance between `camera` and `point` (km) and the transmittance between
     /// them: the difference of two table values, `S(x) − T(x, p)·S(p)`.
     pub fn sky_radiance_to_point(&self, camera: DVec3, point: DVec3, sun: DVec3) -> (DVec3, DVec3) {
+        let camera = self.clamp_camera(camera);
         let shell = &self.tables.shell;
         let view = (point - camera).normalize();
         let r = camera.length();
@@ -145,6 +167,7 @@ impl<'a> Scene<'a> {
     /// Radiance reaching `camera` along `view`: sky, or the Lambertian ground seen through the
     /// air, plus the sun disc (with limb darkening) where the ray points at it.
     pub fn radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
+        let camera = self.clamp_camera(camera);
         self.ground_radiance(camera, view, sun)
             .unwrap_or_else(|| self.sky_and_sun_radiance(camera, view, sun, true))
     }
@@ -152,6 +175,7 @@ impl<'a> Scene<'a> {
     /// The ground seen along the ray through the air, or `None` if the ray misses the planet:
     /// `L = T(x, p) · (albedo/π)(E_sun + E_sky)(p) + S(x → p)`.
     pub fn ground_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> Option<DVec3> {
+        let camera = self.clamp_camera(camera);
         let bottom = self.tables.shell.bottom_radius_km;
         // The nearest intersection with the planet sphere, t = −b − sqrt(b² − c).
         let b = camera.dot(view);
