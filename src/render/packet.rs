@@ -38,8 +38,10 @@ pub struct PacketScene<'a> {
     /// `E_sun / (π α² (1 − u/3))` per band.
     cos_sun_radius: f32x8,
     inv_alpha_sq: f32x8,
-    sun_radius: f32x8,
+    sun_radius: f32,
     sun_radiance: [f32x8; 3],
+    /// `1/bottom` (km⁻¹).
+    inv_bottom: f32x8,
     /// The transmittance table's u mapping at the ground.
     ground_u: TransmittanceURow,
     /// Solar irradiance `E_sun` and the ground's `albedo/π` per band.
@@ -166,7 +168,8 @@ impl<'a> PacketScene<'a> {
             mie_m2g: f32x8::splat(-2.0 * g),
             cos_sun_radius: f32x8::splat(alpha.cos() as f32),
             inv_alpha_sq: f32x8::splat((1.0 / (alpha * alpha)) as f32),
-            sun_radius: f32x8::splat(alpha as f32),
+            sun_radius: alpha as f32,
+            inv_bottom: f32x8::splat((1.0 / scene.tables.shell.bottom_radius_km) as f32),
             sun_radiance: lanes(disc),
             solar_irradiance: lanes(atm.solar_irradiance),
             albedo_over_pi: lanes(atm.ground_albedo / std::f64::consts::PI),
@@ -378,7 +381,7 @@ impl<'a> PacketScene<'a> {
         let shell = &self.shell;
         let bottom = shell.bottom;
         let (d, mu_p) = (start.d_ground, start.mu_ground);
-        let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) / bottom);
+        let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) * self.inv_bottom);
         // S(p), M(p) for the ground point p along a ray that hits the ground: the ground half
         // of the ground slab, rays of zero length, which hold 0 (checked when the slab is
         // built); read only if they do not.
@@ -397,7 +400,9 @@ impl<'a> PacketScene<'a> {
         let t_sun = reads.transmittance(cuts, Row::Ground, self.ground_u.u(mu_s_p));
         let (u, _) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
         let e_sky = reads.irradiance(cuts, u);
-        let sun_factor = smoothstep_signed(self.sun_radius, mu_s_p) * max_zero(mu_s_p);
+        // The visible fraction of the sun disc above the ground's horizon (cosine 0):
+        // smoothstep(−α, α, mu_s_p).
+        let sun_factor = smoothstep(-self.sun_radius, self.sun_radius, mu_s_p) * max_zero(mu_s_p);
         let mie_fade = smoothstep(0.0, 0.01, start.mu_s);
         std::array::from_fn(|c| {
             let t_view = safe_ratio(t_num[c], t_den[c]);
@@ -408,12 +413,4 @@ impl<'a> PacketScene<'a> {
             reflected.mul_add(t_view, scattering.mul_add(p_r, mie * p_m))
         })
     }
-}
-
-/// `smoothstep(−a, a, x)` for a per-lane half-width `a` (the visible fraction of the sun disc
-/// above a horizon at cosine 0).
-#[inline(always)]
-fn smoothstep_signed(a: f32x8, x: f32x8) -> f32x8 {
-    let t = clamp_unit((x + a) / (a + a));
-    t * t * f32x8::splat(3.0).mul_sub(f32x8::ONE, t + t)
 }

@@ -356,6 +356,19 @@ fn lerp_lanes(a: f32x8, b: f32x8, f: f32) -> f32x8 {
     lerp(a, b, f32x8::splat(f))
 }
 
+/// Texel `i` of a lane-layout table, read without a bounds check.
+///
+/// The callers bound every index by construction: each axis' first tap is clamped to
+/// `[0, n − 2]` by [`node_axis_x8`] (NaN → 0), so the largest index a lookup forms is the last
+/// texel of its table, whose length they assert against its shape once per call.
+#[inline(always)]
+fn texel(texels: &[f32x8], i: usize) -> f32x8 {
+    debug_assert!(i < texels.len(), "texel {i} of {}", texels.len());
+    // SAFETY: `i < texels.len()` (see above: the callers' clamped taps and shape assertion;
+    // checked in debug builds).
+    unsafe { *texels.get_unchecked(i) }
+}
+
 /// The per-lane results (each an `f32x8` of `[S_r, S_g, S_b, M_r, M_g, M_b, 0, 0]`) as SoA
 /// lanes: (combined scattering RGB, single Mie RGB).
 #[inline(always)]
@@ -368,7 +381,7 @@ fn texels_to_soa(per_lane: [f32x8; 8]) -> ([f32x8; 3], [f32x8; 3]) {
 /// [`ScatteringSlab::sample`]): per lane 8 texels (each one `f32x8` holding both tables),
 /// blended in the order mu_s, mu, nu with the lane's weights broadcast, then transposed into
 /// SoA lanes. Returns (combined scattering, single Mie).
-#[inline]
+#[inline(always)]
 pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
     let (n_mu, n_mu_s, n_nu) = (slab.n_mu, slab.n_mu_s, slab.n_nu);
     assert!(n_mu >= 2 && n_mu_s >= 2 && n_nu >= 2 && slab.texels.len() == n_mu * n_mu_s * n_nu);
@@ -384,20 +397,21 @@ pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f3
         nu.f.to_array(),
     );
     let t = &slab.texels;
-    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+    let mut per_lane = [f32x8::ZERO; 8];
+    for (l, out) in per_lane.iter_mut().enumerate() {
         let b = base[l] as usize;
-        let pair = |o: usize| lerp_lanes(t[b + o], t[b + o + 1], f_mu_s[l]);
+        let pair = |o: usize| lerp_lanes(texel(t, b + o), texel(t, b + o + 1), f_mu_s[l]);
         let nu0 = lerp_lanes(pair(0), pair(s_mu), f_mu[l]);
         let nu1 = lerp_lanes(pair(s_nu), pair(s_mu + s_nu), f_mu[l]);
-        lerp_lanes(nu0, nu1, f_nu[l])
-    });
+        *out = lerp_lanes(nu0, nu1, f_nu[l]);
+    }
     texels_to_soa(per_lane)
 }
 
 /// Bilinear lookup of 8 samples at (u_mu, u_nu) in a camera slice (twin of
 /// [`CameraSlice::sample`]): per lane 4 texels blended in mu then nu, transposed into SoA
 /// lanes. Returns (combined scattering, single Mie).
-#[inline]
+#[inline(always)]
 pub fn sample_slice_x8(slice: &CameraSlice, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
     let (n_mu, n_nu) = (slice.n_mu, slice.n_nu);
     assert!(n_mu >= 2 && n_nu >= 2 && slice.texels.len() == n_mu * n_nu);
@@ -406,29 +420,31 @@ pub fn sample_slice_x8(slice: &CameraSlice, c: &CutCoordX8) -> ([f32x8; 3], [f32
     let base = (mu.i0 * n_nu as i32 + nu.i0).to_array();
     let (f_mu, f_nu) = (mu.f.to_array(), nu.f.to_array());
     let t = &slice.texels;
-    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+    let mut per_lane = [f32x8::ZERO; 8];
+    for (l, out) in per_lane.iter_mut().enumerate() {
         let b = base[l] as usize;
-        let nu0 = lerp_lanes(t[b], t[b + n_nu], f_mu[l]);
-        let nu1 = lerp_lanes(t[b + 1], t[b + n_nu + 1], f_mu[l]);
-        lerp_lanes(nu0, nu1, f_nu[l])
-    });
+        let nu0 = lerp_lanes(texel(t, b), texel(t, b + n_nu), f_mu[l]);
+        let nu1 = lerp_lanes(texel(t, b + 1), texel(t, b + n_nu + 1), f_mu[l]);
+        *out = lerp_lanes(nu0, nu1, f_nu[l]);
+    }
     texels_to_soa(per_lane)
 }
 
 /// Linear lookup of 8 samples at texture coordinate u in a [`LaneRow`] (twin of
 /// [`LaneRow::sample`], and of [`Table2::bilinear`] at the row's v): per lane 2 texels blended
 /// with the lane's weight broadcast, transposed into SoA lanes.
-#[inline]
+#[inline(always)]
 pub fn linear_lanes_x8(row: &LaneRow, u: f32x8) -> [f32x8; 3] {
     let n = row.texels.len();
     assert!(n >= 2);
     let x = axis_x8(u, n);
     let (base, f) = (x.i0.to_array(), x.f.to_array());
     let t = &row.texels;
-    let per_lane: [f32x8; 8] = std::array::from_fn(|l| {
+    let mut per_lane = [f32x8::ZERO; 8];
+    for (l, out) in per_lane.iter_mut().enumerate() {
         let b = base[l] as usize;
-        lerp_lanes(t[b], t[b + 1], f[l])
-    });
+        *out = lerp_lanes(texel(t, b), texel(t, b + 1), f[l]);
+    }
     let t = f32x8::transpose(per_lane);
     [t[0], t[1], t[2]]
 }
