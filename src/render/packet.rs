@@ -4,10 +4,14 @@
 //! (`tests/render_views.rs` compares them per pixel on every named view).
 //!
 //! Per packet the work follows what its lanes see: a packet none of whose rays meets the
-//! ground does one scattering lookup (camera) and one transmittance lookup (sun disc); a
-//! packet with a ground lane adds the lookup at the ground point, two transmittance lookups
-//! for the aerial perspective and two for the light at the ground, for all 8 lanes (the
-//! lanes that see the sky discard them).
+//! ground does one scattering lookup (in the camera's slice, or the top slab from space) and,
+//! in tiles that may hold the sun, one transmittance lookup for the disc; a packet with a
+//! ground lane adds two transmittance lookups for the aerial perspective, one transmittance and
+//! one irradiance lookup for the light on the ground (and the scattering at the ground point
+//! only if the tables hold anything there, see [`crate::render::shade::Slabs`]), for all 8
+//! lanes (the lanes that see the sky discard them). The tables are read in their lane layout
+//! ([`crate::tables::lanes`]) through [`TableReads`], so a frame's reads can be recorded
+//! and replayed alone (the `bench` roofline).
 
 use super::reads::{Cut, Cuts, Row, TableReads};
 use super::shade::Scene;
