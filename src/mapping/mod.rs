@@ -168,19 +168,26 @@ pub fn clamp_radius(shell: &Shell, r: f64) -> f64 {
 }
 
 /// Distance (km) from radius `r` along direction `mu` to the top boundary:
-/// `d = −r·mu + sqrt(r²(mu² − 1) + top²)`, clamped at 0.
+/// `d = −r·mu + sqrt(r²(mu² − 1) + top²)`, clamped at 0. The discriminant is evaluated as
+/// `(r·mu)² + (top − r)(top + r)`: the same value, without the cancellation of `r²` against
+/// `top²` that costs all its bits near the top of a thin shell (1 m of air at 6360 km).
 #[inline]
 pub fn distance_to_top_atmosphere_boundary(shell: &Shell, r: f64, mu: f64) -> f64 {
-    let discriminant = r * r * (mu * mu - 1.0) + shell.top_radius_km * shell.top_radius_km;
-    (-r * mu + safe_sqrt(discriminant)).max(0.0)
+    let top = shell.top_radius_km;
+    let r_mu = r * mu;
+    let discriminant = r_mu * r_mu + (top - r) * (top + r);
+    (-r_mu + safe_sqrt(discriminant)).max(0.0)
 }
 
 /// Distance (km) from radius `r` along direction `mu` to the ground:
-/// `d = −r·mu − sqrt(r²(mu² − 1) + bottom²)`, clamped at 0.
+/// `d = −r·mu − sqrt(r²(mu² − 1) + bottom²)`, clamped at 0; the discriminant evaluated as
+/// `(r·mu)² − (r − bottom)(r + bottom)` (see [`distance_to_top_atmosphere_boundary`]).
 #[inline]
 pub fn distance_to_bottom_atmosphere_boundary(shell: &Shell, r: f64, mu: f64) -> f64 {
-    let discriminant = r * r * (mu * mu - 1.0) + shell.bottom_radius_km * shell.bottom_radius_km;
-    (-r * mu - safe_sqrt(discriminant)).max(0.0)
+    let bottom = shell.bottom_radius_km;
+    let r_mu = r * mu;
+    let discriminant = r_mu * r_mu - (r - bottom) * (r + bottom);
+    (-r_mu - safe_sqrt(discriminant)).max(0.0)
 }
 
 /// Does the ray from radius `r` with view zenith cosine `mu` hit the ground?
@@ -265,7 +272,9 @@ pub fn transmittance_r_mu(shell: &Shell, sizes: &TableSizes, u: f64, v: f64) -> 
     let mu = if d <= 0.0 {
         1.0
     } else {
-        clamp_cosine((h * h - rho * rho - d * d) / (2.0 * r * d))
+        // H² − rho² = top² − r², evaluated without cancellation near the top.
+        let top = shell.top_radius_km;
+        clamp_cosine(((top - r) * (top + r) - d * d) / (2.0 * r * d))
     };
     (r, mu)
 }
@@ -384,7 +393,8 @@ pub fn scattering_params(
         let mu = if d <= 0.0 {
             1.0
         } else {
-            clamp_cosine((h * h - rho * rho - d * d) / (2.0 * r * d))
+            // H² − rho² = top² − r², evaluated without cancellation near the top.
+            clamp_cosine(((top - r) * (top + r) - d * d) / (2.0 * r * d))
         };
         (mu, false)
     };
