@@ -1,0 +1,185 @@
+//! The renderer's table cuts (`tables::lanes`) against the full tables they are cut from, and
+//! their 8-lane lookups (`simd::gather`) against their scalar twins: a quadrilinear lookup at
+//! the ground or the top radius equals a trilinear lookup in that slab, at the camera's radius
+//! and sun angle a bilinear lookup in its slice, and a bilinear 2D lookup at a fixed v a linear
+//! lookup in that row — each up to f32 rounding (tolerance 1e-5 relative + 1e-6 of the
+//! table's maximum: the cuts hold f32 values interpolated in f64 from the same texels).
+
+use skyscatter::atmosphere::Atmosphere;
+use skyscatter::mapping::{self, ScatteringCoord, TableSizes};
+use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::simd::gather::{linear_lanes_x8, sample_slab_x8, sample_slice_x8};
+use skyscatter::simd::mapping::CutCoordX8;
+use skyscatter::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
+use skyscatter::tables::{Precision, TableSet};
+use wide::f32x8;
+
+/// xorshift64*, deterministic.
+struct Rng(u64);
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn tables() -> TableSet {
+    let atm = Atmosphere::preset("earth").unwrap().rgb();
+    let options = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.5),
+        orders: Orders::Fixed(2),
+        precision: Precision::F16,
+    };
+    precompute(&atm, &options, &|_| {}).unwrap().0
+}
+
+fn max_of(v: &[glam::DVec3]) -> f64 {
+    v.iter().map(|x| x.max_element()).fold(0.0, f64::max)
+}
+
+fn assert_close(what: &str, got: glam::DVec3, want: glam::DVec3, max: f64) {
+    for c in 0..3 {
+        let tol = 1e-5 * want[c].abs() + 1e-6 * max;
+        assert!(
+            (got[c] - want[c]).abs() <= tol,
+            "{what} channel {c}: {} vs {}",
+            got[c],
+            want[c]
+        );
+    }
+}
+
+#[test]
+fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
+    let tables = tables();
+    let sizes = tables.sizes;
+    let mut rng = Rng(0x5eed);
+    // Scattering slabs at the ground (r texel 0, u_r = 0.5/n) and the top (u_r = 1 − 0.5/n).
+    let n_r = sizes.scattering_r as f64;
+    for (i_r, u_r) in [(0, 0.5 / n_r), (sizes.scattering_r - 1, 1.0 - 0.5 / n_r)] {
+        let slab = ScatteringSlab::at_radius_texel(&tables, i_r);
+        let mut full = Vec::new();
+        let mut cut = Vec::new();
+        let mut lanes = Vec::new();
+        for _ in 0..1024 {
+            let c: [f64; 3] = std::array::from_fn(|_| rng.unit());
+            let coord = ScatteringCoord {
+                u_r,
+                u_mu: c[0],
+                u_mu_s: c[1],
+                u_nu: c[2],
+            };
+            full.push(tables.scattering.sample(coord));
+            full.push(tables.single_mie_scattering.sample(coord));
+            let (s, m) = slab.sample(c[0], c[1], c[2]);
+            cut.push(s);
+            cut.push(m);
+            lanes.push(c.map(|x| x as f32));
+        }
+        let max = max_of(&full);
+        for (i, (got, want)) in cut.iter().zip(&full).enumerate() {
+            assert_close(&format!("slab {i_r}, sample {i}"), *got, *want, max);
+        }
+        for (k, chunk) in lanes.chunks_exact(8).enumerate() {
+            let coord = CutCoordX8 {
+                u_mu: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][0])),
+                u_mu_s: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][1])),
+                u_nu: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][2])),
+            };
+            let (s, m) = sample_slab_x8(&slab, &coord);
+            for (l, c) in chunk.iter().enumerate() {
+                let c = c.map(f64::from);
+                let (ws, wm) = slab.sample(c[0], c[1], c[2]);
+                let lane = |v: &[f32x8; 3]| {
+                    glam::DVec3::new(
+                        v[0].to_array()[l] as f64,
+                        v[1].to_array()[l] as f64,
+                        v[2].to_array()[l] as f64,
+                    )
+                };
+                assert_close(&format!("slab x8 {k}.{l}"), lane(&s), ws, max);
+                assert_close(&format!("slab x8 {k}.{l} Mie"), lane(&m), wm, max);
+            }
+        }
+    }
+
+    // The camera slice at 2 m and at 30 km, sun at 60° and −5°: against the full lookup at the
+    // same (r, mu, mu_s, nu), and its lanes against it.
+    for (altitude_km, mu_s) in [(0.002, 0.5), (30.0, -0.087)] {
+        let r = tables.shell.bottom_radius_km + altitude_km;
+        let slice = CameraSlice::new(&tables, r, mu_s);
+        let mut full = Vec::new();
+        let mut cut = Vec::new();
+        let mut coords = Vec::new();
+        for _ in 0..1024 {
+            let mu = 2.0 * rng.unit() - 1.0;
+            let nu = 2.0 * rng.unit() - 1.0;
+            let ground = mapping::ray_intersects_ground(&tables.shell, r, mu);
+            let (s, m) = tables.scattering(r, mu, mu_s, nu, ground);
+            full.push(s);
+            full.push(m);
+            let c = mapping::scattering_coord(&tables.shell, &sizes, r, mu, mu_s, nu, ground);
+            let (cs, cm) = slice.sample(c.u_mu, c.u_nu);
+            cut.push(cs);
+            cut.push(cm);
+            coords.push([c.u_mu as f32, c.u_nu as f32]);
+        }
+        let max = max_of(&full);
+        for (i, (got, want)) in cut.iter().zip(&full).enumerate() {
+            assert_close(
+                &format!("slice {altitude_km} km, sample {i}"),
+                *got,
+                *want,
+                max,
+            );
+        }
+        for (k, chunk) in coords.chunks_exact(8).enumerate() {
+            let coord = CutCoordX8 {
+                u_mu: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][0])),
+                u_mu_s: f32x8::ZERO,
+                u_nu: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][1])),
+            };
+            let (s, _) = sample_slice_x8(&slice, &coord);
+            for (l, c) in chunk.iter().enumerate() {
+                let (ws, _) = slice.sample(c[0] as f64, c[1] as f64);
+                let got = glam::DVec3::new(
+                    s[0].to_array()[l] as f64,
+                    s[1].to_array()[l] as f64,
+                    s[2].to_array()[l] as f64,
+                );
+                assert_close(&format!("slice x8 {k}.{l}"), got, ws, max);
+            }
+        }
+    }
+
+    // Rows of the transmittance table at the ground and at 10 km.
+    let t = &tables.transmittance;
+    for r in [
+        tables.shell.bottom_radius_km,
+        tables.shell.bottom_radius_km + 10.0,
+    ] {
+        let (_, v) = mapping::transmittance_uv(&tables.shell, &sizes, r, 1.0);
+        let row = LaneRow::at(t, v);
+        let us: Vec<f32> = (0..1024).map(|_| rng.unit() as f32).collect();
+        for (k, chunk) in us.chunks_exact(8).enumerate() {
+            let x8 = linear_lanes_x8(&row, f32x8::from(<[f32; 8]>::try_from(chunk).unwrap()));
+            for (l, &u) in chunk.iter().enumerate() {
+                let want = t.bilinear(u as f64, v);
+                assert_close(
+                    &format!("row {r} km {k}.{l}"),
+                    row.sample(u as f64),
+                    want,
+                    1.0,
+                );
+                let got = glam::DVec3::new(
+                    x8[0].to_array()[l] as f64,
+                    x8[1].to_array()[l] as f64,
+                    x8[2].to_array()[l] as f64,
+                );
+                assert_close(&format!("row x8 {r} km {k}.{l}"), got, want, 1.0);
+            }
+        }
+    }
+}
