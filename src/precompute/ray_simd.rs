@@ -89,13 +89,15 @@ fn clamp(x: f64x4, lo: f64x4, hi: f64x4) -> f64x4 {
     x.fast_max(lo).fast_min(hi)
 }
 
-/// [`crate::mapping::distance_to_top_atmosphere_boundary`] from radius r:
-/// `max(−r·mu + sqrt(max(r·r·(mu·mu − 1) + t·t, 0)), 0)`.
+/// [`crate::mapping::distance_to_top_atmosphere_boundary`] from radius r, in the same
+/// operations (bit-identical): `max(−r·mu + sqrt(max((r·mu)² + (t − r)(t + r), 0)), 0)`, with
+/// `(t − r)(t + r)` given.
 #[inline(always)]
-fn distance_to_top(minus_r: f64x4, r_sq: f64x4, top_sq: f64x4, mu: f64x4) -> f64x4 {
+fn distance_to_top(minus_r: f64x4, top2_minus_r2: f64x4, mu: f64x4) -> f64x4 {
     let zero = f64x4::ZERO;
-    let discriminant = r_sq * (mu * mu - f64x4::ONE) + top_sq;
-    (minus_r * mu + discriminant.fast_max(zero).sqrt()).fast_max(zero)
+    let minus_r_mu = minus_r * mu;
+    let discriminant = minus_r_mu * minus_r_mu + top2_minus_r2;
+    (minus_r_mu + discriminant.fast_max(zero).sqrt()).fast_max(zero)
 }
 
 /// The sun zenith cosine at distance d along a view ray (`integrate::sun_cosine_along_ray`):
@@ -112,8 +114,8 @@ pub(crate) fn sun_cosine_along_ray(r_mu_s: f64x4, nu: f64x4, d: f64x4, r_d: f64x
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MuSAxis {
     minus_bottom: f64x4,
-    bottom_sq: f64x4,
-    top_sq: f64x4,
+    /// `(t − b)(t + b)`.
+    top2_minus_bottom2: f64x4,
     d_min: f64x4,
     range: f64x4,
     big_a: f64x4,
@@ -126,8 +128,7 @@ impl MuSAxis {
         let d_min = t - b;
         MuSAxis {
             minus_bottom: f64x4::splat(-b),
-            bottom_sq: f64x4::splat(b * b),
-            top_sq: f64x4::splat(t * t),
+            top2_minus_bottom2: f64x4::splat((t - b) * (t + b)),
             d_min: f64x4::splat(d_min),
             range: f64x4::splat(shell.horizon_distance_km - d_min),
             big_a: f64x4::splat(shell.mu_s_min_unit_distance),
@@ -139,7 +140,7 @@ impl MuSAxis {
     #[inline(always)]
     pub fn taps(&self, mu_s: f64x4) -> Taps4 {
         let (zero, one) = (f64x4::ZERO, f64x4::ONE);
-        let d = distance_to_top(self.minus_bottom, self.bottom_sq, self.top_sq, mu_s);
+        let d = distance_to_top(self.minus_bottom, self.top2_minus_bottom2, mu_s);
         let a = (d - self.d_min) / self.range;
         let x = (one - a / self.big_a).fast_max(zero) / (one + a);
         self.axis.taps(clamp(x, zero, one))
@@ -156,8 +157,8 @@ impl MuSAxis {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct SunAtRadius {
     minus_r: f64x4,
-    r_sq: f64x4,
-    top_sq: f64x4,
+    /// `(t − r)(t + r)`.
+    top2_minus_r2: f64x4,
     d_min: f64x4,
     /// `d_max − d_min`, None when not positive (`normalise` then gives 0).
     range: Option<f64x4>,
@@ -190,8 +191,7 @@ impl SunAtRadius {
         let edge = sin_theta_h * atm.sun_angular_radius_rad;
         SunAtRadius {
             minus_r: f64x4::splat(-r),
-            r_sq: f64x4::splat(r * r),
-            top_sq: f64x4::splat(t * t),
+            top2_minus_r2: f64x4::splat((t - r) * (t + r)),
             d_min: f64x4::splat(d_min),
             range: (range > 0.0).then(|| f64x4::splat(range)),
             cos_theta_h: f64x4::splat(cos_theta_h),
@@ -219,7 +219,7 @@ impl SunAtRadius {
     pub fn taps(&self, mu_s: f64x4) -> Taps4 {
         let x = match self.range {
             Some(range) => {
-                let d = distance_to_top(self.minus_r, self.r_sq, self.top_sq, mu_s);
+                let d = distance_to_top(self.minus_r, self.top2_minus_r2, mu_s);
                 clamp((d - self.d_min) / range, f64x4::ZERO, f64x4::ONE)
             }
             None => f64x4::ZERO,
