@@ -83,8 +83,6 @@ struct RayStart<'c> {
 /// tables at its radius and sun angle.
 #[derive(Clone, Debug)]
 pub struct PacketCamera {
-    /// Camera position (km).
-    pub position: DVec3,
     /// `|position|` (km) and `position/|position|`.
     r: f64,
     zenith: Vec3,
@@ -112,24 +110,23 @@ impl PacketCamera {
         let position = scene.clamp_camera(position);
         let r = position.length();
         let tables = scene.tables;
-        let slice = (r <= tables.shell.top_radius_km)
-            .then(|| CameraSlice::new(tables, r, position.dot(sun) / r));
-        let r_start = mapping::clamp_radius(&tables.shell, r);
-        let (_, v) = mapping::transmittance_uv(&tables.shell, &tables.sizes, r_start, 1.0);
+        let (shell, sizes) = (&tables.shell, &tables.sizes);
+        let mu_s = position.dot(sun) / r;
+        let inside = r <= shell.top_radius_km;
+        let r_start = mapping::clamp_radius(shell, r);
+        let (_, v) = mapping::transmittance_uv(shell, sizes, r_start, 1.0);
         PacketCamera {
-            slice,
+            slice: inside.then(|| CameraSlice::new(tables, r, mu_s)),
             transmittance_row: LaneRow::at(&tables.transmittance, v),
-            start_u: TransmittanceURow::new(&tables.shell, &tables.sizes, r_start),
-            row: (r <= tables.shell.top_radius_km)
-                .then(|| CameraRowX8::new(&tables.shell, &tables.sizes, r)),
-            position,
+            start_u: TransmittanceURow::new(shell, sizes, r_start),
+            row: inside.then(|| CameraRowX8::new(shell, sizes, r)),
             r,
             zenith: (position / r).as_vec3(),
             sun: sun.as_vec3(),
-            mu_s: (position.dot(sun) / r) as f32,
+            mu_s: mu_s as f32,
             zenith_f64: position / r,
             sun_f64: sun,
-            mu_s_f64: position.dot(sun) / r,
+            mu_s_f64: mu_s,
         }
     }
 }
