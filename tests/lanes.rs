@@ -183,3 +183,76 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
         }
     }
 }
+
+/// The per-frame twins of the lane mappings (`CameraRowX8`, `TransmittanceURow`: constants of
+/// a fixed radius computed once, in f64) against the general ones (`ray_intersects_ground_x8`,
+/// `scattering_u_mu_x8`, `ground_hit_x8`, `transmittance_uv_x8`) on the same f32 cosines:
+/// the same ground test away from the horizon (±1e-6 in mu, where f32 rounding of the two
+/// forms may differ), ground distances and cosines within 1e-5 relative (each side rounds its
+/// own reciprocals and square roots in f32); the coordinates against the f64 scalar mappings
+/// on the same cosines within 2e-6.
+#[test]
+fn per_frame_row_mappings_equal_the_general_lane_mappings() {
+    use skyscatter::simd::mapping::{
+        ground_hit_x8, ray_intersects_ground_x8, scattering_u_mu_x8, transmittance_uv_x8,
+        CameraRowX8, TransmittanceURow,
+    };
+    use skyscatter::simd::{RadiusX8, ShellX8};
+    let tables = tables();
+    let (shell, sizes) = (&tables.shell, &tables.sizes);
+    let lanes = ShellX8::new(shell);
+    let mut rng = Rng(0xab1e);
+    for altitude_km in [0.002, 1.0, 10.0, 59.9] {
+        let r = shell.bottom_radius_km + altitude_km;
+        let row = CameraRowX8::new(shell, sizes, r);
+        let t_row = TransmittanceURow::new(shell, sizes, r);
+        let horizon = -(1.0 - (shell.bottom_radius_km / r).powi(2)).sqrt();
+        for _ in 0..512 {
+            let mu: [f32; 8] = std::array::from_fn(|_| (2.0 * rng.unit() - 1.0) as f32);
+            let mu8 = f32x8::from(mu);
+            let view = row.view(mu8);
+            let r8 = RadiusX8::splat(r);
+            let ground = ray_intersects_ground_x8(&lanes, r8, mu8);
+            let u_mu = scattering_u_mu_x8(&lanes, sizes, r8, mu8, ground);
+            let (d, mu_g) = ground_hit_x8(&lanes, r8, mu8);
+            let (t_u, _) = transmittance_uv_x8(&lanes, sizes, r8, mu8);
+            let t_u_row = t_row.u(mu8);
+            let (gm, g) = (view.ground.move_mask(), ground.move_mask());
+            for (l, &m) in mu.iter().enumerate() {
+                let at = format!("{altitude_km} km, mu {m}");
+                if (m as f64 - horizon).abs() < 1e-6 {
+                    continue;
+                }
+                let hits = g & (1 << l) != 0;
+                assert_eq!(gm & (1 << l) != 0, hits, "ground test at {at}");
+                let lane = |x: f32x8| x.to_array()[l] as f64;
+                let want = mapping::scattering_coord(shell, sizes, r, m as f64, 0.0, 0.0, hits);
+                assert!((lane(view.u_mu) - want.u_mu).abs() <= 2e-6, "u_mu at {at}");
+                assert!(
+                    (lane(u_mu) - want.u_mu).abs() <= 2e-6,
+                    "general u_mu at {at}"
+                );
+                let (want_t, _) = mapping::transmittance_uv(shell, sizes, r, m as f64);
+                assert!(
+                    (lane(t_u_row) - want_t).abs() <= 2e-6,
+                    "transmittance u at {at}"
+                );
+                assert!(
+                    (lane(t_u) - want_t).abs() <= 2e-6,
+                    "general transmittance u at {at}"
+                );
+                if hits {
+                    let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * b.abs().max(1e-3);
+                    assert!(
+                        close(lane(view.d_ground), lane(d)),
+                        "ground distance at {at}"
+                    );
+                    assert!(
+                        close(lane(view.mu_ground), lane(mu_g)),
+                        "ground cosine at {at}"
+                    );
+                }
+            }
+        }
+    }
+}

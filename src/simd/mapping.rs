@@ -206,8 +206,11 @@ pub fn transmittance_uv_x8(
     let mu = clamp_cosine(mu);
     let (_, p, p_lo) = radial(shell, r);
     let rho = safe_sqrt(p + p_lo);
-    let d = distance_to_top_x8(shell, r.hi, mu);
-    let x_mu = normalise(d, (shell.top - r.hi) - r.lo, rho + shell.horizon_distance);
+    // The distance to the top as `distance_to_top_x8`, with `top − r` from both parts of r.
+    let d_min = (shell.top - r.hi) - r.lo;
+    let s = r.hi * mu;
+    let d = max_zero(safe_sqrt(s.mul_add(s, d_min * (shell.top + r.hi))) - s);
+    let x_mu = normalise(d, d_min, rho + shell.horizon_distance);
     let x_r = rho * shell.inv_horizon_distance;
     (
         texcoord_from_unit_range_x8(x_mu, sizes.transmittance_mu),
