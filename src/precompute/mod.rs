@@ -27,7 +27,7 @@ use std::time::Instant;
 
 /// Bumped whenever the numbers the precomputation produces change, so cached tables made by
 /// an older version are not reused.
-pub const INTEGRATOR_VERSION: u64 = 3;
+pub const INTEGRATOR_VERSION: u64 = 4;
 
 /// Default tolerance of `--orders auto`: stop once an order adds less than this fraction of
 /// the radiance of all lower orders (summed over the table, per band).
@@ -251,7 +251,7 @@ pub fn precompute(
     let (delta_rayleigh, delta_mie) = compute_single_scattering(atm, &lut);
     done(&mut report);
 
-    let texel_nu = texel_nu_values(&shell, &sizes);
+    let texel_nu = texel_nominal_nu(&sizes);
     let mut scattering = delta_rayleigh.clone();
     let mut radiance_so_far = single_scattering_energy(&delta_rayleigh, &delta_mie);
     // Radiance of the previous order, and how many orders in a row have grown.
@@ -381,23 +381,28 @@ pub(crate) fn row_len(sizes: &TableSizes) -> usize {
     sizes.scattering_nu * sizes.scattering_mu_s * CHANNELS
 }
 
-/// nu of every (i_mu, i_mu_s, i_nu) texel for each r (clamped to what mu and mu_s allow),
+/// The nominal nu of every texel, `2·i_nu/(n_nu − 1) − 1` (the nu its `u_nu` stands for),
 /// indexed like a table without channels: `((i_r·n_mu + i_mu)·n_nu + i_nu)·n_mu_s + i_mu_s`.
-fn texel_nu_values(shell: &Shell, sizes: &TableSizes) -> Vec<f64> {
+///
+/// Multiple scattering is stored divided by the Rayleigh phase of this nu, which is the phase
+/// the renderer multiplies a look-up at that texel by. Where mu and mu_s do not allow the
+/// nominal nu (the nu range `mu·mu_s ± sqrt((1 − mu²)(1 − mu_s²))` shrinks to a point as
+/// mu_s → ±1 or mu → ±1), the texel holds the radiance of the clamped geometry; dividing it
+/// by the phase of the *clamped* nu instead would scale it by `P_R(nu)/P_R(nu_clamped)` at
+/// render time, which is not how multiple scattering depends on nu: with the sun high
+/// (between the last two mu_s texels, cos 42° … 1) that made the second order 12 % too high
+/// in green and blue on a sky ray from the ground (the path tracer and a table-free
+/// integration of the same order agree to 2 %).
+fn texel_nominal_nu(sizes: &TableSizes) -> Vec<f64> {
     let n = sizes.scattering_texels();
-    let mut nu = vec![0.0; n];
     let per_row = sizes.scattering_nu * sizes.scattering_mu_s;
-    nu.par_chunks_mut(per_row)
-        .enumerate()
-        .for_each(|(row, out)| {
-            let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
-            for i_nu in 0..sizes.scattering_nu {
-                for i_mu_s in 0..sizes.scattering_mu_s {
-                    let p = mapping::scattering_texel_params(shell, sizes, i_r, i_mu, i_mu_s, i_nu);
-                    out[i_nu * sizes.scattering_mu_s + i_mu_s] = p.nu;
-                }
-            }
-        });
+    let mut nu = vec![0.0; n];
+    for row in nu.chunks_mut(per_row) {
+        for i_nu in 0..sizes.scattering_nu {
+            let nominal = 2.0 * i_nu as f64 / (sizes.scattering_nu - 1) as f64 - 1.0;
+            row[i_nu * sizes.scattering_mu_s..(i_nu + 1) * sizes.scattering_mu_s].fill(nominal);
+        }
+    }
     nu
 }
 
