@@ -289,3 +289,85 @@ fn xyz_of_the_white_furnace_is_the_integral_of_the_colour_matching_functions() {
         );
     }
 }
+
+/// The stratified, importance-sampled XYZ estimator agrees with the uniform one (both
+/// unbiased: within 4 combined standard errors per component) on a noon sky ray and a ray to
+/// the ground, and needs far fewer paths: its standard error of Y per path (stderr·√paths)
+/// is below ⅓ of the uniform one's. And it passes the XYZ white furnace.
+#[test]
+fn stratified_xyz_agrees_with_uniform_xyz_at_a_fraction_of_the_paths() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let camera = DVec3::new(0.0, 0.0, atmosphere.bottom_radius_km + 0.002);
+    let sun = DVec3::new(0.5, 0.0, 0.75f64.sqrt());
+    let uniform = Reference::new(
+        &atmosphere,
+        ReferenceOptions {
+            samples: 8192,
+            seed: 21,
+            ..Default::default()
+        },
+    );
+    let strata = 16;
+    let stratified = Reference::new(
+        &atmosphere,
+        ReferenceOptions {
+            samples: 8192 / strata,
+            seed: 22,
+            ..Default::default()
+        },
+    );
+    for view in [DVec3::new(0.0, 0.6, 0.8), DVec3::new(0.0, 0.8, -0.6)] {
+        let u = uniform.radiance_xyz(camera, view, sun);
+        let s = stratified.radiance_xyz_stratified(camera, view, sun, strata);
+        for k in 0..3 {
+            let sigma = u.stderr[k].hypot(s.stderr[k]);
+            assert!(
+                (u.mean[k] - s.mean[k]).abs() < 4.0 * sigma,
+                "view {view}, component {k}: uniform {} ± {}, stratified {} ± {}",
+                u.mean[k],
+                u.stderr[k],
+                s.mean[k],
+                s.stderr[k]
+            );
+        }
+        assert!(
+            s.stderr[1] < u.stderr[1] / 3.0,
+            "view {view}: stderr of Y per 8192 paths, stratified {} vs uniform {}",
+            s.stderr[1],
+            u.stderr[1]
+        );
+    }
+    // White furnace: ∫(x̄, ȳ, z̄) dλ (trapezoid on the 5 nm table, exact for it).
+    let mut furnace = atmosphere.clone();
+    let sp = &mut furnace.spectrum;
+    sp.absorption_extinction_per_m
+        .iter_mut()
+        .for_each(|v| *v = 0.0);
+    sp.mie_extinction_per_m = sp.mie_scattering_per_m.clone();
+    sp.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
+    let reference = Reference::new(
+        &furnace,
+        ReferenceOptions {
+            samples: 256,
+            seed: 9,
+            lighting: Lighting::UniformEnvironment { radiance: 1.0 },
+            ..Default::default()
+        },
+    );
+    let cmf = spectra::cie_1931();
+    let trapezoid = |v: &[f64]| -> f64 { v.windows(2).map(|w| 2.5 * (w[0] + w[1])).sum() };
+    let want = [
+        trapezoid(&cmf.x_bar),
+        trapezoid(&cmf.y_bar),
+        trapezoid(&cmf.z_bar),
+    ];
+    let got = reference.radiance_xyz_stratified(camera, DVec3::new(0.6, 0.0, 0.8), sun, strata);
+    for (k, want) in want.iter().enumerate() {
+        assert!(
+            (got.mean[k] - want).abs() < 4.0 * got.stderr[k] + 1e-3 * want,
+            "furnace component {k}: {} ± {} vs {want}",
+            got.mean[k],
+            got.stderr[k],
+        );
+    }
+}
