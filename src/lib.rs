@@ -89,6 +89,7 @@ pub mod mapping;
 pub mod precompute;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod simd;
 pub mod spectral;
 pub mod tables;

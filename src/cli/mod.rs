@@ -5,6 +5,7 @@ mod bench;
 mod out_path;
 mod probe;
 mod render;
+mod report;
 mod tables_arg;
 mod viewer;
 
@@ -137,6 +138,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// The interactive viewer (the default when no subcommand is given).
     View(viewer::ViewArgs),
+    /// Error against run time of the real-time settings, measured against the path tracer:
+    /// DIR/report.md, report.csv, error_vs_time.png.
+    Report(report::ReportArgs),
 }
 
 /// A failure with the exit code it deserves.
@@ -181,6 +185,7 @@ pub fn run() -> i32 {
         }) => probe::run(&tables, method, reference),
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
+        Some(Command::Report(args)) => report::run(&args),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,359 @@
+//! `skyscatter report [--quick] --out DIR`: the error-against-run-time report
+//! ([`skyscatter::report`]): reference images of the views, then every setting's tables
+//! (from the cache, computed the first time), frames timed and compared; writes
+//! `DIR/report.md`, `DIR/report.csv` and `DIR/error_vs_time.png`.
+
+use super::{tables_arg, Failure, TableArgs};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use skyscatter::atmosphere::Atmosphere;
+use skyscatter::render::shade::Scene;
+use skyscatter::report::reference_image::{render_reference_image, ReferenceImage};
+use skyscatter::report::write::{self, ReferenceRun, Report, SettingRun};
+use skyscatter::report::{
+    display_srgb8, error_map_srgb8, measure_view, metrics, plot, settings_grid, view_camera,
+    view_display, ReportConfig, Setting, REPORT_VIEWS,
+};
+use skyscatter::spectral::SpectralMode;
+use skyscatter::tables::Precision;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    /// Lower resolution (96×54), a looser reference (1.5 % standard error) and the settings
+    /// varied one at a time: about 10 minutes on 2 cores with the tables cached.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Atmosphere: a preset name or a scene file ending in .toml.
+    #[arg(long, default_value = "earth")]
+    pub atmosphere: String,
+    /// Views, comma-separated (default: ground-noon, ground-sunset, twilight, airliner,
+    /// low-orbit, space).
+    #[arg(long, value_delimiter = ',')]
+    pub views: Option<Vec<String>>,
+    /// Only these settings of the grid, comma-separated by name (default: all; `default` is
+    /// the viewer's).
+    #[arg(long, value_delimiter = ',')]
+    pub settings: Option<Vec<String>>,
+    /// Image size WIDTHxHEIGHT (default 96x54 with --quick, else 256x144).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Relative standard error of luminance each reference pixel is converged to (default
+    /// 0.015 with --quick, else 0.005).
+    #[arg(long)]
+    pub reference_stderr: Option<f64>,
+    /// Most reference paths per pixel (default 2048 with --quick, else 32768).
+    #[arg(long)]
+    pub max_samples: Option<usize>,
+    /// Also write DIR/maps/: each view's reference and each frame as PNG, and a false-colour
+    /// map of each frame's relative luminance error (±10 % full scale).
+    #[arg(long)]
+    pub maps: bool,
+}
+
+/// The configuration of `args`, checked.
+fn config(args: &ReportArgs) -> Result<ReportConfig, Failure> {
+    let mut config = if args.quick {
+        ReportConfig::quick()
+    } else {
+        ReportConfig::full()
+    };
+    if let Some(size) = &args.size {
+        let (w, h) = super::render::parse_size(size)?;
+        if w * h > 1 << 20 {
+            return Err(Failure::input(format!(
+                "--size {w}x{h}: the reference would take days; at most 2^20 pixels"
+            )));
+        }
+        (config.width, config.height) = (w, h);
+    }
+    if let Some(e) = args.reference_stderr {
+        if !(e.is_finite() && e > 0.0 && e < 1.0) {
+            return Err(Failure::input(format!(
+                "--reference-stderr must lie in (0, 1), got {e}"
+            )));
+        }
+        config.reference.target_rel_stderr = e;
+    }
+    if let Some(n) = args.max_samples {
+        if !(2..=1 << 24).contains(&n) {
+            return Err(Failure::input(format!(
+                "--max-samples must be 2 to 16777216, got {n}"
+            )));
+        }
+        config.reference.max_samples = n;
+        config.reference.batch_samples = config.reference.batch_samples.min(n);
+    }
+    Ok(config)
+}
+
+fn bar(multi: &MultiProgress, len: u64, template: &str) -> ProgressBar {
+    let bar = multi.add(ProgressBar::new(len));
+    bar.set_style(
+        ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// The table arguments of `setting` (f32 tables: f16 ones are converted from them, as the
+/// precomputation itself does).
+fn table_args(atmosphere: &str, setting: &Setting) -> TableArgs {
+    let luminance = matches!(setting.mode, SpectralMode::Luminance(_));
+    TableArgs {
+        atmosphere: atmosphere.to_string(),
+        orders: setting.orders,
+        precision: Precision::F32,
+        size_scale: setting.size_scale,
+        tables: None,
+        bands: match setting.mode {
+            SpectralMode::Luminance(n) | SpectralMode::Bands(n) => Some(n),
+            SpectralMode::Rgb => None,
+        },
+        luminance,
+    }
+}
+
+/// Writes `rgb` (8-bit, the report's size) as PNG `name` in `dir`, creating it.
+fn save_png(
+    dir: &std::path::Path,
+    name: &str,
+    rgb: &[u8],
+    config: &ReportConfig,
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::other(format!("cannot create {}: {e}", dir.display())))?;
+    let path = dir.join(name);
+    image::save_buffer(
+        &path,
+        rgb,
+        config.width as u32,
+        config.height as u32,
+        image::ExtendedColorType::Rgb8,
+    )
+    .map_err(|e| Failure::other(format!("cannot write {}: {e}", path.display())))
+}
+
+pub fn run(args: &ReportArgs) -> Result<(), Failure> {
+    let started = Instant::now();
+    let config = config(args)?;
+    let atm: Atmosphere = tables_arg::atmosphere(&TableArgs {
+        atmosphere: args.atmosphere.clone(),
+        orders: Default::default(),
+        precision: Precision::F32,
+        size_scale: 1.0,
+        tables: None,
+        bands: None,
+        luminance: false,
+    })?;
+    let views: Vec<String> = match &args.views {
+        Some(v) => v.clone(),
+        None => REPORT_VIEWS.iter().map(|s| s.to_string()).collect(),
+    };
+    for v in &views {
+        if view_camera(v, &atm, &config).is_none() {
+            return Err(Failure::input(format!(
+                "unknown view '{v}' (known: {})",
+                skyscatter::render::camera::NAMED_VIEWS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
+    let mut settings = settings_grid(args.quick);
+    if let Some(names) = &args.settings {
+        for n in names {
+            if !settings.iter().any(|s| &s.name == n) {
+                return Err(Failure::input(format!(
+                    "unknown setting '{n}' (known: {})",
+                    settings
+                        .iter()
+                        .map(|s| s.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+        }
+        settings.retain(|s| names.contains(&s.name));
+    }
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| Failure::other(format!("cannot create {}: {e}", args.out.display())))?;
+    for file in ["report.md", "report.csv", "error_vs_time.png"] {
+        super::out_path::check_writable(&args.out.join(file))?;
+    }
+
+    let multi = MultiProgress::new();
+    // Reference images, one bar per view.
+    let mut references: Vec<(String, ReferenceImage)> = Vec::new();
+    for view in &views {
+        let (camera, sun) = view_camera(view, &atm, &config).expect("checked above");
+        let bar = bar(
+            &multi,
+            1,
+            &format!(
+                "{{spinner}} reference {view:<14} [{{bar:30}}] {{percent:>3}}% ({{elapsed}}, eta {{eta}})"
+            ),
+        );
+        let image =
+            render_reference_image(&atm, &camera, sun, &config.reference, &|done, total| {
+                bar.set_length(total.max(1));
+                bar.set_position(done.min(total));
+            });
+        bar.finish();
+        references.push((view.clone(), image));
+    }
+    if args.maps {
+        for (view, image) in &references {
+            let display = view_display(view, &atm);
+            let maps = args.out.join("maps");
+            save_png(
+                &maps,
+                &format!("{view}-reference.png"),
+                &display_srgb8(&image.xyz, &display),
+                &config,
+            )?;
+        }
+    }
+    let reference_runs: Vec<ReferenceRun> = references
+        .iter()
+        .map(|(view, image)| {
+            let stderr = image.sky_relative_stderr();
+            let samples: Vec<f64> = image
+                .samples
+                .iter()
+                .zip(&image.classes)
+                .filter(|(_, c)| c.compared())
+                .map(|(n, _)| *n as f64)
+                .collect();
+            ReferenceRun {
+                view: view.clone(),
+                seconds: image.seconds,
+                median_samples: metrics::quantile(&samples, 0.5) as usize,
+                max_samples: samples.iter().copied().fold(0.0, f64::max) as usize,
+                median_rel_stderr: metrics::quantile(&stderr, 0.5),
+                p95_rel_stderr: metrics::quantile(&stderr, 0.95),
+                noise_floor_psnr_db: image.noise_floor_psnr_db(),
+                truncated_throughput: image.truncated_throughput,
+            }
+        })
+        .collect();
+
+    // Every setting: its tables, then each view timed and compared.
+    let measure = bar(
+        &multi,
+        (settings.len() * views.len()) as u64,
+        "{spinner} settings [{bar:30}] {pos}/{len} {msg} ({elapsed})",
+    );
+    let mut setting_runs = Vec::new();
+    let mut rows = Vec::new();
+    let mut seams_markdown = String::new();
+    for setting in &settings {
+        measure.set_message(format!("{}: tables", setting.name));
+        let targs = table_args(&args.atmosphere, setting);
+        let tables_start = Instant::now();
+        let shading = tables_arg::shading_atmosphere(&targs)?;
+        let tables = tables_arg::load(&targs, &shading)?;
+        let tables = if setting.precision == Precision::F32 {
+            tables
+        } else {
+            tables.with_precision(setting.precision)
+        };
+        let tables_seconds = tables_start.elapsed().as_secs_f64();
+        setting_runs.push(SettingRun {
+            setting: setting.clone(),
+            table_bytes: tables.bytes(),
+            orders_done: tables.orders,
+            tables_seconds,
+        });
+        let scene = Scene::new(&tables, &shading);
+        if seams_markdown.is_empty()
+            && (setting.name == skyscatter::report::DEFAULT_SETTING
+                || !settings
+                    .iter()
+                    .any(|s| s.name == skyscatter::report::DEFAULT_SETTING))
+        {
+            measure.set_message(format!("{}: twilight and seam checks", setting.name));
+            let checks = skyscatter::report::seams::all_checks(&scene);
+            seams_markdown = skyscatter::report::seams::markdown(&checks, &setting.name);
+        }
+        for (view, reference) in &references {
+            measure.set_message(format!("{}: {view}", setting.name));
+            if let Some((row, xyz)) = measure_view(
+                &setting.name,
+                view,
+                &scene,
+                setting.mode,
+                &atm,
+                reference,
+                &config,
+            ) {
+                rows.push(row);
+                if args.maps {
+                    let display = view_display(view, &atm);
+                    let maps = args.out.join("maps");
+                    save_png(
+                        &maps,
+                        &format!("{view}-{}.png", setting.name),
+                        &display_srgb8(&xyz, &display),
+                        &config,
+                    )?;
+                    save_png(
+                        &maps,
+                        &format!("{view}-{}-error.png", setting.name),
+                        &error_map_srgb8(&xyz, reference, 0.1),
+                        &config,
+                    )?;
+                }
+            }
+            measure.inc(1);
+        }
+    }
+    measure.finish_and_clear();
+
+    let threads = rayon::current_num_threads();
+    let command = std::env::args()
+        .enumerate()
+        .map(|(i, a)| if i == 0 { "skyscatter".to_string() } else { a })
+        .collect::<Vec<_>>()
+        .join(" ");
+    let report = Report {
+        command,
+        config,
+        threads,
+        settings: setting_runs,
+        references: reference_runs,
+        rows,
+        seams_markdown,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    let write_file = |name: &str, text: &str| {
+        let path = args.out.join(name);
+        std::fs::write(&path, text)
+            .map_err(|e| Failure::other(format!("cannot write {}: {e}", path.display())))
+    };
+    write_file("report.csv", &write::csv(&report.rows))?;
+    write_file("report.md", &write::markdown(&report))?;
+    plot::write_png(
+        &write::summaries(&report.rows),
+        &format!(
+            "skyscatter: error against frame time ({}×{}, {} threads)",
+            report.config.width, report.config.height, threads
+        ),
+        &args.out.join("error_vs_time.png"),
+    )
+    .map_err(Failure::other)?;
+    print!("{}", write::summary_markdown(&report.rows));
+    print!("{}", write::bars_markdown(&report.rows));
+    println!(
+        "\nwrote {}/report.md, report.csv, error_vs_time.png in {:.0} s",
+        args.out.display(),
+        report.seconds
+    );
+    Ok(())
+}

@@ -1,0 +1,371 @@
+//! The error-against-run-time report (`skyscatter report`): every real-time setting of a grid
+//! (table size scale, 4D table precision, scattering orders, spectral mode) renders the named
+//! views, and each frame is timed and compared with a converged path-traced reference
+//! ([`reference_image`]) by the metrics of [`metrics`]; the twilight and seam checks of
+//! [`seams`] run on the default setting's tables. [`write`] and [`plot`] turn the results
+//! into `report.md`, `report.csv` and `error_vs_time.png`.
+//!
+//! The real-time frame is the viewer's: [`render_display`] (packets, tiles, tone mapping),
+//! whose linear output is converted to absolute CIE XYZ — the RGB mode's radiance at 680, 550
+//! and 440 nm as the viewer shows it ([`rgb_mode_display_factors`]), precomputed luminance
+//! from linear sRGB ([`linear_srgb_to_xyz`]).
+
+pub mod metrics;
+pub mod plot;
+pub mod reference_image;
+pub mod seams;
+pub mod write;
+
+use crate::atmosphere::Atmosphere;
+use crate::precompute::Orders;
+use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
+use crate::render::frame::{render_display, FrameOptions};
+use crate::render::output::LinearImage;
+use crate::render::shade::Scene;
+use crate::render::tonemap::ToneMapping;
+use crate::spectral::colour::linear_srgb_to_xyz;
+#[allow(unused_imports)] // named in the docs
+use crate::spectral::colour::rgb_mode_to_xyz;
+use crate::spectral::{luminance_atmosphere, SpectralMode};
+use crate::tables::Precision;
+use glam::DVec3;
+use metrics::{image_errors, DisplayTransform, ImageErrors};
+use reference_image::ReferenceImage;
+use std::time::Instant;
+
+/// The views of the report (the named views of issue 3 but far-space, whose planet is a few
+/// pixels wide at the report's resolution).
+pub const REPORT_VIEWS: [&str; 6] = [
+    "ground-noon",
+    "ground-sunset",
+    "twilight",
+    "airliner",
+    "low-orbit",
+    "space",
+];
+
+/// Frames rendered before the timed ones (table slabs, caches, the thread pool).
+pub const WARM_UP_FRAMES: usize = 5;
+
+/// Name of the viewer's default setting in the report.
+pub const DEFAULT_SETTING: &str = "default";
+
+/// One real-time setting: how the tables are made.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    pub name: String,
+    /// Factor on every table axis (1 = Bruneton's sizes).
+    pub size_scale: f64,
+    pub precision: Precision,
+    pub orders: Orders,
+    /// [`SpectralMode::Rgb`] or [`SpectralMode::Luminance`].
+    pub mode: SpectralMode,
+}
+
+impl Setting {
+    /// The viewer's default: default sizes, f16 4D tables, 4 orders, RGB.
+    pub fn viewer_default() -> Setting {
+        Setting {
+            name: DEFAULT_SETTING.to_string(),
+            size_scale: 1.0,
+            precision: Precision::F16,
+            orders: Orders::Fixed(4),
+            mode: SpectralMode::Rgb,
+        }
+    }
+
+    /// `scale 1 · f16 · 4 orders · RGB`.
+    pub fn describe(&self) -> String {
+        format!(
+            "scale {} · {} · {} · {}",
+            self.size_scale,
+            self.precision,
+            orders_label(self.orders),
+            mode_label(self.mode)
+        )
+    }
+
+    /// The setting's parameters without its name (what its tables depend on besides
+    /// precision).
+    fn with_name(mut self, name: String) -> Setting {
+        self.name = name;
+        self
+    }
+}
+
+/// `4 orders`, `1 order`, `auto orders`.
+pub fn orders_label(orders: Orders) -> String {
+    match orders {
+        Orders::Fixed(1) => "1 order".to_string(),
+        Orders::Fixed(n) => format!("{n} orders"),
+        Orders::Auto { .. } => "auto orders".to_string(),
+    }
+}
+
+/// `RGB` or `luminance-15`.
+pub fn mode_label(mode: SpectralMode) -> String {
+    match mode {
+        SpectralMode::Rgb => "RGB".to_string(),
+        SpectralMode::Luminance(n) => format!("luminance-{n}"),
+        SpectralMode::Bands(n) => format!("bands-{n}"),
+    }
+}
+
+/// The settings of the report. Quick: the default and each factor varied alone (scale ½ and
+/// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands). Full: every
+/// combination (3 × 2 × 4 × 2 = 48), the default's row named [`DEFAULT_SETTING`].
+pub fn settings_grid(quick: bool) -> Vec<Setting> {
+    let default = Setting::viewer_default();
+    let auto: Orders = "auto".parse().expect("auto orders");
+    let luminance = SpectralMode::Luminance(crate::spectral::bands::DEFAULT_LUMINANCE_BANDS);
+    if quick {
+        let vary = |name: &str, f: &dyn Fn(&mut Setting)| {
+            let mut s = default.clone().with_name(name.to_string());
+            f(&mut s);
+            s
+        };
+        return vec![
+            default.clone(),
+            vary("f32", &|s| s.precision = Precision::F32),
+            vary("scale-0.5", &|s| s.size_scale = 0.5),
+            vary("scale-2", &|s| s.size_scale = 2.0),
+            vary("orders-1", &|s| s.orders = Orders::Fixed(1)),
+            vary("orders-2", &|s| s.orders = Orders::Fixed(2)),
+            vary("orders-auto", &|s| s.orders = auto),
+            vary("luminance-15", &|s| s.mode = luminance),
+        ];
+    }
+    let mut grid = Vec::new();
+    for mode in [SpectralMode::Rgb, luminance] {
+        for size_scale in [0.5, 1.0, 2.0] {
+            for orders in [Orders::Fixed(1), Orders::Fixed(2), Orders::Fixed(4), auto] {
+                for precision in [Precision::F16, Precision::F32] {
+                    let s = Setting {
+                        name: String::new(),
+                        size_scale,
+                        precision,
+                        orders,
+                        mode,
+                    };
+                    let name = if s == Setting::viewer_default().with_name(String::new()) {
+                        DEFAULT_SETTING.to_string()
+                    } else {
+                        format!(
+                            "scale-{size_scale}-{precision}-orders-{}-{}",
+                            match orders {
+                                Orders::Fixed(n) => n.to_string(),
+                                Orders::Auto { .. } => "auto".to_string(),
+                            },
+                            match mode {
+                                SpectralMode::Rgb => "rgb".to_string(),
+                                m => mode_label(m),
+                            }
+                        )
+                    };
+                    grid.push(s.with_name(name));
+                }
+            }
+        }
+    }
+    grid
+}
+
+/// Resolution, frames and reference convergence of a report run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReportConfig {
+    pub width: usize,
+    pub height: usize,
+    /// Timed frames per (setting, view), after [`WARM_UP_FRAMES`].
+    pub frames: usize,
+    pub reference: reference_image::ReferenceImageOptions,
+}
+
+impl ReportConfig {
+    /// `--quick`: 96×54, 51 timed frames, reference to 1.5 % (128 to 2 048 paths per pixel).
+    pub fn quick() -> ReportConfig {
+        ReportConfig {
+            width: 96,
+            height: 54,
+            frames: 51,
+            reference: reference_image::ReferenceImageOptions {
+                target_rel_stderr: 0.015,
+                batch_samples: 64,
+                max_samples: 2048,
+                max_orders: 256,
+                seed: 1,
+            },
+        }
+    }
+
+    /// The full report: 256×144, 31 timed frames, reference to 0.5 % (256 to 32 768 paths).
+    pub fn full() -> ReportConfig {
+        ReportConfig {
+            width: 256,
+            height: 144,
+            frames: 31,
+            reference: reference_image::ReferenceImageOptions {
+                target_rel_stderr: 0.005,
+                batch_samples: 128,
+                max_samples: 32768,
+                max_orders: 256,
+                seed: 1,
+            },
+        }
+    }
+}
+
+/// The camera and sun of report view `name` at the report's resolution.
+pub fn view_camera(name: &str, atm: &Atmosphere, config: &ReportConfig) -> Option<(Camera, DVec3)> {
+    let view = named_view(name)?;
+    Some((
+        Camera::new(&view, atm.bottom_radius_km, config.width, config.height),
+        sun_direction(&view),
+    ))
+}
+
+/// How every image of view `name` is displayed for CIEDE2000: the view's exposure, white
+/// balanced to the sun's colour (its linear sRGB outside the atmosphere).
+pub fn view_display(name: &str, atm: &Atmosphere) -> DisplayTransform {
+    let mode = SpectralMode::Luminance(crate::spectral::bands::DEFAULT_LUMINANCE_BANDS);
+    let sun = luminance_atmosphere(atm, &mode.bands()).solar_irradiance;
+    DisplayTransform::new(
+        sun,
+        f64::from(named_view_exposure(name)) * mode.exposure_scale(),
+    )
+}
+
+/// One row of the report: a setting on a view.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub setting: String,
+    pub view: String,
+    pub width: usize,
+    pub height: usize,
+    /// Median frame time, ms.
+    pub frame_ms: f64,
+    pub errors: ImageErrors,
+}
+
+/// Per-channel factors that turn the RGB mode's radiance `(L_680, L_550, L_440)` into the
+/// absolute linear sRGB the viewer shows: the viewer white-balances each channel by the sun's
+/// irradiance at its wavelength, so it displays `L_c / E_c`, the fraction of sunlight the sky
+/// sends in that band; shown against the sun's true colour that is
+/// `sRGB_c = (L_c / E_c) · sun_c`, with `sun` the linear sRGB of the solar spectrum
+/// (`683 ∫ E(λ)(x̄, ȳ, z̄) dλ` → sRGB). (Reading the three samples as a piecewise-linear
+/// spectrum instead, [`rgb_mode_to_xyz`], gives a sky luminance a few per cent higher, the
+/// convexity of λ⁻⁴ between 440, 550 and 680 nm; the report measures what the viewer shows.)
+pub fn rgb_mode_display_factors(atm: &Atmosphere) -> DVec3 {
+    let mode = SpectralMode::Luminance(crate::spectral::bands::DEFAULT_LUMINANCE_BANDS);
+    let sun = luminance_atmosphere(atm, &mode.bands()).solar_irradiance;
+    sun / atm.rgb().solar_irradiance
+}
+
+/// Absolute CIE XYZ (Y in cd m⁻²) of a linear image shaded in `mode`: precomputed luminance
+/// is linear sRGB already; the RGB mode is read as the viewer shows it
+/// ([`rgb_mode_display_factors`]).
+pub fn image_xyz(image: &LinearImage, mode: SpectralMode, atm: &Atmosphere) -> Vec<DVec3> {
+    let factors = match mode {
+        SpectralMode::Rgb => rgb_mode_display_factors(atm),
+        _ => DVec3::ONE,
+    };
+    image
+        .rgb
+        .chunks_exact(3)
+        .map(|c| {
+            let l = DVec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+            linear_srgb_to_xyz(l * factors)
+        })
+        .collect()
+}
+
+/// Times the viewer's frame of `scene` (shaded in `mode`) for report view `name` and compares
+/// its linear image with `reference`: the row of (`setting`, `name`), and the frame's
+/// absolute XYZ.
+pub fn measure_view(
+    setting: &str,
+    name: &str,
+    scene: &Scene,
+    mode: SpectralMode,
+    atm: &Atmosphere,
+    reference: &ReferenceImage,
+    config: &ReportConfig,
+) -> Option<(Row, Vec<DVec3>)> {
+    let (camera, sun) = view_camera(name, atm, config)?;
+    let tone = ToneMapping {
+        exposure: (f64::from(named_view_exposure(name)) * mode.exposure_scale()) as f32,
+        ..ToneMapping::default()
+    };
+    let mut linear = LinearImage::new(config.width, config.height);
+    let mut display = vec![0u32; config.width * config.height];
+    let mut times_ms = Vec::with_capacity(config.frames);
+    for i in 0..config.frames.max(1) + WARM_UP_FRAMES {
+        let start = Instant::now();
+        render_display(
+            scene,
+            &camera,
+            sun,
+            Projection::Perspective,
+            &tone,
+            FrameOptions::default(),
+            &mut linear,
+            &mut display,
+        );
+        if i >= WARM_UP_FRAMES {
+            times_ms.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    let test = image_xyz(&linear, mode, atm);
+    let errors = image_errors(
+        &test,
+        &reference.xyz,
+        &reference.classes,
+        &view_display(name, atm),
+    );
+    let row = Row {
+        setting: setting.to_string(),
+        view: name.to_string(),
+        width: config.width,
+        height: config.height,
+        frame_ms: metrics::quantile(&times_ms, 0.5),
+        errors,
+    };
+    Some((row, test))
+}
+
+/// 8-bit sRGB pixels (row-major RGB) of absolute XYZ `xyz` shown with `display`.
+pub fn display_srgb8(xyz: &[DVec3], display: &DisplayTransform) -> Vec<u8> {
+    xyz.iter()
+        .flat_map(|c| {
+            let shown = display.display_linear_srgb(*c);
+            shown.to_array().map(|v| {
+                (crate::render::tonemap::linear_to_srgb(v as f32).clamp(0.0, 1.0) * 255.0).round()
+                    as u8
+            })
+        })
+        .collect()
+}
+
+/// A false-colour map of the signed relative luminance error `(Y − Y_ref)/Y_ref` of `test`
+/// against `reference`: white where exact, towards red where too bright and blue where too
+/// dark, saturating at ±`full_scale`; pixels not compared are black, sun-disc pixels grey.
+pub fn error_map_srgb8(test: &[DVec3], reference: &ReferenceImage, full_scale: f64) -> Vec<u8> {
+    use metrics::PixelClass;
+    test.iter()
+        .zip(&reference.xyz)
+        .zip(&reference.classes)
+        .flat_map(|((t, r), class)| match class {
+            PixelClass::Space => [0, 0, 0],
+            PixelClass::SunDisc => [128, 128, 128],
+            _ if r.y <= 0.0 => [0, 255, 0],
+            _ => {
+                let e = ((t.y - r.y) / r.y / full_scale).clamp(-1.0, 1.0);
+                let fade = (255.0 * (1.0 - e.abs())).round() as u8;
+                if e >= 0.0 {
+                    [255, fade, fade]
+                } else {
+                    [fade, fade, 255]
+                }
+            }
+        })
+        .collect()
+}

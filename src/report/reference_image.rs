@@ -1,0 +1,283 @@
+//! Reference images: the path tracer ([`crate::reference`]) run for every pixel of a view,
+//! sampled until the luminance of each pixel reaches a relative standard error.
+//!
+//! Each pixel's XYZ comes from [`Reference::radiance_xyz_stratified`] (wavelengths
+//! importance-sampled and stratified, [`WAVELENGTH_STRATA`] paths per group). Sampling goes in
+//! rounds: round k adds `batch_samples` paths (seed `seed + k`) to every pixel
+//! that is not yet converged, and a pixel is converged once it has at least two rounds and
+//! `stderr(Y) ≤ target · Y` (or its estimate is exactly 0 with no spread: a ray that misses
+//! the atmosphere), or once it reaches `max_samples`. Rounds are merged exactly: sample
+//! counts, means and sums of squared deviations pool as
+//! `M₂ = M₂,a + M₂,b + δ² n_a n_b / (n_a + n_b)` (Chan et al.). The result is deterministic
+//! for a given seed and thread count-independent (each round is).
+
+use super::metrics::PixelClass;
+use crate::atmosphere::{spectra::MAX_LUMINOUS_EFFICACY, Atmosphere};
+use crate::reference::{Reference, ReferenceOptions};
+use crate::render::camera::Camera;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Wavelength strata of each group of paths ([`Reference::radiance_xyz_stratified`]); a
+/// round's batch is a whole number (at least 2) of groups.
+pub const WAVELENGTH_STRATA: usize = 16;
+
+/// How a reference image is converged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceImageOptions {
+    /// Relative standard error of the luminance at which a pixel stops.
+    pub target_rel_stderr: f64,
+    /// Paths added to an unconverged pixel per round.
+    pub batch_samples: usize,
+    /// Most paths per pixel.
+    pub max_samples: usize,
+    /// Cap on the path vertices (see [`ReferenceOptions::max_orders`]).
+    pub max_orders: usize,
+    pub seed: u64,
+}
+
+/// A converged reference image: absolute CIE XYZ per pixel (Y in cd m⁻², the unit of
+/// [`crate::spectral::colour`]), the standard error of Y, paths used, and the class of each
+/// pixel's ray; row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceImage {
+    pub width: usize,
+    pub height: usize,
+    pub xyz: Vec<DVec3>,
+    pub stderr_y: Vec<f64>,
+    pub samples: Vec<usize>,
+    pub classes: Vec<PixelClass>,
+    /// Largest mean throughput of paths stopped by `max_orders` over the pixels (the bound
+    /// on the light they miss, relative to the largest in-scattered radiance).
+    pub truncated_throughput: f64,
+    /// Wall time of the render, s.
+    pub seconds: f64,
+}
+
+/// Running estimate of one pixel: paths, mean XYZ, sum of squared deviations of Y.
+#[derive(Clone, Copy, Debug, Default)]
+struct Pixel {
+    n: usize,
+    mean: DVec3,
+    m2_y: f64,
+    truncated: f64,
+    done: bool,
+}
+
+impl Pixel {
+    /// Pools a batch of `n` paths with mean `mean` and standard error of Y `stderr_y`
+    /// (`M₂ = stderr² · n (n − 1)`).
+    fn merge(&mut self, n: usize, mean: DVec3, stderr_y: f64, truncated: f64) {
+        let nb = n as f64;
+        let m2_b = stderr_y * stderr_y * nb * (nb - 1.0);
+        let na = self.n as f64;
+        let total = na + nb;
+        let delta = mean - self.mean;
+        self.m2_y += m2_b + delta.y * delta.y * na * nb / total;
+        self.mean += delta * (nb / total);
+        self.truncated = self.truncated.max(truncated);
+        self.n += n;
+    }
+
+    /// Standard error of the mean of Y.
+    fn stderr_y(&self) -> f64 {
+        if self.n < 2 {
+            return 0.0;
+        }
+        let n = self.n as f64;
+        (self.m2_y / (n - 1.0) / n).max(0.0).sqrt()
+    }
+}
+
+/// What the ray from `origin` along the unit `direction` sees: whether it meets a sphere of
+/// radius `radius_km` (centred at the origin) at some `t ≥ 0`:
+/// `|o + t d|² = R²` has a root `t ≥ 0` iff `b² ≥ c` and (`c ≤ 0` or `b ≤ 0`), with
+/// `b = o·d`, `c = |o|² − R²`.
+pub fn ray_meets_sphere(origin: DVec3, direction: DVec3, radius_km: f64) -> bool {
+    let b = origin.dot(direction);
+    let c = origin.length_squared() - radius_km * radius_km;
+    b * b >= c && (c <= 0.0 || b <= 0.0)
+}
+
+/// The class of the ray from `camera` along `direction`: ground if it meets the planet, sun
+/// disc if it points within the sun's angular radius of `sun` (and misses the planet), sky if
+/// it meets the atmosphere, else space.
+pub fn classify_ray(atm: &Atmosphere, camera: DVec3, direction: DVec3, sun: DVec3) -> PixelClass {
+    let camera = if camera.length() < atm.bottom_radius_km {
+        camera.normalize_or(DVec3::Z) * atm.bottom_radius_km
+    } else {
+        camera
+    };
+    if ray_meets_sphere(camera, direction, atm.bottom_radius_km) {
+        PixelClass::Ground
+    } else if direction.dot(sun) >= atm.sun_angular_radius_rad.cos() {
+        PixelClass::SunDisc
+    } else if ray_meets_sphere(camera, direction, atm.top_radius_km) {
+        PixelClass::Sky
+    } else {
+        PixelClass::Space
+    }
+}
+
+/// Renders the reference image of `camera` (pixel centres, [`Camera::ray`]) with the sun in
+/// direction `sun`: sky and ground through the air, no sun disc. `progress(done, total)`
+/// is called after each pixel batch with path counts so far against the most there can be.
+pub fn render_reference_image(
+    atm: &Atmosphere,
+    camera: &Camera,
+    sun: DVec3,
+    options: &ReferenceImageOptions,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> ReferenceImage {
+    let start = std::time::Instant::now();
+    let (width, height) = (camera.width, camera.height);
+    let rays: Vec<DVec3> = (0..height)
+        .flat_map(|y| (0..width).map(move |x| (x, y)))
+        .map(|(x, y)| camera.ray(x, y))
+        .collect();
+    let classes: Vec<PixelClass> = rays
+        .iter()
+        .map(|d| classify_ray(atm, camera.position, *d, sun))
+        .collect();
+    let mut pixels: Vec<Pixel> = classes
+        .iter()
+        .map(|c| Pixel {
+            done: !c.compared(),
+            ..Pixel::default()
+        })
+        .collect();
+    let batch = options.batch_samples.div_ceil(WAVELENGTH_STRATA).max(2) * WAVELENGTH_STRATA;
+    let rounds = options.max_samples.div_ceil(batch).max(2);
+    let total = (pixels.iter().filter(|p| !p.done).count() * rounds * batch) as u64;
+    let done_paths = std::sync::atomic::AtomicU64::new(0);
+    for round in 0..rounds {
+        let reference = Reference::new(
+            atm,
+            ReferenceOptions {
+                samples: batch / WAVELENGTH_STRATA,
+                max_orders: options.max_orders,
+                seed: options.seed.wrapping_add(round as u64),
+                include_ground_surface: true,
+                include_sun_disc: false,
+                ..ReferenceOptions::default()
+            },
+        );
+        pixels
+            .par_iter_mut()
+            .zip(rays.par_iter())
+            .filter(|(p, _)| !p.done)
+            .for_each(|(pixel, ray)| {
+                let e = reference.radiance_xyz_stratified(
+                    camera.position,
+                    *ray,
+                    sun,
+                    WAVELENGTH_STRATA,
+                );
+                let mean = DVec3::from_array(e.mean) * MAX_LUMINOUS_EFFICACY;
+                let stderr_y = e.stderr[1] * MAX_LUMINOUS_EFFICACY;
+                pixel.merge(batch, mean, stderr_y, e.truncated_throughput);
+                let stderr = pixel.stderr_y();
+                let zero = pixel.mean == DVec3::ZERO && stderr == 0.0;
+                let converged = round >= 1
+                    && (zero || stderr <= options.target_rel_stderr * pixel.mean.y.abs());
+                if converged || pixel.n >= options.max_samples {
+                    pixel.done = true;
+                    let skipped = (rounds - 1 - round) * batch;
+                    done_paths.fetch_add(skipped as u64, std::sync::atomic::Ordering::Relaxed);
+                }
+                let so_far =
+                    done_paths.fetch_add(batch as u64, std::sync::atomic::Ordering::Relaxed);
+                progress(so_far + batch as u64, total);
+            });
+        if pixels.iter().all(|p| p.done) {
+            break;
+        }
+    }
+    progress(total, total);
+    ReferenceImage {
+        width,
+        height,
+        xyz: pixels.iter().map(|p| p.mean).collect(),
+        stderr_y: pixels.iter().map(Pixel::stderr_y).collect(),
+        samples: pixels.iter().map(|p| p.n).collect(),
+        classes,
+        truncated_throughput: pixels.iter().map(|p| p.truncated).fold(0.0, f64::max),
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+impl ReferenceImage {
+    /// Relative standard errors `stderr(Y)/Y` of the sky pixels with `Y > 0`.
+    pub fn sky_relative_stderr(&self) -> Vec<f64> {
+        self.xyz
+            .iter()
+            .zip(&self.stderr_y)
+            .zip(&self.classes)
+            .filter(|((xyz, _), c)| **c == PixelClass::Sky && xyz.y > 0.0)
+            .map(|((xyz, s), _)| s / xyz.y)
+            .collect()
+    }
+
+    /// The best PSNR any image can reach against this reference, from its own noise alone:
+    /// `10 log₁₀(Y_peak² / mean stderr(Y)²)` over the compared pixels.
+    pub fn noise_floor_psnr_db(&self) -> f64 {
+        let compared: Vec<usize> = (0..self.classes.len())
+            .filter(|&i| self.classes[i].compared())
+            .collect();
+        if compared.is_empty() {
+            return f64::INFINITY;
+        }
+        let peak = compared.iter().map(|&i| self.xyz[i].y).fold(0.0, f64::max);
+        let mse = compared
+            .iter()
+            .map(|&i| self.stderr_y[i] * self.stderr_y[i])
+            .sum::<f64>()
+            / compared.len() as f64;
+        if mse == 0.0 {
+            f64::INFINITY
+        } else {
+            10.0 * (peak * peak / mse).log10()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pooled_rounds_equal_one_pass() {
+        // Y samples 1, 2, 3, 4 as two batches of two: mean 2.5, sample variance 5/3.
+        let mut p = Pixel::default();
+        let batch_stderr = |a: f64, b: f64| {
+            let m = 0.5 * (a + b);
+            (((a - m).powi(2) + (b - m).powi(2)) / 1.0 / 2.0).sqrt()
+        };
+        p.merge(2, DVec3::splat(1.5), batch_stderr(1.0, 2.0), 0.0);
+        p.merge(2, DVec3::splat(3.5), batch_stderr(3.0, 4.0), 0.0);
+        assert_eq!(p.n, 4);
+        assert!((p.mean.y - 2.5).abs() < 1e-12);
+        let want = (5.0f64 / 3.0 / 4.0).sqrt();
+        assert!((p.stderr_y() - want).abs() < 1e-12, "{}", p.stderr_y());
+    }
+
+    #[test]
+    fn ray_classes() {
+        let atm = Atmosphere::preset("earth").unwrap();
+        let camera = DVec3::new(0.0, 0.0, atm.bottom_radius_km + 1.0);
+        let sun = DVec3::new(0.0, 0.6, 0.8);
+        assert_eq!(classify_ray(&atm, camera, DVec3::Z, sun), PixelClass::Sky);
+        assert_eq!(
+            classify_ray(&atm, camera, -DVec3::Z, sun),
+            PixelClass::Ground
+        );
+        assert_eq!(classify_ray(&atm, camera, sun, sun), PixelClass::SunDisc);
+        let far = DVec3::new(0.0, 0.0, 1e6);
+        assert_eq!(classify_ray(&atm, far, DVec3::Z, sun), PixelClass::Space);
+        assert_eq!(classify_ray(&atm, far, -DVec3::Z, sun), PixelClass::Ground);
+        // Grazing the planet's limb 30 km up, from far away: sky.
+        let limb = DVec3::new(atm.bottom_radius_km + 30.0, 0.0, 0.0);
+        let dir = (limb - far).normalize();
+        assert_eq!(classify_ray(&atm, far, dir, -sun), PixelClass::Sky);
+    }
+}

@@ -1,0 +1,452 @@
+//! The report's files: `report.csv` (one row per setting and view), `report.md` (what was
+//! run, the reference's convergence, a summary per setting, the issue's bars, one table per
+//! view) and the data of `error_vs_time.png` ([`summaries`], [`pareto_front`]).
+
+use super::{ReportConfig, Row, Setting, DEFAULT_SETTING};
+use std::fmt::Write as _;
+
+/// A setting as run: its tables' size and scattering orders, and how long getting them took.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettingRun {
+    pub setting: Setting,
+    /// Bytes of the table set (all four tables).
+    pub table_bytes: usize,
+    /// Orders the tables hold (the adaptive setting's stopping order).
+    pub orders_done: u32,
+    /// Wall time to get the tables (s): a precomputation on a cache miss, else a cache read.
+    pub tables_seconds: f64,
+}
+
+/// The reference image of a view, summarised.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceRun {
+    pub view: String,
+    pub seconds: f64,
+    /// Paths per compared pixel: median and largest.
+    pub median_samples: usize,
+    pub max_samples: usize,
+    /// Relative standard error of Y over the sky pixels: median and 95th percentile.
+    pub median_rel_stderr: f64,
+    pub p95_rel_stderr: f64,
+    /// PSNR of the reference's own noise ([`super::reference_image::ReferenceImage::noise_floor_psnr_db`]).
+    pub noise_floor_psnr_db: f64,
+    pub truncated_throughput: f64,
+}
+
+/// Everything a report holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    /// The command line that produced it.
+    pub command: String,
+    pub config: ReportConfig,
+    pub threads: usize,
+    pub settings: Vec<SettingRun>,
+    pub references: Vec<ReferenceRun>,
+    pub rows: Vec<Row>,
+    /// Markdown of the twilight and seam checks ([`super::seams`]).
+    pub seams_markdown: String,
+    /// Wall time of the whole run, s.
+    pub seconds: f64,
+}
+
+/// One setting over all views: mean frame time, worst PSNR, mean of the views' mean
+/// relative errors, worst mean CIEDE2000.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    pub setting: String,
+    pub frame_ms: f64,
+    pub min_psnr_db: f64,
+    pub min_psnr_view: String,
+    pub mean_rel_err: f64,
+    pub max_mean_de2000: f64,
+}
+
+/// The CSV header of `report.csv`.
+pub const CSV_HEADER: &str =
+    "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,p95_rel_err,max_rel_err,mean_de2000";
+
+/// `report.csv`: [`CSV_HEADER`] and one line per row (errors as fractions).
+pub fn csv(rows: &[Row]) -> String {
+    let mut out = String::from(CSV_HEADER);
+    out.push('\n');
+    for r in rows {
+        let e = &r.errors;
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{:.4},{:.2},{:.5},{:.5},{:.5},{:.4}",
+            r.setting,
+            r.view,
+            r.width,
+            r.height,
+            r.frame_ms,
+            e.psnr_db,
+            e.mean_rel_err,
+            e.p95_rel_err,
+            e.max_rel_err,
+            e.mean_de2000
+        );
+    }
+    out
+}
+
+/// Per-setting summaries in the order the settings first appear in `rows`.
+pub fn summaries(rows: &[Row]) -> Vec<Summary> {
+    let mut names: Vec<&str> = Vec::new();
+    for r in rows {
+        if !names.contains(&r.setting.as_str()) {
+            names.push(&r.setting);
+        }
+    }
+    names
+        .into_iter()
+        .map(|name| {
+            let mine: Vec<&Row> = rows.iter().filter(|r| r.setting == name).collect();
+            let n = mine.len() as f64;
+            let worst = mine
+                .iter()
+                .min_by(|a, b| a.errors.psnr_db.total_cmp(&b.errors.psnr_db))
+                .expect("a setting has rows");
+            Summary {
+                setting: name.to_string(),
+                frame_ms: mine.iter().map(|r| r.frame_ms).sum::<f64>() / n,
+                min_psnr_db: worst.errors.psnr_db,
+                min_psnr_view: worst.view.clone(),
+                mean_rel_err: mine.iter().map(|r| r.errors.mean_rel_err).sum::<f64>() / n,
+                max_mean_de2000: mine
+                    .iter()
+                    .map(|r| r.errors.mean_de2000)
+                    .fold(0.0, f64::max),
+            }
+        })
+        .collect()
+}
+
+/// Indices of the summaries on the Pareto front of (frame time, mean relative error): no
+/// other setting is at least as fast and at least as accurate, and better in one. Sorted by
+/// frame time.
+pub fn pareto_front(summaries: &[Summary]) -> Vec<usize> {
+    let mut front: Vec<usize> = (0..summaries.len())
+        .filter(|&i| {
+            let a = &summaries[i];
+            !summaries.iter().any(|b| {
+                b.frame_ms <= a.frame_ms
+                    && b.mean_rel_err <= a.mean_rel_err
+                    && (b.frame_ms < a.frame_ms || b.mean_rel_err < a.mean_rel_err)
+            })
+        })
+        .collect();
+    front.sort_by(|&i, &j| summaries[i].frame_ms.total_cmp(&summaries[j].frame_ms));
+    front
+}
+
+fn percent(x: f64) -> String {
+    format!("{:.2}", 100.0 * x)
+}
+
+/// The row of `setting` on `view`.
+fn row<'a>(rows: &'a [Row], setting: &str, view: &str) -> Option<&'a Row> {
+    rows.iter().find(|r| r.setting == setting && r.view == view)
+}
+
+/// `report.md`.
+pub fn markdown(report: &Report) -> String {
+    let mut md = String::new();
+    let c = &report.config;
+    let _ = writeln!(md, "# skyscatter error-against-run-time report\n");
+    let _ = writeln!(
+        md,
+        "Produced by `{}` in {:.0} s ({} threads). Every setting renders the views at {}×{} with \
+         the viewer's real-time frame (`render_display`: packets, tiles, tone mapping); frame \
+         time is the median of {} frames after {} warm-up frames. Errors are against a spectral \
+         path-traced reference of the same atmosphere (no tables; 360–830 nm, CIE 1931), both \
+         in absolute CIE XYZ: the RGB mode's radiance at 680/550/440 nm white-balanced to the sun as the viewer shows it (`L_c / E_c` of the sun's irradiance E at each wavelength, times the sun's linear sRGB), precomputed luminance from linear sRGB.\n",
+        report.command,
+        report.seconds,
+        report.threads,
+        c.width,
+        c.height,
+        c.frames,
+        super::WARM_UP_FRAMES
+    );
+    let _ = writeln!(
+        md,
+        "- **PSNR**: `10 log10(Y_peak² / MSE)` of luminance Y over every pixel whose ray meets \
+         the air or the planet, except the sun disc (the reference leaves it out); Y_peak is the \
+         reference's brightest such pixel.\n- **relative error**: `|Y − Y_ref| / Y_ref` over the \
+         sky pixels (not the ground): mean, 95th percentile, max. The reference's own noise is in \
+         these (see its relative standard error below): the max is mostly noise.\n- **ΔE00**: \
+         mean CIEDE2000 between the two images as displayed (the view's exposure, white-balanced \
+         to the sun, tone curve 1 − e^(−x), D65 white).\n"
+    );
+    let _ = writeln!(md, "## Reference images\n");
+    let _ = writeln!(
+        md,
+        "Converged per pixel to a relative standard error of luminance of {} % (rounds of {} \
+         paths, at most {} per pixel; at most {} vertices per path, Russian roulette from order \
+         4).\n",
+        percent(c.reference.target_rel_stderr),
+        c.reference.batch_samples,
+        c.reference.max_samples,
+        c.reference.max_orders
+    );
+    let _ = writeln!(
+        md,
+        "| view | seconds | paths/pixel median (max) | rel. stderr of Y, median / p95 (%) | noise-floor PSNR (dB) | truncated throughput |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for r in &report.references {
+        let _ = writeln!(
+            md,
+            "| {} | {:.0} | {} ({}) | {} / {} | {:.1} | {:.1e} |",
+            r.view,
+            r.seconds,
+            r.median_samples,
+            r.max_samples,
+            percent(r.median_rel_stderr),
+            percent(r.p95_rel_stderr),
+            r.noise_floor_psnr_db,
+            r.truncated_throughput
+        );
+    }
+    let _ = writeln!(md, "\n## Settings\n");
+    let _ = writeln!(
+        md,
+        "| setting | tables | orders held | MiB | seconds to get the tables (precompute, or cache read) |\n|---|---|---|---|---|"
+    );
+    for s in &report.settings {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.1} | {:.1} |",
+            s.setting.name,
+            s.setting.describe(),
+            s.orders_done,
+            s.table_bytes as f64 / (1u64 << 20) as f64,
+            s.tables_seconds,
+        );
+    }
+    md.push_str(&summary_markdown(&report.rows));
+    md.push_str(&bars_markdown(&report.rows));
+    let _ = writeln!(md, "\n## Per view\n");
+    let mut views: Vec<&str> = Vec::new();
+    for r in &report.rows {
+        if !views.contains(&r.view.as_str()) {
+            views.push(&r.view);
+        }
+    }
+    for view in views {
+        let _ = writeln!(md, "### {view}\n");
+        let _ = writeln!(
+            md,
+            "| setting | frame ms | PSNR dB | mean / p95 / max rel. err (%) | mean ΔE00 |\n|---|---|---|---|---|"
+        );
+        for r in report.rows.iter().filter(|r| r.view == view) {
+            let e = &r.errors;
+            let _ = writeln!(
+                md,
+                "| {} | {:.3} | {:.2} | {} / {} / {} | {:.3} |",
+                r.setting,
+                r.frame_ms,
+                e.psnr_db,
+                percent(e.mean_rel_err),
+                percent(e.p95_rel_err),
+                percent(e.max_rel_err),
+                e.mean_de2000
+            );
+        }
+        md.push('\n');
+    }
+    if !report.seams_markdown.is_empty() {
+        md.push_str(&report.seams_markdown);
+    }
+    md
+}
+
+/// The summary table (also what the README shows): one line per setting.
+pub fn summary_markdown(rows: &[Row]) -> String {
+    let mut md = String::new();
+    let sums = summaries(rows);
+    let front = pareto_front(&sums);
+    let default_ms = sums
+        .iter()
+        .find(|s| s.setting == DEFAULT_SETTING)
+        .map(|s| s.frame_ms);
+    let _ = writeln!(md, "\n## Summary\n");
+    let _ = writeln!(
+        md,
+        "Frame time: mean over the views of each view's median. ★: on the Pareto front of frame \
+         time and mean relative error.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| setting | frame ms | × default | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | mean of views' mean rel. err (%) | worst mean ΔE00 |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for (i, s) in sums.iter().enumerate() {
+        let key = |view: &str| {
+            row(rows, &s.setting, view)
+                .map_or("–".to_string(), |r| percent(r.errors.mean_rel_err))
+        };
+        let _ = writeln!(
+            md,
+            "| {}{} | {:.3} | {} | {:.2} ({}) | {} / {} / {} | {} | {:.3} |",
+            s.setting,
+            if front.contains(&i) { " ★" } else { "" },
+            s.frame_ms,
+            default_ms.map_or("–".to_string(), |d| format!("{:.2}", s.frame_ms / d)),
+            s.min_psnr_db,
+            s.min_psnr_view,
+            key("ground-noon"),
+            key("ground-sunset"),
+            key("airliner"),
+            percent(s.mean_rel_err),
+            s.max_mean_de2000
+        );
+    }
+    md
+}
+
+/// The issue's bars, checked on the rows.
+pub fn bars_markdown(rows: &[Row]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "\n## Bars\n");
+    let default: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.setting == DEFAULT_SETTING)
+        .collect();
+    if default.is_empty() {
+        let _ = writeln!(md, "No `{DEFAULT_SETTING}` rows.");
+        return md;
+    }
+    let verdict = |ok: bool| if ok { "**pass**" } else { "**FAIL**" };
+    let worst = default
+        .iter()
+        .min_by(|a, b| a.errors.psnr_db.total_cmp(&b.errors.psnr_db))
+        .expect("non-empty");
+    let _ = writeln!(
+        md,
+        "- Default setting, luminance PSNR ≥ 40 dB on every view (goal 45): {} — lowest {:.2} dB \
+         ({}); all: {}.",
+        verdict(worst.errors.psnr_db >= 40.0),
+        worst.errors.psnr_db,
+        worst.view,
+        default
+            .iter()
+            .map(|r| format!("{} {:.1}", r.view, r.errors.psnr_db))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let key: Vec<&&Row> = default
+        .iter()
+        .filter(|r| ["ground-noon", "ground-sunset", "airliner"].contains(&r.view.as_str()))
+        .collect();
+    let ok = key.iter().all(|r| r.errors.mean_rel_err <= 0.02);
+    let _ = writeln!(
+        md,
+        "- Default setting, mean relative luminance error ≤ 2 % on the sky of ground-noon, \
+         ground-sunset, airliner: {} — {}.",
+        verdict(ok && key.len() == 3),
+        key.iter()
+            .map(|r| format!("{} {} %", r.view, percent(r.errors.mean_rel_err)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let sums = summaries(rows);
+    let default_ms = sums
+        .iter()
+        .find(|s| s.setting == DEFAULT_SETTING)
+        .map_or(f64::NAN, |s| s.frame_ms);
+    let fast: Vec<&Summary> = sums
+        .iter()
+        .filter(|s| s.min_psnr_db >= 40.0 && s.frame_ms <= 0.5 * default_ms)
+        .collect();
+    let (lo, hi) = sums.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), s| {
+        (
+            lo.min(s.frame_ms / default_ms),
+            hi.max(s.frame_ms / default_ms),
+        )
+    });
+    if fast.is_empty() {
+        let _ = writeln!(
+            md,
+            "- A setting with ≥ 40 dB on every view at ≤ ½ the default frame time: **none**. \
+             Every setting's frame time is {lo:.2}–{hi:.2} × the default's: the real-time frame \
+             does the same work whatever the tables — per pixel the same table cuts (a (mu, nu) \
+             slice at the camera, slabs at the ground and the top, rows of the 2D tables, all \
+             rebuilt or read at f32 from the tables of any precision) and the same ray \
+             arithmetic, so table size, precision, orders and spectral mode change the error, \
+             not the time. Faster frames need fewer pixels shaded, which this grid does not vary."
+        );
+    } else {
+        let _ = writeln!(
+            md,
+            "- A setting with ≥ 40 dB on every view at ≤ ½ the default frame time: {}.",
+            fast.iter()
+                .map(|s| format!(
+                    "{} ({:.2} × default, worst {:.1} dB)",
+                    s.setting,
+                    s.frame_ms / default_ms,
+                    s.min_psnr_db
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::metrics::ImageErrors;
+    use super::*;
+
+    fn row(setting: &str, view: &str, frame_ms: f64, psnr: f64, rel: f64) -> Row {
+        Row {
+            setting: setting.into(),
+            view: view.into(),
+            width: 4,
+            height: 2,
+            frame_ms,
+            errors: ImageErrors {
+                psnr_db: psnr,
+                mean_rel_err: rel,
+                p95_rel_err: rel,
+                max_rel_err: rel,
+                mean_de2000: 0.5,
+                compared_pixels: 8,
+                sky_pixels: 4,
+            },
+        }
+    }
+
+    #[test]
+    fn pareto_front_keeps_the_undominated() {
+        let rows = vec![
+            row("default", "a", 2.0, 45.0, 0.01),
+            row("slow-exact", "a", 3.0, 50.0, 0.001),
+            row("slow-bad", "a", 3.0, 30.0, 0.05),
+            row("fast-bad", "a", 1.0, 30.0, 0.05),
+        ];
+        let sums = summaries(&rows);
+        let front: Vec<&str> = pareto_front(&sums)
+            .iter()
+            .map(|&i| sums[i].setting.as_str())
+            .collect();
+        assert_eq!(front, ["fast-bad", "default", "slow-exact"]);
+    }
+
+    #[test]
+    fn csv_has_the_issue_columns_and_a_line_per_row() {
+        let rows = vec![
+            row("default", "a", 2.0, 45.0, 0.01),
+            row("f32", "a", 2.1, 46.0, 0.009),
+        ];
+        let text = csv(&rows);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        assert_eq!(lines.len(), 3);
+        assert!(lines[1].starts_with("default,a,4,2,2.0000,45.00,0.01000,"));
+        let bars = bars_markdown(&rows);
+        assert!(bars.contains("lowest 45.00 dB"), "{bars}");
+        assert!(bars.contains("**none**"), "{bars}");
+    }
+}
