@@ -182,6 +182,32 @@ struct CameraSegment {
     hits_ground: bool,
     total_density_integrals: DVec3,
     grid_densities: Vec<DVec3>,
+    /// Whether each grid point sees the sun's centre (the ray to it misses the planet); empty
+    /// when the lighting is not the sun (every point counts as lit).
+    grid_sunlit: Vec<bool>,
+}
+
+/// Weight of a grid point in the planet's shadow in the camera segment's proposal, relative
+/// to a sunlit one: in the shadow only multiple scattering arrives. At twilight the lit part
+/// of a view ray is high up where the air is thin, so a proposal of `σ_s·T` alone puts
+/// nearly every sample in the shadow, where next-event estimation finds the sun hidden.
+const SHADOW_PROPOSAL_WEIGHT: f64 = 0.02;
+
+impl CameraSegment {
+    /// Marks the grid points that see the sun in direction `sun` over a planet of radius
+    /// `bottom_km`: the ray `y + t·sun` misses the sphere iff `b ≥ 0` or `b² < c` with
+    /// `b = y·sun`, `c = |y|² − R²`.
+    fn mark_sunlit(&mut self, sun: DVec3, bottom_km: f64) {
+        let n = self.grid_densities.len();
+        self.grid_sunlit = (0..n)
+            .map(|i| {
+                let y = self.origin + self.direction * (self.length * i as f64 / (n - 1) as f64);
+                let b = y.dot(sun);
+                let c = y.length_squared() - bottom_km * bottom_km;
+                b >= 0.0 || b * b < c
+            })
+            .collect();
+    }
 }
 
 /// The camera segment's proposal pdf at one wavelength: cumulative bin masses.
@@ -191,8 +217,9 @@ struct Proposal {
 }
 
 impl Proposal {
-    /// Bin masses `m_i = Δ · max(g_i, g_{i+1})` of `g = σ_s · exp(−τ_trapezoid)` on the grid,
-    /// floored at 1e-3 of the mean mass so that q > 0 everywhere (uniform if all are 0).
+    /// Bin masses `m_i = Δ · max(g_i, g_{i+1})` of `g = σ_s · exp(−τ_trapezoid) · w` on the
+    /// grid, `w` = 1 where the point sees the sun and [`SHADOW_PROPOSAL_WEIGHT`] where it does
+    /// not, floored at 1e-3 of the mean mass so that q > 0 everywhere (uniform if all are 0).
     fn new(segment: &CameraSegment, mono: &Monochromatic) -> Proposal {
         let n = PROPOSAL_INTERVALS;
         let dt = segment.length / n as f64;
@@ -204,7 +231,9 @@ impl Proposal {
                 tau += 0.5 * dt * (previous + mono.extinction(*rho));
             }
             let (s_r, s_m) = mono.scattering(*rho);
-            g.push((s_r + s_m) * (-tau).exp());
+            let lit = segment.grid_sunlit.get(i).copied().unwrap_or(true);
+            let w = if lit { 1.0 } else { SHADOW_PROPOSAL_WEIGHT };
+            g.push((s_r + s_m) * (-tau).exp() * w);
         }
         let masses: Vec<f64> = g.windows(2).map(|w| dt * w[0].max(w[1])).collect();
         let total: f64 = masses.iter().sum();
@@ -269,7 +298,7 @@ impl Reference {
     ) -> Estimate {
         let view = view.normalize();
         let sun = sun.normalize();
-        let segment = self.camera_segment(camera_km, view);
+        let segment = self.camera_segment(camera_km, view, sun);
         let mut estimate = Estimate {
             mean: Vec::new(),
             stderr: Vec::new(),
@@ -301,7 +330,7 @@ impl Reference {
     pub fn radiance_xyz(&self, camera_km: DVec3, view: DVec3, sun: DVec3) -> XyzEstimate {
         let view = view.normalize();
         let sun = sun.normalize();
-        let segment = self.camera_segment(camera_km, view);
+        let segment = self.camera_segment(camera_km, view, sun);
         let (lo, hi) = XYZ_WAVELENGTH_RANGE_NM;
         let cmf = spectra::cie_1931();
         let key = self.ray_key(camera_km, view, sun, -1.0);
@@ -348,7 +377,7 @@ impl Reference {
         let strata = strata.max(1);
         let view = view.normalize();
         let sun = sun.normalize();
-        let segment = self.camera_segment(camera_km, view);
+        let segment = self.camera_segment(camera_km, view, sun);
         let sampler = wavelength::WavelengthSampler::cie();
         let proposals: Vec<Proposal> = match &segment {
             Some(s) => (0..strata)
@@ -450,8 +479,18 @@ impl Reference {
         (mean, stderr, truncated / nf)
     }
 
-    /// The camera ray inside the atmosphere, or `None` if it misses it.
-    fn camera_segment(&self, camera: DVec3, view: DVec3) -> Option<CameraSegment> {
+    /// The camera ray inside the atmosphere, or `None` if it misses it; with the sun as
+    /// lighting, its grid points marked sunlit or not (for the proposal).
+    fn camera_segment(&self, camera: DVec3, view: DVec3, sun: DVec3) -> Option<CameraSegment> {
+        let mut segment = self.camera_segment_geometry(camera, view)?;
+        if self.options.lighting == Lighting::Sun {
+            segment.mark_sunlit(sun, self.profiles.bottom_radius_km());
+        }
+        Some(segment)
+    }
+
+    /// The camera ray inside the atmosphere (geometry and densities), or `None`.
+    fn camera_segment_geometry(&self, camera: DVec3, view: DVec3) -> Option<CameraSegment> {
         let p = &self.profiles;
         // A camera inside the planet is moved up to the ground.
         let bottom = p.bottom_radius_km();
@@ -473,6 +512,7 @@ impl Reference {
             hits_ground,
             total_density_integrals: p.density_integrals(origin, view, length),
             grid_densities,
+            grid_sunlit: Vec::new(),
         })
     }
 
