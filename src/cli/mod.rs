@@ -36,8 +36,9 @@ pub struct TableArgs {
     /// Scattering orders: a number, or `auto` (until an order adds < 0.1 %).
     #[arg(long, default_value = "4")]
     pub orders: Orders,
-    /// Precision of the 4D scattering tables.
-    #[arg(long, default_value = "f32")]
+    /// Precision of the 4D scattering tables (f16 halves their memory; the renderer reads
+    /// them into f32 lanes either way, so frames cost the same).
+    #[arg(long, default_value = "f16")]
     pub precision: Precision,
     /// Multiply every table size by this factor (1 = Bruneton's 256×64, 32×128×32×8, 64×16).
     #[arg(long, default_value_t = 1.0)]

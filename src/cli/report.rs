@@ -10,8 +10,9 @@ use skyscatter::render::shade::Scene;
 use skyscatter::report::reference_image::{render_reference_image, ReferenceImage};
 use skyscatter::report::write::{self, ReferenceRun, Report, SettingRun};
 use skyscatter::report::{
-    display_srgb8, error_map_srgb8, measure_view, metrics, plot, settings_grid, view_camera,
-    view_display, ReportConfig, Setting, REPORT_VIEWS,
+    display_srgb8, error_map_srgb8, interleaved_frame_times, metrics, plot, render_view,
+    settings_grid, view_camera, view_display, view_errors, ReportConfig, Row, Setting,
+    REPORT_VIEWS, TIMING_ROUNDS,
 };
 use skyscatter::spectral::SpectralMode;
 use skyscatter::tables::Precision;
@@ -45,7 +46,7 @@ pub struct ReportArgs {
     /// 0.015 with --quick, else 0.005).
     #[arg(long)]
     pub reference_stderr: Option<f64>,
-    /// Most reference paths per pixel (default 2048 with --quick, else 32768).
+    /// Most reference paths per pixel (default 1024 with --quick, else 32768).
     #[arg(long)]
     pub max_samples: Option<usize>,
     /// Also write DIR/maps/: each view's reference and each frame as PNG, and a false-colour
@@ -237,6 +238,9 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 median_samples: metrics::quantile(&samples, 0.5) as usize,
                 max_samples: samples.iter().copied().fold(0.0, f64::max) as usize,
                 median_rel_stderr: metrics::quantile(&stderr, 0.5),
+                noise_mean_rel_err: (2.0 / std::f64::consts::PI).sqrt()
+                    * stderr.iter().sum::<f64>()
+                    / stderr.len().max(1) as f64,
                 p95_rel_stderr: metrics::quantile(&stderr, 0.95),
                 noise_floor_psnr_db: image.noise_floor_psnr_db(),
                 truncated_throughput: image.truncated_throughput,
@@ -244,17 +248,16 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         })
         .collect();
 
-    // Every setting: its tables, then each view timed and compared.
-    let measure = bar(
+    // Every setting's tables (kept: the frame timing interleaves the settings).
+    let loading = bar(
         &multi,
-        (settings.len() * views.len()) as u64,
-        "{spinner} settings [{bar:30}] {pos}/{len} {msg} ({elapsed})",
+        settings.len() as u64,
+        "{spinner} tables   [{bar:30}] {pos}/{len} {msg} ({elapsed})",
     );
     let mut setting_runs = Vec::new();
-    let mut rows = Vec::new();
-    let mut seams_markdown = String::new();
+    let mut loaded = Vec::new();
     for setting in &settings {
-        measure.set_message(format!("{}: tables", setting.name));
+        loading.set_message(setting.name.clone());
         let targs = table_args(&args.atmosphere, setting);
         let tables_start = Instant::now();
         let shading = tables_arg::shading_atmosphere(&targs)?;
@@ -264,57 +267,95 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         } else {
             tables.with_precision(setting.precision)
         };
-        let tables_seconds = tables_start.elapsed().as_secs_f64();
         setting_runs.push(SettingRun {
             setting: setting.clone(),
             table_bytes: tables.bytes(),
             orders_done: tables.orders,
-            tables_seconds,
+            tables_seconds: tables_start.elapsed().as_secs_f64(),
         });
-        let scene = Scene::new(&tables, &shading);
-        if seams_markdown.is_empty()
-            && (setting.name == skyscatter::report::DEFAULT_SETTING
-                || !settings
-                    .iter()
-                    .any(|s| s.name == skyscatter::report::DEFAULT_SETTING))
-        {
-            measure.set_message(format!("{}: twilight and seam checks", setting.name));
-            let checks = skyscatter::report::seams::all_checks(&scene);
-            seams_markdown = skyscatter::report::seams::markdown(&checks, &setting.name);
-        }
+        loaded.push((tables, shading));
+        loading.inc(1);
+    }
+    loading.finish_and_clear();
+    let scenes: Vec<Scene> = loaded.iter().map(|(t, a)| Scene::new(t, a)).collect();
+
+    // The twilight and seam checks on the default setting (or the first one run).
+    let seams_index = settings
+        .iter()
+        .position(|s| s.name == skyscatter::report::DEFAULT_SETTING)
+        .unwrap_or(0);
+    let checks = skyscatter::report::seams::all_checks(&scenes[seams_index]);
+    let seams_markdown = skyscatter::report::seams::markdown(&checks, &settings[seams_index].name);
+
+    // Errors: each (setting, view) frame against the reference.
+    let comparing = bar(
+        &multi,
+        (settings.len() * views.len()) as u64,
+        "{spinner} compare  [{bar:30}] {pos}/{len} {msg} ({elapsed})",
+    );
+    let mut errors = Vec::new();
+    for (setting, scene) in settings.iter().zip(&scenes) {
         for (view, reference) in &references {
-            measure.set_message(format!("{}: {view}", setting.name));
-            if let Some((row, xyz)) = measure_view(
-                &setting.name,
-                view,
-                &scene,
-                setting.mode,
-                &atm,
-                reference,
-                &config,
-            ) {
-                rows.push(row);
-                if args.maps {
-                    let display = view_display(view, &atm);
-                    let maps = args.out.join("maps");
-                    save_png(
-                        &maps,
-                        &format!("{view}-{}.png", setting.name),
-                        &display_srgb8(&xyz, &display),
-                        &config,
-                    )?;
-                    save_png(
-                        &maps,
-                        &format!("{view}-{}-error.png", setting.name),
-                        &error_map_srgb8(&xyz, reference, 0.1),
-                        &config,
-                    )?;
-                }
+            comparing.set_message(format!("{}: {view}", setting.name));
+            let (xyz, _) = render_view(view, scene, setting.mode, &atm, &config, 1)
+                .expect("views checked above");
+            errors.push(view_errors(view, &xyz, reference, &atm));
+            if args.maps {
+                let display = view_display(view, &atm);
+                let maps = args.out.join("maps");
+                save_png(
+                    &maps,
+                    &format!("{view}-{}.png", setting.name),
+                    &display_srgb8(&xyz, &display),
+                    &config,
+                )?;
+                save_png(
+                    &maps,
+                    &format!("{view}-{}-error.png", setting.name),
+                    &error_map_srgb8(&xyz, reference, 0.1),
+                    &config,
+                )?;
             }
-            measure.inc(1);
+            comparing.inc(1);
         }
     }
-    measure.finish_and_clear();
+    comparing.finish_and_clear();
+
+    // Frame times, interleaved over the settings.
+    let timing = bar(
+        &multi,
+        (TIMING_ROUNDS * settings.len()) as u64,
+        "{spinner} timing   [{bar:30}] {pos}/{len} ({elapsed})",
+    );
+    let pairs: Vec<(&Scene, SpectralMode)> = scenes
+        .iter()
+        .zip(&settings)
+        .map(|(s, st)| (s, st.mode))
+        .collect();
+    let view_names: Vec<&str> = views.iter().map(String::as_str).collect();
+    let times = interleaved_frame_times(
+        &pairs,
+        &view_names,
+        &atm,
+        &config,
+        TIMING_ROUNDS,
+        config.frames.div_ceil(TIMING_ROUNDS),
+        &|| timing.inc(1),
+    );
+    timing.finish_and_clear();
+    let mut rows = Vec::new();
+    for (k, setting) in settings.iter().enumerate() {
+        for (v, view) in views.iter().enumerate() {
+            rows.push(Row {
+                setting: setting.name.clone(),
+                view: view.clone(),
+                width: config.width,
+                height: config.height,
+                frame_ms: times[k][v],
+                errors: errors[k * views.len() + v],
+            });
+        }
+    }
 
     let threads = rayon::current_num_threads();
     let command = std::env::args()
@@ -349,7 +390,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     )
     .map_err(Failure::other)?;
     print!("{}", write::summary_markdown(&report.rows));
-    print!("{}", write::bars_markdown(&report.rows));
+    print!("{}", write::bars_markdown(&report.rows, &report.references));
     println!(
         "\nwrote {}/report.md, report.csv, error_vs_time.png in {:.0} s",
         args.out.display(),

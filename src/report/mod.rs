@@ -47,6 +47,9 @@ pub const REPORT_VIEWS: [&str; 6] = [
 /// Frames rendered before the timed ones (table slabs, caches, the thread pool).
 pub const WARM_UP_FRAMES: usize = 5;
 
+/// Rounds of the interleaved frame timing ([`interleaved_frame_times`]).
+pub const TIMING_ROUNDS: usize = 5;
+
 /// Name of the viewer's default setting in the report.
 pub const DEFAULT_SETTING: &str = "default";
 
@@ -175,34 +178,35 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
 pub struct ReportConfig {
     pub width: usize,
     pub height: usize,
-    /// Timed frames per (setting, view), after [`WARM_UP_FRAMES`].
+    /// Timed frames per (setting, view): [`TIMING_ROUNDS`] interleaved rounds of
+    /// `frames / TIMING_ROUNDS`, each after [`WARM_UP_FRAMES`].
     pub frames: usize,
     pub reference: reference_image::ReferenceImageOptions,
 }
 
 impl ReportConfig {
-    /// `--quick`: 96×54, 51 timed frames, reference to 1.5 % (128 to 2 048 paths per pixel).
+    /// `--quick`: 96×54, 200 timed frames, reference to 1.5 % (128 to 1 024 paths per pixel).
     pub fn quick() -> ReportConfig {
         ReportConfig {
             width: 96,
             height: 54,
-            frames: 51,
+            frames: 200,
             reference: reference_image::ReferenceImageOptions {
                 target_rel_stderr: 0.015,
                 batch_samples: 64,
-                max_samples: 2048,
+                max_samples: 1024,
                 max_orders: 256,
                 seed: 1,
             },
         }
     }
 
-    /// The full report: 256×144, 31 timed frames, reference to 0.5 % (256 to 32 768 paths).
+    /// The full report: 256×144, 100 timed frames, reference to 0.5 % (256 to 32 768 paths).
     pub fn full() -> ReportConfig {
         ReportConfig {
             width: 256,
             height: 144,
-            frames: 31,
+            frames: 100,
             reference: reference_image::ReferenceImageOptions {
                 target_rel_stderr: 0.005,
                 batch_samples: 128,
@@ -278,18 +282,17 @@ pub fn image_xyz(image: &LinearImage, mode: SpectralMode, atm: &Atmosphere) -> V
         .collect()
 }
 
-/// Times the viewer's frame of `scene` (shaded in `mode`) for report view `name` and compares
-/// its linear image with `reference`: the row of (`setting`, `name`), and the frame's
-/// absolute XYZ.
-pub fn measure_view(
-    setting: &str,
+/// The viewer's frame of `scene` (shaded in `mode`) for report view `name` at the report's
+/// resolution, rendered `frames` times after [`WARM_UP_FRAMES`]: the frame's absolute XYZ and
+/// the wall time of each timed frame (ms).
+pub fn render_view(
     name: &str,
     scene: &Scene,
     mode: SpectralMode,
     atm: &Atmosphere,
-    reference: &ReferenceImage,
     config: &ReportConfig,
-) -> Option<(Row, Vec<DVec3>)> {
+    frames: usize,
+) -> Option<(Vec<DVec3>, Vec<f64>)> {
     let (camera, sun) = view_camera(name, atm, config)?;
     let tone = ToneMapping {
         exposure: (f64::from(named_view_exposure(name)) * mode.exposure_scale()) as f32,
@@ -297,8 +300,8 @@ pub fn measure_view(
     };
     let mut linear = LinearImage::new(config.width, config.height);
     let mut display = vec![0u32; config.width * config.height];
-    let mut times_ms = Vec::with_capacity(config.frames);
-    for i in 0..config.frames.max(1) + WARM_UP_FRAMES {
+    let mut times_ms = Vec::with_capacity(frames);
+    for i in 0..frames + WARM_UP_FRAMES {
         let start = Instant::now();
         render_display(
             scene,
@@ -314,22 +317,53 @@ pub fn measure_view(
             times_ms.push(start.elapsed().as_secs_f64() * 1e3);
         }
     }
-    let test = image_xyz(&linear, mode, atm);
-    let errors = image_errors(
-        &test,
+    Some((image_xyz(&linear, mode, atm), times_ms))
+}
+
+/// The errors of the frame `xyz` of view `name` against `reference`.
+pub fn view_errors(
+    name: &str,
+    xyz: &[DVec3],
+    reference: &ReferenceImage,
+    atm: &Atmosphere,
+) -> ImageErrors {
+    image_errors(
+        xyz,
         &reference.xyz,
         &reference.classes,
         &view_display(name, atm),
-    );
-    let row = Row {
-        setting: setting.to_string(),
-        view: name.to_string(),
-        width: config.width,
-        height: config.height,
-        frame_ms: metrics::quantile(&times_ms, 0.5),
-        errors,
-    };
-    Some((row, test))
+    )
+}
+
+/// Frame times of every (scene, view) pair, interleaved so that a noisy machine slows all of
+/// them alike: `rounds` rounds, each rendering every pair `frames_per_round` times (after the
+/// warm-up); returns the median per pair (ms), indexed `[scene][view]`.
+pub fn interleaved_frame_times(
+    scenes: &[(&Scene, SpectralMode)],
+    views: &[&str],
+    atm: &Atmosphere,
+    config: &ReportConfig,
+    rounds: usize,
+    frames_per_round: usize,
+    progress: &dyn Fn(),
+) -> Vec<Vec<f64>> {
+    let mut samples = vec![vec![Vec::new(); views.len()]; scenes.len()];
+    for _ in 0..rounds.max(1) {
+        for (k, (scene, mode)) in scenes.iter().enumerate() {
+            for (v, view) in views.iter().enumerate() {
+                if let Some((_, times)) =
+                    render_view(view, scene, *mode, atm, config, frames_per_round.max(1))
+                {
+                    samples[k][v].extend(times);
+                }
+            }
+            progress();
+        }
+    }
+    samples
+        .iter()
+        .map(|per_view| per_view.iter().map(|t| metrics::quantile(t, 0.5)).collect())
+        .collect()
 }
 
 /// 8-bit sRGB pixels (row-major RGB) of absolute XYZ `xyz` shown with `display`.

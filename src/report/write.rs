@@ -28,6 +28,9 @@ pub struct ReferenceRun {
     /// Relative standard error of Y over the sky pixels: median and 95th percentile.
     pub median_rel_stderr: f64,
     pub p95_rel_stderr: f64,
+    /// The mean relative luminance error the reference's noise alone adds on sky pixels,
+    /// `√(2/π) · mean(stderr(Y)/Y)` (the mean of |N(0, σ)| is `σ√(2/π)`).
+    pub noise_mean_rel_err: f64,
     /// PSNR of the reference's own noise ([`super::reference_image::ReferenceImage::noise_floor_psnr_db`]).
     pub noise_floor_psnr_db: f64,
     pub truncated_throughput: f64,
@@ -174,7 +177,8 @@ pub fn markdown(report: &Report) -> String {
          the air or the planet, except the sun disc (the reference leaves it out); Y_peak is the \
          reference's brightest such pixel.\n- **relative error**: `|Y − Y_ref| / Y_ref` over the \
          sky pixels (not the ground): mean, 95th percentile, max. The reference's own noise is in \
-         these (see its relative standard error below): the max is mostly noise.\n- **ΔE00**: \
+         these: a perfect image would still show the \"noise alone\" mean error of the table \
+         below, and the max is mostly noise.\n- **ΔE00**: \
          mean CIEDE2000 between the two images as displayed (the view's exposure, white-balanced \
          to the sun, tone curve 1 − e^(−x), D65 white).\n"
     );
@@ -191,13 +195,13 @@ pub fn markdown(report: &Report) -> String {
     );
     let _ = writeln!(
         md,
-        "| view | seconds | paths/pixel median (max) | rel. stderr of Y, median / p95 (%) | noise-floor PSNR (dB) | truncated throughput |"
+        "| view | seconds | paths/pixel median (max) | rel. stderr of Y, median / p95 (%) | noise-floor PSNR (dB) | mean rel. err of the noise alone (%) | truncated throughput |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for r in &report.references {
         let _ = writeln!(
             md,
-            "| {} | {:.0} | {} ({}) | {} / {} | {:.1} | {:.1e} |",
+            "| {} | {:.0} | {} ({}) | {} / {} | {:.1} | {} | {:.1e} |",
             r.view,
             r.seconds,
             r.median_samples,
@@ -205,6 +209,7 @@ pub fn markdown(report: &Report) -> String {
             percent(r.median_rel_stderr),
             percent(r.p95_rel_stderr),
             r.noise_floor_psnr_db,
+            percent(r.noise_mean_rel_err),
             r.truncated_throughput
         );
     }
@@ -225,7 +230,7 @@ pub fn markdown(report: &Report) -> String {
         );
     }
     md.push_str(&summary_markdown(&report.rows));
-    md.push_str(&bars_markdown(&report.rows));
+    md.push_str(&bars_markdown(&report.rows, &report.references));
     let _ = writeln!(md, "\n## Per view\n");
     let mut views: Vec<&str> = Vec::new();
     for r in &report.rows {
@@ -305,8 +310,9 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     md
 }
 
-/// The issue's bars, checked on the rows.
-pub fn bars_markdown(rows: &[Row]) -> String {
+/// The issue's bars, checked on the rows; `references` adds each view's noise floor (a view
+/// whose reference cannot resolve 40 dB is named).
+pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "\n## Bars\n");
     let default: Vec<&Row> = rows
@@ -335,6 +341,26 @@ pub fn bars_markdown(rows: &[Row]) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let unresolved: Vec<String> = references
+        .iter()
+        .filter(|r| r.noise_floor_psnr_db < 40.0)
+        .map(|r| {
+            format!(
+                "{} (noise floor {:.1} dB, median relative standard error {} %)",
+                r.view,
+                r.noise_floor_psnr_db,
+                percent(r.median_rel_stderr)
+            )
+        })
+        .collect();
+    if !unresolved.is_empty() {
+        let _ = writeln!(
+            md,
+            "  The reference cannot resolve 40 dB on {}: its own noise caps any PSNR there; \
+             that view's figures bound the error from above.",
+            unresolved.join(", ")
+        );
+    }
     let key: Vec<&&Row> = default
         .iter()
         .filter(|r| ["ground-noon", "ground-sunset", "airliner"].contains(&r.view.as_str()))
@@ -366,16 +392,23 @@ pub fn bars_markdown(rows: &[Row]) -> String {
         )
     });
     if fast.is_empty() {
-        let _ = writeln!(
+        let _ = write!(
             md,
             "- A setting with ≥ 40 dB on every view at ≤ ½ the default frame time: **none**. \
-             Every setting's frame time is {lo:.2}–{hi:.2} × the default's: the real-time frame \
-             does the same work whatever the tables — per pixel the same table cuts (a (mu, nu) \
-             slice at the camera, slabs at the ground and the top, rows of the 2D tables, all \
-             rebuilt or read at f32 from the tables of any precision) and the same ray \
-             arithmetic, so table size, precision, orders and spectral mode change the error, \
-             not the time. Faster frames need fewer pixels shaded, which this grid does not vary."
+             The settings' frame times are {lo:.2}–{hi:.2} × the default's."
         );
+        if lo > 0.75 {
+            let _ = write!(
+                md,
+                " The real-time frame does the same work whatever the tables — per pixel the \
+                 same table cuts (a (mu, nu) slice at the camera, slabs at the ground and the \
+                 top, rows of the 2D tables, all read at f32 from tables of either precision) \
+                 and the same ray arithmetic — so table size, precision, orders and spectral \
+                 mode change the error, not the time; a faster frame needs fewer pixels \
+                 shaded, which this grid does not vary."
+            );
+        }
+        md.push('\n');
     } else {
         let _ = writeln!(
             md,
@@ -445,7 +478,7 @@ mod tests {
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines.len(), 3);
         assert!(lines[1].starts_with("default,a,4,2,2.0000,45.00,0.01000,"));
-        let bars = bars_markdown(&rows);
+        let bars = bars_markdown(&rows, &[]);
         assert!(bars.contains("lowest 45.00 dB"), "{bars}");
         assert!(bars.contains("**none**"), "{bars}");
     }
