@@ -528,7 +528,8 @@ proptest! {
     /// Scattering coord → params → coord' for coordinates in the texel-centre ranges (u_mu in
     /// either half's range: [0.25/half, 0.5 − 0.25/half] or [0.5 + 0.25/half, 1 − 0.25/half]).
     ///
-    /// Tolerances, in texels: u_r as transmittance v (TOL_TEXEL + rho_quantum term); u_mu
+    /// Tolerances, in texels: u_r TOL_TEXEL + the rho_quantum term through `x_r =
+    /// sqrt(rho/H)` (δx_r = min(δrho/(2 sqrt(rho·H)), sqrt(δrho/H))); u_mu
     /// TOL_TEXEL + (half − 1)·(tol_distance + 2·rho_quantum)/range, range the span of distances
     /// of that half at r (the ground half at low altitude has a tiny range, so near the horizon
     /// the allowance in texels grows — the distance itself is still good to tol_distance); u_mu_s
@@ -551,9 +552,16 @@ proptest! {
         let h = s.horizon_distance_km;
         let (b, t) = (s.bottom_radius_km, s.top_radius_km);
         let n_r = z.scattering_r as f64;
-        let rho = h * unit_range_from_texcoord(u_r, z.scattering_r);
+        // The r axis: x_r = sqrt(rho/H) (`mapping::scattering_unit_r`).
+        let x_r = unit_range_from_texcoord(u_r, z.scattering_r);
+        let rho = h * x_r * x_r;
         let rq = rho_quantum(p.r, rho);
-        let tol_r = TOL_TEXEL + (n_r - 1.0) * 2.0 * rq / h;
+        let x_r_quantum = if rho > 0.0 {
+            (2.0 * rq / (2.0 * (rho * h).sqrt())).min((2.0 * rq / h).sqrt())
+        } else {
+            (2.0 * rq / h).sqrt()
+        };
+        let tol_r = TOL_TEXEL + (n_r - 1.0) * x_r_quantum;
         prop_assert!((c2.u_r - u_r).abs() * n_r <= tol_r, "u_r {u_r} -> {}", c2.u_r);
         let n_mu = z.scattering_mu as f64;
         let half = (z.scattering_mu / 2) as f64;
@@ -1089,7 +1097,7 @@ proptest! {
 /// and equal to the texel's own nu whenever that is allowed, the ground bit equal to
 /// `i_mu < half`, and the coordinates of the params back at the texel centre: u_r and u_mu_s
 /// within TOL_TEXEL (u_r plus the rho_quantum term, which is 0 here: rho is exactly 0 at
-/// i_r = 0 and ≥ H/(n_r − 1) elsewhere), u_mu within TOL_TEXEL + (half − 1)·tol_distance/range
+/// i_r = 0 and ≥ H/(n_r − 1)² elsewhere), u_mu within TOL_TEXEL + (half − 1)·tol_distance/range
 /// (see `scattering_reverse_round_trip`). Degenerate: at i_r = 0 (r = bottom) every ground
 /// texel maps to mu = −1, i.e. back to the centre of texel half − 1.
 fn check_texel(
@@ -1135,7 +1143,9 @@ fn check_texel(
         "{idx:?} {c:?}"
     );
     let (b, t, h) = (s.bottom_radius_km, s.top_radius_km, s.horizon_distance_km);
-    let rho = h * i_r as f64 / (z.scattering_r - 1) as f64;
+    // The r axis: rho = H·x_r² (`mapping::scattering_unit_r`).
+    let x_r = i_r as f64 / (z.scattering_r - 1) as f64;
+    let rho = h * x_r * x_r;
     if i_r == 0 && i_mu < half {
         prop_assert!(
             texels(c.u_mu, z.scattering_mu, half - 1) <= TOL_TEXEL,

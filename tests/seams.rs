@@ -120,11 +120,10 @@ fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
 /// (`integrate::single_scattering_direct`, adaptive quadrature, which carries the geometry)
 /// and asks that ratio to be smooth. Pass: per band, the ratio at every sample whose
 /// neighbours are on its side of the geometric horizon is within 1 % of its neighbours' mean.
+/// (With Bruneton's r axis, `x_r = rho/H`, 1 m was blended between the ground texel and one
+/// at 62 m and the ground side was 7.6 % off at 1 m; with `x_r = sqrt(rho/H)`, see
+/// `mapping::scattering_unit_r`, the worst is 0.27 %.)
 #[test]
-#[ignore = "fails at 1 m: the ground-side in-scattering next to the horizon is up to 7.6 % off \
-            its neighbours (blue), and 8-22 % below the path tracer; the scattering table's r \
-            axis has its first texels at the ground (where ground-hitting rays have zero \
-            length) and ~62 m, and 1 m is interpolated between them (see the report)"]
 fn horizon_has_no_seam_besides_the_ground() {
     use skyscatter::integrate::{single_scattering_direct, single_scattering_radiance};
     use skyscatter::mapping::{ray_intersects_ground, Shell};

@@ -317,10 +317,35 @@ fn unit_mu_s(shell: &Shell, mu_s: f64) -> f64 {
     clamp_nan_low((1.0 - a / big_a).max(0.0) / (1.0 + a), 0.0, 1.0)
 }
 
-/// Scattering table coordinates (Bruneton 2017 `GetScatteringTextureUvwzFromRMuMuSNu`):
-/// `u_r = rho/H`; `u_mu` from the distance to the nearest boundary, lower half of the axis for
-/// rays hitting the ground, upper half otherwise; `u_mu_s` see [`unit_mu_s`];
-/// `u_nu = (nu + 1)/2`.
+/// The unit-range r coordinate of the scattering tables from `rho = sqrt(r² − bottom²)` and
+/// `H`: `x_r = sqrt(rho/H)` (0 for a degenerate shell, H = 0); the inverse is
+/// `rho = H·x_r²`.
+///
+/// Bruneton 2017 uses `x_r = rho/H`, which puts the scattering texels at the altitudes
+/// `h_i ≈ (H²/2R)·(i/(n − 1))²`: on Earth with 32 texels the first above the ground is at 62 m,
+/// and a camera at 1 m is interpolated between it and the ground texel, where rays into the
+/// ground have zero length. In-scattering grows with the ray length L like `(1 − e^{−τL})/τ`,
+/// so that blend was 8–22 % low for the ground-side rays next to the horizon (their length
+/// at 1 m is 3.6 km, at 62 m 28 km) and bent their radiance by up to 7.6 % between 0.01°
+/// steps. The square root puts the texels at `h_i ≈ (H²/2R)·(i/(n − 1))⁴`: 6.5 cm, 1.04 m,
+/// 5.3 m, 16.7 m … 52.9 km, 60 km (ground-side rays of 0.91 km, 3.6 km … at the first
+/// texels): on the horizon sweep of `tests/seams.rs` the ratio of the tables to single
+/// scattering then stays within 0.92 % of its neighbours for cameras from 10 cm to 30 km
+/// (0.27 % at 1 m), at the price of coarser texels near the top (7.4 km apart instead of
+/// 3.8 km).
+#[inline]
+pub fn scattering_unit_r(rho: f64, horizon_distance_km: f64) -> f64 {
+    if horizon_distance_km > 0.0 {
+        (rho / horizon_distance_km).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Scattering table coordinates (after Bruneton 2017 `GetScatteringTextureUvwzFromRMuMuSNu`):
+/// `u_r = texcoord(sqrt(rho/H))` (see [`scattering_unit_r`]); `u_mu` from the distance to
+/// the nearest boundary, lower half of the axis for rays hitting the ground, upper half
+/// otherwise; `u_mu_s` see [`unit_mu_s`]; `u_nu = (nu + 1)/2`.
 pub fn scattering_coord(
     shell: &Shell,
     sizes: &TableSizes,
@@ -337,7 +362,7 @@ pub fn scattering_coord(
     let bottom = shell.bottom_radius_km;
     let h = shell.horizon_distance_km;
     let rho = safe_sqrt(r * r - bottom * bottom);
-    let u_r = texcoord_from_unit_range(if h > 0.0 { rho / h } else { 0.0 }, sizes.scattering_r);
+    let u_r = texcoord_from_unit_range(scattering_unit_r(rho, h), sizes.scattering_r);
     let r_mu = r * mu;
     // r_mu² − r² + bottom² = r_mu² − rho², factored to avoid cancellation at the horizon.
     let discriminant = (r_mu - rho) * (r_mu + rho);
@@ -361,7 +386,8 @@ pub fn scattering_coord(
     }
 }
 
-/// Inverse of [`scattering_coord`] (`GetRMuMuSNuFromScatteringTextureUvwz`). The ground bit is
+/// Inverse of [`scattering_coord`] (`GetRMuMuSNuFromScatteringTextureUvwz`, with
+/// `rho = H·x_r²` for the r axis of [`scattering_unit_r`]). The ground bit is
 /// `u_mu < 0.5`. `nu` is returned as stored; see [`scattering_texel_params`] for the clamp to
 /// the range that (mu, mu_s) allow.
 pub fn scattering_params(
@@ -372,7 +398,8 @@ pub fn scattering_params(
     let bottom = shell.bottom_radius_km;
     let top = shell.top_radius_km;
     let h = shell.horizon_distance_km;
-    let rho = h * unit_range_from_texcoord(coord.u_r, sizes.scattering_r);
+    let x_r = unit_range_from_texcoord(coord.u_r, sizes.scattering_r);
+    let rho = h * (x_r * x_r);
     let r = clamp_radius(shell, (rho * rho + bottom * bottom).sqrt());
     let half_mu = sizes.scattering_mu / 2;
     let u_mu = clamp_nan_low(coord.u_mu, 0.0, 1.0);

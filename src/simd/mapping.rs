@@ -236,7 +236,8 @@ pub fn scattering_u_mu_s_x8(shell: &ShellX8, sizes: &TableSizes, mu_s: f32x8) ->
 /// Scattering table coordinates of 8 samples (twin of [`crate::mapping::scattering_coord`],
 /// Bruneton's `GetScatteringTextureUvwzFromRMuMuSNu`), r clamped to [bottom, top] and the
 /// cosines to [−1, 1]:
-/// * `u_r = texcoord(rho/H)`, `rho = sqrt(r² − bottom²)`;
+/// * `u_r = texcoord(sqrt(rho/H))`, `rho = sqrt(r² − bottom²)` (see
+///   [`crate::mapping::scattering_unit_r`]);
 /// * `u_mu` see [`scattering_u_mu_x8`];
 /// * `u_mu_s` see [`scattering_u_mu_s_x8`];
 /// * `u_nu = (nu + 1)/2`.
@@ -255,7 +256,10 @@ pub fn scattering_coord_x8(
     let (_, p, p_lo) = radial(shell, r);
     let rho = safe_sqrt(p + p_lo);
     ScatteringCoordX8 {
-        u_r: texcoord_from_unit_range_x8(rho * shell.inv_horizon_distance, sizes.scattering_r),
+        u_r: texcoord_from_unit_range_x8(
+            (rho * shell.inv_horizon_distance).sqrt(),
+            sizes.scattering_r,
+        ),
         u_mu: scattering_u_mu_x8(shell, sizes, r, mu, ground),
         u_mu_s: scattering_u_mu_s_x8(shell, sizes, mu_s),
         u_nu: scattering_u_nu_x8(nu),
