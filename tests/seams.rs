@@ -1,6 +1,6 @@
 //! Twilight and seam checks of the table path's scalar shading (`render::shade::Scene`) on
-//! Earth tables at the default sizes (Bruneton 2017: 256×64, 32×128×32×8, 64×16), 4 orders,
-//! f32, computed once for this binary. Each check looks for discontinuities the physics does
+//! Earth tables at the default sizes (256×64, 48×128×32×8, 64×16: Bruneton 2017's with 48
+//! r texels), 4 orders, f32, computed once for this binary. Each check looks for discontinuities the physics does
 //! not have; the figures behind every tolerance are in the assertion messages.
 //!
 //! The smooth trend of a sampled curve `L_i` is the mean of its neighbours,
@@ -122,7 +122,7 @@ fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
 /// neighbours are on its side of the geometric horizon is within 1 % of its neighbours' mean.
 /// (With Bruneton's r axis, `x_r = rho/H`, 1 m was blended between the ground texel and one
 /// at 62 m and the ground side was 7.6 % off at 1 m; with `x_r = sqrt(rho/H)`, see
-/// `mapping::scattering_unit_r`, the worst is 0.27 %.)
+/// `mapping::scattering_unit_r`, and 48 r texels, the worst is 0.15 %.)
 #[test]
 fn horizon_has_no_seam_besides_the_ground() {
     use skyscatter::integrate::{single_scattering_direct, single_scattering_radiance};

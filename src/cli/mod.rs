@@ -38,7 +38,7 @@ pub struct TableArgs {
     /// Precision of the 4D scattering tables.
     #[arg(long, default_value = "f32")]
     pub precision: Precision,
-    /// Multiply every table size by this factor (1 = Bruneton's 256×64, 32×128×32×8, 64×16).
+    /// Multiply every table size by this factor (1 = 256×64, 48×128×32×8, 64×16).
     #[arg(long, default_value_t = 1.0)]
     pub size_scale: f64,
     /// Load the tables from this file instead of the cache.

@@ -65,12 +65,14 @@ pub struct TableSizes {
 }
 
 impl Default for TableSizes {
-    /// Bruneton 2017's sizes: transmittance 256×64, scattering 32×128×32×8, irradiance 64×16.
+    /// Bruneton 2017's sizes (transmittance 256×64, scattering 32×128×32×8, irradiance 64×16)
+    /// except 48 instead of 32 texels on the scattering r axis, which
+    /// [`scattering_unit_r`] spaces more densely near the ground and less near the top.
     fn default() -> Self {
         TableSizes {
             transmittance_mu: 256,
             transmittance_r: 64,
-            scattering_r: 32,
+            scattering_r: 48,
             scattering_mu: 128,
             scattering_mu_s: 32,
             scattering_nu: 8,
@@ -322,17 +324,18 @@ fn unit_mu_s(shell: &Shell, mu_s: f64) -> f64 {
 /// `rho = H·x_r²`.
 ///
 /// Bruneton 2017 uses `x_r = rho/H`, which puts the scattering texels at the altitudes
-/// `h_i ≈ (H²/2R)·(i/(n − 1))²`: on Earth with 32 texels the first above the ground is at 62 m,
-/// and a camera at 1 m is interpolated between it and the ground texel, where rays into the
-/// ground have zero length. In-scattering grows with the ray length L like `(1 − e^{−τL})/τ`,
-/// so that blend was 8–22 % low for the ground-side rays next to the horizon (their length
-/// at 1 m is 3.6 km, at 62 m 28 km) and bent their radiance by up to 7.6 % between 0.01°
-/// steps. The square root puts the texels at `h_i ≈ (H²/2R)·(i/(n − 1))⁴`: 6.5 cm, 1.04 m,
-/// 5.3 m, 16.7 m … 52.9 km, 60 km (ground-side rays of 0.91 km, 3.6 km … at the first
-/// texels): on the horizon sweep of `tests/seams.rs` the ratio of the tables to single
-/// scattering then stays within 0.92 % of its neighbours for cameras from 10 cm to 30 km
-/// (0.27 % at 1 m), at the price of coarser texels near the top (7.4 km apart instead of
-/// 3.8 km).
+/// `h_i ≈ (H²/2R)·(i/(n − 1))²`: on Earth with his 32 texels the first above the ground is at
+/// 62 m, and a camera at 1 m is interpolated between it and the ground texel, where rays into
+/// the ground have zero length. In-scattering grows with the ray length L like
+/// `(1 − e^{−τL})/τ`, so that blend was 8–22 % low for the ground-side rays next to the
+/// horizon (their length at 1 m is 3.6 km, at 62 m 28 km) and bent their radiance by up to
+/// 7.6 % between 0.01° steps. The square root puts the texels at
+/// `h_i ≈ (H²/2R)·(i/(n − 1))⁴`; at the default 48 texels 1.2 cm, 20 cm, 1.0 m, 3.2 m, 7.8 m …
+/// 55 km, 60 km (ground-side rays up to 0.40, 1.6, 3.6 km long at the first three). On the
+/// horizon sweep of `tests/seams.rs` the ratio of the tables to single scattering then stays
+/// within 0.40 % of its neighbours for cameras from 10 cm to 30 km (0.15 % at 1 m). The texels
+/// near the top are coarser than with `rho/H` at the same count (5.0 km apart at 48 texels;
+/// 3.8 km with `rho/H` and 32), which is why the default has 48 instead of 32.
 #[inline]
 pub fn scattering_unit_r(rho: f64, horizon_distance_km: f64) -> f64 {
     if horizon_distance_km > 0.0 {
@@ -585,7 +588,7 @@ mod tests {
         let (s, z) = earth();
         // At i_r = 0 (r = bottom) the ground half of the mu axis is degenerate (every
         // downward ray hits the ground at distance 0), so it is left out there.
-        for i_r in [0, 5, 31] {
+        for i_r in [0, 5, 31, 47] {
             for i_mu in [0, 1, 63, 64, 100, 127] {
                 if i_r == 0 && i_mu < 64 {
                     continue;
@@ -601,7 +604,8 @@ mod tests {
                         p.nu,
                         p.ray_r_mu_intersects_ground,
                     );
-                    assert!((c.u_r * 32.0 - (i_r as f64 + 0.5)).abs() < 1e-6);
+                    let n_r = z.scattering_r as f64;
+                    assert!((c.u_r * n_r - (i_r as f64 + 0.5)).abs() < 1e-6);
                     assert!(
                         (c.u_mu * 128.0 - (i_mu as f64 + 0.5)).abs() < 1e-6,
                         "{i_mu} {c:?}"
