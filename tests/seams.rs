@@ -58,12 +58,10 @@ fn elevation_direction(degrees: f64, azimuth_90: bool) -> DVec3 {
 /// in 0.1° steps (sun azimuth 0). Physics: it falls monotonically and smoothly (the shadow
 /// of the planet climbs through the atmosphere). Pass: every step is a fall, and every
 /// step's ratio `Y_{i+1}/Y_i` is within 5 % of the geometric mean of its neighbours' ratios.
+/// (With Bruneton's `mu_s_min` = cos 102° the zenith stopped falling at −12°, and with linear
+/// interpolation between mu_s texels the worst step was 19 % off; the Earth preset now goes
+/// to cos 108° and the tables blend mu_s by `tables::mu_s_blend`.)
 #[test]
-#[ignore = "fails: (1) the Earth tables end at mu_s_min = cos 102° (sun at −12°); below, \
-            mapping::unit_mu_s clamps u_mu_s to 0 and the zenith stops falling (it rises \
-            0.07 % per step with the Rayleigh phase of ν = sin e); (2) above −12°, the linear \
-            interpolation between the 32 mu_s texels of an exponentially falling quantity bends \
-            the log-slope at every texel boundary, by up to −19 %/+15 % (−7.1° to −7.3°)"]
 fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
     let scene = scene();
     let bottom = scene.atmosphere.bottom_radius_km;
@@ -86,10 +84,14 @@ fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
             ));
         }
     }
+    let mut worst = (0.0f64, 0);
     for i in 1..179 {
         let ratio = |k: usize| luminances[k + 1] / luminances[k];
         let trend = (ratio(i - 1) * ratio(i + 1)).sqrt();
         let off = ratio(i) / trend - 1.0;
+        if off.abs() > worst.0.abs() {
+            worst = (off, i);
+        }
         if off.abs() > 0.05 {
             failures.push(format!(
                 "step {:.1}° → {:.1}°: ratio {:.4}, trend {:.4} ({:+.1} %)",
@@ -101,10 +103,22 @@ fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
             ));
         }
     }
+    eprintln!(
+        "twilight: zenith luminance {:e} at 0°, {:e} at −18°; worst step {:.1}° → {:.1}°, \
+         {:+.2} % off its trend",
+        luminances[0],
+        luminances[180],
+        -0.1 * worst.1 as f64,
+        -0.1 * (worst.1 + 1) as f64,
+        100.0 * worst.0
+    );
     assert!(
         failures.is_empty(),
-        "{} failures:\n{}",
+        "{} failures (worst step {:.1}° → {:.1}°, {:+.2} %):\n{}",
         failures.len(),
+        -0.1 * worst.1 as f64,
+        -0.1 * (worst.1 + 1) as f64,
+        100.0 * worst.0,
         failures.join("\n")
     );
 }

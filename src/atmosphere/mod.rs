@@ -465,7 +465,9 @@ mod tests {
         assert_eq!(e.top_radius_km, 6420.0);
         assert_eq!(e.mie_phase_g, 0.8);
         assert!(rel(e.sun_angular_radius_rad, 0.004675) < 1e-12);
-        assert!(rel(e.mu_s_min, (102.0f64).to_radians().cos()) < 1e-12);
+        // Bruneton's demo has cos 102°; the preset covers the sun down to −18° (see
+        // `presets::EARTH_MU_S_MIN_DEGREES`).
+        assert!(rel(e.mu_s_min, (108.0f64).to_radians().cos()) < 1e-12);
         assert!((e.rayleigh_density.density(8.0) - (-1.0f64).exp()).abs() < 1e-12);
         assert!((e.mie_density.density(1.2) - (-1.0f64).exp()).abs() < 1e-12);
         assert!((e.absorption_density.density(25.0) - 1.0).abs() < 1e-12);

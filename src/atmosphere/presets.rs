@@ -25,7 +25,15 @@ const EARTH_MIE_SINGLE_SCATTERING_ALBEDO: f64 = 0.9;
 /// 300 Dobson units spread over a 15 km-wide tent: 300 · 2.687e20 m⁻² / 15 000 m.
 const EARTH_MAX_OZONE_NUMBER_DENSITY_PER_M3: f64 = 300.0 * 2.687e20 / 15000.0;
 
-/// The Earth of Bruneton's 2017 demo, spectral (360–830 nm every 10 nm).
+/// The lowest sun the Earth tables cover, as a sun zenith angle in degrees: 108°, the sun 18°
+/// below the horizon, where astronomical twilight ends. Bruneton's demo stops at 102° (−12°),
+/// where the tables clamp and the zenith sky stops darkening (it rose 0.07 % per 0.1° below,
+/// `tests/seams.rs`). Below 108° the sky keeps its value at 108°, by then 5e-8 of the zenith
+/// luminance with the sun on the horizon.
+pub const EARTH_MU_S_MIN_DEGREES: f64 = 108.0;
+
+/// The Earth of Bruneton's 2017 demo, spectral (360–830 nm every 10 nm), with `mu_s_min` =
+/// cos 108° instead of his cos 102° ([`EARTH_MU_S_MIN_DEGREES`]).
 pub fn earth() -> Atmosphere {
     let wavelengths: Vec<f64> = earth_wavelengths_nm().to_vec();
     let n = wavelengths.len();
@@ -43,7 +51,7 @@ pub fn earth() -> Atmosphere {
         bottom_radius_km: 6360.0,
         top_radius_km: 6420.0,
         sun_angular_radius_rad: 0.00935 / 2.0,
-        mu_s_min: 102.0f64.to_radians().cos(),
+        mu_s_min: EARTH_MU_S_MIN_DEGREES.to_radians().cos(),
         mie_phase_g: 0.8,
         rayleigh_density: DensityProfile::exponential(8.0),
         mie_density: DensityProfile::exponential(1.2),

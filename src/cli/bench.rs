@@ -79,7 +79,7 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     let mode = tables_arg::mode(&args.tables)?;
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
     let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = Scene::new(&tables, &atm);
+    let scene = Scene::with_mu_s_blend(&tables, &atm, tables_arg::mu_s_blend(mode));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

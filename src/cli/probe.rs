@@ -9,7 +9,7 @@ use skyscatter::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphe
 use skyscatter::integrate::{self, DirectTransmittance, TransmittanceSource};
 use skyscatter::mapping::{self, Shell};
 use skyscatter::reference::{Reference, ReferenceOptions};
-use skyscatter::tables::TableSet;
+use skyscatter::tables::{MuSBlend, TableSet};
 use std::io::{Read, Write};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -170,9 +170,10 @@ pub fn run(args: &TableArgs, method: Method, reference: ReferenceArgs) -> Result
         None
     };
     let single = single_order.as_ref().unwrap_or(&tables);
+    let blend = tables_arg::mu_s_blend(tables_arg::mode(args)?);
     let physics = match method {
-        Method::Direct => Physics::Direct(&tables),
-        _ => Physics::Tables(&tables, single),
+        Method::Direct => Physics::Direct(&tables, blend),
+        _ => Physics::Tables(&tables, single, blend),
     };
     let rows: Vec<String> = rays
         .par_iter()
@@ -213,11 +214,11 @@ impl TransmittanceSource for Source<'_> {
 /// What a probe row is computed from.
 #[derive(Clone, Copy)]
 enum Physics<'a> {
-    /// Quadrature; the sky radiance from the tables.
-    Direct(&'a TableSet),
-    /// The tables, and a table set of one scattering order (its combined table is single
-    /// Rayleigh).
-    Tables(&'a TableSet, &'a TableSet),
+    /// Quadrature; the sky radiance from the tables (read with that mu_s interpolation).
+    Direct(&'a TableSet, MuSBlend),
+    /// The tables, a table set of one scattering order (its combined table is single
+    /// Rayleigh), and how both are read in mu_s.
+    Tables(&'a TableSet, &'a TableSet, MuSBlend),
     /// Quadrature; the sky radiance from the path tracer.
     Reference(&'a Reference),
 }
@@ -242,7 +243,7 @@ fn probe_row(atm: &BandAtmosphere, physics: Physics, ray: &Ray) -> String {
         )
     };
     let source = match physics {
-        Physics::Tables(tables, _) => Source::Tables(tables),
+        Physics::Tables(tables, _, _) => Source::Tables(tables),
         _ => Source::Direct(DirectTransmittance::new(atm)),
     };
     let mut sky_stderr = None;
@@ -252,12 +253,15 @@ fn probe_row(atm: &BandAtmosphere, physics: Physics, ray: &Ray) -> String {
         Some((r_a, mu_a, mu_s_a, _)) => {
             let transmittance = source.to_top(r_a, mu_a);
             let (rayleigh, mie) = match physics {
-                Physics::Tables(_, single) => single.scattering(r_a, mu_a, mu_s_a, nu, ground),
+                Physics::Tables(_, single, blend) => {
+                    single.scattering_with(r_a, mu_a, mu_s_a, nu, ground, blend)
+                }
                 _ => integrate::single_scattering_direct(atm, r_a, mu_a, mu_s_a, nu, ground),
             };
             let sky = match physics {
-                Physics::Direct(tables) | Physics::Tables(tables, _) => {
-                    let (scattering, single_mie) = tables.scattering(r_a, mu_a, mu_s_a, nu, ground);
+                Physics::Direct(tables, blend) | Physics::Tables(tables, _, blend) => {
+                    let (scattering, single_mie) =
+                        tables.scattering_with(r_a, mu_a, mu_s_a, nu, ground, blend);
                     scattering * rayleigh_phase(nu)
                         + single_mie * cornette_shanks_phase(atm.mie_phase_g, nu)
                 }

@@ -128,7 +128,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         .tone
         .tone_mapping(&atm, mode, named_view_exposure(&args.view))?;
     let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = Scene::new(&tables, &atm);
+    let scene = Scene::with_mu_s_blend(&tables, &atm, tables_arg::mu_s_blend(mode));
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);

@@ -43,6 +43,16 @@ pub fn mode(args: &TableArgs) -> Result<SpectralMode, Failure> {
     SpectralMode::from_flags(args.bands, args.luminance).map_err(Failure::input)
 }
 
+/// How lookups of the tables of `mode` interpolate between mu_s texels: linearly for the
+/// folded `--luminance` tables (the fold commutes only with linear interpolation), else the
+/// power-mean blend ([`skyscatter::tables::mu_s_blend`]).
+pub fn mu_s_blend(mode: SpectralMode) -> skyscatter::tables::MuSBlend {
+    match mode {
+        SpectralMode::Luminance(_) => skyscatter::tables::MuSBlend::Linear,
+        _ => skyscatter::tables::MuSBlend::PowerMean,
+    }
+}
+
 /// The atmosphere a three-channel table set is shaded with: the RGB mode's, or for
 /// `--luminance` the one of [`luminance_atmosphere`] (the sun in linear sRGB). Plain
 /// `--bands N > 3` has no three-channel tables: an input error naming the alternatives.

@@ -317,7 +317,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let tables = loader
         .join()
         .map_err(|_| Failure::other("loading the tables failed"))??;
-    let scene = Scene::new(&tables, &atm);
+    let scene = Scene::with_mu_s_blend(&tables, &atm, tables_arg::mu_s_blend(mode));
     let bottom = atm.bottom_radius_km;
 
     let mut state = State {

@@ -116,7 +116,7 @@ impl PacketCamera {
         let r_start = mapping::clamp_radius(shell, r);
         let (_, v) = mapping::transmittance_uv(shell, sizes, r_start, 1.0);
         PacketCamera {
-            slice: inside.then(|| CameraSlice::new(tables, r, mu_s)),
+            slice: inside.then(|| CameraSlice::new_with(tables, r, mu_s, scene.mu_s_blend)),
             transmittance_row: LaneRow::at(&tables.transmittance, v),
             start_u: TransmittanceURow::new(shell, sizes, r_start),
             row: inside.then(|| CameraRowX8::new(shell, sizes, r)),

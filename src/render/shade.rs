@@ -6,7 +6,7 @@ use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
 use crate::tables::lanes::{LaneRow, ScatteringSlab};
-use crate::tables::TableSet;
+use crate::tables::{MuSBlend, TableSet};
 use glam::DVec3;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -19,6 +19,8 @@ pub const MIN_CAMERA_ALTITUDE_KM: f64 = 1e-6;
 pub struct Scene<'a> {
     pub tables: &'a TableSet,
     pub atmosphere: &'a BandAtmosphere,
+    /// How the scattering lookups interpolate between mu_s texels ([`MuSBlend`]).
+    pub mu_s_blend: MuSBlend,
     slabs: OnceLock<Slabs>,
 }
 
@@ -37,13 +39,31 @@ pub struct Slabs {
 }
 
 impl<'a> Scene<'a> {
-    /// The scene of `tables` computed for `atmosphere`.
+    /// The scene of `tables` computed for `atmosphere` (mu_s blended by
+    /// [`crate::tables::mu_s_blend`]).
     pub fn new(tables: &'a TableSet, atmosphere: &'a BandAtmosphere) -> Scene<'a> {
+        Scene::with_mu_s_blend(tables, atmosphere, MuSBlend::PowerMean)
+    }
+
+    /// The scene of `tables` with the mu_s interpolation `mu_s_blend` ([`MuSBlend::Linear`]
+    /// for folded linear-sRGB tables and their per-triplet reference).
+    pub fn with_mu_s_blend(
+        tables: &'a TableSet,
+        atmosphere: &'a BandAtmosphere,
+        mu_s_blend: MuSBlend,
+    ) -> Scene<'a> {
         Scene {
             tables,
             atmosphere,
+            mu_s_blend,
             slabs: OnceLock::new(),
         }
+    }
+
+    /// [`TableSet::scattering_with`] this scene's mu_s interpolation.
+    fn scattering(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> (DVec3, DVec3) {
+        self.tables
+            .scattering_with(r, mu, mu_s, nu, ground, self.mu_s_blend)
     }
 
     /// The tables in the packet renderer's layout (built once on first use: ~2 MiB at the
@@ -51,12 +71,16 @@ impl<'a> Scene<'a> {
     pub fn slabs(&self) -> &Slabs {
         let t = self.tables;
         self.slabs.get_or_init(|| {
-            let ground = ScatteringSlab::at_radius_texel(t, 0);
+            let ground = ScatteringSlab::at_radius_texel_with(t, 0, self.mu_s_blend);
             let ground_rays_scatter = ground.ground_half_is_nonzero();
             Slabs {
                 ground,
                 ground_rays_scatter,
-                top: ScatteringSlab::at_radius_texel(t, t.sizes.scattering_r - 1),
+                top: ScatteringSlab::at_radius_texel_with(
+                    t,
+                    t.sizes.scattering_r - 1,
+                    self.mu_s_blend,
+                ),
                 // The ground is row 0 of both 2D tables (v = 0.5/height).
                 transmittance_ground: LaneRow::at(
                     &t.transmittance,
@@ -85,7 +109,7 @@ impl<'a> Scene<'a> {
     }
 
     fn combined_radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3 {
-        let (scattering, mie) = self.tables.scattering(r, mu, mu_s, nu, ground);
+        let (scattering, mie) = self.scattering(r, mu, mu_s, nu, ground);
         scattering * rayleigh_phase(nu)
             + mie * cornette_shanks_phase(self.atmosphere.mie_phase_g, nu)
     }
@@ -131,11 +155,11 @@ impl<'a> Scene<'a> {
         let d = ((point - camera).length() - entry).max(0.0);
         let ground = mapping::ray_intersects_ground(shell, r, mu);
         let transmittance = transmittance_along_ray(self.tables, shell, r, mu, d, ground);
-        let (s0, m0) = self.tables.scattering(r, mu, mu_s, nu, ground);
+        let (s0, m0) = self.scattering(r, mu, mu_s, nu, ground);
         let r_p = mapping::clamp_radius(shell, integrate::radius_along_ray(r, mu, d));
         let mu_p = mapping::clamp_cosine((r * mu + d) / r_p);
         let mu_s_p = mapping::clamp_cosine((r * mu_s + d * nu) / r_p);
-        let (s1, m1) = self.tables.scattering(r_p, mu_p, mu_s_p, nu, ground);
+        let (s1, m1) = self.scattering(r_p, mu_p, mu_s_p, nu, ground);
         let scattering = (s0 - transmittance * s1).max(DVec3::ZERO);
         // Bruneton's guard against single-Mie artefacts at sunset: fade it out below the horizon.
         let mie = (m0 - transmittance * m1).max(DVec3::ZERO) * smoothstep(0.0, 0.01, mu_s);

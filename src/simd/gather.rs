@@ -1,6 +1,7 @@
 //! Table lookups for 8 lanes: bilinear on [`Table2`] (transmittance, irradiance) and
-//! quadrilinear on [`Table4`] (scattering), lane-wise twins of [`Table2::bilinear`] and
-//! [`Table4::sample`].
+//! quadrilinear on [`Table4`] (scattering), lane-wise twins of [`Table2::bilinear`],
+//! [`Table4::sample`] and [`Table4::sample_radiance`] (mu_s blended by
+//! [`crate::tables::mu_s_blend`]).
 //!
 //! Per lane the tap indices are computed in lanes (texel position `u·n − 0.5`, clamped,
 //! floored, converted to i32), then the taps are read per lane into SoA arrays and blended
@@ -18,7 +19,7 @@ use super::mapping::{CutCoordX8, ScatteringCoordX8};
 use super::{clamp_nan_low, ShellX8};
 use crate::mapping::TableSizes;
 use crate::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
-use crate::tables::{ScatteringTable, Table2, Table4, Texel, CHANNELS};
+use crate::tables::{MuSBlend, ScatteringTable, Table2, Table4, Texel, CHANNELS};
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 use wide::{f32x8, i32x8};
@@ -80,6 +81,42 @@ pub fn axis_x8(u: f32x8, n: usize) -> AxisTapsX8 {
 #[inline(always)]
 pub fn nu_axis_x8(u_nu: f32x8, n: usize) -> AxisTapsX8 {
     node_axis_x8(u_nu * f32x8::splat((n - 1) as f32), n)
+}
+
+/// `x^(1/8)` lane by lane by three square roots (twin of [`crate::tables::eighth_root`]; NaN
+/// and negative lanes give 0).
+#[inline(always)]
+pub fn eighth_root_x8(x: f32x8) -> f32x8 {
+    x.fast_max(f32x8::ZERO).sqrt().sqrt().sqrt()
+}
+
+/// `x⁸` by three squarings.
+#[inline(always)]
+fn pow8(x: f32x8) -> f32x8 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    x4 * x4
+}
+
+/// The mu_s blend of the radiance tables lane by lane (twin of
+/// [`crate::tables::mu_s_blend_with_roots`], same operations): from the texels `a`, `b`, their
+/// eighth roots and the weight f of b, with `m = max(a, b)`,
+/// `blend = max(((1 − f)·a'^{1/8} + f·b'^{1/8})⁸ − (1 − f)(a' − a) − f(b' − b), 0)`,
+/// `a' = max(a, m/16)`, `b' = max(b, m/16)`, evaluated as `a + (P(f) − P(0)) − f((b' − b) −
+/// (a' − a))` (exactly a at f = 0).
+#[inline(always)]
+pub fn mu_s_blend_x8(a: f32x8, b: f32x8, root_a: f32x8, root_b: f32x8, f: f32x8) -> f32x8 {
+    // (m/16)^(1/8) = m^(1/8)/sqrt(2).
+    let low_root = root_a.max(root_b) * f32x8::splat(std::f32::consts::FRAC_1_SQRT_2);
+    let (ra, rb) = (root_a.max(low_root), root_b.max(low_root));
+    // The power mean's rise from f = 0, so that the blend is a itself there.
+    let rise = pow8((rb - ra).mul_add(f, ra)) - pow8(ra);
+    let low = a.max(b) * f32x8::splat((1.0 / crate::tables::MU_S_BLEND_MAX_RATIO) as f32);
+    let (ca, cb) = (
+        (low - a).fast_max(f32x8::ZERO),
+        (low - b).fast_max(f32x8::ZERO),
+    );
+    ((cb - ca).mul_add(-f, rise) + a).fast_max(f32x8::ZERO)
 }
 
 /// `a + (b − a)·f`.
@@ -183,13 +220,24 @@ fn quad_taps(
 }
 
 /// Gathers the taps of `q` from `table` (whose shape [`checked_shape`] has checked and
-/// [`quad_taps`] has used) and blends them in the order mu_s, mu, r, nu.
+/// [`quad_taps`] has used) and blends them in the order mu_s (by [`mu_s_blend_x8`] if
+/// `MU_S_BLEND`, else linearly), mu, r, nu.
 #[inline(always)]
-fn blend_quad<T: GatherTexel, const CHECKED: bool>(table: &Table4<T>, q: &QuadTaps) -> [f32x8; 3] {
+fn blend_quad<T: GatherTexel, const CHECKED: bool, const MU_S_BLEND: bool>(
+    table: &Table4<T>,
+    q: &QuadTaps,
+) -> [f32x8; 3] {
     let taps = gather6::<T, 8, CHECKED>(&table.data, q.base, &q.offsets);
     let unscale = f32x8::splat(table.unscale() as f32);
     std::array::from_fn(|ch| {
-        let t: [f32x8; 8] = std::array::from_fn(|k| lerp(taps[k][ch], taps[k][3 + ch], q.mu_s));
+        let t: [f32x8; 8] = std::array::from_fn(|k| {
+            let (a, b) = (taps[k][ch], taps[k][3 + ch]);
+            if MU_S_BLEND {
+                mu_s_blend_x8(a, b, eighth_root_x8(a), eighth_root_x8(b), q.mu_s)
+            } else {
+                lerp(a, b, q.mu_s)
+            }
+        });
         let trilinear = |n: usize| {
             let a = lerp(t[n], t[2 + n], q.mu);
             let b = lerp(t[4 + n], t[6 + n], q.mu);
@@ -200,12 +248,12 @@ fn blend_quad<T: GatherTexel, const CHECKED: bool>(table: &Table4<T>, q: &QuadTa
 }
 
 #[inline(always)]
-fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool>(
+fn sample_scattering_impl<T: GatherTexel, const CHECKED: bool, const MU_S_BLEND: bool>(
     table: &Table4<T>,
     c: &ScatteringCoordX8,
 ) -> [f32x8; 3] {
     let q = quad_taps(checked_shape(table), c);
-    blend_quad::<T, CHECKED>(table, &q)
+    blend_quad::<T, CHECKED, MU_S_BLEND>(table, &q)
 }
 
 /// Two quadrilinear lookups at the same coordinates in two tables of the same shape (the
@@ -219,7 +267,10 @@ fn sample_pair_impl<T: GatherTexel>(
     let shape = checked_shape(a);
     assert_eq!(shape, checked_shape(b), "paired tables differ in shape");
     let q = quad_taps(shape, c);
-    (blend_quad::<T, false>(a, &q), blend_quad::<T, false>(b, &q))
+    (
+        blend_quad::<T, false, true>(a, &q),
+        blend_quad::<T, false, true>(b, &q),
+    )
 }
 
 /// The combined scattering and the single Mie scattering at the same 8 coordinates (twin of
@@ -255,7 +306,7 @@ pub fn sample_scattering_x8<T: GatherTexel>(
     table: &Table4<T>,
     coord: &ScatteringCoordX8,
 ) -> [f32x8; 3] {
-    sample_scattering_impl::<T, false>(table, coord)
+    sample_scattering_impl::<T, false, false>(table, coord)
 }
 
 /// [`sample_scattering_x8`] with bounds-checked reads (same result).
@@ -264,10 +315,20 @@ pub fn sample_scattering_x8_checked<T: GatherTexel>(
     table: &Table4<T>,
     coord: &ScatteringCoordX8,
 ) -> [f32x8; 3] {
-    sample_scattering_impl::<T, true>(table, coord)
+    sample_scattering_impl::<T, true, false>(table, coord)
 }
 
-/// [`sample_scattering_x8`] on a table of either precision (twin of
+/// The radiance lookup of 8 samples (twin of [`Table4::sample_radiance`]): as
+/// [`sample_scattering_x8`] with each pair of mu_s taps blended by [`mu_s_blend_x8`].
+#[inline]
+pub fn sample_radiance_x8<T: GatherTexel>(
+    table: &Table4<T>,
+    coord: &ScatteringCoordX8,
+) -> [f32x8; 3] {
+    sample_scattering_impl::<T, false, true>(table, coord)
+}
+
+/// [`sample_radiance_x8`] on a table of either precision (twin of
 /// [`ScatteringTable::sample`]).
 #[inline]
 pub fn sample_scattering_table_x8(
@@ -275,8 +336,8 @@ pub fn sample_scattering_table_x8(
     coord: &ScatteringCoordX8,
 ) -> [f32x8; 3] {
     match table {
-        ScatteringTable::F32(t) => sample_scattering_x8(t, coord),
-        ScatteringTable::F16(t) => sample_scattering_x8(t, coord),
+        ScatteringTable::F32(t) => sample_radiance_x8(t, coord),
+        ScatteringTable::F16(t) => sample_radiance_x8(t, coord),
     }
 }
 
@@ -378,9 +439,11 @@ fn texels_to_soa(per_lane: [f32x8; 8]) -> ([f32x8; 3], [f32x8; 3]) {
 }
 
 /// Trilinear lookup of 8 samples at (u_mu, u_mu_s, u_nu) in a scattering slab (twin of
-/// [`ScatteringSlab::sample`]): per lane 8 texels (each one `f32x8` holding both tables),
-/// blended in the order mu_s, mu, nu with the lane's weights broadcast, then transposed into
-/// SoA lanes. Returns (combined scattering, single Mie).
+/// [`ScatteringSlab::sample`]): per lane 8 texels (each one `f32x8` holding both tables) and
+/// their stored eighth roots, blended in the order mu_s ([`mu_s_blend_x8`], or linearly as the
+/// slab's `mu_s_blend` says), mu, nu (linearly)
+/// with the lane's weights broadcast, then transposed into SoA lanes. Returns (combined
+/// scattering, single Mie).
 #[inline(always)]
 pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f32x8; 3]) {
     let (n_mu, n_mu_s, n_nu) = (slab.n_mu, slab.n_mu_s, slab.n_nu);
@@ -396,11 +459,29 @@ pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f3
         mu_s.f.to_array(),
         nu.f.to_array(),
     );
-    let t = &slab.texels;
+    let (t, roots) = (&slab.texels, &slab.roots);
+    let power_mean = slab.mu_s_blend == MuSBlend::PowerMean;
+    if power_mean {
+        assert_eq!(roots.len(), t.len());
+    }
     let mut per_lane = [f32x8::ZERO; 8];
     for (l, out) in per_lane.iter_mut().enumerate() {
         let b = base[l] as usize;
-        let pair = |o: usize| lerp_lanes(texel(t, b + o), texel(t, b + o + 1), f_mu_s[l]);
+        let f = f32x8::splat(f_mu_s[l]);
+        let pair = |o: usize| {
+            let (i, j) = (b + o, b + o + 1);
+            if power_mean {
+                mu_s_blend_x8(
+                    texel(t, i),
+                    texel(t, j),
+                    texel(roots, i),
+                    texel(roots, j),
+                    f,
+                )
+            } else {
+                lerp(texel(t, i), texel(t, j), f)
+            }
+        };
         let nu0 = lerp_lanes(pair(0), pair(s_mu), f_mu[l]);
         let nu1 = lerp_lanes(pair(s_nu), pair(s_mu + s_nu), f_mu[l]);
         *out = lerp_lanes(nu0, nu1, f_nu[l]);

@@ -11,7 +11,8 @@
 //!
 //! This is exact wherever the renderer uses these tables linearly with wavelength-independent
 //! factors: the phase functions (same Rayleigh phase, same Mie g for every band), the
-//! quadrilinear interpolation, the ground's `(1 + n·z)/2`. So sky radiance along rays that
+//! quadrilinear interpolation (so folded tables are read with [`MuSBlend::Linear`], not the
+//! power-mean mu_s blend of the RGB tables), the ground's `(1 + n·z)/2`. So sky radiance along rays that
 //! leave the atmosphere (no sun disc) is the N-band result up to f32 rounding.
 //!
 //! The transmittance table cannot be folded (it multiplies other spectra): it is computed at
@@ -42,7 +43,9 @@ use crate::precompute::{
     self, PrecomputeError, PrecomputeOptions, PrecomputeReport, ProgressEvent,
 };
 use crate::render::shade::Scene;
-use crate::tables::{hash::Fnv64, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use crate::tables::{
+    hash::Fnv64, MuSBlend, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS,
+};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use std::borrow::Cow;
@@ -65,9 +68,11 @@ pub struct LuminanceTables {
 }
 
 impl LuminanceTables {
-    /// The ordinary scalar shading scene of the folded tables (linear sRGB out).
+    /// The ordinary scalar shading scene of the folded tables (linear sRGB out), mu_s blended
+    /// linearly ([`MuSBlend::Linear`]: the fold commutes only with linear interpolation, and
+    /// folded texels may be negative).
     pub fn scene(&self) -> Scene<'_> {
-        Scene::new(&self.tables, &self.atmosphere)
+        Scene::with_mu_s_blend(&self.tables, &self.atmosphere, MuSBlend::Linear)
     }
 }
 

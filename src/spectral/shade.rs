@@ -9,6 +9,7 @@ use crate::atmosphere::BandAtmosphere;
 use crate::render::camera::{Camera, Projection};
 use crate::render::output::LinearImage;
 use crate::render::shade::Scene;
+use crate::tables::MuSBlend;
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -40,7 +41,9 @@ impl<'a> SpectralScene<'a> {
             .sets
             .iter()
             .zip(atmospheres)
-            .map(|(t, a)| Scene::new(t, a))
+            // Linear in mu_s like the folded tables (`spectral::luminance`), which are
+            // checked against this sum.
+            .map(|(t, a)| Scene::with_mu_s_blend(t, a, MuSBlend::Linear))
             .collect();
         SpectralScene {
             tables,

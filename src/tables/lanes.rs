@@ -23,8 +23,9 @@
 //! rays start or at the ground, so a row of the table at that radius ([`LaneRow`], texel
 //! `[R, G, B, 0, 0, 0, 0, 0]`) turns the bilinear lookup into a linear one.
 
-use super::{axis, ScatteringTable, Table2, TableSet};
+use super::{axis, mu_s_blend_with_roots, MuSBlend, Table2, TableSet};
 use crate::mapping;
+use crate::simd::gather::{eighth_root_x8, mu_s_blend_x8};
 use glam::DVec3;
 use wide::f32x8;
 
@@ -37,18 +38,31 @@ fn texel_lanes(s: DVec3, m: DVec3) -> f32x8 {
 }
 
 /// The 3D (mu, mu_s, nu) slab of the scattering tables at one texel of the r axis; texel
-/// (i_mu, i_mu_s, i_nu) at `(i_mu·n_nu + i_nu)·n_mu_s + i_mu_s` (the 4D layout without r).
+/// (i_mu, i_mu_s, i_nu) at `(i_mu·n_nu + i_nu)·n_mu_s + i_mu_s` (the 4D layout without r),
+/// with the eighth root of each of its lanes alongside (the mu_s blend, [`super::mu_s_blend`],
+/// needs them per tap; square roots per lookup would cost three times the lookup).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScatteringSlab {
     pub n_mu: usize,
     pub n_mu_s: usize,
     pub n_nu: usize,
     pub texels: Vec<f32x8>,
+    /// How lookups blend mu_s.
+    pub mu_s_blend: MuSBlend,
+    /// For [`MuSBlend::PowerMean`], `texels[i]^(1/8)` lane by lane ([`eighth_root_x8`]);
+    /// empty for [`MuSBlend::Linear`].
+    pub roots: Vec<f32x8>,
 }
 
 impl ScatteringSlab {
-    /// The slab of `tables` at r texel `i_r` (0: the ground, `n_r − 1`: the top).
+    /// The slab of `tables` at r texel `i_r` (0: the ground, `n_r − 1`: the top), for lookups
+    /// with [`MuSBlend::PowerMean`] (those of [`TableSet::scattering`]).
     pub fn at_radius_texel(tables: &TableSet, i_r: usize) -> ScatteringSlab {
+        Self::at_radius_texel_with(tables, i_r, MuSBlend::PowerMean)
+    }
+
+    /// The slab of `tables` at r texel `i_r` for lookups with the mu_s interpolation `blend`.
+    pub fn at_radius_texel_with(tables: &TableSet, i_r: usize, blend: MuSBlend) -> ScatteringSlab {
         let s = &tables.sizes;
         let (n_mu, n_mu_s, n_nu) = (s.scattering_mu, s.scattering_mu_s, s.scattering_nu);
         assert!(i_r < s.scattering_r, "r texel {i_r} outside the table");
@@ -63,11 +77,17 @@ impl ScatteringSlab {
                 }
             }
         }
+        let roots = match blend {
+            MuSBlend::PowerMean => texels.iter().map(|&t| eighth_root_x8(t)).collect(),
+            MuSBlend::Linear => Vec::new(),
+        };
         ScatteringSlab {
             n_mu,
             n_mu_s,
             n_nu,
             texels,
+            mu_s_blend: blend,
+            roots,
         }
     }
 
@@ -86,16 +106,29 @@ impl ScatteringSlab {
         (i_mu * self.n_nu + i_nu) * self.n_mu_s + i_mu_s
     }
 
-    /// Trilinear lookup at (u_mu, u_mu_s, u_nu), blended in the order mu_s, mu, nu (the
-    /// scalar twin of [`crate::simd::gather::sample_slab_x8`]): (combined, single Mie).
+    /// Trilinear lookup at (u_mu, u_mu_s, u_nu), blended in the order mu_s (by
+    /// [`super::mu_s_blend`] from the stored roots, or linearly, as `mu_s_blend` says), mu, nu
+    /// (linearly) (the scalar twin of
+    /// [`crate::simd::gather::sample_slab_x8`]): (combined, single Mie).
     pub fn sample(&self, u_mu: f64, u_mu_s: f64, u_nu: f64) -> (DVec3, DVec3) {
         let mu = axis(u_mu, self.n_mu);
         let mu_s = axis(u_mu_s, self.n_mu_s);
         let nu = super::nu_axis(u_nu, self.n_nu);
         let t = |i_mu: usize, i_nu: usize| {
-            let a = self.texels[self.index(i_mu, mu_s.i0, i_nu)];
-            let b = self.texels[self.index(i_mu, mu_s.i1, i_nu)];
-            lanes_to_pair(a) * (1.0 - mu_s.f) + lanes_to_pair(b) * mu_s.f
+            let (i, j) = (
+                self.index(i_mu, mu_s.i0, i_nu),
+                self.index(i_mu, mu_s.i1, i_nu),
+            );
+            let (a, b) = (lanes_to_pair(self.texels[i]), lanes_to_pair(self.texels[j]));
+            match self.mu_s_blend {
+                MuSBlend::PowerMean => {
+                    let (ra, rb) = (lanes_to_pair(self.roots[i]), lanes_to_pair(self.roots[j]));
+                    Pair(std::array::from_fn(|k| {
+                        mu_s_blend_with_roots(a.0[k], b.0[k], ra.0[k], rb.0[k], mu_s.f)
+                    }))
+                }
+                MuSBlend::Linear => a * (1.0 - mu_s.f) + b * mu_s.f,
+            }
         };
         let n0 = t(mu.i0, nu.i0) * (1.0 - mu.f) + t(mu.i1, nu.i0) * mu.f;
         let n1 = t(mu.i0, nu.i1) * (1.0 - mu.f) + t(mu.i1, nu.i1) * mu.f;
@@ -113,30 +146,50 @@ pub struct CameraSlice {
 }
 
 impl CameraSlice {
-    /// The slice at radius `r` (km, clamped to the shell) and sun zenith cosine `mu_s`: each
-    /// texel is the table interpolated in r and mu_s at the coordinates
-    /// [`mapping::scattering_coord`] gives them (bilinear in (r, mu_s), in f64).
+    /// The slice at radius `r` (km, clamped to the shell) and sun zenith cosine `mu_s`, for
+    /// lookups with [`MuSBlend::PowerMean`]: each texel is the table interpolated in mu_s (by
+    /// [`super::mu_s_blend`]) and r (linearly) at
+    /// the coordinates [`mapping::scattering_coord`] gives them, in f32 lanes
+    /// ([`mu_s_blend_x8`]: the per-frame cost of the blend's square roots stays ~25 µs).
     pub fn new(tables: &TableSet, r: f64, mu_s: f64) -> CameraSlice {
+        Self::new_with(tables, r, mu_s, MuSBlend::PowerMean)
+    }
+
+    /// [`CameraSlice::new`] with the mu_s interpolation `blend`.
+    pub fn new_with(tables: &TableSet, r: f64, mu_s: f64, blend: MuSBlend) -> CameraSlice {
         let s = &tables.sizes;
         let r = mapping::clamp_radius(&tables.shell, r);
         let c = mapping::scattering_coord(&tables.shell, s, r, 1.0, mu_s, 1.0, false);
         let r_taps = axis(c.u_r, s.scattering_r);
         let mu_s_taps = axis(c.u_mu_s, s.scattering_mu_s);
-        let value = |table: &ScatteringTable, i_mu: usize, i_nu: usize| {
+        let (f_mu_s, f_r) = (
+            f32x8::splat(mu_s_taps.f as f32),
+            f32x8::splat(r_taps.f as f32),
+        );
+        let value = |i_mu: usize, i_nu: usize| {
             let at = |i_r: usize| {
-                table.texel(i_r, i_mu, mu_s_taps.i0, i_nu) * (1.0 - mu_s_taps.f)
-                    + table.texel(i_r, i_mu, mu_s_taps.i1, i_nu) * mu_s_taps.f
+                let texel = |i_mu_s: usize| {
+                    texel_lanes(
+                        tables.scattering.texel(i_r, i_mu, i_mu_s, i_nu),
+                        tables.single_mie_scattering.texel(i_r, i_mu, i_mu_s, i_nu),
+                    )
+                };
+                let (a, b) = (texel(mu_s_taps.i0), texel(mu_s_taps.i1));
+                match blend {
+                    MuSBlend::PowerMean => {
+                        mu_s_blend_x8(a, b, eighth_root_x8(a), eighth_root_x8(b), f_mu_s)
+                    }
+                    MuSBlend::Linear => (b - a).mul_add(f_mu_s, a),
+                }
             };
-            at(r_taps.i0) * (1.0 - r_taps.f) + at(r_taps.i1) * r_taps.f
+            let (a, b) = (at(r_taps.i0), at(r_taps.i1));
+            (b - a).mul_add(f_r, a)
         };
         let (n_mu, n_nu) = (s.scattering_mu, s.scattering_nu);
         let mut texels = Vec::with_capacity(n_mu * n_nu);
         for i_mu in 0..n_mu {
             for i_nu in 0..n_nu {
-                texels.push(texel_lanes(
-                    value(&tables.scattering, i_mu, i_nu),
-                    value(&tables.single_mie_scattering, i_mu, i_nu),
-                ));
+                texels.push(value(i_mu, i_nu));
             }
         }
         CameraSlice { n_mu, n_nu, texels }

@@ -170,6 +170,81 @@ pub fn nu_axis(u_nu: f64, n: usize) -> AxisTaps {
     node_axis(u_nu * (n - 1) as f64, n)
 }
 
+/// How lookups of the radiance tables interpolate between mu_s texels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum MuSBlend {
+    /// [`mu_s_blend`]: follows the exponential fall of the sky below the horizon. For tables
+    /// of non-negative radiance (everything the precomputation makes).
+    #[default]
+    PowerMean,
+    /// Linear, as on every other axis. For tables whose lookups must commute with linear
+    /// combinations of tables: the precomputed-luminance mode's folded linear-sRGB tables
+    /// (which may hold negative values) and the per-band-triplet reference they are checked
+    /// against (`crate::spectral`).
+    Linear,
+}
+
+/// Largest ratio between the two texels of a mu_s pair that [`mu_s_blend`] interpolates as a
+/// power mean (see there).
+pub const MU_S_BLEND_MAX_RATIO: f64 = 16.0;
+
+/// `x⁸` by three squarings.
+#[inline(always)]
+fn pow8(x: f64) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    x4 * x4
+}
+
+/// `x^(1/8)` of `max(x, 0)` by three square roots.
+#[inline(always)]
+pub fn eighth_root(x: f64) -> f64 {
+    x.max(0.0).sqrt().sqrt().sqrt()
+}
+
+/// Interpolation of the radiance tables between two neighbouring texels `a` (weight 1 − f)
+/// and `b` (weight f) of the mu_s axis, a power mean with exponent 1/8 on the values raised to
+/// at least `m/16` (`m = max(a, b)`), corrected back to a and b at the texels:
+/// `a' = max(a, m/16)`, `b' = max(b, m/16)`,
+/// `blend = max(((1 − f)·a'^{1/8} + f·b'^{1/8})⁸ − (1 − f)(a' − a) − f(b' − b), 0)`.
+///
+/// Why not linear: once the sun is below the horizon the sky falls by orders of magnitude
+/// across a few mu_s texels (the zenith at the ground by ×4–×12 per texel between −3° and
+/// −18°), and a linear blend of an exponential bends its log-slope at every texel: the zenith
+/// luminance's steps of 0.1° were up to 19 % off their trend (`tests/seams.rs`). The power
+/// mean is exact for `x^8` linear in f and within `(1 − 1/8)·f(1 − f)(ln ρ)²/2` of the
+/// geometric blend `a^{1−f}b^f` (ρ = b/a), which removes the bends (worst 2.4 %).
+///
+/// Why the ratio limit: a power mean is not Lipschitz at 0 — next to a large b, a relative
+/// error of a tiny a moves the blend by `(1 − f)(M/a)^{7/8}` times as much — so without it f16
+/// tables (whose twilight texels are subnormal) differed from f32 by up to 0.8 relative, and
+/// single Mie, which falls by 20 decades across a shadow edge, took the rounding of its
+/// smaller texel into the result. Raised to m/16 (ratios ≤ 16 untouched, ≥ the zenith's per
+/// texel), the amplification stays below 1 and the f16–f32 difference at 4.7e-4 (linear:
+/// 4.8e-4). The correction `(1 − f)(a' − a) + f(b' − b)` is linear in a and b, so the blend is
+/// continuous in a, b and f, equals a at f = 0 (exactly: it is evaluated as
+/// `a + (P(f) − P(0)) − f((b' − b) − (a' − a))`, P the power mean, `P(0) = a'`) and b at
+/// f = 1 (to rounding), is 0 for a = b = 0, and scales with its inputs (f16 scale exponents
+/// pass through it).
+#[inline]
+pub fn mu_s_blend(a: f64, b: f64, f: f64) -> f64 {
+    mu_s_blend_with_roots(a, b, eighth_root(a), eighth_root(b), f)
+}
+
+/// [`mu_s_blend`] from the values and their eighth roots (precomputed by the lane-layout
+/// slabs), in the operations of [`crate::simd::gather::mu_s_blend_x8`].
+#[inline]
+pub fn mu_s_blend_with_roots(a: f64, b: f64, root_a: f64, root_b: f64, f: f64) -> f64 {
+    // (m/16)^(1/8) = m^(1/8)/sqrt(2).
+    let low_root = root_a.max(root_b) * std::f64::consts::FRAC_1_SQRT_2;
+    let (ra, rb) = (root_a.max(low_root), root_b.max(low_root));
+    // The power mean's rise from f = 0, so that the blend is a itself there (no rounding).
+    let rise = pow8((rb - ra).mul_add(f, ra)) - pow8(ra);
+    let low = a.max(b) * (1.0 / MU_S_BLEND_MAX_RATIO);
+    let (ca, cb) = ((low - a).max(0.0), (low - b).max(0.0));
+    ((cb - ca).mul_add(-f, rise) + a).max(0.0)
+}
+
 /// A 4D scattering table over (r, mu, mu_s, nu), laid out as Bruneton's 3D texture:
 /// `index = (((i_r·n_mu + i_mu)·n_nu + i_nu)·n_mu_s + i_mu_s)·3 + channel`.
 ///
@@ -227,7 +302,9 @@ impl<T: Texel> Table4<T> {
     }
 
     /// Quadrilinear lookup at (u_r, u_mu, u_mu_s, u_nu): two trilinear samples of the
-    /// (r, mu, mu_s) volume in the nu slices around `u_nu·(n_nu − 1)`, blended in nu.
+    /// (r, mu, mu_s) volume in the nu slices around `u_nu·(n_nu − 1)`, blended in nu; linear
+    /// on every axis (the precomputation's lookups; the renderer's are
+    /// [`Table4::sample_radiance`]).
     pub fn sample(&self, c: mapping::ScatteringCoord) -> DVec3 {
         self.sample_taps(
             axis(c.u_r, self.n_r),
@@ -241,11 +318,54 @@ impl<T: Texel> Table4<T> {
     /// shares the r and mu taps between many samples).
     #[inline]
     pub fn sample_taps(&self, r: AxisTaps, mu: AxisTaps, mu_s: AxisTaps, nu: AxisTaps) -> DVec3 {
+        self.sample_taps_with::<false>(r, mu, mu_s, nu)
+    }
+
+    /// The lookup of the finished radiance tables at (u_r, u_mu, u_mu_s, u_nu): as
+    /// [`Table4::sample`] with each pair of mu_s texels blended by [`mu_s_blend`] instead of
+    /// linearly. (The precomputation reads its per-order tables with the linear
+    /// [`Table4::sample`]; its own mu_s interpolation only shapes smooth integrands.)
+    pub fn sample_radiance(&self, c: mapping::ScatteringCoord) -> DVec3 {
+        self.sample_taps_with::<true>(
+            axis(c.u_r, self.n_r),
+            axis(c.u_mu, self.n_mu),
+            axis(c.u_mu_s, self.n_mu_s),
+            nu_axis(c.u_nu, self.n_nu),
+        )
+    }
+
+    /// [`Table4::sample_radiance`] or, for [`MuSBlend::Linear`], [`Table4::sample`].
+    pub fn sample_with(&self, c: mapping::ScatteringCoord, blend: MuSBlend) -> DVec3 {
+        match blend {
+            MuSBlend::PowerMean => self.sample_radiance(c),
+            MuSBlend::Linear => self.sample(c),
+        }
+    }
+
+    /// Quadrilinear interpolation, mu_s blended by [`mu_s_blend`] if `MU_S_BLEND`, else
+    /// linearly; then mu, r, nu linearly.
+    #[inline(always)]
+    fn sample_taps_with<const MU_S_BLEND: bool>(
+        &self,
+        r: AxisTaps,
+        mu: AxisTaps,
+        mu_s: AxisTaps,
+        nu: AxisTaps,
+    ) -> DVec3 {
         let trilinear = |n: usize| {
             let t = |ir: usize, im: usize| {
                 let base = self.index(ir, im, 0, n);
-                self.stored_at(base + mu_s.i0 * CHANNELS)
-                    .lerp(self.stored_at(base + mu_s.i1 * CHANNELS), mu_s.f)
+                let a = self.stored_at(base + mu_s.i0 * CHANNELS);
+                let b = self.stored_at(base + mu_s.i1 * CHANNELS);
+                if MU_S_BLEND {
+                    DVec3::new(
+                        mu_s_blend(a.x, b.x, mu_s.f),
+                        mu_s_blend(a.y, b.y, mu_s.f),
+                        mu_s_blend(a.z, b.z, mu_s.f),
+                    )
+                } else {
+                    a.lerp(b, mu_s.f)
+                }
             };
             let a = t(r.i0, mu.i0).lerp(t(r.i0, mu.i1), mu.f);
             let b = t(r.i1, mu.i0).lerp(t(r.i1, mu.i1), mu.f);
@@ -307,10 +427,16 @@ pub enum ScatteringTable {
 }
 
 impl ScatteringTable {
+    /// The radiance lookup [`Table4::sample_radiance`] (mu_s blended by [`mu_s_blend`]).
     pub fn sample(&self, c: mapping::ScatteringCoord) -> DVec3 {
+        self.sample_with(c, MuSBlend::PowerMean)
+    }
+
+    /// [`Table4::sample_with`].
+    pub fn sample_with(&self, c: mapping::ScatteringCoord, blend: MuSBlend) -> DVec3 {
         match self {
-            ScatteringTable::F32(t) => t.sample(c),
-            ScatteringTable::F16(t) => t.sample(c),
+            ScatteringTable::F32(t) => t.sample_with(c, blend),
+            ScatteringTable::F16(t) => t.sample_with(c, blend),
         }
     }
     /// The value of texel (i_r, i_mu, i_mu_s, i_nu) (unscaled).
@@ -410,7 +536,7 @@ impl TableSet {
     }
 
     /// (combined Rayleigh + multiple, single Mie) scattering at (r, mu, mu_s, nu), phase not
-    /// applied.
+    /// applied ([`ScatteringTable::sample`]: mu_s blended by [`mu_s_blend`]).
     pub fn scattering(
         &self,
         r: f64,
@@ -418,6 +544,26 @@ impl TableSet {
         mu_s: f64,
         nu: f64,
         ray_r_mu_intersects_ground: bool,
+    ) -> (DVec3, DVec3) {
+        self.scattering_with(
+            r,
+            mu,
+            mu_s,
+            nu,
+            ray_r_mu_intersects_ground,
+            MuSBlend::PowerMean,
+        )
+    }
+
+    /// [`TableSet::scattering`] with the mu_s interpolation `blend`.
+    pub fn scattering_with(
+        &self,
+        r: f64,
+        mu: f64,
+        mu_s: f64,
+        nu: f64,
+        ray_r_mu_intersects_ground: bool,
+        blend: MuSBlend,
     ) -> (DVec3, DVec3) {
         let c = mapping::scattering_coord(
             &self.shell,
@@ -429,8 +575,8 @@ impl TableSet {
             ray_r_mu_intersects_ground,
         );
         (
-            self.scattering.sample(c),
-            self.single_mie_scattering.sample(c),
+            self.scattering.sample_with(c, blend),
+            self.single_mie_scattering.sample_with(c, blend),
         )
     }
 }
