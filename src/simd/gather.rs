@@ -100,10 +100,11 @@ fn pow8(x: f32x8) -> f32x8 {
 
 /// The mu_s blend of the radiance tables lane by lane (twin of
 /// [`crate::tables::mu_s_blend_with_roots`], same operations): from the texels `a`, `b`, their
-/// eighth roots and the weight f of b, with `m = max(a, b)`,
-/// `blend = max(((1 − f)·a'^{1/8} + f·b'^{1/8})⁸ − (1 − f)(a' − a) − f(b' − b), 0)`,
-/// `a' = max(a, m/16)`, `b' = max(b, m/16)`, evaluated as `a + (P(f) − P(0)) − f((b' − b) −
-/// (a' − a))` (exactly a at f = 0).
+/// eighth roots and the weight f of b, with `m = max(a, b)`, `a' = max(a, m/16)`,
+/// `b' = max(b, m/16)`: `P = ((1 − f)·a'^{1/8} + f·b'^{1/8})⁸ − (1 − f)(a' − a) − f(b' − b)`
+/// (evaluated as `a + (P(f) − P(0)) − f((b' − b) − (a' − a))`, exactly a at f = 0),
+/// `L = (1 − f)a + f b`, `blend = max(L + w·(P − L), 0)`, w ramping from 0 to 1 as the ratio
+/// of the raised roots goes from `1.5^{1/8}` to `4^{1/8}`.
 #[inline(always)]
 pub fn mu_s_blend_x8(a: f32x8, b: f32x8, root_a: f32x8, root_b: f32x8, f: f32x8) -> f32x8 {
     // (m/16)^(1/8) = m^(1/8)/sqrt(2).
@@ -116,8 +117,19 @@ pub fn mu_s_blend_x8(a: f32x8, b: f32x8, root_a: f32x8, root_b: f32x8, f: f32x8)
         (low - a).fast_max(f32x8::ZERO),
         (low - b).fast_max(f32x8::ZERO),
     );
-    ((cb - ca).mul_add(-f, rise) + a).fast_max(f32x8::ZERO)
+    let power = (cb - ca).mul_add(-f, rise) + a;
+    let (hi, lo) = (ra.max(rb), ra.min(rb));
+    let w = ((hi - f32x8::splat(RAMP_LOW) * lo) * f32x8::splat(RAMP_SCALE)
+        / lo.fast_max(f32x8::splat(f32::MIN_POSITIVE)))
+    .fast_max(f32x8::ZERO)
+    .fast_min(f32x8::ONE);
+    let linear = (b - a).mul_add(f, a);
+    (power - linear).mul_add(w, linear).fast_max(f32x8::ZERO)
 }
+
+/// [`crate::tables`]' ramp constants in f32.
+const RAMP_LOW: f32 = 1.051_991_4;
+const RAMP_SCALE: f32 = (1.0 / (1.189_207_115_002_721 - 1.051_991_365_316_131)) as f32;
 
 /// `a + (b − a)·f`.
 #[inline(always)]

@@ -188,6 +188,11 @@ pub enum MuSBlend {
 /// power mean (see there).
 pub const MU_S_BLEND_MAX_RATIO: f64 = 16.0;
 
+/// Eighth roots of the pair ratios between which [`mu_s_blend`] ramps from linear (ratio 1.5)
+/// to the power mean (ratio 4): `1.5^(1/8)` and `1/(4^(1/8) − 1.5^(1/8))`.
+const RAMP_LOW: f64 = 1.051_991_365_316_131;
+const RAMP_SCALE: f64 = 1.0 / (1.189_207_115_002_721 - RAMP_LOW);
+
 /// `x⁸` by three squarings.
 #[inline(always)]
 fn pow8(x: f64) -> f64 {
@@ -203,17 +208,24 @@ pub fn eighth_root(x: f64) -> f64 {
 }
 
 /// Interpolation of the radiance tables between two neighbouring texels `a` (weight 1 − f)
-/// and `b` (weight f) of the mu_s axis, a power mean with exponent 1/8 on the values raised to
-/// at least `m/16` (`m = max(a, b)`), corrected back to a and b at the texels:
+/// and `b` (weight f) of the mu_s axis: where they differ by more than ×4, a power mean with
+/// exponent 1/8 on the values raised to at least `m/16` (`m = max(a, b)`), corrected back to
+/// a and b at the texels; where they differ by less than ×1.5, linear; in between a mix:
 /// `a' = max(a, m/16)`, `b' = max(b, m/16)`,
-/// `blend = max(((1 − f)·a'^{1/8} + f·b'^{1/8})⁸ − (1 − f)(a' − a) − f(b' − b), 0)`.
+/// `P = ((1 − f)·a'^{1/8} + f·b'^{1/8})⁸ − (1 − f)(a' − a) − f(b' − b)`, `L = (1 − f)a + f b`,
+/// `blend = max(L + w·(P − L), 0)` with `w = clamp((ρ' − 1.5^{1/8})/(4^{1/8} − 1.5^{1/8}),
+/// 0, 1)` of the ratio of the raised roots `ρ' = max(a', b')^{1/8}/min(a', b')^{1/8}`.
 ///
 /// Why not linear: once the sun is below the horizon the sky falls by orders of magnitude
-/// across a few mu_s texels (the zenith at the ground by ×4–×12 per texel between −3° and
+/// across a few mu_s texels (the zenith at the ground by ×2–×12 per texel between 0° and
 /// −18°), and a linear blend of an exponential bends its log-slope at every texel: the zenith
-/// luminance's steps of 0.1° were up to 19 % off their trend (`tests/seams.rs`). The power
-/// mean is exact for `x^8` linear in f and within `(1 − 1/8)·f(1 − f)(ln ρ)²/2` of the
-/// geometric blend `a^{1−f}b^f` (ρ = b/a), which removes the bends (worst 2.4 %).
+/// luminance's steps of 0.1° were up to 17 % off their trend (`tests/seams.rs`), and against
+/// tables with 128 mu_s texels the zenith sky with the sun 3°–18° down was off by a median
+/// 26 % (up to 131 %). The power mean is exact for `x^8` linear in f and within
+/// `(1 − 1/8)·f(1 − f)(ln ρ)²/2` of the geometric blend `a^{1−f}b^f` (ρ = b/a): worst step
+/// 2.4 %, median error 2.5 %. Where the sky changes slowly (the sun above the horizon) the
+/// linear blend is the better one (0.04 % against 0.26 % median with the sun 0°–4° up), hence
+/// the ramp.
 ///
 /// Why the ratio limit: a power mean is not Lipschitz at 0 — next to a large b, a relative
 /// error of a tiny a moves the blend by `(1 − f)(M/a)^{7/8}` times as much — so without it f16
@@ -221,11 +233,10 @@ pub fn eighth_root(x: f64) -> f64 {
 /// single Mie, which falls by 20 decades across a shadow edge, took the rounding of its
 /// smaller texel into the result. Raised to m/16 (ratios ≤ 16 untouched, ≥ the zenith's per
 /// texel), the amplification stays below 1 and the f16–f32 difference at 4.7e-4 (linear:
-/// 4.8e-4). The correction `(1 − f)(a' − a) + f(b' − b)` is linear in a and b, so the blend is
-/// continuous in a, b and f, equals a at f = 0 (exactly: it is evaluated as
-/// `a + (P(f) − P(0)) − f((b' − b) − (a' − a))`, P the power mean, `P(0) = a'`) and b at
-/// f = 1 (to rounding), is 0 for a = b = 0, and scales with its inputs (f16 scale exponents
-/// pass through it).
+/// 4.8e-4). The corrections are linear in a and b and the ramp continuous, so the blend is
+/// continuous in a, b and f, equals a at f = 0 (exactly: P is evaluated as
+/// `a + (P(f) − P(0)) − f((b' − b) − (a' − a))`, `P(0) = a'`) and b at f = 1 (to rounding),
+/// is 0 for a = b = 0, and scales with its inputs (f16 scale exponents pass through it).
 #[inline]
 pub fn mu_s_blend(a: f64, b: f64, f: f64) -> f64 {
     mu_s_blend_with_roots(a, b, eighth_root(a), eighth_root(b), f)
@@ -242,7 +253,12 @@ pub fn mu_s_blend_with_roots(a: f64, b: f64, root_a: f64, root_b: f64, f: f64) -
     let rise = pow8((rb - ra).mul_add(f, ra)) - pow8(ra);
     let low = a.max(b) * (1.0 / MU_S_BLEND_MAX_RATIO);
     let (ca, cb) = ((low - a).max(0.0), (low - b).max(0.0));
-    ((cb - ca).mul_add(-f, rise) + a).max(0.0)
+    let power = (cb - ca).mul_add(-f, rise) + a;
+    // Linear below a ratio of 1.5, the power mean above 3 (ramped in the roots' ratio).
+    let w = ((ra.max(rb) - RAMP_LOW * ra.min(rb)) * RAMP_SCALE / ra.min(rb).max(f64::MIN_POSITIVE))
+        .clamp(0.0, 1.0);
+    let linear = (b - a).mul_add(f, a);
+    (power - linear).mul_add(w, linear).max(0.0)
 }
 
 /// A 4D scattering table over (r, mu, mu_s, nu), laid out as Bruneton's 3D texture:
