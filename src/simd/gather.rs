@@ -442,6 +442,16 @@ fn texel(texels: &[f32x8], i: usize) -> f32x8 {
     unsafe { *texels.get_unchecked(i) }
 }
 
+/// The blend coefficients of texel pair `i` of a slab, read without a bounds check (twin of
+/// [`texel`]: `pairs` has the length of the slab's texels, asserted once per call).
+#[inline(always)]
+fn pair_coefficients(pairs: &[[f32x8; 4]], i: usize) -> [f32x8; 4] {
+    debug_assert!(i < pairs.len(), "pair {i} of {}", pairs.len());
+    // SAFETY: `i < pairs.len()`: the same clamped taps as `texel`, and the caller asserts
+    // `pairs.len() == texels.len()` (checked in debug builds).
+    unsafe { *pairs.get_unchecked(i) }
+}
+
 /// The per-lane results (each an `f32x8` of `[S_r, S_g, S_b, M_r, M_g, M_b, 0, 0]`) as SoA
 /// lanes: (combined scattering RGB, single Mie RGB).
 #[inline(always)]
@@ -451,8 +461,9 @@ fn texels_to_soa(per_lane: [f32x8; 8]) -> ([f32x8; 3], [f32x8; 3]) {
 }
 
 /// Trilinear lookup of 8 samples at (u_mu, u_mu_s, u_nu) in a scattering slab (twin of
-/// [`ScatteringSlab::sample`]): per lane 8 texels (each one `f32x8` holding both tables) and
-/// their stored eighth roots, blended in the order mu_s ([`mu_s_blend_x8`], or linearly as the
+/// [`ScatteringSlab::sample`]): per lane 4 texel pairs (each `f32x8` holding both tables),
+/// blended in the order mu_s (from the pairs' stored coefficients,
+/// `max(k0 + f·k1 + (α + f·Δ)⁸, 0)`, [`crate::tables::mu_s_blend_pair`], or linearly as the
 /// slab's `mu_s_blend` says), mu, nu (linearly)
 /// with the lane's weights broadcast, then transposed into SoA lanes. Returns (combined
 /// scattering, single Mie).
@@ -471,27 +482,22 @@ pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f3
         mu_s.f.to_array(),
         nu.f.to_array(),
     );
-    let (t, roots) = (&slab.texels, &slab.roots);
+    let (t, pairs) = (&slab.texels, &slab.pairs);
     let power_mean = slab.mu_s_blend == MuSBlend::PowerMean;
     if power_mean {
-        assert_eq!(roots.len(), t.len());
+        assert_eq!(pairs.len(), t.len());
     }
     let mut per_lane = [f32x8::ZERO; 8];
     for (l, out) in per_lane.iter_mut().enumerate() {
         let b = base[l] as usize;
         let f = f32x8::splat(f_mu_s[l]);
         let pair = |o: usize| {
-            let (i, j) = (b + o, b + o + 1);
+            let i = b + o;
             if power_mean {
-                mu_s_blend_x8(
-                    texel(t, i),
-                    texel(t, j),
-                    texel(roots, i),
-                    texel(roots, j),
-                    f,
-                )
+                let [alpha, delta, k0, k1] = pair_coefficients(pairs, i);
+                (pow8(delta.mul_add(f, alpha)) + k1.mul_add(f, k0)).fast_max(f32x8::ZERO)
             } else {
-                lerp(texel(t, i), texel(t, j), f)
+                lerp(texel(t, i), texel(t, i + 1), f)
             }
         };
         let nu0 = lerp_lanes(pair(0), pair(s_mu), f_mu[l]);

@@ -23,7 +23,7 @@
 //! rays start or at the ground, so a row of the table at that radius ([`LaneRow`], texel
 //! `[R, G, B, 0, 0, 0, 0, 0]`) turns the bilinear lookup into a linear one.
 
-use super::{axis, mu_s_blend_with_roots, MuSBlend, Table2, TableSet};
+use super::{axis, mu_s_blend_from_pair, mu_s_blend_pair, MuSBlend, Table2, TableSet};
 use crate::mapping;
 use crate::simd::gather::{eighth_root_x8, mu_s_blend_x8};
 use glam::DVec3;
@@ -39,8 +39,9 @@ fn texel_lanes(s: DVec3, m: DVec3) -> f32x8 {
 
 /// The 3D (mu, mu_s, nu) slab of the scattering tables at one texel of the r axis; texel
 /// (i_mu, i_mu_s, i_nu) at `(i_mu·n_nu + i_nu)·n_mu_s + i_mu_s` (the 4D layout without r),
-/// with the eighth root of each of its lanes alongside (the mu_s blend, [`super::mu_s_blend`],
-/// needs them per tap; square roots per lookup would cost three times the lookup).
+/// and for [`MuSBlend::PowerMean`] the coefficients of the mu_s blend of each texel with its
+/// mu_s neighbour ([`super::mu_s_blend_pair`]; blending the texels themselves per lookup
+/// made views from space 1.8× slower).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScatteringSlab {
     pub n_mu: usize,
@@ -49,9 +50,10 @@ pub struct ScatteringSlab {
     pub texels: Vec<f32x8>,
     /// How lookups blend mu_s.
     pub mu_s_blend: MuSBlend,
-    /// For [`MuSBlend::PowerMean`], `texels[i]^(1/8)` lane by lane ([`eighth_root_x8`]);
-    /// empty for [`MuSBlend::Linear`].
-    pub roots: Vec<f32x8>,
+    /// For [`MuSBlend::PowerMean`], `[α, Δ, k0, k1]` lane by lane of the pair (texel i, texel
+    /// i + 1 on the mu_s axis; the last texel paired with itself) at index i; empty for
+    /// [`MuSBlend::Linear`].
+    pub pairs: Vec<[f32x8; 4]>,
 }
 
 impl ScatteringSlab {
@@ -77,8 +79,16 @@ impl ScatteringSlab {
                 }
             }
         }
-        let roots = match blend {
-            MuSBlend::PowerMean => texels.iter().map(|&t| eighth_root_x8(t)).collect(),
+        let pairs = match blend {
+            MuSBlend::PowerMean => (0..texels.len())
+                .map(|i| {
+                    let next = if (i + 1) % n_mu_s == 0 { i } else { i + 1 };
+                    let (a, b) = (texels[i].to_array(), texels[next].to_array());
+                    let c: [[f64; 4]; 8] =
+                        std::array::from_fn(|k| mu_s_blend_pair(a[k] as f64, b[k] as f64));
+                    std::array::from_fn(|j| f32x8::from(c.map(|c| c[j] as f32)))
+                })
+                .collect(),
             MuSBlend::Linear => Vec::new(),
         };
         ScatteringSlab {
@@ -87,7 +97,7 @@ impl ScatteringSlab {
             n_nu,
             texels,
             mu_s_blend: blend,
-            roots,
+            pairs,
         }
     }
 
@@ -107,7 +117,8 @@ impl ScatteringSlab {
     }
 
     /// Trilinear lookup at (u_mu, u_mu_s, u_nu), blended in the order mu_s (by
-    /// [`super::mu_s_blend`] from the stored roots, or linearly, as `mu_s_blend` says), mu, nu
+    /// [`super::mu_s_blend`] from the stored pair coefficients, or linearly, as `mu_s_blend`
+    /// says), mu, nu
     /// (linearly) (the scalar twin of
     /// [`crate::simd::gather::sample_slab_x8`]): (combined, single Mie).
     pub fn sample(&self, u_mu: f64, u_mu_s: f64, u_nu: f64) -> (DVec3, DVec3) {
@@ -119,15 +130,17 @@ impl ScatteringSlab {
                 self.index(i_mu, mu_s.i0, i_nu),
                 self.index(i_mu, mu_s.i1, i_nu),
             );
-            let (a, b) = (lanes_to_pair(self.texels[i]), lanes_to_pair(self.texels[j]));
             match self.mu_s_blend {
                 MuSBlend::PowerMean => {
-                    let (ra, rb) = (lanes_to_pair(self.roots[i]), lanes_to_pair(self.roots[j]));
+                    let c = self.pairs[i].map(lanes_to_pair);
                     Pair(std::array::from_fn(|k| {
-                        mu_s_blend_with_roots(a.0[k], b.0[k], ra.0[k], rb.0[k], mu_s.f)
+                        mu_s_blend_from_pair([c[0].0[k], c[1].0[k], c[2].0[k], c[3].0[k]], mu_s.f)
                     }))
                 }
-                MuSBlend::Linear => a * (1.0 - mu_s.f) + b * mu_s.f,
+                MuSBlend::Linear => {
+                    let (a, b) = (lanes_to_pair(self.texels[i]), lanes_to_pair(self.texels[j]));
+                    a * (1.0 - mu_s.f) + b * mu_s.f
+                }
             }
         };
         let n0 = t(mu.i0, nu.i0) * (1.0 - mu.f) + t(mu.i1, nu.i0) * mu.f;

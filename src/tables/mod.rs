@@ -242,8 +242,8 @@ pub fn mu_s_blend(a: f64, b: f64, f: f64) -> f64 {
     mu_s_blend_with_roots(a, b, eighth_root(a), eighth_root(b), f)
 }
 
-/// [`mu_s_blend`] from the values and their eighth roots (precomputed by the lane-layout
-/// slabs), in the operations of [`crate::simd::gather::mu_s_blend_x8`].
+/// [`mu_s_blend`] from the values and their eighth roots, in the operations of
+/// [`crate::simd::gather::mu_s_blend_x8`].
 #[inline]
 pub fn mu_s_blend_with_roots(a: f64, b: f64, root_a: f64, root_b: f64, f: f64) -> f64 {
     // (m/16)^(1/8) = m^(1/8)/sqrt(2).
@@ -259,6 +259,35 @@ pub fn mu_s_blend_with_roots(a: f64, b: f64, root_a: f64, root_b: f64, f: f64) -
         .clamp(0.0, 1.0);
     let linear = (b - a).mul_add(f, a);
     (power - linear).mul_add(w, linear).max(0.0)
+}
+
+/// [`mu_s_blend`] of a fixed pair (a, b) as a function of f alone:
+/// `blend(f) = max(k0 + f·k1 + (α + f·Δ)⁸, 0)` with `α = w^{1/8}·a'^{1/8}`,
+/// `Δ = w^{1/8}·(b'^{1/8} − a'^{1/8})`, `k0 = a − w·a'`, `k1 = (1 − w)(b − a) − w((b' − b) −
+/// (a' − a))` (the terms of `mu_s_blend` regrouped; a', b', w as there). Returns
+/// `[α, Δ, k0, k1]`: the lane-layout slabs store them per texel pair, so a lookup costs one
+/// FMA, three squarings and two adds per tap instead of the blend's 25 operations.
+pub fn mu_s_blend_pair(a: f64, b: f64) -> [f64; 4] {
+    let (root_a, root_b) = (eighth_root(a), eighth_root(b));
+    let low_root = root_a.max(root_b) * std::f64::consts::FRAC_1_SQRT_2;
+    let (ra, rb) = (root_a.max(low_root), root_b.max(low_root));
+    let low = a.max(b) * (1.0 / MU_S_BLEND_MAX_RATIO);
+    let (ca, cb) = ((low - a).max(0.0), (low - b).max(0.0));
+    let w = ((ra.max(rb) - RAMP_LOW * ra.min(rb)) * RAMP_SCALE / ra.min(rb).max(f64::MIN_POSITIVE))
+        .clamp(0.0, 1.0);
+    let w8 = eighth_root(w);
+    [
+        w8 * ra,
+        w8 * (rb - ra),
+        a - w * pow8(ra),
+        (1.0 - w) * (b - a) - w * (cb - ca),
+    ]
+}
+
+/// [`mu_s_blend`] at f from the coefficients of [`mu_s_blend_pair`].
+#[inline]
+pub fn mu_s_blend_from_pair([alpha, delta, k0, k1]: [f64; 4], f: f64) -> f64 {
+    (pow8(delta.mul_add(f, alpha)) + k1.mul_add(f, k0)).max(0.0)
 }
 
 /// A 4D scattering table over (r, mu, mu_s, nu), laid out as Bruneton's 3D texture:
