@@ -29,10 +29,12 @@ impl Rng {
 
 /// f16 storage rounds each normal element to 11 significant bits (relative error ≤ 2⁻¹¹
 /// ≈ 4.9e-4 just above a power of two); interpolating non-negative rounded values keeps that
-/// bound, so look-ups agree with f32 to 5e-4 relative. The table's scale exponent puts its
-/// maximum in [2¹³, 2¹⁴), so values down to 2⁻²⁷ ≈ 7.5e-9 of the maximum are normal f16
-/// numbers: that covers the twilight sky down to mu_s_min. Below it (f16 subnormals, spacing 2⁻²⁴ of stored units)
-/// the absolute error is at most 2⁻³⁸ ≈ 3.6e-12 of the maximum.
+/// bound (linearly, and through the mu_s blend `tables::mu_s_blend`, a power mean of inputs
+/// whose ratio it limits to 16), so look-ups agree with f32 to 5e-4 relative. The table's
+/// scale exponent puts its maximum in [2¹³, 2¹⁴), so values down to 2⁻²⁷ ≈ 7.5e-9 of the
+/// maximum are normal f16 numbers: that covers the zenith sky with the sun down to about
+/// −15°, not to the Earth's mu_s_min (−18°, ~1e-9 of the maximum). Below it (f16 subnormals,
+/// spacing 2⁻²⁴ of stored units) the absolute error is at most 2⁻³⁸ ≈ 3.6e-12 of the maximum.
 #[test]
 fn f16_lookups_agree_with_f32_to_5e_4() {
     let f32_set = tables(Precision::F32);
