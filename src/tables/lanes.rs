@@ -27,7 +27,7 @@ use super::{axis, mu_s_blend_from_pair, mu_s_blend_pair, MuSBlend, Table2, Table
 use crate::mapping;
 use crate::simd::gather::{eighth_root_x8, mu_s_blend_x8};
 use glam::DVec3;
-use wide::f32x8;
+use wide::{f32x8, CmpLe};
 
 /// The 8 lanes of a texel: combined scattering and single Mie (unscaled), two zeros.
 #[inline]
@@ -188,11 +188,14 @@ impl CameraSlice {
                     )
                 };
                 let (a, b) = (texel(mu_s_taps.i0), texel(mu_s_taps.i1));
+                // Where no lane's pair differs by more than ×1.5 the blend is linear (its
+                // ramp weight is 0): skip the square roots (most texels in daylight).
+                let within_ramp = a.max(b).cmp_le(a.min(b) * f32x8::splat(1.5)).all();
                 match blend {
-                    MuSBlend::PowerMean => {
+                    MuSBlend::PowerMean if !within_ramp => {
                         mu_s_blend_x8(a, b, eighth_root_x8(a), eighth_root_x8(b), f_mu_s)
                     }
-                    MuSBlend::Linear => (b - a).mul_add(f_mu_s, a),
+                    _ => (b - a).mul_add(f_mu_s, a),
                 }
             };
             let (a, b) = (at(r_taps.i0), at(r_taps.i1));
