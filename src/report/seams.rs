@@ -19,6 +19,8 @@ pub struct SeamCheck {
     /// What is measured, in one sentence.
     pub what: String,
     pub worst: f64,
+    /// Where the worst deviation is.
+    pub worst_at: String,
     pub limit: f64,
     pub failures: Vec<String>,
 }
@@ -67,11 +69,20 @@ pub fn twilight_check(scene: &Scene) -> SeamCheck {
         }
     }
     let mut worst = 0.0f64;
+    let mut worst_at = String::new();
     for i in 1..179 {
         let ratio = |k: usize| luminances[k + 1] / luminances[k];
         let trend = (ratio(i - 1) * ratio(i + 1)).sqrt();
         let off = ratio(i) / trend - 1.0;
-        worst = worst.max(off.abs());
+        if off.abs() > worst {
+            worst = off.abs();
+            worst_at = format!(
+                "step {:.1}° → {:.1}° ({:+.2} %)",
+                -0.1 * i as f64,
+                -0.1 * (i + 1) as f64,
+                100.0 * off
+            );
+        }
         if off.is_nan() || off.abs() > 0.05 {
             failures.push(format!(
                 "step {:.1}° → {:.1}°: ratio {:.4}, trend {:.4} ({:+.1} %)",
@@ -91,6 +102,7 @@ pub fn twilight_check(scene: &Scene) -> SeamCheck {
             luminances[0], luminances[180]
         ),
         worst,
+        worst_at,
         limit: 0.05,
         failures,
     }
@@ -112,6 +124,7 @@ pub fn horizon_check(scene: &Scene) -> SeamCheck {
     let sun = DVec3::new(0.0, 0.5f64.sqrt(), 0.5f64.sqrt());
     let mut failures = Vec::new();
     let mut worst = 0.0f64;
+    let mut worst_at = String::new();
     for altitude_km in [0.001, 1.0, 10.0, 100.0] {
         let r = bottom + altitude_km;
         if r >= atm.top_radius_km {
@@ -147,7 +160,13 @@ pub fn horizon_check(scene: &Scene) -> SeamCheck {
                 let trend = (prev.0 + next.0) * 0.5;
                 for band in 0..3 {
                     let off = (here.0[band] / trend[band] - 1.0).abs();
-                    worst = worst.max(off);
+                    if off > worst {
+                        worst = off;
+                        worst_at = format!(
+                            "altitude {altitude_km} km, elevation {:.3}°, band {band}",
+                            centre + 0.01 * (k as f64 - 11.0)
+                        );
+                    }
                     if off.is_nan() || off >= 0.01 {
                         failures.push(format!(
                             "altitude {altitude_km} km, elevation {:.3}° (horizon {:.4}°, \
@@ -172,6 +191,7 @@ pub fn horizon_check(scene: &Scene) -> SeamCheck {
                its neighbours' mean on its side of the geometric horizon"
             .to_string(),
         worst,
+        worst_at,
         limit: 0.01,
         failures,
     }
@@ -210,13 +230,17 @@ pub fn altitude_check(scene: &Scene) -> SeamCheck {
     let radiance = |r: f64, view: DVec3| scene.radiance(DVec3::new(0.0, 0.0, r), view, sun);
     let mut failures = Vec::new();
     let mut worst = 0.0f64;
+    let mut worst_at = String::new();
     for (name, view_at) in &views {
         let (below, above) = (top - 0.001, top + 0.001);
         if let (Some(vb), Some(va)) = (view_at(below), view_at(above)) {
             let (lb, la) = (radiance(below, vb), radiance(above, va));
             for band in 0..3 {
                 let off = (la[band] / lb[band] - 1.0).abs();
-                worst = worst.max(off);
+                if off > worst {
+                    worst = off;
+                    worst_at = format!("{name}, band {band}, across the top");
+                }
                 if off.is_nan() || off >= 0.01 {
                     failures.push(format!(
                         "{name}, band {band}: {:e} 1 m below the top, {:e} 1 m above ({:.3} %)",
@@ -250,7 +274,10 @@ pub fn altitude_check(scene: &Scene) -> SeamCheck {
             let trend = prev * (1.0 - w) + next * w;
             for band in 0..3 {
                 let off = (here[band] / trend[band] - 1.0).abs();
-                worst = worst.max(off);
+                if off > worst {
+                    worst = off;
+                    worst_at = format!("{name}, band {band}, {:.4} km", altitudes[k]);
+                }
                 if off.is_nan() || off >= 0.01 {
                     failures.push(format!(
                         "{name}, altitude {:.4} km, band {band}: {:e} vs neighbours {:e} ({:.2} %)",
@@ -270,6 +297,7 @@ pub fn altitude_check(scene: &Scene) -> SeamCheck {
                trend"
             .to_string(),
         worst,
+        worst_at,
         limit: 0.01,
         failures,
     }
@@ -294,15 +322,16 @@ pub fn markdown(checks: &[SeamCheck], setting: &str) -> String {
     );
     let _ = writeln!(
         md,
-        "| check | what | worst | limit | result |\n|---|---|---|---|---|"
+        "| check | what | worst (where) | limit | result |\n|---|---|---|---|---|"
     );
     for c in checks {
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} % | {:.0} % | {} |",
+            "| {} | {} | {:.3} % ({}) | {:.0} % | {} |",
             c.name,
             c.what,
             100.0 * c.worst,
+            c.worst_at,
             100.0 * c.limit,
             if c.passed() {
                 "pass".to_string()
