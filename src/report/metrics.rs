@@ -45,6 +45,11 @@ pub struct ImageErrors {
     pub max_rel_err: f64,
     /// Mean CIEDE2000 over the compared pixels, as displayed.
     pub mean_de2000: f64,
+    /// Root-mean-square relative luminance error over the sky pixels with the reference's
+    /// noise taken out: `sqrt(max(0, mean(e² − s²)))`, `e` the relative error and `s` the
+    /// reference's relative standard error of the pixel (`E[e²] = e_true² + s²` for
+    /// independent noise); equals the plain RMS when no standard errors are given.
+    pub rms_rel_err_denoised: f64,
     /// Pixels compared, and sky pixels among them.
     pub compared_pixels: usize,
     pub sky_pixels: usize,
@@ -221,26 +226,32 @@ pub fn ciede2000(lab1: DVec3, lab2: DVec3) -> f64 {
 }
 
 /// The errors of `test` against `reference` (absolute XYZ per pixel, row-major, same
-/// length as `classes`), shown with `display` for CIEDE2000.
+/// length as `classes`), shown with `display` for CIEDE2000; `reference_stderr_y` (the
+/// standard error of each reference pixel's Y, if known) for the denoised RMS.
 pub fn image_errors(
     test: &[DVec3],
     reference: &[DVec3],
     classes: &[PixelClass],
     display: &DisplayTransform,
+    reference_stderr_y: Option<&[f64]>,
 ) -> ImageErrors {
     debug_assert!(test.len() == reference.len() && test.len() == classes.len());
     let mut y_test = Vec::new();
     let mut y_ref = Vec::new();
     let mut relative = Vec::new();
+    let mut excess_square_sum = 0.0;
     let mut de_sum = 0.0;
-    for ((t, r), class) in test.iter().zip(reference).zip(classes) {
+    for (i, ((t, r), class)) in test.iter().zip(reference).zip(classes).enumerate() {
         if !class.compared() {
             continue;
         }
         y_test.push(t.y);
         y_ref.push(r.y);
         if *class == PixelClass::Sky && r.y > 0.0 {
-            relative.push((t.y - r.y).abs() / r.y);
+            let e = (t.y - r.y) / r.y;
+            let s = reference_stderr_y.map_or(0.0, |s| s[i] / r.y);
+            relative.push(e.abs());
+            excess_square_sum += e * e - s * s;
         }
         de_sum += ciede2000(display.lab(*r), display.lab(*t));
     }
@@ -258,6 +269,11 @@ pub fn image_errors(
             0.0
         } else {
             de_sum / compared as f64
+        },
+        rms_rel_err_denoised: if relative.is_empty() {
+            0.0
+        } else {
+            (excess_square_sum / relative.len() as f64).max(0.0).sqrt()
         },
         compared_pixels: compared,
         sky_pixels: relative.len(),
@@ -319,7 +335,11 @@ mod tests {
             PixelClass::Space,
         ];
         let display = DisplayTransform::new(DVec3::ONE, 1.0);
-        let e = image_errors(&test, &reference, &classes, &display);
+        let e = image_errors(&test, &reference, &classes, &display, None);
+        assert!((e.rms_rel_err_denoised - 0.1).abs() < 1e-12);
+        let noisy = [0.05, 0.05, 0.0, 0.0].map(|s| s * white.y);
+        let d = image_errors(&test, &reference, &classes, &display, Some(&noisy));
+        assert!((d.rms_rel_err_denoised - (0.01f64 - 0.0025).sqrt()).abs() < 1e-12);
         assert_eq!((e.compared_pixels, e.sky_pixels), (3, 2));
         assert!((e.mean_rel_err - 0.1).abs() < 1e-12);
         assert!((e.max_rel_err - 0.1).abs() < 1e-12);
@@ -327,7 +347,7 @@ mod tests {
         let psnr = 10.0 * (1.0f64 / (2.0 * 0.0025 / 3.0)).log10();
         assert!((e.psnr_db - psnr).abs() < 1e-9);
         assert!(e.mean_de2000 > 0.0);
-        let same = image_errors(&reference, &reference, &classes, &display);
+        let same = image_errors(&reference, &reference, &classes, &display, None);
         assert_eq!(same.mean_de2000, 0.0);
         assert_eq!(same.psnr_db, f64::INFINITY);
     }

@@ -332,6 +332,7 @@ pub fn view_errors(
         &reference.xyz,
         &reference.classes,
         &view_display(name, atm),
+        Some(&reference.stderr_y),
     )
 }
 

@@ -242,19 +242,20 @@ pub fn markdown(report: &Report) -> String {
         let _ = writeln!(md, "### {view}\n");
         let _ = writeln!(
             md,
-            "| setting | frame ms | PSNR dB | mean / p95 / max rel. err (%) | mean ΔE00 |\n|---|---|---|---|---|"
+            "| setting | frame ms | PSNR dB | mean / p95 / max rel. err (%) | RMS rel. err, reference noise removed (%) | mean ΔE00 |\n|---|---|---|---|---|---|"
         );
         for r in report.rows.iter().filter(|r| r.view == view) {
             let e = &r.errors;
             let _ = writeln!(
                 md,
-                "| {} | {:.3} | {:.2} | {} / {} / {} | {:.3} |",
+                "| {} | {:.3} | {:.2} | {} / {} / {} | {} | {:.3} |",
                 r.setting,
                 r.frame_ms,
                 e.psnr_db,
                 percent(e.mean_rel_err),
                 percent(e.p95_rel_err),
                 percent(e.max_rel_err),
+                percent(e.rms_rel_err_denoised),
                 e.mean_de2000
             );
         }
@@ -283,17 +284,22 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     );
     let _ = writeln!(
         md,
-        "| setting | frame ms | × default | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | mean of views' mean rel. err (%) | worst mean ΔE00 |"
+        "| setting | frame ms | × default | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | same, RMS with the reference noise removed (%) | mean of views' mean rel. err (%) | worst mean ΔE00 |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for (i, s) in sums.iter().enumerate() {
         let key = |view: &str| {
             row(rows, &s.setting, view)
                 .map_or("–".to_string(), |r| percent(r.errors.mean_rel_err))
         };
+        let denoised = |view: &str| {
+            row(rows, &s.setting, view).map_or("–".to_string(), |r| {
+                percent(r.errors.rms_rel_err_denoised)
+            })
+        };
         let _ = writeln!(
             md,
-            "| {}{} | {:.3} | {} | {:.2} ({}) | {} / {} / {} | {} | {:.3} |",
+            "| {}{} | {:.3} | {} | {:.2} ({}) | {} / {} / {} | {} / {} / {} | {} | {:.3} |",
             s.setting,
             if front.contains(&i) { " ★" } else { "" },
             s.frame_ms,
@@ -303,6 +309,9 @@ pub fn summary_markdown(rows: &[Row]) -> String {
             key("ground-noon"),
             key("ground-sunset"),
             key("airliner"),
+            denoised("ground-noon"),
+            denoised("ground-sunset"),
+            denoised("airliner"),
             percent(s.mean_rel_err),
             s.max_mean_de2000
         );
@@ -445,6 +454,7 @@ mod tests {
                 p95_rel_err: rel,
                 max_rel_err: rel,
                 mean_de2000: 0.5,
+                rms_rel_err_denoised: rel,
                 compared_pixels: 8,
                 sky_pixels: 4,
             },
