@@ -188,3 +188,67 @@ fn simd_packets_agree_with_the_scalar_path_on_every_view() {
         );
     }
 }
+
+/// The display frame is the tone mapping of the linear frame: on every named view (and a
+/// frame whose width leaves a partial tile and a partial packet, 203 = 3·64 + 8 + 3 pixels),
+/// in packets and in the scalar path, `render_display`'s pixels are `encode_rgb_to_u32` of its
+/// own linear frame bit for bit, that linear frame is `render_linear_with`'s, and
+/// `render_display_only` (which tone-maps packets from their lanes, with no linear frame)
+/// gives the same pixels.
+#[test]
+fn display_frames_are_the_tone_mapped_linear_frames() {
+    use skyscatter::render::camera::{named_view_exposure, Projection};
+    use skyscatter::render::frame::{
+        render_display, render_display_only, render_linear_with, FrameOptions,
+    };
+    use skyscatter::render::output::LinearImage;
+    use skyscatter::render::tonemap::{encode_rgb_to_u32, ToneCurve, ToneMapping};
+    let (atm, tables) = earth_tables();
+    let scene = Scene::new(tables, atm);
+    let (w, h) = (203, 37);
+    for (i, (name, view)) in NAMED_VIEWS.iter().enumerate() {
+        let camera = Camera::new(view, atm.bottom_radius_km, w, h);
+        let sun = sun_direction(view);
+        let tone = ToneMapping {
+            exposure: named_view_exposure(name),
+            white_balance: [1.1, 1.0, 0.9],
+            curve: ToneCurve::ALL[i % 3],
+        };
+        for simd in [true, false] {
+            let options = FrameOptions {
+                classify: true,
+                simd,
+            };
+            let p = Projection::Perspective;
+            let mut linear = LinearImage::new(w, h);
+            let mut pixels = vec![0u32; w * h];
+            render_display(
+                &scene,
+                &camera,
+                sun,
+                p,
+                &tone,
+                options,
+                &mut linear,
+                &mut pixels,
+            );
+            let mut reference = LinearImage::new(w, h);
+            render_linear_with(&scene, &camera, sun, p, &mut reference, options);
+            assert!(
+                linear
+                    .rgb
+                    .iter()
+                    .zip(&reference.rgb)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{name} simd {simd}: render_display's linear frame differs"
+            );
+            let mut encoded = vec![0u32; w * h];
+            encode_rgb_to_u32(&linear.rgb, &mut encoded, &tone);
+            assert_eq!(pixels, encoded, "{name} simd {simd}");
+            let mut only = vec![0u32; w * h];
+            render_display_only(&scene, &camera, sun, p, &tone, options, &mut only);
+            assert_eq!(only, encoded, "{name} simd {simd}: render_display_only");
+            assert!(pixels.iter().any(|p| *p != 0), "{name} is black");
+        }
+    }
+}

@@ -4,8 +4,8 @@ use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{
     named_view, named_view_exposure, sun_direction, Camera, Projection, NAMED_VIEWS,
 };
-use skyscatter::render::frame::{record_table_reads, render_display, FrameOptions};
-use skyscatter::render::output::{LinearImage, MAX_IMAGE_SIDE};
+use skyscatter::render::frame::{record_table_reads, render_display_only, FrameOptions};
+use skyscatter::render::output::MAX_IMAGE_SIDE;
 use skyscatter::render::reads::replay;
 use skyscatter::render::shade::Scene;
 use std::time::Instant;
@@ -84,7 +84,6 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         .num_threads(threads)
         .build()
         .map_err(|e| Failure::other(format!("cannot start {threads} threads: {e}")))?;
-    let mut scratch = LinearImage::new(width, height);
     let mut pixels = vec![0u32; width * height];
     for (name, view) in views {
         let tone = super::ToneArgs {
@@ -112,14 +111,13 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
                             checksum += replay(&scene, packet_camera, reads);
                         }
                     } else {
-                        render_display(
+                        render_display_only(
                             &scene,
                             &camera,
                             sun,
                             Projection::Perspective,
                             &tone,
                             options,
-                            &mut scratch,
                             &mut pixels,
                         );
                     }

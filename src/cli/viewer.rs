@@ -21,7 +21,7 @@ use skyscatter::render::camera::{
     direction, named_view, named_view_exposure, sun_direction, Camera, Projection, View,
     NAMED_VIEWS,
 };
-use skyscatter::render::frame::{render_display, FrameOptions};
+use skyscatter::render::frame::{render_display_only, render_linear, FrameOptions};
 use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
@@ -326,7 +326,6 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         exposure: args.tone.exposure_or(named_view_exposure(&args.view))?,
     };
     let mut rendered: Option<(State, usize, usize)> = None;
-    let mut scratch = LinearImage::new(width, height);
     let mut title = String::with_capacity(256);
     let mut last_mouse: Option<(f32, f32)> = None;
     let mut last_tick = Instant::now();
@@ -372,7 +371,6 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         let (w, h) = window.get_size();
         if w > 0 && h > 0 && (w, h) != (width, height) {
             (width, height) = (w, h);
-            scratch = LinearImage::new(width, height);
             pixels = vec![0u32; width * height];
         }
 
@@ -383,14 +381,13 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         if rendered != Some((state, width, height)) {
             let t0 = Instant::now();
             let camera = Camera::new(&state.view, bottom, width, height);
-            render_display(
+            render_display_only(
                 &scene,
                 &camera,
                 sun_direction(&state.view),
                 Projection::Perspective,
                 &tone,
                 FrameOptions::default(),
-                &mut scratch,
                 &mut pixels,
             );
             frame_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -419,7 +416,13 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
 
         if window.is_key_pressed(Key::F12, KeyRepeat::No) {
             let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
-            match write_image(&path, &scratch, &tone) {
+            // The frame's linear radiance, rendered again (the frame itself keeps none): the
+            // same state as the pixels on screen.
+            let camera = Camera::new(&state.view, bottom, width, height);
+            let mut linear = LinearImage::new(width, height);
+            let sun = sun_direction(&state.view);
+            render_linear(&scene, &camera, sun, Projection::Perspective, &mut linear);
+            match write_image(&path, &linear, &tone) {
                 Ok(()) => println!("saved {}", path.display()),
                 Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
             }

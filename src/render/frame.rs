@@ -10,16 +10,17 @@
 
 use super::camera::{Camera, Projection};
 use super::output::LinearImage;
-use super::packet::{PacketCamera, PacketScene};
+use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
 use super::reads::{DirectReads, RecordedReads, TableReads};
 use super::shade::Scene;
-use super::tonemap::{encode_rgb_to_u32, ToneMapping};
+use super::tonemap::{encode_rgb_to_u32, DisplayEncoder, ToneMapping};
 use glam::DVec3;
 use rayon::prelude::*;
 use wide::f32x8;
 
-/// Tile width in pixels (8 packets of 8 lanes).
-pub const TILE_WIDTH: usize = 64;
+/// Tile width in pixels (8 packets of 8 lanes: a tile row is shaded as one batch of
+/// [`MAX_PACKETS`]).
+pub const TILE_WIDTH: usize = 8 * MAX_PACKETS;
 /// Tile height in pixels.
 pub const TILE_HEIGHT: usize = 16;
 
@@ -229,23 +230,24 @@ impl<'a> FrameShader<'a> {
 
     /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
     fn shade_band(&self, band: usize, rows: &mut [f32], reads: &mut impl TableReads) {
-        self.shade_band_into(band, rows, None, reads)
+        let out = BandOut {
+            linear: Some(rows),
+            display: None,
+        };
+        self.shade_band_into(band, out, reads)
     }
 
-    /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile,
-    /// and with `display` = (pixels of the band, tone mapping, the pixel value of black) also
-    /// tone-maps each tile row as soon as it is shaded; empty tiles get black without either.
-    fn shade_band_into(
-        &self,
-        band: usize,
-        rows: &mut [f32],
-        mut display: Option<(&mut [u32], &ToneMapping, u32)>,
-        reads: &mut impl TableReads,
-    ) {
+    /// Shades band `band` of tile rows into `out`, tile by tile: linear RGB and/or tone-mapped
+    /// pixels, each tile row written as soon as it is shaded (in packets, the display pixels
+    /// straight from the packet's lanes); empty tiles get black without either.
+    fn shade_band_into(&self, band: usize, mut out: BandOut, reads: &mut impl TableReads) {
         let (scene, camera, sun) = (self.scene, self.camera, self.sun);
         let width = camera.width;
         let y0 = band * TILE_HEIGHT;
-        let band_height = rows.len() / (width * 3);
+        let band_height = out.height(width);
+        // Scalar shading of a tile row without a linear output goes through this buffer.
+        let mut row_buffer = [0.0f32; TILE_WIDTH * 3];
+        let mut buffers = RowBuffers::new();
         for x0 in (0..width).step_by(TILE_WIDTH) {
             let x1 = (x0 + TILE_WIDTH).min(width) - 1;
             let class = if self.options.classify {
@@ -256,60 +258,151 @@ impl<'a> FrameShader<'a> {
             };
             let empty = !class.atmosphere && !class.sun;
             for dy in 0..band_height {
-                let row = &mut rows[dy * width * 3..(dy + 1) * width * 3];
-                let pixels = &mut row[x0 * 3..(x1 + 1) * 3];
+                let row = dy * width;
+                let linear = out
+                    .linear
+                    .as_deref_mut()
+                    .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
+                let mut display = out
+                    .display
+                    .as_mut()
+                    .map(|(pixels, enc)| (&mut pixels[row + x0..=row + x1], *enc));
                 let y = y0 + dy;
                 if empty {
                     // Empty space: black, nothing to shade.
-                    pixels.fill(0.0);
+                    if let Some(pixels) = linear {
+                        pixels.fill(0.0);
+                    }
+                    if let Some((pixels, enc)) = display {
+                        pixels.fill(enc.black);
+                    }
                 } else if self.options.simd {
-                    self.shade_row_in_packets(class, y, x0, pixels, reads);
+                    let buffers = &mut buffers;
+                    self.shade_row_in_packets(class, y, x0, x1, linear, display, buffers, reads);
                 } else {
+                    let pixels = match linear {
+                        Some(pixels) => pixels,
+                        None => &mut row_buffer[..(x1 + 1 - x0) * 3],
+                    };
                     for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                         let ray = camera.ray_in(self.projection, x, y);
                         let l = shade_in_tile(scene, class, camera.position, ray, sun);
                         px.copy_from_slice(&l.as_vec3().to_array());
                     }
-                }
-                if let Some((out, tone, black)) = display.as_mut() {
-                    let out = &mut out[dy * width + x0..=dy * width + x1];
-                    if empty {
-                        out.fill(*black);
-                    } else {
-                        encode_rgb_to_u32(pixels, out, tone);
+                    if let Some((out, enc)) = display.as_mut() {
+                        encode_rgb_to_u32(pixels, out, enc.tone);
                     }
                 }
             }
         }
     }
 
-    /// Shades the pixels of `pixels` (RGB, starting at pixel x0 of image row `y`) 8 at a
-    /// time; the last packet repeats the last pixel in its unused lanes and writes only the
-    /// used ones.
+    /// Shades pixels x0..=x1 of image row `y` 8 at a time into `linear` (RGB) and/or `display`
+    /// (tone-mapped); the last packet repeats the last pixel in its unused lanes and writes
+    /// only the used ones.
+    #[allow(clippy::too_many_arguments)] // the row, its class and its two outputs
     fn shade_row_in_packets(
         &self,
         class: TileClass,
         y: usize,
         x0: usize,
-        pixels: &mut [f32],
+        x1: usize,
+        mut linear: Option<&mut [f32]>,
+        mut display: Option<(&mut [u32], &Display)>,
+        buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
     ) {
-        let n = pixels.len() / 3;
-        let x_last = x0 + n - 1;
+        let n = x1 + 1 - x0;
+        let packets = n.div_ceil(8);
+        debug_assert!(packets <= MAX_PACKETS);
         let camera = &self.packet_camera;
-        for (i, chunk) in pixels.chunks_mut(24).enumerate() {
-            let x = x0 + i * 8;
-            let dir = self.rays.directions(x, x_last, y);
-            let l = if class.atmosphere {
-                self.packets
-                    .radiance(camera, dir, class.ground, class.sun, reads)
-            } else {
-                self.packets.space_radiance(camera, dir)
-            };
-            let l = l.map(|c| c.to_array());
-            for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
-                px.copy_from_slice(&[l[0][lane], l[1][lane], l[2][lane]]);
+        let RowBuffers { batch, dirs, l } = buffers;
+        for (i, dir) in dirs[..packets].iter_mut().enumerate() {
+            *dir = self.rays.directions(x0 + i * 8, x1, y);
+        }
+        if class.atmosphere {
+            self.packets.radiance_packets(
+                batch,
+                camera,
+                &dirs[..packets],
+                class.ground,
+                class.sun,
+                reads,
+                &mut l[..packets],
+            );
+        } else {
+            for (l, dir) in l.iter_mut().zip(&dirs[..packets]) {
+                *l = self.packets.space_radiance(camera, *dir);
             }
+        }
+        for (i, l) in l[..packets].iter().enumerate() {
+            let used = (n - i * 8).min(8);
+            if let Some(pixels) = linear.as_deref_mut() {
+                let lanes = l.map(|c| c.to_array());
+                let chunk = &mut pixels[i * 24..i * 24 + used * 3];
+                for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
+                    px.copy_from_slice(&[lanes[0][lane], lanes[1][lane], lanes[2][lane]]);
+                }
+            }
+            if let Some((pixels, enc)) = display.as_mut() {
+                let encoded = enc.encoder.encode_x8(l);
+                pixels[i * 8..i * 8 + used].copy_from_slice(&encoded[..used]);
+            }
+        }
+    }
+}
+
+/// Working memory of [`FrameShader::shade_row_in_packets`], reused from tile row to tile row:
+/// the packets' stages, directions and radiance.
+struct RowBuffers {
+    batch: PacketBatch,
+    dirs: [[f32x8; 3]; MAX_PACKETS],
+    l: [[f32x8; 3]; MAX_PACKETS],
+}
+
+impl RowBuffers {
+    fn new() -> RowBuffers {
+        RowBuffers {
+            batch: PacketBatch::new(),
+            dirs: [[f32x8::ZERO; 3]; MAX_PACKETS],
+            l: [[f32x8::ZERO; 3]; MAX_PACKETS],
+        }
+    }
+}
+
+/// The display transform of a frame: the tone mapping (for the scalar path), its packet
+/// encoder and the pixel value of black.
+struct Display<'t> {
+    tone: &'t ToneMapping,
+    encoder: DisplayEncoder,
+    black: u32,
+}
+
+impl<'t> Display<'t> {
+    fn new(tone: &'t ToneMapping) -> Display<'t> {
+        let encoder = DisplayEncoder::new(tone);
+        Display {
+            tone,
+            encoder,
+            black: encoder.black(),
+        }
+    }
+}
+
+/// What a band of tile rows is shaded into: linear RGB rows (`3·width` floats per row) and/or
+/// display pixels (`width` per row), at least one of them.
+struct BandOut<'b, 't> {
+    linear: Option<&'b mut [f32]>,
+    display: Option<(&'b mut [u32], &'b Display<'t>)>,
+}
+
+impl BandOut<'_, '_> {
+    /// Rows in the band.
+    fn height(&self, width: usize) -> usize {
+        match (&self.linear, &self.display) {
+            (Some(rows), _) => rows.len() / (width * 3),
+            (None, Some((pixels, _))) => pixels.len() / width,
+            (None, None) => 0,
         }
     }
 }
@@ -374,8 +467,10 @@ impl<'a> PacketRays<'a> {
     }
 }
 
-/// Renders a display frame: linear radiance into `scratch`, then tone-mapped 0x00RRGGBB
-/// pixels into `out` (one per pixel of `scratch`), band by band in parallel.
+/// Renders a display frame: linear radiance into `scratch`, and tone-mapped 0x00RRGGBB
+/// pixels into `out` (one per pixel of `scratch`), band by band in parallel. The pixels are
+/// those [`encode_rgb_to_u32`] gives for `scratch`; [`render_display_only`] makes the same
+/// pixels without the linear frame.
 #[allow(clippy::too_many_arguments)] // the frame's inputs, settings and two output buffers
 pub fn render_display(
     scene: &Scene,
@@ -392,17 +487,53 @@ pub fn render_display(
         (camera.width, camera.height),
         (scratch.width, scratch.height)
     );
+    assert_eq!(
+        out.len(),
+        camera.width * camera.height,
+        "display buffer size"
+    );
     let width = scratch.width;
-    let mut black = [0u32; 1];
-    encode_rgb_to_u32(&[0.0; 3], &mut black, tone);
-    // Each tile row is tone-mapped right after it is shaded, while it is still in the cache.
+    let display = Display::new(tone);
     scratch
         .rgb
         .par_chunks_mut(width * 3 * TILE_HEIGHT)
         .zip(out.par_chunks_mut(width * TILE_HEIGHT))
         .enumerate()
         .for_each(|(band, (linear, pixels))| {
-            let display = Some((pixels, tone, black[0]));
-            frame.shade_band_into(band, linear, display, &mut DirectReads);
+            let out = BandOut {
+                linear: Some(linear),
+                display: Some((pixels, &display)),
+            };
+            frame.shade_band_into(band, out, &mut DirectReads);
+        });
+}
+
+/// Renders a display frame like [`render_display`] (the same pixels in `out`, `width ×
+/// height` of `camera`) without writing the linear radiance anywhere: packets are
+/// tone-mapped from their lanes. The viewer's frame.
+pub fn render_display_only(
+    scene: &Scene,
+    camera: &Camera,
+    sun: DVec3,
+    projection: Projection,
+    tone: &ToneMapping,
+    options: FrameOptions,
+    out: &mut [u32],
+) {
+    let frame = FrameShader::new(scene, camera, sun, projection, options);
+    assert_eq!(
+        out.len(),
+        camera.width * camera.height,
+        "display buffer size"
+    );
+    let display = Display::new(tone);
+    out.par_chunks_mut(camera.width * TILE_HEIGHT)
+        .enumerate()
+        .for_each(|(band, pixels)| {
+            let out = BandOut {
+                linear: None,
+                display: Some((pixels, &display)),
+            };
+            frame.shade_band_into(band, out, &mut DirectReads);
         });
 }

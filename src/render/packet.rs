@@ -53,12 +53,63 @@ pub struct PacketScene<'a> {
     albedo_over_pi: [f32x8; 3],
 }
 
+/// Most packets [`PacketScene::radiance_packets`] shades at once (a tile row).
+pub const MAX_PACKETS: usize = 8;
+
+/// The sky part of a packet's radiance and what the ground part reuses of it.
+#[derive(Clone, Copy, Debug)]
+struct Sky {
+    /// Sky radiance with the sun disc (the result for lanes that do not hit the ground).
+    radiance: [f32x8; 3],
+    /// Combined and single Mie scattering at the start point (phase not applied).
+    scattering: [f32x8; 3],
+    mie: [f32x8; 3],
+    /// Rayleigh and Mie phase functions at nu.
+    p_r: f32x8,
+    p_m: f32x8,
+}
+
+/// Working memory of [`PacketScene::radiance_packets`] (reused from batch to batch: it is a few
+/// kilobytes, too much to clear per tile row).
+#[derive(Clone, Debug)]
+pub struct PacketBatch {
+    starts: [RayStart; MAX_PACKETS],
+    sky: [Sky; MAX_PACKETS],
+}
+
+impl PacketBatch {
+    pub fn new() -> PacketBatch {
+        PacketBatch {
+            starts: [RayStart::ZERO; MAX_PACKETS],
+            sky: [Sky::ZERO; MAX_PACKETS],
+        }
+    }
+}
+
+impl Default for PacketBatch {
+    fn default() -> PacketBatch {
+        PacketBatch::new()
+    }
+}
+
+impl Sky {
+    const ZERO: Sky = Sky {
+        radiance: [f32x8::ZERO; 3],
+        scattering: [f32x8::ZERO; 3],
+        mie: [f32x8::ZERO; 3],
+        p_r: f32x8::ZERO,
+        p_m: f32x8::ZERO,
+    };
+}
+
 /// Limb-darkening coefficient u of the sun disc (as [`Scene::sun_disc_radiance`]).
 const LIMB_U: f32 = 0.6;
 
 /// Where the 8 rays of a packet start in the atmosphere: the camera, or for a camera above the
-/// top the point where each ray enters it.
-struct RayStart<'c> {
+/// top the point where each ray enters it (the transmittance u mapping at the start radius is
+/// the camera's [`PacketCamera::start_u`]).
+#[derive(Clone, Copy, Debug)]
+struct RayStart {
     /// Radius (km, double-f32: see [`RadiusX8`]), view zenith cosine, sun zenith cosine at
     /// the start, and nu.
     r: RadiusX8,
@@ -69,13 +120,28 @@ struct RayStart<'c> {
     inside: f32x8,
     /// Lanes whose ray meets the ground (a subset of `inside`).
     ground: f32x8,
-    /// The transmittance u mapping at the start radius.
-    start_u: &'c TransmittanceURow,
     /// The scattering u_mu coordinate; for ground lanes the distance to the ground (km) and
     /// the view cosine there (computed only if some lane hits the ground).
     u_mu: f32x8,
     d_ground: f32x8,
     mu_ground: f32x8,
+}
+
+impl RayStart {
+    const ZERO: RayStart = RayStart {
+        r: RadiusX8 {
+            hi: f32x8::ZERO,
+            lo: f32x8::ZERO,
+        },
+        mu: f32x8::ZERO,
+        mu_s: f32x8::ZERO,
+        nu: f32x8::ZERO,
+        inside: f32x8::ZERO,
+        ground: f32x8::ZERO,
+        u_mu: f32x8::ZERO,
+        d_ground: f32x8::ZERO,
+        mu_ground: f32x8::ZERO,
+    };
 }
 
 /// The camera of a frame as packet shading needs it: its radius and unit zenith (f64 math
@@ -221,7 +287,7 @@ impl<'a> PacketScene<'a> {
     /// top²)`, `mu' = (r·mu + d)/top`, `mu_s' = (r·mu_s + d·nu)/top`); lanes that miss it are
     /// cleared in `inside`.
     #[inline(always)]
-    fn ray_start<'c>(&self, camera: &'c PacketCamera, dir: &[f32x8; 3]) -> RayStart<'c> {
+    fn ray_start(&self, camera: &PacketCamera, dir: &[f32x8; 3]) -> RayStart {
         let dot = |v: Vec3| {
             dir[0].mul_add(
                 f32x8::splat(v.x),
@@ -243,7 +309,6 @@ impl<'a> PacketScene<'a> {
                 nu,
                 inside: f32x8::ZERO.cmp_eq(f32x8::ZERO),
                 ground: view.ground,
-                start_u: &camera.start_u,
                 u_mu: view.u_mu,
                 d_ground: view.d_ground,
                 mu_ground: view.mu_ground,
@@ -283,7 +348,6 @@ impl<'a> PacketScene<'a> {
             nu,
             inside,
             ground,
-            start_u: &camera.start_u,
             u_mu: scattering_u_mu_x8(&self.shell, &self.scene.tables.sizes, top, mu, ground),
             d_ground,
             mu_ground,
@@ -304,11 +368,74 @@ impl<'a> PacketScene<'a> {
         may_see_sun: bool,
         reads: &mut impl TableReads,
     ) -> [f32x8; 3] {
-        let start = self.ray_start(camera, &dir);
-        let any_ground = may_see_ground && start.ground.any();
-        let tables = self.scene.tables;
-        let sizes = &tables.sizes;
+        let mut out = [[f32x8::ZERO; 3]];
+        let mut batch = PacketBatch::new();
+        let (ground, sun) = (may_see_ground, may_see_sun);
+        self.radiance_packets(&mut batch, camera, &[dir], ground, sun, reads, &mut out);
+        out[0]
+    }
+
+    /// [`Self::radiance`] of up to [`MAX_PACKETS`] packets (`dirs[i]` → `out[i]`, with `batch`
+    /// as working memory), in stages
+    /// over all of them (where the rays start, then the sky, then the ground), so that the
+    /// packets' dependency chains overlap instead of running one after the other. The reads
+    /// are those of the packets one by one, in the order: every packet's sky, then every
+    /// packet's ground.
+    ///
+    /// Panics if `dirs` and `out` differ in length or hold more than [`MAX_PACKETS`].
+    #[inline]
+    #[allow(clippy::too_many_arguments)] // the packets, what they may see, reads and buffers
+    pub fn radiance_packets(
+        &self,
+        batch: &mut PacketBatch,
+        camera: &PacketCamera,
+        dirs: &[[f32x8; 3]],
+        may_see_ground: bool,
+        may_see_sun: bool,
+        reads: &mut impl TableReads,
+        out: &mut [[f32x8; 3]],
+    ) {
+        let n = dirs.len();
+        assert!(
+            n <= MAX_PACKETS && out.len() == n,
+            "{n} packets, {} outputs",
+            out.len()
+        );
+        let starts = &mut batch.starts[..n];
+        for (start, dir) in starts.iter_mut().zip(dirs) {
+            *start = self.ray_start(camera, dir);
+        }
         let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
+        let sky = &mut batch.sky[..n];
+        for ((sky, start), out) in sky.iter_mut().zip(starts.iter()).zip(out.iter_mut()) {
+            *sky = self.sky(camera, &cuts, start, may_see_sun, reads);
+            *out = sky.radiance;
+        }
+        if may_see_ground {
+            for ((start, sky), out) in starts.iter().zip(sky.iter()).zip(out.iter_mut()) {
+                if start.ground.any() {
+                    let ground = self.ground_radiance(camera, reads, &cuts, start, sky);
+                    for c in 0..3 {
+                        out[c] = start.ground.blend(ground[c], out[c]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The sky part of [`Self::radiance`] for the rays of `start`: the scattering at the start
+    /// point with the phase functions applied, plus the sun disc (`may_see_sun`) seen through
+    /// the air; lanes that miss the atmosphere see the disc unattenuated.
+    #[inline(always)]
+    fn sky(
+        &self,
+        camera: &PacketCamera,
+        cuts: &Cuts,
+        start: &RayStart,
+        may_see_sun: bool,
+        reads: &mut impl TableReads,
+    ) -> Sky {
+        let sizes = &self.scene.tables.sizes;
         // Inside the atmosphere the camera's slice is at its (fixed) mu_s: no u_mu_s per lane.
         let (start_cut, u_mu_s) = if camera.slice.is_some() {
             (Cut::Camera, f32x8::ZERO)
@@ -323,10 +450,10 @@ impl<'a> PacketScene<'a> {
             u_mu_s,
             u_nu: scattering_u_nu_x8(start.nu),
         };
-        let (scattering, mie) = reads.scattering(&cuts, start_cut, &coord);
+        let (scattering, mie) = reads.scattering(cuts, start_cut, &coord);
         let (p_r, p_m) = self.phases(start.nu);
         // Sky lanes: S·P_R + M·P_M + T(r, mu)·L_disc.
-        let mut out = [f32x8::ZERO; 3];
+        let mut radiance = [f32x8::ZERO; 3];
         let disc = if may_see_sun {
             self.disc_darkening(start.nu)
         } else {
@@ -334,7 +461,7 @@ impl<'a> PacketScene<'a> {
         };
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
         let t_top = if sun_in_packet {
-            reads.transmittance(&cuts, Row::Start, camera.start_u.u(start.mu))
+            reads.transmittance(cuts, Row::Start, camera.start_u.u(start.mu))
         } else {
             [f32x8::ZERO; 3]
         };
@@ -347,21 +474,20 @@ impl<'a> PacketScene<'a> {
                 sky
             };
             // Lanes that miss the atmosphere see the sun unattenuated.
-            out[c] = start.inside.blend(with_disc, self.sun_radiance[c] * disc);
+            radiance[c] = start.inside.blend(with_disc, self.sun_radiance[c] * disc);
         }
-        if any_ground {
-            let ground =
-                self.ground_radiance(reads, &cuts, &start, (&scattering, &mie), (p_r, p_m));
-            for c in 0..3 {
-                out[c] = start.ground.blend(ground[c], out[c]);
-            }
+        Sky {
+            radiance,
+            scattering,
+            mie,
+            p_r,
+            p_m,
         }
-        out
     }
 
     /// The ground seen through the air, for the lanes of `start` that hit it (others get
     /// garbage that the caller discards), given the scattering `s0`, `m0` at the start point
-    /// (twin of [`Scene::ground_radiance`]):
+    /// and the phase functions in `sky` (twin of [`Scene::ground_radiance`]):
     /// `L = T(x, p)·(albedo/π)(E_sun + E_sky)(p) + (S(x) − T(x, p)·S(p))·P_R +
     /// (M(x) − T(x, p)·M(p))·P_M·smoothstep(0, 0.01, mu_s)`, with the ground point p at
     /// distance d (radius `bottom`, `mu_p = (r·mu + d)/bottom`, `mu_s_p = (r·mu_s +
@@ -371,12 +497,13 @@ impl<'a> PacketScene<'a> {
     #[inline(always)]
     fn ground_radiance(
         &self,
+        camera: &PacketCamera,
         reads: &mut impl TableReads,
         cuts: &Cuts,
         start: &RayStart,
-        (s0, m0): (&[f32x8; 3], &[f32x8; 3]),
-        (p_r, p_m): (f32x8, f32x8),
+        sky: &Sky,
     ) -> [f32x8; 3] {
+        let (s0, m0, p_r, p_m) = (&sky.scattering, &sky.mie, sky.p_r, sky.p_m);
         let tables = self.scene.tables;
         let sizes = &tables.sizes;
         let shell = &self.shell;
@@ -397,7 +524,7 @@ impl<'a> PacketScene<'a> {
             ([f32x8::ZERO; 3], [f32x8::ZERO; 3])
         };
         let t_num = reads.transmittance(cuts, Row::Ground, self.ground_u.u(-mu_p));
-        let t_den = reads.transmittance(cuts, Row::Start, start.start_u.u(-start.mu));
+        let t_den = reads.transmittance(cuts, Row::Start, camera.start_u.u(-start.mu));
         let t_sun = reads.transmittance(cuts, Row::Ground, self.ground_u.u(mu_s_p));
         let (u, _) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
         let e_sky = reads.irradiance(cuts, u);

@@ -366,29 +366,40 @@ fn encode_with(linear_rgb: &[f32], out: &mut [u32], tm: &ToneMapping) {
     }
 }
 
+/// The display-table indices of 8 floats `x` with per-lane scales `scale`:
+/// `round(√(v/(1 + v))·(N − 1))` with `v = min(max(x·scale, 0), 10⁴)` (NaN and negatives → 0),
+/// and a bit mask (bit i) of the lanes whose `x` is not finite.
+#[inline(always)]
+fn lut_indices(x: f32x8, scale: f32x8) -> ([i32; 8], u32) {
+    let zero = f32x8::ZERO;
+    let lut_scale = f32x8::splat((OETF_LUT_SIZE - 1) as f32);
+    let bad = (!x.is_finite()).move_mask() as u32 & 0xff;
+    let v = x * scale;
+    // `cmp_gt` is false for NaN and negatives → 0; `inf` (overflow) → SCENE_MAX.
+    let v = v
+        .cmp_gt(zero)
+        .blend(v, zero)
+        .fast_min(f32x8::splat(SCENE_MAX));
+    // The display table is indexed by w = √(v/(1 + v)) (see `display_lut`).
+    let i = (v / (v + f32x8::ONE))
+        .sqrt()
+        .mul_add(lut_scale, f32x8::splat(0.5))
+        .fast_trunc_int()
+        .to_array();
+    (i, bad)
+}
+
 /// Encodes 8 interleaved pixels. See [`encode_rgb_to_u32`].
 #[inline(always)]
 fn encode8(src: &[f32; 24], dst: &mut [u32; 8], scale: &[f32x8; 3], lut: &[u8; OETF_LUT_SIZE]) {
     const MASK: usize = OETF_LUT_SIZE - 1;
-    let zero = f32x8::ZERO;
-    let lut_scale = f32x8::splat((OETF_LUT_SIZE - 1) as f32);
-    let half = f32x8::splat(0.5);
-    let scene_max = f32x8::splat(SCENE_MAX);
     let mut idx = [0i32; 24];
     // Bit i set ⇔ float i of the block is not finite.
     let mut bad = 0u32;
     for k in 0..3 {
         let x = f32x8::from(<[f32; 8]>::try_from(&src[8 * k..8 * k + 8]).expect("8 floats"));
-        bad |= ((!x.is_finite()).move_mask() as u32 & 0xff) << (8 * k);
-        let v = x * scale[k];
-        // `cmp_gt` is false for NaN and negatives → 0; `inf` (overflow) → SCENE_MAX.
-        let v = v.cmp_gt(zero).blend(v, zero).fast_min(scene_max);
-        // The display table is indexed by w = √(v/(1 + v)) (see `display_lut`).
-        let i = (v / (v + f32x8::ONE))
-            .sqrt()
-            .mul_add(lut_scale, half)
-            .fast_trunc_int()
-            .to_array();
+        let (i, b) = lut_indices(x, scale[k]);
+        bad |= b << (8 * k);
         idx[8 * k..8 * k + 8].copy_from_slice(&i);
     }
     for (p, d) in dst.iter_mut().enumerate() {
@@ -397,6 +408,60 @@ fn encode8(src: &[f32; 24], dst: &mut [u32; 8], scale: &[f32x8; 3], lut: &[u8; O
         let code = |c: usize| lut[idx[3 * p + c] as usize & MASK];
         let px = pack(code(0), code(1), code(2));
         *d = if bad & (0b111 << (3 * p)) != 0 { 0 } else { px };
+    }
+}
+
+/// The display transform of one [`ToneMapping`] ready for a frame: the per-channel scale in
+/// lanes and the curve's display table. [`DisplayEncoder::encode_x8`] encodes 8 pixels held
+/// as SoA lanes (as packet shading produces them) bit-identically to [`encode_rgb_to_u32`]
+/// on the same values, without an interleaved buffer in between.
+#[derive(Clone, Copy)]
+pub struct DisplayEncoder {
+    scale: [f32x8; 3],
+    lut: &'static [u8; OETF_LUT_SIZE],
+}
+
+impl fmt::Debug for DisplayEncoder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("DisplayEncoder")
+            .field("scale", &self.scale.map(|s| s.to_array()[0]))
+            .finish_non_exhaustive()
+    }
+}
+
+impl DisplayEncoder {
+    /// The encoder of `tm`.
+    pub fn new(tm: &ToneMapping) -> DisplayEncoder {
+        DisplayEncoder {
+            scale: tm.channel_scale().map(f32x8::splat),
+            lut: display_lut(tm.curve),
+        }
+    }
+
+    /// The pixel value of black (linear 0 in every channel).
+    pub fn black(&self) -> u32 {
+        self.encode_x8(&[f32x8::ZERO; 3])[0]
+    }
+
+    /// Encodes 8 pixels whose linear R, G, B are lanes of `rgb[0]`, `rgb[1]`, `rgb[2]`
+    /// (pixel `p` in lane `p`), exactly as [`encode_rgb_to_u32`] encodes them.
+    #[inline(always)]
+    pub fn encode_x8(&self, rgb: &[f32x8; 3]) -> [u32; 8] {
+        const MASK: usize = OETF_LUT_SIZE - 1;
+        let (r, bad_r) = lut_indices(rgb[0], self.scale[0]);
+        let (g, bad_g) = lut_indices(rgb[1], self.scale[1]);
+        let (b, bad_b) = lut_indices(rgb[2], self.scale[2]);
+        let bad = bad_r | bad_g | bad_b;
+        let lut = self.lut;
+        std::array::from_fn(|p| {
+            let code = |i: i32| lut[i as usize & MASK];
+            let px = pack(code(r[p]), code(g[p]), code(b[p]));
+            if bad & (1 << p) != 0 {
+                0
+            } else {
+                px
+            }
+        })
     }
 }
 
@@ -583,6 +648,48 @@ mod tests {
                 differing * 100 < n,
                 "too many off-by-one pixels: {differing}"
             );
+        }
+    }
+
+    #[test]
+    fn packet_encoder_equals_interleaved_encoder() {
+        // `DisplayEncoder::encode_x8` on SoA lanes against `encode_rgb_to_u32` on the same
+        // pixels interleaved, bit for bit: random radiance and every edge value in every
+        // channel and lane.
+        let mut rng = Rng(0x5eed);
+        let edges = [
+            0.0,
+            -0.0,
+            1e-45,
+            1e-8,
+            0.5,
+            7.24,
+            1e30,
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -1.0,
+        ];
+        for tm in tone_mappings() {
+            let enc = DisplayEncoder::new(&tm);
+            assert_eq!(enc.black(), encode_pixel([0.0; 3], &tm));
+            for k in 0..2000 {
+                let px: [[f32; 3]; 8] = std::array::from_fn(|lane| {
+                    std::array::from_fn(|c| {
+                        if k < 300 && (lane + c + k) % 3 == 0 {
+                            edges[(k + lane * 7 + c) % edges.len()]
+                        } else {
+                            rng.radiance()
+                        }
+                    })
+                });
+                let soa: [f32x8; 3] = std::array::from_fn(|c| f32x8::from(px.map(|p| p[c])));
+                let interleaved: Vec<f32> = px.iter().flatten().copied().collect();
+                let mut want = [0u32; 8];
+                encode_rgb_to_u32(&interleaved, &mut want, &tm);
+                assert_eq!(enc.encode_x8(&soa), want, "{tm:?} {px:?}");
+            }
         }
     }
 
