@@ -18,7 +18,8 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::OnceLock;
 
-use wide::{f32x8, CmpGt};
+use bytemuck::cast;
+use wide::{f32x8, i32x8, CmpGt};
 
 /// Rec. 709 / sRGB luminance weights: `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
 pub const REC709_LUMINANCE: [f32; 3] = [0.2126, 0.7152, 0.0722];
@@ -246,13 +247,33 @@ fn oetf_lut() -> &'static [u8; OETF_LUT_SIZE] {
     })
 }
 
-/// The display table of a tone curve (built once per curve, lazily): entry `i` holds the
-/// whole display transform of the scene value `v = u/(1 − u)`, `u = (i/(N − 1))²`,
-/// `round(255 · srgb_oetf(curve(v)))`, so the hot path looks a scene value up at
-/// `i = round(√(v/(1 + v)) · (N − 1))` with no transcendental function. `v/(1 + v)` maps
-/// [0, ∞) onto [0, 1); near black it is `v` as in [`OETF_LUT_SIZE`]'s table, and the code as
-/// a function of the index has slope at most ≈ 900 codes per unit (the clamp curve at v = 1;
-/// the exponential and ACES curves ≈ 450), so the look-up error stays below 0.06 code values.
+/// Scene values below `2^DISPLAY_MIN_EXP` encode to 0 with every curve (each has `t ≤ v`, and
+/// `255 · 12.92 · 2⁻¹³ = 0.40` rounds to 0); from `2^DISPLAY_MAX_EXP` = 8 up they encode to 255
+/// (`1 − e⁻⁸` gives 254.96, ACES is 1 from 7.24, the clamp curve from 1).
+const DISPLAY_MIN_EXP: i32 = -13;
+const DISPLAY_MAX_EXP: i32 = 3;
+/// Display-table entries per octave of scene values: the table covers
+/// `2^DISPLAY_MIN_EXP … 2^DISPLAY_MAX_EXP` with [`OETF_LUT_SIZE`] entries.
+const DISPLAY_BINS_PER_OCTAVE: usize = OETF_LUT_SIZE / (DISPLAY_MAX_EXP - DISPLAY_MIN_EXP) as usize;
+/// The display table is indexed by the bits of the f32 scene value: the exponent and the top
+/// `log2(DISPLAY_BINS_PER_OCTAVE)` bits of the mantissa, `(bits(v) − bits(2^DISPLAY_MIN_EXP))
+/// >> DISPLAY_SHIFT`.
+const DISPLAY_SHIFT: u32 = 23 - DISPLAY_BINS_PER_OCTAVE.trailing_zeros();
+const DISPLAY_BASE_BITS: i32 = (127 + DISPLAY_MIN_EXP) << 23;
+
+/// The display table of a tone curve (built once per curve, lazily): the whole display
+/// transform `round(255 · srgb_oetf(curve(v)))` of scene values `v`, on bins of equal width
+/// within each octave from `2^DISPLAY_MIN_EXP` to `2^DISPLAY_MAX_EXP`
+/// ([`DISPLAY_BINS_PER_OCTAVE`] per octave, relative width ≤ 2⁻¹⁰); entry `i` is the code of
+/// the centre of bin `i`, the f32 with bits `bits(2^DISPLAY_MIN_EXP) + (i + ½)·2^DISPLAY_SHIFT`.
+/// The hot path finds a value's bin from its bits alone (no division, no square root): values
+/// below the table encode as its first entry (0), values above it as its last (255).
+///
+/// Error: the code as a function of ln v has slope at most 255/2.4·1.055 ≈ 112 codes per unit
+/// (the OETF's power segment at t = 1; the exponential and ACES curves stay below that), and a
+/// bin spans at most 2⁻¹⁰ in ln v, so the table is within 2⁻¹¹·112 ≈ 0.055 code values of the
+/// exact code: within one code of [`encode_pixel`], equal to it except very close to a
+/// rounding boundary.
 fn display_lut(curve: ToneCurve) -> &'static [u8; OETF_LUT_SIZE] {
     static LUTS: [OnceLock<Box<[u8; OETF_LUT_SIZE]>>; 3] =
         [OnceLock::new(), OnceLock::new(), OnceLock::new()];
@@ -262,15 +283,9 @@ fn display_lut(curve: ToneCurve) -> &'static [u8; OETF_LUT_SIZE] {
         .expect("every curve is in ToneCurve::ALL");
     LUTS[slot].get_or_init(|| {
         let mut lut = Box::new([0u8; OETF_LUT_SIZE]);
-        let n1 = (OETF_LUT_SIZE - 1) as f64;
         for (i, e) in lut.iter_mut().enumerate() {
-            let u = (i as f64 / n1).powi(2);
-            let v = if u < 1.0 {
-                (u / (1.0 - u)).min(SCENE_MAX as f64)
-            } else {
-                SCENE_MAX as f64
-            };
-            *e = srgb8_exact(curve.apply_f64(v));
+            let centre = DISPLAY_BASE_BITS as u32 + ((2 * i as u32 + 1) << (DISPLAY_SHIFT - 1));
+            *e = srgb8_exact(curve.apply_f64(f64::from(f32::from_bits(centre))));
         }
         lut
     })
@@ -312,9 +327,10 @@ pub fn to_srgb8(rgb: [f32; 3], tm: &ToneMapping) -> [u8; 3] {
 /// The fast path: encodes `n` interleaved linear RGB pixels (`linear_rgb.len() == 3 n`,
 /// row-major, any order really) into `out` (`n` pixels, `0x00RRGGBB` as minifb wants) with
 /// the display transform of the module doc:
-/// `code_c = LUT_curve[round(√(v/(1 + v)) · (N − 1))]` with `v = min(max(L_c · s_c, 0), 10⁴)`
-/// and the curve's [`OETF_LUT_SIZE`]-entry display table (tone curve and OETF together). The result is within one code value per channel of
-/// [`encode_pixel`] (and usually equal to it).
+/// `code_c = LUT_curve[bin(max(L_c · s_c, 0))]` with the curve's [`OETF_LUT_SIZE`]-entry
+/// display table (tone curve and OETF together, on bins of ≤ 2⁻¹⁰ relative width found from
+/// the bits of the f32 value; see `display_lut`). The result is within one code value per
+/// channel of [`encode_pixel`] (and usually equal to it).
 ///
 /// Works 8 pixels (24 floats = three `f32x8`) at a time directly on the interleaved data (the
 /// per-lane channel pattern repeats every 3 vectors, so no deinterleave is needed); a tail of
@@ -366,27 +382,23 @@ fn encode_with(linear_rgb: &[f32], out: &mut [u32], tm: &ToneMapping) {
     }
 }
 
-/// The display-table indices of 8 floats `x` with per-lane scales `scale`:
-/// `round(√(v/(1 + v))·(N − 1))` with `v = min(max(x·scale, 0), 10⁴)` (NaN and negatives → 0),
-/// and a bit mask (bit i) of the lanes whose `x` is not finite.
+/// The display-table indices of 8 floats `x` with per-lane scales `scale` (see
+/// [`display_lut`]): `clamp((bits(v) − bits(2^DISPLAY_MIN_EXP)) >> DISPLAY_SHIFT, 0, N − 1)`
+/// with `v = max(x·scale, 0)` (NaN and negatives → 0, whose bits give index 0; +inf gives
+/// N − 1), and a bit mask (bit i) of the lanes whose `x` is not finite.
 #[inline(always)]
 fn lut_indices(x: f32x8, scale: f32x8) -> ([i32; 8], u32) {
     let zero = f32x8::ZERO;
-    let lut_scale = f32x8::splat((OETF_LUT_SIZE - 1) as f32);
     let bad = (!x.is_finite()).move_mask() as u32 & 0xff;
     let v = x * scale;
-    // `cmp_gt` is false for NaN and negatives → 0; `inf` (overflow) → SCENE_MAX.
-    let v = v
-        .cmp_gt(zero)
-        .blend(v, zero)
-        .fast_min(f32x8::splat(SCENE_MAX));
-    // The display table is indexed by w = √(v/(1 + v)) (see `display_lut`).
-    let i = (v / (v + f32x8::ONE))
-        .sqrt()
-        .mul_add(lut_scale, f32x8::splat(0.5))
-        .fast_trunc_int()
-        .to_array();
-    (i, bad)
+    // `cmp_gt` is false for NaN and negatives → 0.
+    let v = v.cmp_gt(zero).blend(v, zero);
+    let bits: i32x8 = cast(v);
+    let i = (bits - i32x8::splat(DISPLAY_BASE_BITS)) >> DISPLAY_SHIFT as i32;
+    let i = i
+        .max(i32x8::ZERO)
+        .min(i32x8::splat(OETF_LUT_SIZE as i32 - 1));
+    (i.to_array(), bad)
 }
 
 /// Encodes 8 interleaved pixels. See [`encode_rgb_to_u32`].
