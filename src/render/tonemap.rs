@@ -21,6 +21,8 @@ use std::sync::OnceLock;
 use bytemuck::cast;
 use wide::{f32x8, i32x8, CmpGt};
 
+use crate::simd::gather::bytes_x8;
+
 /// Rec. 709 / sRGB luminance weights: `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
 pub const REC709_LUMINANCE: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
@@ -260,6 +262,8 @@ const DISPLAY_BINS_PER_OCTAVE: usize = OETF_LUT_SIZE / (DISPLAY_MAX_EXP - DISPLA
 /// >> DISPLAY_SHIFT`.
 const DISPLAY_SHIFT: u32 = 23 - DISPLAY_BINS_PER_OCTAVE.trailing_zeros();
 const DISPLAY_BASE_BITS: i32 = (127 + DISPLAY_MIN_EXP) << 23;
+/// Length of a display table: [`OETF_LUT_SIZE`] entries and 4 bytes of padding.
+const DISPLAY_LUT_LEN: usize = OETF_LUT_SIZE + 4;
 
 /// The display table of a tone curve (built once per curve, lazily): the whole display
 /// transform `round(255 · srgb_oetf(curve(v)))` of scene values `v`, on bins of equal width
@@ -274,16 +278,20 @@ const DISPLAY_BASE_BITS: i32 = (127 + DISPLAY_MIN_EXP) << 23;
 /// bin spans at most 2⁻¹⁰ in ln v, so the table is within 2⁻¹¹·112 ≈ 0.055 code values of the
 /// exact code: within one code of [`encode_pixel`], equal to it except very close to a
 /// rounding boundary.
-fn display_lut(curve: ToneCurve) -> &'static [u8; OETF_LUT_SIZE] {
-    static LUTS: [OnceLock<Box<[u8; OETF_LUT_SIZE]>>; 3] =
+///
+/// The table is followed by 4 copies of its last entry, so that the byte gather of
+/// [`DisplayEncoder::encode_x8`] (4 bytes from each index) stays inside it.
+fn display_lut(curve: ToneCurve) -> &'static [u8; DISPLAY_LUT_LEN] {
+    static LUTS: [OnceLock<Box<[u8; DISPLAY_LUT_LEN]>>; 3] =
         [OnceLock::new(), OnceLock::new(), OnceLock::new()];
     let slot = ToneCurve::ALL
         .iter()
         .position(|c| *c == curve)
         .expect("every curve is in ToneCurve::ALL");
     LUTS[slot].get_or_init(|| {
-        let mut lut = Box::new([0u8; OETF_LUT_SIZE]);
+        let mut lut = Box::new([0u8; DISPLAY_LUT_LEN]);
         for (i, e) in lut.iter_mut().enumerate() {
+            let i = i.min(OETF_LUT_SIZE - 1);
             let centre = DISPLAY_BASE_BITS as u32 + ((2 * i as u32 + 1) << (DISPLAY_SHIFT - 1));
             *e = srgb8_exact(curve.apply_f64(f64::from(f32::from_bits(centre))));
         }
@@ -388,22 +396,26 @@ fn encode_with(linear_rgb: &[f32], out: &mut [u32], tm: &ToneMapping) {
 /// N − 1), and a bit mask (bit i) of the lanes whose `x` is not finite.
 #[inline(always)]
 fn lut_indices(x: f32x8, scale: f32x8) -> ([i32; 8], u32) {
-    let zero = f32x8::ZERO;
     let bad = (!x.is_finite()).move_mask() as u32 & 0xff;
+    (lut_index_lanes(x, scale).to_array(), bad)
+}
+
+/// The display-table indices of [`lut_indices`] in lanes.
+#[inline(always)]
+fn lut_index_lanes(x: f32x8, scale: f32x8) -> i32x8 {
+    let zero = f32x8::ZERO;
     let v = x * scale;
     // `cmp_gt` is false for NaN and negatives → 0.
     let v = v.cmp_gt(zero).blend(v, zero);
     let bits: i32x8 = cast(v);
     let i = (bits - i32x8::splat(DISPLAY_BASE_BITS)) >> DISPLAY_SHIFT as i32;
-    let i = i
-        .max(i32x8::ZERO)
-        .min(i32x8::splat(OETF_LUT_SIZE as i32 - 1));
-    (i.to_array(), bad)
+    i.max(i32x8::ZERO)
+        .min(i32x8::splat(OETF_LUT_SIZE as i32 - 1))
 }
 
 /// Encodes 8 interleaved pixels. See [`encode_rgb_to_u32`].
 #[inline(always)]
-fn encode8(src: &[f32; 24], dst: &mut [u32; 8], scale: &[f32x8; 3], lut: &[u8; OETF_LUT_SIZE]) {
+fn encode8(src: &[f32; 24], dst: &mut [u32; 8], scale: &[f32x8; 3], lut: &[u8; DISPLAY_LUT_LEN]) {
     const MASK: usize = OETF_LUT_SIZE - 1;
     let mut idx = [0i32; 24];
     // Bit i set ⇔ float i of the block is not finite.
@@ -430,7 +442,7 @@ fn encode8(src: &[f32; 24], dst: &mut [u32; 8], scale: &[f32x8; 3], lut: &[u8; O
 #[derive(Clone, Copy)]
 pub struct DisplayEncoder {
     scale: [f32x8; 3],
-    lut: &'static [u8; OETF_LUT_SIZE],
+    lut: &'static [u8; DISPLAY_LUT_LEN],
 }
 
 impl fmt::Debug for DisplayEncoder {
@@ -456,24 +468,17 @@ impl DisplayEncoder {
     }
 
     /// Encodes 8 pixels whose linear R, G, B are lanes of `rgb[0]`, `rgb[1]`, `rgb[2]`
-    /// (pixel `p` in lane `p`), exactly as [`encode_rgb_to_u32`] encodes them.
+    /// (pixel `p` in lane `p`), exactly as [`encode_rgb_to_u32`] encodes them: the table
+    /// indices in lanes, one byte gather per channel ([`bytes_x8`]), packed in lanes.
     #[inline(always)]
     pub fn encode_x8(&self, rgb: &[f32x8; 3]) -> [u32; 8] {
-        const MASK: usize = OETF_LUT_SIZE - 1;
-        let (r, bad_r) = lut_indices(rgb[0], self.scale[0]);
-        let (g, bad_g) = lut_indices(rgb[1], self.scale[1]);
-        let (b, bad_b) = lut_indices(rgb[2], self.scale[2]);
-        let bad = bad_r | bad_g | bad_b;
-        let lut = self.lut;
-        std::array::from_fn(|p| {
-            let code = |i: i32| lut[i as usize & MASK];
-            let px = pack(code(r[p]), code(g[p]), code(b[p]));
-            if bad & (1 << p) != 0 {
-                0
-            } else {
-                px
-            }
-        })
+        let lut: &[u8] = &self.lut[..];
+        let code = |c: usize| bytes_x8(lut, lut_index_lanes(rgb[c], self.scale[c]));
+        let px = (code(0) << 16) | (code(1) << 8) | code(2);
+        // Pixels with a channel that is not finite are black.
+        let finite = rgb[0].is_finite() & rgb[1].is_finite() & rgb[2].is_finite();
+        let px = px & cast::<f32x8, i32x8>(finite);
+        cast(px)
     }
 }
 

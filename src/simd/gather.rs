@@ -448,3 +448,49 @@ pub fn linear_lanes_x8(row: &LaneRow, u: f32x8) -> [f32x8; 3] {
     let t = f32x8::transpose(per_lane);
     [t[0], t[1], t[2]]
 }
+
+/// The bytes `table[idx[l]]` of 8 lanes as i32 lanes, indices clamped to `[0, table.len() − 4]`
+/// (a byte table read this way needs 3 bytes of padding after its last entry). With AVX2 one
+/// gather of the 4 bytes at each index, masked to the first; otherwise 8 scalar reads.
+///
+/// Panics if `table` is shorter than 4 bytes or longer than `i32::MAX`.
+#[inline(always)]
+pub fn bytes_x8(table: &[u8], idx: i32x8) -> i32x8 {
+    assert!(table.len() >= 4 && table.len() <= i32::MAX as usize);
+    let last = (table.len() - 4) as i32;
+    let idx = idx.max(i32x8::ZERO).min(i32x8::splat(last));
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        use std::arch::x86_64::{__m256i, _mm256_i32gather_epi32};
+        debug_assert!(idx
+            .to_array()
+            .iter()
+            .all(|&i| i >= 0 && i as usize + 4 <= table.len()));
+        let offsets: __m256i = bytemuck::cast(idx);
+        // SAFETY: the gather reads the 4 bytes at `table.as_ptr() + idx[l]` for each lane
+        // (scale 1, no alignment needed), and every `idx[l]` is clamped to [0, len − 4] above,
+        // so each read lies within `table` (checked in debug builds); AVX2 is enabled at
+        // compile time (this block exists only with `target_feature = "avx2"`).
+        let words: __m256i =
+            unsafe { _mm256_i32gather_epi32::<1>(table.as_ptr().cast::<i32>(), offsets) };
+        bytemuck::cast::<__m256i, i32x8>(words) & i32x8::splat(0xff)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        i32x8::from(idx.to_array().map(|i| i32::from(table[i as usize])))
+    }
+}
+
+#[cfg(test)]
+mod byte_tests {
+    use super::*;
+
+    #[test]
+    fn bytes_x8_reads_the_indexed_bytes_and_clamps() {
+        let table: Vec<u8> = (0..300u32).map(|i| (i * 7 % 251) as u8).collect();
+        let idx = i32x8::from([0, 1, 2, 150, 295, 296, -5, i32::MAX]);
+        let got = bytes_x8(&table, idx).to_array();
+        let want = [0, 1, 2, 150, 295, 296, 0, 296].map(|i: usize| i32::from(table[i]));
+        assert_eq!(got, want);
+    }
+}
