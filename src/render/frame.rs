@@ -317,8 +317,9 @@ impl<'a> FrameShader<'a> {
         debug_assert!(packets <= MAX_PACKETS);
         let camera = &self.packet_camera;
         let RowBuffers { batch, dirs, l } = buffers;
+        let rays = self.rays.row(y);
         for (i, dir) in dirs[..packets].iter_mut().enumerate() {
-            *dir = self.rays.directions(x0 + i * 8, x1, y);
+            *dir = rays.directions(x0 + i * 8, x1);
         }
         if class.atmosphere {
             self.packets.radiance_packets(
@@ -438,29 +439,57 @@ impl<'a> PacketRays<'a> {
     /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of row `y`.
     #[inline]
     pub fn directions(&self, x: usize, x_last: usize, y: usize) -> [f32x8; 3] {
+        self.row(y).directions(x, x_last)
+    }
+
+    /// The constants of image row `y`.
+    #[inline]
+    pub fn row(&self, y: usize) -> RowRays<'_> {
         let c = self.camera;
-        if self.projection != Projection::Perspective {
+        let sy = self.ay - (y as f64 + 0.5) * self.ky;
+        let row = (c.forward + c.up * sy).as_vec3();
+        let right = c.right.as_vec3();
+        RowRays {
+            rays: self,
+            y,
+            row: [row.x, row.y, row.z].map(f32x8::splat),
+            right: [right.x, right.y, right.z].map(f32x8::splat),
+            kx: f32x8::splat(self.kx as f32),
+            minus_ax: f32x8::splat(-self.ax as f32),
+        }
+    }
+}
+
+/// The pixel rays of one image row ([`PacketRays::row`]): the row part `F + U·sy` and the
+/// column constants in lanes.
+pub struct RowRays<'a> {
+    rays: &'a PacketRays<'a>,
+    y: usize,
+    row: [f32x8; 3],
+    right: [f32x8; 3],
+    kx: f32x8,
+    minus_ax: f32x8,
+}
+
+impl RowRays<'_> {
+    /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of the row.
+    #[inline]
+    pub fn directions(&self, x: usize, x_last: usize) -> [f32x8; 3] {
+        let c = self.rays.camera;
+        if self.rays.projection != Projection::Perspective {
             let mut d = [[0.0f32; 8]; 3];
             for lane in 0..8 {
-                let ray = c.ray_in(self.projection, (x + lane).min(x_last), y);
+                let ray = c.ray_in(self.rays.projection, (x + lane).min(x_last), self.y);
                 for (axis, component) in d.iter_mut().zip(ray.as_vec3().to_array()) {
                     axis[lane] = component;
                 }
             }
             return d.map(f32x8::from);
         }
-        let sy = self.ay - (y as f64 + 0.5) * self.ky;
-        let row = (c.forward + c.up * sy).as_vec3();
-        let right = c.right.as_vec3();
         const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
-        let sx = (column + f32x8::splat(0.5))
-            .mul_add(f32x8::splat(self.kx as f32), f32x8::splat(-self.ax as f32));
-        let v = [
-            sx.mul_add(f32x8::splat(right.x), f32x8::splat(row.x)),
-            sx.mul_add(f32x8::splat(right.y), f32x8::splat(row.y)),
-            sx.mul_add(f32x8::splat(right.z), f32x8::splat(row.z)),
-        ];
+        let sx = (column + f32x8::splat(0.5)).mul_add(self.kx, self.minus_ax);
+        let v = [0, 1, 2].map(|a| sx.mul_add(self.right[a], self.row[a]));
         let len = v[0].mul_add(v[0], v[1].mul_add(v[1], v[2] * v[2])).sqrt();
         let inv = f32x8::ONE / len;
         v.map(|a| a * inv)
