@@ -29,7 +29,9 @@ pub use mapping::{
 };
 
 use crate::mapping::Shell;
-use wide::{f32x8, CmpEq, CmpGt, CmpLt};
+use wide::{f32x8, CmpEq};
+#[cfg(any(test, not(target_feature = "avx")))]
+use wide::{CmpGt, CmpLt};
 
 /// Lanes per packet.
 pub const LANES: usize = 8;
@@ -39,17 +41,35 @@ pub const LANES: usize = 8;
 ///
 /// Not `x.max(lo).min(hi)` in `wide`: its `max` is `self < rhs ? rhs : self`, which keeps a
 /// NaN `self`, and the following `min` then returns `hi`. Here a lane is kept only where
-/// `x > lo` (false for NaN) and `x < hi`.
+/// `x > lo` (false for NaN) and `x < hi`: with AVX, `vmaxps(x, lo)` then `vminps(·, hi)`
+/// (`fast_max`/`fast_min`), which return their second operand unless the first is greater
+/// (resp. less), so for NaN and for equal lanes alike — the same lanes, bit for bit, as the
+/// compare-and-blend form used without AVX, in 2 instructions instead of 4.
 #[inline(always)]
 pub fn clamp_nan_low(x: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
-    let x = x.cmp_gt(lo).blend(x, lo);
-    x.cmp_lt(hi).blend(x, hi)
+    #[cfg(target_feature = "avx")]
+    {
+        x.fast_max(lo).fast_min(hi)
+    }
+    #[cfg(not(target_feature = "avx"))]
+    {
+        let x = x.cmp_gt(lo).blend(x, lo);
+        x.cmp_lt(hi).blend(x, hi)
+    }
 }
 
-/// `max(x, 0)` lane-wise with NaN → 0.
+/// `max(x, 0)` lane-wise with NaN → 0 (and −0 → +0): one `vmaxps(x, 0)` with AVX (see
+/// [`clamp_nan_low`]).
 #[inline(always)]
 pub fn max_zero(x: f32x8) -> f32x8 {
-    x.cmp_gt(f32x8::ZERO).blend(x, f32x8::ZERO)
+    #[cfg(target_feature = "avx")]
+    {
+        x.fast_max(f32x8::ZERO)
+    }
+    #[cfg(not(target_feature = "avx"))]
+    {
+        x.cmp_gt(f32x8::ZERO).blend(x, f32x8::ZERO)
+    }
 }
 
 /// `sqrt(max(x, 0))`, NaN → 0 (twin of [`crate::mapping::safe_sqrt`]).
@@ -216,6 +236,46 @@ mod tests {
             assert_eq!(got[i], want, "lane {i}: {xi}");
         }
         assert_eq!(safe_sqrt(f32x8::splat(f32::NAN)).to_array(), [0.0; 8]);
+    }
+
+    #[test]
+    fn clamps_equal_the_compare_and_blend_form_bit_for_bit() {
+        // The AVX min/max forms against the portable compare-and-blend ones, on every pair of
+        // special values (NaN, ±0, ±inf, the bounds themselves, subnormals) as x and bounds.
+        let specials = [
+            f32::NAN,
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            -2.0,
+            3.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            1e-45,
+            -1e-45,
+            f32::MAX,
+            f32::MIN,
+            1.0 - f32::EPSILON,
+            -1.0 + f32::EPSILON,
+        ];
+        let blend_clamp = |x: f32x8, lo: f32x8, hi: f32x8| {
+            let x = x.cmp_gt(lo).blend(x, lo);
+            x.cmp_lt(hi).blend(x, hi)
+        };
+        let bits = |v: f32x8| v.to_array().map(f32::to_bits);
+        for chunk in specials.chunks(8) {
+            let mut a = [0.0f32; 8];
+            a[..chunk.len()].copy_from_slice(chunk);
+            let x = f32x8::from(a);
+            for (lo, hi) in [(-1.0, 1.0), (0.0, 1.0), (0.0, 7.0), (-0.0, 0.0), (2.0, 2.0)] {
+                let (lo, hi) = (f32x8::splat(lo), f32x8::splat(hi));
+                assert_eq!(bits(clamp_nan_low(x, lo, hi)), bits(blend_clamp(x, lo, hi)));
+            }
+            let zero = f32x8::ZERO;
+            assert_eq!(bits(max_zero(x)), bits(x.cmp_gt(zero).blend(x, zero)));
+        }
     }
 
     #[test]
