@@ -347,7 +347,12 @@ impl<'a> FrameShader<'a> {
             }
             if let Some((pixels, enc)) = display.as_mut() {
                 let encoded = enc.encoder.encode_x8(l);
-                pixels[i * 8..i * 8 + used].copy_from_slice(&encoded[..used]);
+                if used == 8 {
+                    // A fixed-size copy: one vector store rather than a call to memcpy.
+                    pixels[i * 8..i * 8 + 8].copy_from_slice(&encoded);
+                } else {
+                    pixels[i * 8..i * 8 + used].copy_from_slice(&encoded[..used]);
+                }
             }
         }
     }

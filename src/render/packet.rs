@@ -412,9 +412,15 @@ impl<'a> PacketScene<'a> {
             *out = sky.radiance;
         }
         if may_see_ground {
+            // The Mie fade at the start point's sun angle: one value per frame from inside the
+            // atmosphere (the camera's, as `ray_start` sets it).
+            let mie_fade = camera
+                .row
+                .is_some()
+                .then(|| smoothstep(0.0, 0.01, clamp_cosine(f32x8::splat(camera.mu_s))));
             for ((start, sky), out) in starts.iter().zip(sky.iter()).zip(out.iter_mut()) {
                 if start.ground.any() {
-                    let ground = self.ground_radiance(camera, reads, &cuts, start, sky);
+                    let ground = self.ground_radiance(camera, reads, &cuts, start, sky, mie_fade);
                     for c in 0..3 {
                         out[c] = start.ground.blend(ground[c], out[c]);
                     }
@@ -473,8 +479,13 @@ impl<'a> PacketScene<'a> {
             } else {
                 sky
             };
-            // Lanes that miss the atmosphere see the sun unattenuated.
-            radiance[c] = start.inside.blend(with_disc, self.sun_radiance[c] * disc);
+            // Lanes that miss the atmosphere see the sun unattenuated (from inside it, every
+            // lane meets it).
+            radiance[c] = if camera.row.is_some() {
+                with_disc
+            } else {
+                start.inside.blend(with_disc, self.sun_radiance[c] * disc)
+            };
         }
         Sky {
             radiance,
@@ -502,6 +513,7 @@ impl<'a> PacketScene<'a> {
         cuts: &Cuts,
         start: &RayStart,
         sky: &Sky,
+        mie_fade: Option<f32x8>,
     ) -> [f32x8; 3] {
         let (s0, m0, p_r, p_m) = (&sky.scattering, &sky.mie, sky.p_r, sky.p_m);
         let tables = self.scene.tables;
@@ -531,14 +543,19 @@ impl<'a> PacketScene<'a> {
         // The visible fraction of the sun disc above the ground's horizon (cosine 0):
         // smoothstep(−α, α, mu_s_p).
         let sun_factor = smoothstep(-self.sun_radius, self.sun_radius, mu_s_p) * max_zero(mu_s_p);
-        let mie_fade = smoothstep(0.0, 0.01, start.mu_s);
+        let mie_fade = mie_fade.unwrap_or_else(|| smoothstep(0.0, 0.01, start.mu_s));
         std::array::from_fn(|c| {
             let t_view = safe_ratio(t_num[c], t_den[c]);
             let e_sun = self.solar_irradiance[c] * t_sun[c] * sun_factor;
             let reflected = self.albedo_over_pi[c] * (e_sun + e_sky[c]);
-            let scattering = max_zero(s0[c] - t_view * s1[c]);
-            let mie = max_zero(m0[c] - t_view * m1[c]) * mie_fade;
-            reflected.mul_add(t_view, scattering.mul_add(p_r, mie * p_m))
+            // With S(p) = M(p) = 0 (and t_view finite) `s0 − t_view·0` is `s0` exactly.
+            let (scattering, mie) = if cuts.ground_rays_scatter {
+                (s0[c] - t_view * s1[c], m0[c] - t_view * m1[c])
+            } else {
+                (s0[c], m0[c])
+            };
+            let mie = max_zero(mie) * mie_fade;
+            reflected.mul_add(t_view, max_zero(scattering).mul_add(p_r, mie * p_m))
         })
     }
 }

@@ -19,9 +19,10 @@ use std::str::FromStr;
 use std::sync::OnceLock;
 
 use bytemuck::cast;
-use wide::{f32x8, i32x8, CmpGt};
+use wide::{f32x8, i32x8, CmpEq};
 
 use crate::simd::gather::bytes_x8;
+use crate::simd::max_zero;
 
 /// Rec. 709 / sRGB luminance weights: `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
 pub const REC709_LUMINANCE: [f32; 3] = [0.2126, 0.7152, 0.0722];
@@ -403,10 +404,8 @@ fn lut_indices(x: f32x8, scale: f32x8) -> ([i32; 8], u32) {
 /// The display-table indices of [`lut_indices`] in lanes.
 #[inline(always)]
 fn lut_index_lanes(x: f32x8, scale: f32x8) -> i32x8 {
-    let zero = f32x8::ZERO;
-    let v = x * scale;
-    // `cmp_gt` is false for NaN and negatives → 0.
-    let v = v.cmp_gt(zero).blend(v, zero);
+    // NaN and negatives → 0.
+    let v = max_zero(x * scale);
     let bits: i32x8 = cast(v);
     let i = (bits - i32x8::splat(DISPLAY_BASE_BITS)) >> DISPLAY_SHIFT as i32;
     i.max(i32x8::ZERO)
@@ -475,9 +474,11 @@ impl DisplayEncoder {
         let lut: &[u8] = &self.lut[..];
         let code = |c: usize| bytes_x8(lut, lut_index_lanes(rgb[c], self.scale[c]));
         let px = (code(0) << 16) | (code(1) << 8) | code(2);
-        // Pixels with a channel that is not finite are black.
-        let finite = rgb[0].is_finite() & rgb[1].is_finite() & rgb[2].is_finite();
-        let px = px & cast::<f32x8, i32x8>(finite);
+        // Pixels with a channel that is not finite are black: `x·0` is 0 for finite x and NaN
+        // for ±inf and NaN, so the sum of the three is 0 exactly when all three are finite.
+        let zero = f32x8::ZERO;
+        let z = rgb[2].mul_add(zero, rgb[1].mul_add(zero, rgb[0] * zero));
+        let px = px & cast::<f32x8, i32x8>(z.cmp_eq(zero));
         cast(px)
     }
 }
