@@ -17,8 +17,8 @@ use super::reads::{Cut, Cuts, Row, TableReads};
 use super::shade::Scene;
 use crate::mapping;
 use crate::simd::mapping::{
-    ground_hit_x8, irradiance_uv_x8, ray_intersects_ground_x8, scattering_u_mu_s_x8,
-    scattering_u_mu_x8, scattering_u_nu_x8, CameraRowX8, CutCoordX8, TransmittanceURow,
+    irradiance_uv_x8, scattering_u_mu_s_x8, scattering_u_mu_x8, scattering_u_nu_x8, CameraRowX8,
+    CutCoordX8, TransmittanceURow,
 };
 use crate::simd::{
     clamp_cosine, clamp_unit, mask_from_bools, max_zero, safe_sqrt, RadiusX8, ShellX8,
@@ -165,8 +165,10 @@ pub struct PacketCamera {
     /// clamped to the shell), and its u mapping.
     pub transmittance_row: LaneRow,
     start_u: TransmittanceURow,
-    /// The radial constants of the view mappings at the camera (`None` above the atmosphere).
+    /// The radial constants of the view mappings at the camera (`None` above the atmosphere),
+    /// and at the top of the atmosphere, where the rays of a camera above it enter.
     row: Option<CameraRowX8>,
+    top_row: CameraRowX8,
 }
 
 impl PacketCamera {
@@ -186,6 +188,7 @@ impl PacketCamera {
             transmittance_row: LaneRow::at(&tables.transmittance, v),
             start_u: TransmittanceURow::new(shell, sizes, r_start),
             row: inside.then(|| CameraRowX8::new(shell, sizes, r)),
+            top_row: CameraRowX8::new(shell, sizes, shell.top_radius_km),
             r,
             zenith: (position / r).as_vec3(),
             sun: sun.as_vec3(),
@@ -335,22 +338,19 @@ impl<'a> PacketScene<'a> {
             }
         }
         let (mu, inside) = (f32x8::from(mu), mask_from_bools(hit));
-        let ground = ray_intersects_ground_x8(&self.shell, top, mu) & inside;
-        let (d_ground, mu_ground) = if ground.any() {
-            ground_hit_x8(&self.shell, top, mu)
-        } else {
-            (f32x8::ZERO, f32x8::ZERO)
-        };
+        // Every entry point is at the top: the per-frame row mappings at r = top (lanes that
+        // miss have mu = 0, which does not hit the ground).
+        let view = camera.top_row.view(mu);
         RayStart {
             r: RadiusX8::from(top),
             mu,
             mu_s: f32x8::from(mu_s),
             nu,
             inside,
-            ground,
-            u_mu: scattering_u_mu_x8(&self.shell, &self.scene.tables.sizes, top, mu, ground),
-            d_ground,
-            mu_ground,
+            ground: view.ground & inside,
+            u_mu: view.u_mu,
+            d_ground: view.d_ground,
+            mu_ground: view.mu_ground,
         }
     }
 
