@@ -1,6 +1,7 @@
 //! Whole frames: one 640×360 display frame (shading and tone mapping, all cores) per named
-//! view through `render::frame::render_display` with `FrameOptions::default()` (tile
-//! classification, 8-lane packets), and the scalar path (`simd: false`) for `ground-noon`.
+//! view through `render::frame::render_display_only` (the viewer's frame) with
+//! `FrameOptions::default()` (tile classification, 8-lane packets), and the scalar path
+//! (`simd: false`) for `ground-noon`.
 //! Tables at the default sizes with 2 scattering orders, f16, computed once per run.
 //!
 //! `cargo bench --bench frames -- --quick --noplot`
@@ -10,8 +11,7 @@ use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::TableSizes;
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::camera::{sun_direction, Camera, Projection, View, NAMED_VIEWS};
-use skyscatter::render::frame::{render_display, FrameOptions};
-use skyscatter::render::output::LinearImage;
+use skyscatter::render::frame::{render_display_only, FrameOptions};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
 use skyscatter::tables::Precision;
@@ -31,19 +31,17 @@ fn frames(c: &mut Criterion) {
     let tables = precompute(&atm, &options, &|_| {}).unwrap().0;
     let scene = Scene::new(&tables, &atm);
     let tone = ToneMapping::default();
-    let mut scratch = LinearImage::new(WIDTH, HEIGHT);
     let mut out = vec![0u32; WIDTH * HEIGHT];
     let mut frame = |view: &View, options: FrameOptions| {
         let camera = Camera::new(view, atm.bottom_radius_km, WIDTH, HEIGHT);
         let sun = sun_direction(view);
-        render_display(
+        render_display_only(
             &scene,
             black_box(&camera),
             sun,
             Projection::Perspective,
             &tone,
             options,
-            &mut scratch,
             &mut out,
         );
         black_box(out[WIDTH * HEIGHT / 2])
