@@ -75,6 +75,29 @@ struct Sky {
 pub struct PacketBatch {
     starts: [RayStart; MAX_PACKETS],
     sky: [Sky; MAX_PACKETS],
+    ground: [GroundCoords; MAX_PACKETS],
+}
+
+/// The coordinates of a ground packet's lookups ([`PacketScene::ground_coords`]).
+#[derive(Clone, Copy, Debug)]
+struct GroundCoords {
+    /// Sun zenith cosine at the ground point.
+    mu_s_p: f32x8,
+    /// Transmittance u of T(bottom, −mu_p), T(r, −mu), T(bottom, mu_s_p); irradiance u.
+    u_num: f32x8,
+    u_den: f32x8,
+    u_sun: f32x8,
+    u_irradiance: f32x8,
+}
+
+impl GroundCoords {
+    const ZERO: GroundCoords = GroundCoords {
+        mu_s_p: f32x8::ZERO,
+        u_num: f32x8::ZERO,
+        u_den: f32x8::ZERO,
+        u_sun: f32x8::ZERO,
+        u_irradiance: f32x8::ZERO,
+    };
 }
 
 impl PacketBatch {
@@ -82,6 +105,7 @@ impl PacketBatch {
         PacketBatch {
             starts: [RayStart::ZERO; MAX_PACKETS],
             sky: [Sky::ZERO; MAX_PACKETS],
+            ground: [GroundCoords::ZERO; MAX_PACKETS],
         }
     }
 }
@@ -418,9 +442,18 @@ impl<'a> PacketScene<'a> {
                 .row
                 .is_some()
                 .then(|| smoothstep(0.0, 0.01, clamp_cosine(f32x8::splat(camera.mu_s))));
-            for ((start, sky), out) in starts.iter().zip(sky.iter()).zip(out.iter_mut()) {
+            let coords = &mut batch.ground[..n];
+            for (start, coords) in starts.iter().zip(coords.iter_mut()) {
                 if start.ground.any() {
-                    let ground = self.ground_radiance(camera, reads, &cuts, start, sky, mie_fade);
+                    *coords = self.ground_coords(camera, start);
+                }
+            }
+            let coords = &batch.ground[..n];
+            let packets = starts.iter().zip(sky.iter()).zip(coords);
+            for (((start, sky), coords), out) in packets.zip(out.iter_mut()) {
+                if start.ground.any() {
+                    let ground = (start, sky, coords);
+                    let ground = self.ground_radiance(reads, &cuts, ground, mie_fade);
                     for c in 0..3 {
                         out[c] = start.ground.blend(ground[c], out[c]);
                     }
@@ -496,6 +529,23 @@ impl<'a> PacketScene<'a> {
         }
     }
 
+    /// The sun angle at the ground point of the rays of `start` and the table coordinates of
+    /// [`Self::ground_radiance`]'s lookups (computed for a whole batch first, then the lookups).
+    #[inline(always)]
+    fn ground_coords(&self, camera: &PacketCamera, start: &RayStart) -> GroundCoords {
+        let (d, mu_p) = (start.d_ground, start.mu_ground);
+        let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) * self.inv_bottom);
+        let sizes = &self.scene.tables.sizes;
+        let (u_irradiance, _) = irradiance_uv_x8(&self.shell, sizes, self.shell.bottom, mu_s_p);
+        GroundCoords {
+            mu_s_p,
+            u_num: self.ground_u.u(-mu_p),
+            u_den: camera.start_u.u(-start.mu),
+            u_sun: self.ground_u.u(mu_s_p),
+            u_irradiance,
+        }
+    }
+
     /// The ground seen through the air, for the lanes of `start` that hit it (others get
     /// garbage that the caller discards), given the scattering `s0`, `m0` at the start point
     /// and the phase functions in `sky` (twin of [`Scene::ground_radiance`]):
@@ -508,11 +558,9 @@ impl<'a> PacketScene<'a> {
     #[inline(always)]
     fn ground_radiance(
         &self,
-        camera: &PacketCamera,
         reads: &mut impl TableReads,
         cuts: &Cuts,
-        start: &RayStart,
-        sky: &Sky,
+        (start, sky, coords): (&RayStart, &Sky, &GroundCoords),
         mie_fade: Option<f32x8>,
     ) -> [f32x8; 3] {
         let (s0, m0, p_r, p_m) = (&sky.scattering, &sky.mie, sky.p_r, sky.p_m);
@@ -520,8 +568,8 @@ impl<'a> PacketScene<'a> {
         let sizes = &tables.sizes;
         let shell = &self.shell;
         let bottom = shell.bottom;
-        let (d, mu_p) = (start.d_ground, start.mu_ground);
-        let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) * self.inv_bottom);
+        let mu_p = start.mu_ground;
+        let mu_s_p = coords.mu_s_p;
         // S(p), M(p) for the ground point p along a ray that hits the ground: the ground half
         // of the ground slab, rays of zero length, which hold 0 (checked when the slab is
         // built); read only if they do not.
@@ -535,11 +583,10 @@ impl<'a> PacketScene<'a> {
         } else {
             ([f32x8::ZERO; 3], [f32x8::ZERO; 3])
         };
-        let t_num = reads.transmittance(cuts, Row::Ground, self.ground_u.u(-mu_p));
-        let t_den = reads.transmittance(cuts, Row::Start, camera.start_u.u(-start.mu));
-        let t_sun = reads.transmittance(cuts, Row::Ground, self.ground_u.u(mu_s_p));
-        let (u, _) = irradiance_uv_x8(shell, sizes, bottom, mu_s_p);
-        let e_sky = reads.irradiance(cuts, u);
+        let t_num = reads.transmittance(cuts, Row::Ground, coords.u_num);
+        let t_den = reads.transmittance(cuts, Row::Start, coords.u_den);
+        let t_sun = reads.transmittance(cuts, Row::Ground, coords.u_sun);
+        let e_sky = reads.irradiance(cuts, coords.u_irradiance);
         // The visible fraction of the sun disc above the ground's horizon (cosine 0):
         // smoothstep(−α, α, mu_s_p).
         let sun_factor = smoothstep(-self.sun_radius, self.sun_radius, mu_s_p) * max_zero(mu_s_p);
