@@ -12,6 +12,15 @@
 //! lanes (the lanes that see the sky discard them). The tables are read in their lane layout
 //! ([`crate::tables::lanes`]) through [`TableReads`], so a frame's reads can be recorded
 //! and replayed alone (the `bench` roofline).
+//!
+//! A frame shades the packets of a tile row as one batch ([`PacketScene::radiance_packets`])
+//! in stages — every packet's ray start (the mappings), then every packet's sky, then every
+//! ground packet's lookup coordinates, then their lookups and reflected light — rather than
+//! packet after packet: each packet is a long dependency chain (square root, division,
+//! gather, blend), and across a stage the chains of different packets are independent and
+//! overlap. (Measured on ground-noon: the same work fused into one loop per packet is 1.24×
+//! slower; splitting the ground stage's lookups from its arithmetic, or the phase functions
+//! from the sky lookups, gains nothing measurable.)
 
 use super::reads::{Cut, Cuts, Row, TableReads};
 use super::shade::Scene;
