@@ -5,8 +5,8 @@
 //! [`seams`] run on the default setting's tables. [`write`] and [`plot`] turn the results
 //! into `report.md`, `report.csv` and `error_vs_time.png`.
 //!
-//! The real-time frame is the viewer's: [`render_display`] (packets, tiles, tone mapping),
-//! whose linear output is converted to absolute CIE XYZ — the RGB mode's radiance at 680, 550
+//! The real-time frame is the viewer's: [`render_display_only`] (packets, tiles, tone mapping)
+//! is timed, and [`render_display`]'s linear output is converted to absolute CIE XYZ — the RGB mode's radiance at 680, 550
 //! and 440 nm as the viewer shows it ([`rgb_mode_display_factors`]), precomputed luminance
 //! from linear sRGB ([`linear_srgb_to_xyz`]).
 
@@ -19,7 +19,7 @@ pub mod write;
 use crate::atmosphere::Atmosphere;
 use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
-use crate::render::frame::{render_display, FrameOptions};
+use crate::render::frame::{render_display, render_display_only, FrameOptions};
 use crate::render::output::LinearImage;
 use crate::render::shade::Scene;
 use crate::render::tonemap::ToneMapping;
@@ -283,8 +283,9 @@ pub fn image_xyz(image: &LinearImage, mode: SpectralMode, atm: &Atmosphere) -> V
 }
 
 /// The viewer's frame of `scene` (shaded in `mode`) for report view `name` at the report's
-/// resolution, rendered `frames` times after [`WARM_UP_FRAMES`]: the frame's absolute XYZ and
-/// the wall time of each timed frame (ms).
+/// resolution: its linear image once ([`render_display`]) as absolute XYZ, and the wall time
+/// (ms) of `frames` display frames as the viewer renders them ([`render_display_only`]: no
+/// linear frame) after [`WARM_UP_FRAMES`].
 pub fn render_view(
     name: &str,
     scene: &Scene,
@@ -300,17 +301,28 @@ pub fn render_view(
     };
     let mut linear = LinearImage::new(config.width, config.height);
     let mut display = vec![0u32; config.width * config.height];
+    let options = FrameOptions::default();
+    let projection = Projection::Perspective;
+    render_display(
+        scene,
+        &camera,
+        sun,
+        projection,
+        &tone,
+        options,
+        &mut linear,
+        &mut display,
+    );
     let mut times_ms = Vec::with_capacity(frames);
     for i in 0..frames + WARM_UP_FRAMES {
         let start = Instant::now();
-        render_display(
+        render_display_only(
             scene,
             &camera,
             sun,
-            Projection::Perspective,
+            projection,
             &tone,
-            FrameOptions::default(),
-            &mut linear,
+            options,
             &mut display,
         );
         if i >= WARM_UP_FRAMES {

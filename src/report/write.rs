@@ -159,7 +159,7 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         md,
         "Produced by `{}` in {:.0} s ({} threads). Every setting renders the views at {}×{} with \
-         the viewer's real-time frame (`render_display`: packets, tiles, tone mapping); frame \
+         the viewer's real-time frame (`render_display_only`: packets, tiles, tone mapping; the errors from `render_display`'s linear frame of the same shading); frame \
          time is the median of {} frames after {} warm-up frames. Errors are against a spectral \
          path-traced reference of the same atmosphere (no tables; 360–830 nm, CIE 1931), both \
          in absolute CIE XYZ: the RGB mode's radiance at 680/550/440 nm white-balanced to the sun as the viewer shows it (`L_c / E_c` of the sun's irradiance E at each wavelength, times the sun's linear sRGB), precomputed luminance from linear sRGB.\n",
