@@ -324,7 +324,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     // Frame times, interleaved over the settings.
     let timing = bar(
         &multi,
-        (TIMING_ROUNDS * settings.len()) as u64,
+        (2 * TIMING_ROUNDS * settings.len()) as u64,
         "{spinner} timing   [{bar:30}] {pos}/{len} ({elapsed})",
     );
     let pairs: Vec<(&Scene, SpectralMode)> = scenes
@@ -342,6 +342,20 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         config.frames.div_ceil(TIMING_ROUNDS),
         &|| timing.inc(1),
     );
+    let realtime = ReportConfig {
+        width: skyscatter::report::REALTIME_SIZE.0,
+        height: skyscatter::report::REALTIME_SIZE.1,
+        ..config
+    };
+    let realtime_times = interleaved_frame_times(
+        &pairs,
+        &view_names,
+        &atm,
+        &realtime,
+        TIMING_ROUNDS,
+        skyscatter::report::REALTIME_FRAMES.div_ceil(TIMING_ROUNDS),
+        &|| timing.inc(1),
+    );
     timing.finish_and_clear();
     let mut rows = Vec::new();
     for (k, setting) in settings.iter().enumerate() {
@@ -352,6 +366,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 width: config.width,
                 height: config.height,
                 frame_ms: times[k][v],
+                frame_ms_realtime: realtime_times[k][v],
                 errors: errors[k * views.len() + v],
             });
         }
@@ -383,7 +398,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     plot::write_png(
         &write::summaries(&report.rows),
         &format!(
-            "skyscatter: error against frame time ({}×{}, {} threads)",
+            "skyscatter: error ({}×{} against the path tracer) vs frame time (1280×720, {} threads)",
             report.config.width, report.config.height, threads
         ),
         &args.out.join("error_vs_time.png"),

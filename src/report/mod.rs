@@ -47,6 +47,12 @@ pub const REPORT_VIEWS: [&str; 6] = [
 /// Frames rendered before the timed ones (table slabs, caches, the thread pool).
 pub const WARM_UP_FRAMES: usize = 5;
 
+/// The viewer's frame size, at which every setting is also timed.
+pub const REALTIME_SIZE: (usize, usize) = (1280, 720);
+
+/// Timed frames per (setting, view) at [`REALTIME_SIZE`].
+pub const REALTIME_FRAMES: usize = 20;
+
 /// Rounds of the interleaved frame timing ([`interleaved_frame_times`]).
 pub const TIMING_ROUNDS: usize = 5;
 
@@ -245,8 +251,11 @@ pub struct Row {
     pub view: String,
     pub width: usize,
     pub height: usize,
-    /// Median frame time, ms.
+    /// Median frame time at the report's resolution, ms.
     pub frame_ms: f64,
+    /// Median frame time at [`REALTIME_SIZE`], ms: the cost in the viewer (at the report's
+    /// small size a per-frame fixed cost, the camera's table slice, weighs far more).
+    pub frame_ms_realtime: f64,
     pub errors: ImageErrors,
 }
 

@@ -1,6 +1,7 @@
-//! `error_vs_time.png`: one point per setting — mean frame time over the views (x, ms) against
-//! the mean over the views of the mean relative luminance error on sky pixels (y, %, log
-//! scale) — with the Pareto front drawn through the undominated settings. Drawn with
+//! `error_vs_time.png`: one point per setting — mean frame time over the views at the viewer's
+//! 1280×720 (x, ms, axis from 0) against
+//! the mean over the views of the RMS relative luminance error on sky pixels with the
+//! reference's noise removed (y, %, log scale) — with the Pareto front drawn through the undominated settings. Drawn with
 //! `plotters` into an RGB buffer (text in the bundled DejaVu Sans) and written as PNG.
 
 use super::write::{pareto_front, Summary};
@@ -47,7 +48,7 @@ fn draw_on<DB: DrawingBackend>(
     root.fill(&WHITE)?;
     let points: Vec<(f64, f64)> = summaries
         .iter()
-        .map(|s| (s.frame_ms, (100.0 * s.mean_rel_err).max(1e-4)))
+        .map(|s| (s.frame_ms_realtime, (100.0 * s.mean_rms_denoised).max(1e-3)))
         .collect();
     let (x_lo, x_hi) = points.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
         (lo.min(p.0), hi.max(p.0))
@@ -58,8 +59,10 @@ fn draw_on<DB: DrawingBackend>(
     let (x_lo, x_hi) = if points.is_empty() {
         (0.0, 1.0)
     } else {
-        let pad = 0.08 * (x_hi - x_lo).max(0.05 * x_hi.max(1e-3));
-        ((x_lo - pad).max(0.0), x_hi + pad)
+        // From 0: the settings' times differ by a few per cent, which a zoomed axis would
+        // make look like a trade-off.
+        let _ = x_lo;
+        (0.0, 1.15 * x_hi.max(1e-3))
     };
     let (y_lo, y_hi) = if points.is_empty() {
         (0.1, 10.0)
@@ -74,8 +77,8 @@ fn draw_on<DB: DrawingBackend>(
         .build_cartesian_2d(x_lo..x_hi, (y_lo..y_hi).log_scale())?;
     chart
         .configure_mesh()
-        .x_desc("frame time, mean over the views (ms)")
-        .y_desc("mean relative luminance error, sky pixels (%)")
+        .x_desc("frame time at 1280×720, mean over the views (ms)")
+        .y_desc("RMS relative luminance error, sky, reference noise removed (%)")
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
         .draw()?;
@@ -131,9 +134,11 @@ mod tests {
         let s = |name: &str, ms: f64, rel: f64| Summary {
             setting: name.into(),
             frame_ms: ms,
+            frame_ms_realtime: ms,
             min_psnr_db: 40.0,
             min_psnr_view: "v".into(),
             mean_rel_err: rel,
+            mean_rms_denoised: rel,
             max_mean_de2000: 1.0,
         };
         let buffer = draw(&[s("default", 1.0, 0.01), s("f32", 1.2, 0.005)], "test").unwrap();

@@ -57,10 +57,16 @@ pub struct Report {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
     pub setting: String,
+    /// Mean over the views of the median frame time at the report's resolution, ms.
     pub frame_ms: f64,
+    /// The same at [`super::REALTIME_SIZE`], ms (the plot's x and the time of the bars).
+    pub frame_ms_realtime: f64,
     pub min_psnr_db: f64,
     pub min_psnr_view: String,
     pub mean_rel_err: f64,
+    /// Mean over the views of the RMS relative error with the reference's noise removed (the
+    /// plot's y and the Pareto front's error: twilight's noisy reference does not swamp it).
+    pub mean_rms_denoised: f64,
     pub max_mean_de2000: f64,
 }
 
@@ -112,9 +118,15 @@ pub fn summaries(rows: &[Row]) -> Vec<Summary> {
             Summary {
                 setting: name.to_string(),
                 frame_ms: mine.iter().map(|r| r.frame_ms).sum::<f64>() / n,
+                frame_ms_realtime: mine.iter().map(|r| r.frame_ms_realtime).sum::<f64>() / n,
                 min_psnr_db: worst.errors.psnr_db,
                 min_psnr_view: worst.view.clone(),
                 mean_rel_err: mine.iter().map(|r| r.errors.mean_rel_err).sum::<f64>() / n,
+                mean_rms_denoised: mine
+                    .iter()
+                    .map(|r| r.errors.rms_rel_err_denoised)
+                    .sum::<f64>()
+                    / n,
                 max_mean_de2000: mine
                     .iter()
                     .map(|r| r.errors.mean_de2000)
@@ -124,21 +136,26 @@ pub fn summaries(rows: &[Row]) -> Vec<Summary> {
         .collect()
 }
 
-/// Indices of the summaries on the Pareto front of (frame time, mean relative error): no
-/// other setting is at least as fast and at least as accurate, and better in one. Sorted by
-/// frame time.
+/// Indices of the summaries on the Pareto front of (frame time at the viewer's size, mean
+/// denoised RMS relative error): no other setting is at least as fast and at least as accurate, and better
+/// in one. Sorted by frame time.
 pub fn pareto_front(summaries: &[Summary]) -> Vec<usize> {
     let mut front: Vec<usize> = (0..summaries.len())
         .filter(|&i| {
             let a = &summaries[i];
             !summaries.iter().any(|b| {
-                b.frame_ms <= a.frame_ms
-                    && b.mean_rel_err <= a.mean_rel_err
-                    && (b.frame_ms < a.frame_ms || b.mean_rel_err < a.mean_rel_err)
+                b.frame_ms_realtime <= a.frame_ms_realtime
+                    && b.mean_rms_denoised <= a.mean_rms_denoised
+                    && (b.frame_ms_realtime < a.frame_ms_realtime
+                        || b.mean_rms_denoised < a.mean_rms_denoised)
             })
         })
         .collect();
-    front.sort_by(|&i, &j| summaries[i].frame_ms.total_cmp(&summaries[j].frame_ms));
+    front.sort_by(|&i, &j| {
+        summaries[i]
+            .frame_ms_realtime
+            .total_cmp(&summaries[j].frame_ms_realtime)
+    });
     front
 }
 
@@ -275,18 +292,19 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     let default_ms = sums
         .iter()
         .find(|s| s.setting == DEFAULT_SETTING)
-        .map(|s| s.frame_ms);
+        .map(|s| s.frame_ms_realtime);
     let _ = writeln!(md, "\n## Summary\n");
     let _ = writeln!(
         md,
-        "Frame time: mean over the views of each view's median. ★: on the Pareto front of frame \
-         time and mean relative error.\n"
+        "Frame time: mean over the views of each view's median, at the report's resolution and \
+         at the viewer's 1280×720 (interleaved over the settings). ★: on the Pareto front of the \
+         1280×720 frame time and the mean over the views of the RMS relative error with the reference's noise removed.\n"
     );
     let _ = writeln!(
         md,
-        "| setting | frame ms | × default | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | same, RMS with the reference noise removed (%) | mean of views' mean rel. err (%) | worst mean ΔE00 |"
+        "| setting | frame ms | frame ms at 1280×720 | × default at 1280×720 | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | same, RMS with the reference noise removed (%) | mean of views' mean rel. err (%) | mean of views' RMS rel. err, noise removed (%) | worst mean ΔE00 |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for (i, s) in sums.iter().enumerate() {
         let key = |view: &str| {
             row(rows, &s.setting, view)
@@ -297,13 +315,15 @@ pub fn summary_markdown(rows: &[Row]) -> String {
                 percent(r.errors.rms_rel_err_denoised)
             })
         };
-        let _ = writeln!(
+        let _ =
+            writeln!(
             md,
-            "| {}{} | {:.3} | {} | {:.2} ({}) | {} / {} / {} | {} / {} / {} | {} | {:.3} |",
+            "| {}{} | {:.3} | {:.2} | {} | {:.2} ({}) | {} / {} / {} | {} / {} / {} | {} | {} | {:.3} |",
             s.setting,
             if front.contains(&i) { " ★" } else { "" },
             s.frame_ms,
-            default_ms.map_or("–".to_string(), |d| format!("{:.2}", s.frame_ms / d)),
+            s.frame_ms_realtime,
+            default_ms.map_or("–".to_string(), |d| format!("{:.2}", s.frame_ms_realtime / d)),
             s.min_psnr_db,
             s.min_psnr_view,
             key("ground-noon"),
@@ -313,6 +333,7 @@ pub fn summary_markdown(rows: &[Row]) -> String {
             denoised("ground-sunset"),
             denoised("airliner"),
             percent(s.mean_rel_err),
+            percent(s.mean_rms_denoised),
             s.max_mean_de2000
         );
     }
@@ -389,22 +410,22 @@ pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
     let default_ms = sums
         .iter()
         .find(|s| s.setting == DEFAULT_SETTING)
-        .map_or(f64::NAN, |s| s.frame_ms);
+        .map_or(f64::NAN, |s| s.frame_ms_realtime);
     let fast: Vec<&Summary> = sums
         .iter()
-        .filter(|s| s.min_psnr_db >= 40.0 && s.frame_ms <= 0.5 * default_ms)
+        .filter(|s| s.min_psnr_db >= 40.0 && s.frame_ms_realtime <= 0.5 * default_ms)
         .collect();
     let (lo, hi) = sums.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), s| {
         (
-            lo.min(s.frame_ms / default_ms),
-            hi.max(s.frame_ms / default_ms),
+            lo.min(s.frame_ms_realtime / default_ms),
+            hi.max(s.frame_ms_realtime / default_ms),
         )
     });
     if fast.is_empty() {
         let _ = write!(
             md,
             "- A setting with ≥ 40 dB on every view at ≤ ½ the default frame time: **none**. \
-             The settings' frame times are {lo:.2}–{hi:.2} × the default's."
+             At 1280×720 the settings' frame times are {lo:.2}–{hi:.2} × the default's."
         );
         if lo > 0.75 {
             let _ = write!(
@@ -426,7 +447,7 @@ pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
                 .map(|s| format!(
                     "{} ({:.2} × default, worst {:.1} dB)",
                     s.setting,
-                    s.frame_ms / default_ms,
+                    s.frame_ms_realtime / default_ms,
                     s.min_psnr_db
                 ))
                 .collect::<Vec<_>>()
@@ -448,6 +469,7 @@ mod tests {
             width: 4,
             height: 2,
             frame_ms,
+            frame_ms_realtime: frame_ms * 10.0,
             errors: ImageErrors {
                 psnr_db: psnr,
                 mean_rel_err: rel,
