@@ -131,6 +131,7 @@ fn bad_report_arguments_are_input_errors() {
             "--reference-stderr",
         ),
         (vec!["--out", out, "--max-samples", "1"], "--max-samples"),
+        (vec!["--out", out, "--max-samples", "31"], "--max-samples"),
         (vec!["--out", out, "--atmosphere", "jupiter"], "jupiter"),
     ] {
         let o = report(&args, &cache);

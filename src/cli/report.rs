@@ -46,7 +46,7 @@ pub struct ReportArgs {
     /// 0.015 with --quick, else 0.005).
     #[arg(long)]
     pub reference_stderr: Option<f64>,
-    /// Most reference paths per pixel (default 1024 with --quick, else 32768).
+    /// Most reference paths per pixel, at least 32 (default 1024 with --quick, else 32768).
     #[arg(long)]
     pub max_samples: Option<usize>,
     /// Also write DIR/maps/: each view's reference and each frame as PNG, and a false-colour
@@ -80,9 +80,11 @@ fn config(args: &ReportArgs) -> Result<ReportConfig, Failure> {
         config.reference.target_rel_stderr = e;
     }
     if let Some(n) = args.max_samples {
-        if !(2..=1 << 24).contains(&n) {
+        // At least two rounds of one group of paths (one per wavelength stratum).
+        let least = 2 * skyscatter::report::reference_image::WAVELENGTH_STRATA;
+        if !(least..=1 << 24).contains(&n) {
             return Err(Failure::input(format!(
-                "--max-samples must be 2 to 16777216, got {n}"
+                "--max-samples must be {least} to 16777216, got {n}"
             )));
         }
         config.reference.max_samples = n;
