@@ -144,15 +144,7 @@ fn save_png(
 pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let config = config(args)?;
-    let atm: Atmosphere = tables_arg::atmosphere(&TableArgs {
-        atmosphere: args.atmosphere.clone(),
-        orders: Default::default(),
-        precision: Precision::F32,
-        size_scale: 1.0,
-        tables: None,
-        bands: None,
-        luminance: false,
-    })?;
+    let atm: Atmosphere = tables_arg::atmosphere_named(&args.atmosphere)?;
     let views: Vec<String> = match &args.views {
         Some(v) => v.clone(),
         None => REPORT_VIEWS.iter().map(|s| s.to_string()).collect(),
@@ -299,8 +291,8 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     for (setting, scene) in settings.iter().zip(&scenes) {
         for (view, reference) in &references {
             comparing.set_message(format!("{}: {view}", setting.name));
-            let (xyz, _) = render_view(view, scene, setting.mode, &atm, &config, 1)
-                .expect("views checked above");
+            let xyz =
+                render_view(view, scene, setting.mode, &atm, &config).expect("views checked above");
             errors.push(view_errors(view, &xyz, reference, &atm));
             if args.maps {
                 let display = view_display(view, &atm);

@@ -17,7 +17,12 @@ use std::path::{Path, PathBuf};
 const MAX_SIZE_SCALE: f64 = 4.0;
 
 pub fn atmosphere(args: &TableArgs) -> Result<Atmosphere, Failure> {
-    let a = atmosphere_from_arg(&args.atmosphere).map_err(Failure::input)?;
+    atmosphere_named(&args.atmosphere)
+}
+
+/// The validated atmosphere of `--atmosphere NAME|FILE.toml`.
+pub fn atmosphere_named(arg: &str) -> Result<Atmosphere, Failure> {
+    let a = atmosphere_from_arg(arg).map_err(Failure::input)?;
     a.validate().map_err(Failure::input)?;
     Ok(a)
 }

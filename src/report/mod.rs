@@ -24,8 +24,6 @@ use crate::render::output::LinearImage;
 use crate::render::shade::Scene;
 use crate::render::tonemap::ToneMapping;
 use crate::spectral::colour::linear_srgb_to_xyz;
-#[allow(unused_imports)] // named in the docs
-use crate::spectral::colour::rgb_mode_to_xyz;
 use crate::spectral::{luminance_atmosphere, SpectralMode};
 use crate::tables::Precision;
 use glam::DVec3;
@@ -265,7 +263,7 @@ pub struct Row {
 /// sends in that band; shown against the sun's true colour that is
 /// `sRGB_c = (L_c / E_c) · sun_c`, with `sun` the linear sRGB of the solar spectrum
 /// (`683 ∫ E(λ)(x̄, ȳ, z̄) dλ` → sRGB). (Reading the three samples as a piecewise-linear
-/// spectrum instead, [`rgb_mode_to_xyz`], gives a sky luminance a few per cent higher, the
+/// spectrum instead, [`crate::spectral::colour::rgb_mode_to_xyz`], gives a sky luminance a few per cent higher, the
 /// convexity of λ⁻⁴ between 440, 550 and 680 nm; the report measures what the viewer shows.)
 pub fn rgb_mode_display_factors(atm: &Atmosphere) -> DVec3 {
     let mode = SpectralMode::Luminance(crate::spectral::bands::DEFAULT_LUMINANCE_BANDS);
@@ -291,37 +289,55 @@ pub fn image_xyz(image: &LinearImage, mode: SpectralMode, atm: &Atmosphere) -> V
         .collect()
 }
 
-/// The viewer's frame of `scene` (shaded in `mode`) for report view `name` at the report's
-/// resolution: its linear image once ([`render_display`]) as absolute XYZ, and the wall time
-/// (ms) of `frames` display frames as the viewer renders them ([`render_display_only`]: no
-/// linear frame) after [`WARM_UP_FRAMES`].
+/// The tone mapping the viewer shows report view `name` with in `mode`.
+fn view_tone(name: &str, mode: SpectralMode) -> ToneMapping {
+    ToneMapping {
+        exposure: (f64::from(named_view_exposure(name)) * mode.exposure_scale()) as f32,
+        ..ToneMapping::default()
+    }
+}
+
+/// The linear image of the viewer's frame of `scene` (shaded in `mode`) for report view
+/// `name` at `config`'s resolution ([`render_display`]), as absolute XYZ.
 pub fn render_view(
     name: &str,
     scene: &Scene,
     mode: SpectralMode,
     atm: &Atmosphere,
     config: &ReportConfig,
-    frames: usize,
-) -> Option<(Vec<DVec3>, Vec<f64>)> {
+) -> Option<Vec<DVec3>> {
     let (camera, sun) = view_camera(name, atm, config)?;
-    let tone = ToneMapping {
-        exposure: (f64::from(named_view_exposure(name)) * mode.exposure_scale()) as f32,
-        ..ToneMapping::default()
-    };
     let mut linear = LinearImage::new(config.width, config.height);
     let mut display = vec![0u32; config.width * config.height];
-    let options = FrameOptions::default();
-    let projection = Projection::Perspective;
     render_display(
         scene,
         &camera,
         sun,
-        projection,
-        &tone,
-        options,
+        Projection::Perspective,
+        &view_tone(name, mode),
+        FrameOptions::default(),
         &mut linear,
         &mut display,
     );
+    Some(image_xyz(&linear, mode, atm))
+}
+
+/// Wall times (ms) of `frames` display frames of report view `name` at `config`'s
+/// resolution as the viewer renders them ([`render_display_only`]: no linear frame), after
+/// [`WARM_UP_FRAMES`].
+pub fn time_view(
+    name: &str,
+    scene: &Scene,
+    mode: SpectralMode,
+    atm: &Atmosphere,
+    config: &ReportConfig,
+    frames: usize,
+) -> Option<Vec<f64>> {
+    let (camera, sun) = view_camera(name, atm, config)?;
+    let tone = view_tone(name, mode);
+    let mut display = vec![0u32; config.width * config.height];
+    let options = FrameOptions::default();
+    let projection = Projection::Perspective;
     let mut times_ms = Vec::with_capacity(frames);
     for i in 0..frames + WARM_UP_FRAMES {
         let start = Instant::now();
@@ -338,7 +354,7 @@ pub fn render_view(
             times_ms.push(start.elapsed().as_secs_f64() * 1e3);
         }
     }
-    Some((image_xyz(&linear, mode, atm), times_ms))
+    Some(times_ms)
 }
 
 /// The errors of the frame `xyz` of view `name` against `reference`.
@@ -373,8 +389,8 @@ pub fn interleaved_frame_times(
     for _ in 0..rounds.max(1) {
         for (k, (scene, mode)) in scenes.iter().enumerate() {
             for (v, view) in views.iter().enumerate() {
-                if let Some((_, times)) =
-                    render_view(view, scene, *mode, atm, config, frames_per_round.max(1))
+                if let Some(times) =
+                    time_view(view, scene, *mode, atm, config, frames_per_round.max(1))
                 {
                     samples[k][v].extend(times);
                 }
