@@ -252,3 +252,61 @@ fn display_frames_are_the_tone_mapped_linear_frames() {
         }
     }
 }
+
+/// A scene's colour matrix (the RGB mode's, fitted to Earth) is applied to every pixel of
+/// every frame, and to nothing else: on every named view, in packets and in the scalar path,
+/// the frame with `K` equals `K ·` the frame without it to 1e-5 relative + 1e-6 of the
+/// frame's maximum (f32 lanes against f64), and the display-only frame of the scene with `K`
+/// is the encoding of that linear frame.
+#[test]
+fn colour_matrix_applies_to_every_pixel() {
+    use skyscatter::render::camera::Projection;
+    use skyscatter::render::frame::{render_display_only, render_linear_with, FrameOptions};
+    use skyscatter::render::output::LinearImage;
+    use skyscatter::render::tonemap::{encode_rgb_to_u32, ToneMapping};
+    use skyscatter::spectral::rgb_colour::fit_rgb_colour;
+    let (atm, tables) = earth_tables();
+    let k = fit_rgb_colour(&Atmosphere::preset("earth").unwrap()).matrix;
+    assert_ne!(k, glam::DMat3::IDENTITY);
+    let plain = Scene::new(tables, atm);
+    let coloured = Scene::new(tables, atm).with_colour_matrix(k);
+    let (w, h) = (96, 54);
+    for (name, view) in NAMED_VIEWS {
+        let camera = Camera::new(view, atm.bottom_radius_km, w, h);
+        let sun = sun_direction(view);
+        let p = Projection::Perspective;
+        for simd in [true, false] {
+            let options = FrameOptions {
+                classify: true,
+                simd,
+            };
+            let mut without = LinearImage::new(w, h);
+            let mut with = LinearImage::new(w, h);
+            render_linear_with(&plain, &camera, sun, p, &mut without, options);
+            render_linear_with(&coloured, &camera, sun, p, &mut with, options);
+            let max = with.rgb.iter().fold(0f32, |m, x| m.max(x.abs())) as f64;
+            for (i, (a, b)) in with
+                .rgb
+                .chunks_exact(3)
+                .zip(without.rgb.chunks_exact(3))
+                .enumerate()
+            {
+                let want = k * DVec3::new(b[0] as f64, b[1] as f64, b[2] as f64);
+                for c in 0..3 {
+                    let got = a[c] as f64;
+                    assert!(
+                        (got - want[c]).abs() <= 1e-5 * want[c].abs() + 1e-6 * max,
+                        "{name} simd {simd} pixel {i} channel {c}: {got} vs K·L {}",
+                        want[c]
+                    );
+                }
+            }
+            let tone = ToneMapping::default();
+            let mut encoded = vec![0u32; w * h];
+            encode_rgb_to_u32(&with.rgb, &mut encoded, &tone);
+            let mut only = vec![0u32; w * h];
+            render_display_only(&coloured, &camera, sun, p, &tone, options, &mut only);
+            assert_eq!(only, encoded, "{name} simd {simd}: render_display_only");
+        }
+    }
+}

@@ -7,7 +7,6 @@ use skyscatter::render::camera::{
 use skyscatter::render::frame::{record_table_reads, render_display_only, FrameOptions};
 use skyscatter::render::output::MAX_IMAGE_SIDE;
 use skyscatter::render::reads::replay;
-use skyscatter::render::shade::Scene;
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -79,7 +78,7 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     let mode = tables_arg::mode(&args.tables)?;
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
     let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = Scene::with_mu_s_blend(&tables, &atm, tables_arg::mu_s_blend(mode));
+    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

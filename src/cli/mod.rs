@@ -46,7 +46,8 @@ pub struct TableArgs {
     /// Load the tables from this file instead of the cache.
     #[arg(long)]
     pub tables: Option<PathBuf>,
-    /// Wavelength bands: 3 = the RGB mode (680, 550, 440 nm); N > 3 = N equal-width bands
+    /// Wavelength bands: 3 = the RGB mode (680, 550, 440 nm; frames shown through a colour
+    /// matrix fitted to the atmosphere's spectra, probe prints the samples); N > 3 = N equal-width bands
     /// over 360-830 nm, precomputed 3 at a time (render's slow spectral path, unless
     /// --luminance folds them).
     #[arg(long)]

@@ -8,7 +8,6 @@ use skyscatter::render::camera::{
 };
 use skyscatter::render::frame::render_linear;
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
-use skyscatter::render::shade::Scene;
 use skyscatter::spectral::shade::render_linear_spectral;
 use skyscatter::spectral::{luminance_atmosphere, SpectralMode, SpectralScene};
 use std::path::PathBuf;
@@ -128,7 +127,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         .tone
         .tone_mapping(&atm, mode, named_view_exposure(&args.view))?;
     let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = Scene::with_mu_s_blend(&tables, &atm, tables_arg::mu_s_blend(mode));
+    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);

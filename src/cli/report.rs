@@ -267,11 +267,21 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             orders_done: tables.orders,
             tables_seconds: tables_start.elapsed().as_secs_f64(),
         });
-        loaded.push((tables, shading));
+        loaded.push((tables, shading, targs));
         loading.inc(1);
     }
     loading.finish_and_clear();
-    let scenes: Vec<Scene> = loaded.iter().map(|(t, a)| Scene::new(t, a)).collect();
+    let scenes = loaded
+        .iter()
+        .zip(&settings)
+        .map(|((tables, shading, targs), setting)| {
+            let mut scene = tables_arg::display_scene(targs, tables, shading)?;
+            if !setting.rgb_colour_matrix {
+                scene.colour_matrix = None;
+            }
+            Ok(scene)
+        })
+        .collect::<Result<Vec<Scene>, Failure>>()?;
 
     // The twilight and seam checks on the default setting (or the first one run).
     let seams_index = settings

@@ -6,9 +6,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use skyscatter::atmosphere::{scene::atmosphere_from_arg, Atmosphere, BandAtmosphere};
 use skyscatter::mapping::TableSizes;
 use skyscatter::precompute::{self, PrecomputeOptions, PrecomputeReport, ProgressEvent};
+use skyscatter::render::shade::Scene;
 use skyscatter::spectral::{
-    luminance, luminance_atmosphere, tables::precompute_spectral, tables::triplet_atmospheres,
-    SpectralMode, SpectralTables,
+    luminance, luminance_atmosphere, rgb_colour, tables::precompute_spectral,
+    tables::triplet_atmospheres, SpectralMode, SpectralTables,
 };
 use skyscatter::tables::{cache, file, TableSet};
 use std::path::{Path, PathBuf};
@@ -56,6 +57,25 @@ pub fn mu_s_blend(mode: SpectralMode) -> skyscatter::tables::MuSBlend {
         SpectralMode::Luminance(_) => skyscatter::tables::MuSBlend::Linear,
         _ => skyscatter::tables::MuSBlend::PowerMean,
     }
+}
+
+/// The scene the viewer, `render`, `bench` and `report` show `tables` with: mu_s blended as
+/// [`mu_s_blend`] says, and in the RGB mode through the colour matrix fitted to the
+/// atmosphere ([`skyscatter::spectral::rgb_colour`]: three samples → the spectral colour;
+/// folded tables hold linear sRGB already).
+pub fn display_scene<'a>(
+    args: &TableArgs,
+    tables: &'a TableSet,
+    atm: &'a BandAtmosphere,
+) -> Result<Scene<'a>, Failure> {
+    let mode = mode(args)?;
+    let scene = Scene::with_mu_s_blend(tables, atm, mu_s_blend(mode));
+    Ok(match mode {
+        SpectralMode::Rgb => {
+            scene.with_colour_matrix(rgb_colour::fit_rgb_colour(&atmosphere(args)?).matrix)
+        }
+        _ => scene,
+    })
 }
 
 /// The atmosphere a three-channel table set is shaded with: the RGB mode's, or for

@@ -23,7 +23,6 @@ use skyscatter::render::camera::{
 };
 use skyscatter::render::frame::{render_display_only, render_linear, FrameOptions};
 use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
-use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -317,7 +316,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let tables = loader
         .join()
         .map_err(|_| Failure::other("loading the tables failed"))??;
-    let scene = Scene::with_mu_s_blend(&tables, &atm, tables_arg::mu_s_blend(mode));
+    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
     let bottom = atm.bottom_radius_km;
 
     let mut state = State {

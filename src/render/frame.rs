@@ -14,7 +14,7 @@ use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
 use super::reads::{DirectReads, RecordedReads, TableReads};
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, DisplayEncoder, ToneMapping};
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use wide::f32x8;
 
@@ -206,6 +206,27 @@ struct FrameShader<'a> {
     packets: PacketScene<'a>,
     packet_camera: PacketCamera,
     rays: PacketRays<'a>,
+    /// The scene's colour matrix in lanes (`None`: frames as shaded).
+    colour: Option<ColourMatrixX8>,
+}
+
+/// A 3×3 colour matrix `K` splatted into lanes: `apply` is `K · L` for 8 pixels (9 FMAs).
+#[derive(Clone, Copy)]
+struct ColourMatrixX8([[f32x8; 3]; 3]);
+
+impl ColourMatrixX8 {
+    fn new(k: DMat3) -> ColourMatrixX8 {
+        // Row i, column j: K's j-th column's i-th entry.
+        ColourMatrixX8(std::array::from_fn(|i| {
+            std::array::from_fn(|j| f32x8::splat(k.col(j)[i] as f32))
+        }))
+    }
+
+    #[inline(always)]
+    fn apply(&self, l: [f32x8; 3]) -> [f32x8; 3] {
+        self.0
+            .map(|row| row[2].mul_add(l[2], row[1].mul_add(l[1], row[0] * l[0])))
+    }
 }
 
 impl<'a> FrameShader<'a> {
@@ -225,6 +246,7 @@ impl<'a> FrameShader<'a> {
             packets: PacketScene::new(scene),
             packet_camera: PacketCamera::new(scene, camera.position, sun),
             rays: PacketRays::new(camera, projection),
+            colour: scene.colour_matrix.map(ColourMatrixX8::new),
         }
     }
 
@@ -286,7 +308,10 @@ impl<'a> FrameShader<'a> {
                     };
                     for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                         let ray = camera.ray_in(self.projection, x, y);
-                        let l = shade_in_tile(scene, class, camera.position, ray, sun);
+                        let mut l = shade_in_tile(scene, class, camera.position, ray, sun);
+                        if let Some(k) = scene.colour_matrix {
+                            l = k * l;
+                        }
                         px.copy_from_slice(&l.as_vec3().to_array());
                     }
                     if let Some((out, enc)) = display.as_mut() {
@@ -334,6 +359,11 @@ impl<'a> FrameShader<'a> {
         } else {
             for (l, dir) in l.iter_mut().zip(&dirs[..packets]) {
                 *l = self.packets.space_radiance(camera, *dir);
+            }
+        }
+        if let Some(k) = &self.colour {
+            for l in &mut l[..packets] {
+                *l = k.apply(*l);
             }
         }
         for (i, l) in l[..packets].iter().enumerate() {

@@ -7,7 +7,7 @@ use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
 use crate::tables::lanes::{LaneRow, ScatteringSlab};
 use crate::tables::{MuSBlend, TableSet};
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
@@ -21,6 +21,11 @@ pub struct Scene<'a> {
     pub atmosphere: &'a BandAtmosphere,
     /// How the scattering lookups interpolate between mu_s texels ([`MuSBlend`]).
     pub mu_s_blend: MuSBlend,
+    /// The colour matrix `K` every rendered frame applies to each pixel's radiance, `K · L`
+    /// (`None`: the radiance as shaded). The RGB mode's is
+    /// [`crate::spectral::rgb_colour::fit_rgb_colour`]; the per-ray functions of `Scene`
+    /// (`radiance`, `sky_radiance`, …) never apply it.
+    pub colour_matrix: Option<DMat3>,
     slabs: OnceLock<Slabs>,
 }
 
@@ -56,8 +61,16 @@ impl<'a> Scene<'a> {
             tables,
             atmosphere,
             mu_s_blend,
+            colour_matrix: None,
             slabs: OnceLock::new(),
         }
+    }
+
+    /// This scene with frames shown through the colour matrix `k` ([`Scene::colour_matrix`];
+    /// the identity or a matrix that is not finite leaves frames as shaded).
+    pub fn with_colour_matrix(mut self, k: DMat3) -> Scene<'a> {
+        self.colour_matrix = (k != DMat3::IDENTITY && k.is_finite()).then_some(k);
+        self
     }
 
     /// [`TableSet::scattering_with`] this scene's mu_s interpolation.

@@ -6,9 +6,11 @@
 //! into `report.md`, `report.csv` and `error_vs_time.png`.
 //!
 //! The real-time frame is the viewer's: [`render_display_only`] (packets, tiles, tone mapping)
-//! is timed, and [`render_display`]'s linear output is converted to absolute CIE XYZ — the RGB mode's radiance at 680, 550
-//! and 440 nm as the viewer shows it ([`rgb_mode_display_factors`]), precomputed luminance
-//! from linear sRGB ([`linear_srgb_to_xyz`]).
+//! is timed, and [`render_display`]'s linear output is converted to absolute CIE XYZ — the RGB
+//! mode's radiance at 680, 550 and 440 nm (through the scene's colour matrix,
+//! [`crate::spectral::rgb_colour`], as the viewer's frames are) read as the viewer shows it
+//! ([`rgb_mode_display_factors`]), precomputed luminance from linear sRGB
+//! ([`linear_srgb_to_xyz`]).
 
 pub mod metrics;
 pub mod plot;
@@ -67,6 +69,10 @@ pub struct Setting {
     pub orders: Orders,
     /// [`SpectralMode::Rgb`] or [`SpectralMode::Luminance`].
     pub mode: SpectralMode,
+    /// In the RGB mode: frames through the fitted colour matrix
+    /// ([`crate::spectral::rgb_colour`]), as the viewer shows them; `false` reads the three
+    /// samples by the diagonal white balance alone.
+    pub rgb_colour_matrix: bool,
 }
 
 impl Setting {
@@ -78,17 +84,23 @@ impl Setting {
             precision: Precision::F16,
             orders: Orders::Fixed(4),
             mode: SpectralMode::Rgb,
+            rgb_colour_matrix: true,
         }
     }
 
     /// `scale 1 · f16 · 4 orders · RGB`.
     pub fn describe(&self) -> String {
         format!(
-            "scale {} · {} · {} · {}",
+            "scale {} · {} · {} · {}{}",
             self.size_scale,
             self.precision,
             orders_label(self.orders),
-            mode_label(self.mode)
+            mode_label(self.mode),
+            if self.mode == SpectralMode::Rgb && !self.rgb_colour_matrix {
+                " without colour matrix"
+            } else {
+                ""
+            }
         )
     }
 
@@ -119,8 +131,9 @@ pub fn mode_label(mode: SpectralMode) -> String {
 }
 
 /// The settings of the report. Quick: the default and each factor varied alone (scale ½ and
-/// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands). Full: every
-/// combination (3 × 2 × 4 × 2 = 48), the default's row named [`DEFAULT_SETTING`].
+/// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands, the RGB mode without
+/// its colour matrix). Full: every combination (3 × 2 × 4 × 2 = 48, the default's row named
+/// [`DEFAULT_SETTING`]) and [`RGB_SAMPLES_SETTING`].
 pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let default = Setting::viewer_default();
     let auto: Orders = "auto".parse().expect("auto orders");
@@ -140,6 +153,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary("orders-2", &|s| s.orders = Orders::Fixed(2)),
             vary("orders-auto", &|s| s.orders = auto),
             vary("luminance-15", &|s| s.mode = luminance),
+            vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour_matrix = false),
         ];
     }
     let mut grid = Vec::new();
@@ -153,6 +167,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
                         precision,
                         orders,
                         mode,
+                        rgb_colour_matrix: true,
                     };
                     let name = if s == Setting::viewer_default().with_name(String::new()) {
                         DEFAULT_SETTING.to_string()
@@ -174,8 +189,15 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             }
         }
     }
+    let mut samples = default.with_name(RGB_SAMPLES_SETTING.to_string());
+    samples.rgb_colour_matrix = false;
+    grid.push(samples);
     grid
 }
+
+/// The setting that reads the RGB mode's three samples without the colour matrix (the
+/// diagonal white balance alone), to show what the matrix buys.
+pub const RGB_SAMPLES_SETTING: &str = "rgb-diagonal";
 
 /// Resolution, frames and reference convergence of a report run.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -406,6 +406,22 @@ pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if !ok && key.len() == 3 {
+        // The measured mean |e| carries the reference's noise (E|e| ≈ 0.8 s for e_true ≪ s);
+        // the noise-removed RMS estimates sqrt(mean(e_true²)) ≥ mean|e_true|.
+        let bound_ok = key.iter().all(|r| r.errors.rms_rel_err_denoised <= 0.02);
+        let _ = writeln!(
+            md,
+            "  With the reference's noise removed: {} — the RMS relative error \
+             `sqrt(mean(e² − s²))`, which bounds the noise-free mean error from above \
+             (mean |e| ≤ RMS e), is {}.",
+            if bound_ok { "**pass**" } else { "**FAIL**" },
+            key.iter()
+                .map(|r| format!("{} {} %", r.view, percent(r.errors.rms_rel_err_denoised)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let sums = summaries(rows);
     let default_ms = sums
         .iter()
@@ -513,5 +529,32 @@ mod tests {
         let bars = bars_markdown(&rows, &[]);
         assert!(bars.contains("lowest 45.00 dB"), "{bars}");
         assert!(bars.contains("**none**"), "{bars}");
+    }
+
+    /// A mean error that fails only through the reference's noise gets the noise-removed
+    /// bound as a second verdict; one whose bound fails too says so.
+    #[test]
+    fn mean_error_bar_names_the_noise_removed_bound() {
+        let rows = |rms: f64| -> Vec<Row> {
+            ["ground-noon", "ground-sunset", "airliner"]
+                .iter()
+                .map(|v| {
+                    let mut r = row("default", v, 2.0, 45.0, 0.03);
+                    r.errors.rms_rel_err_denoised = rms;
+                    r
+                })
+                .collect()
+        };
+        let bars = bars_markdown(&rows(0.008), &[]);
+        assert!(bars.contains("≤ 2 % on the sky"), "{bars}");
+        assert!(bars.contains("**FAIL** — ground-noon 3"), "{bars}");
+        assert!(bars.contains("noise removed: **pass**"), "{bars}");
+        let bars = bars_markdown(&rows(0.025), &[]);
+        assert!(bars.contains("noise removed: **FAIL**"), "{bars}");
+        let mut passing = rows(0.008);
+        for r in &mut passing {
+            r.errors.mean_rel_err = 0.01;
+        }
+        assert!(!bars_markdown(&passing, &[]).contains("noise removed"));
     }
 }

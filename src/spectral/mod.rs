@@ -8,6 +8,7 @@
 //!   three samples of the RGB mode, and for any sampled spectrum (the reference).
 //! * [`tables`]: [`SpectralTables`] (the triplets' table sets) and their precomputation.
 //! * [`luminance`]: folding N bands into one linear-sRGB [`TableSet`](crate::tables::TableSet).
+//! * [`rgb_colour`]: the RGB mode's fitted 3×3 colour matrix (three samples → spectral colour).
 //! * [`shade`]: shading one ray with every triplet and combining the bands.
 //!
 //! Units of every converted quantity: linear sRGB whose Y is the photometric quantity,
@@ -17,6 +18,7 @@
 pub mod bands;
 pub mod colour;
 pub mod luminance;
+pub mod rgb_colour;
 pub mod shade;
 pub mod tables;
 
