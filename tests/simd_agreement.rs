@@ -19,6 +19,7 @@
 //! * Table samples: 1e-4·|ref| + 1e-7·max|table|, against `Table4::sample` and
 //!   `Table2::bilinear` on a precomputed Earth table (f32 and f16).
 
+use glam::DVec3;
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::{self, ScatteringCoord, Shell, TableSizes};
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
@@ -371,6 +372,109 @@ fn ground_test_and_distances_agree_with_scalar() {
     println!("ray_intersects_ground: {disagreements} of {lanes_seen} lanes differ (all at |disc| ≤ 1e-12 r²)");
     w_top.finish();
     w_bottom.finish();
+}
+
+/// A unit vector in a random direction (uniform on the sphere).
+fn random_unit(rng: &mut Rng) -> DVec3 {
+    let z = rng.range(-1.0, 1.0);
+    let phi = rng.range(0.0, std::f64::consts::TAU);
+    let s = (1.0 - z * z).sqrt();
+    DVec3::new(s * phi.cos(), s * phi.sin(), z)
+}
+
+/// `v` rounded to f32 and widened back (what the lanes hold).
+fn f32_rounded(v: DVec3) -> DVec3 {
+    v.as_vec3().as_dvec3()
+}
+
+/// Entry points from above the atmosphere (`AboveCameraX8::enter`) against
+/// `mapping::enter_atmosphere` on the same f32 direction, zenith and sun (the scalar gets
+/// them widened and renormalised in f64), from 1 km above the top to 10⁶ km, in random orientations, for rays
+/// aimed at the planet: uniformly over the disc of the top sphere seen from the camera, and
+/// within ±1e-5 in sin θ of the ground's and the top's limbs.
+///
+/// Tolerance. The lanes resolve the angle θ from the nadir to a few f32 ulps ε, so the
+/// discriminant `disc = top² − r²·sin²θ` (`= (top·mu')²`) to
+/// `δ = 8ε·r²·min(sin θ, |cos θ|) + 8ε·top²` (see the function's doc); the hit test may differ
+/// only where `|disc| ≤ δ`, the entry cosine by `δ/(2·top·sqrt(disc)) + 2ε` and the sun
+/// cosine there by that plus `8ε` (its `r·(mu_s − mu·nu)` term is `(r·sin θ)·O(ε)/top`).
+#[test]
+fn entry_points_from_above_agree_with_scalar() {
+    use skyscatter::simd::mapping::AboveCameraX8;
+    let eps = f32::EPSILON as f64;
+    let mut rng = Rng(13);
+    let mut w_disc = Worst::new("entry discriminant", 1.0);
+    let mut w_mu = Worst::new("entry mu", 1.0);
+    let mut w_mu_s = Worst::new("entry mu_s", 1.0);
+    let (mut hits, mut lanes_seen) = (0usize, 0usize);
+    for (name, shell) in shells() {
+        let (b, t) = (shell.bottom_radius_km, shell.top_radius_km);
+        for altitude_km in [t - b + 1.0, 400.0, 2000.0, 40_000.0, 1e6] {
+            let r = b + altitude_km;
+            for _ in 0..2_000 {
+                // The lanes hold the f32 vectors; the scalar gets them renormalised.
+                let (zenith, sun) = (random_unit(&mut rng), random_unit(&mut rng));
+                let camera = AboveCameraX8::new(&shell, r, f32_rounded(zenith), f32_rounded(sun));
+                let (zenith, sun) = (
+                    f32_rounded(zenith).normalize(),
+                    f32_rounded(sun).normalize(),
+                );
+                // An orthonormal frame around the nadir.
+                let nadir = -zenith;
+                let e1 = nadir.any_orthonormal_vector();
+                let e2 = nadir.cross(e1);
+                let dirs: [DVec3; 8] = std::array::from_fn(|_| {
+                    let sin_theta = match rng.next() % 4 {
+                        0 => b / r + rng.range(-1e-5, 1e-5),
+                        1 => t / r + rng.range(-1e-5, 1e-5),
+                        _ => (t / r) * rng.unit().sqrt(),
+                    }
+                    .clamp(0.0, 1.0);
+                    let cos_theta = (1.0 - sin_theta * sin_theta).sqrt();
+                    let phi = rng.range(0.0, std::f64::consts::TAU);
+                    let side = e1 * phi.cos() + e2 * phi.sin();
+                    f32_rounded(nadir * cos_theta + side * sin_theta)
+                });
+                let lane = |axis: usize| f32x8::from(dirs.map(|d| d[axis] as f32));
+                let (entry, _) = camera.enter(&[lane(0), lane(1), lane(2)]);
+                let hit = simd::mask_to_bools(entry.hit);
+                let (mu_lanes, mu_s_lanes) = (lanes(entry.mu), lanes(entry.mu_s));
+                for l in 0..8 {
+                    lanes_seen += 1;
+                    let d = dirs[l].normalize();
+                    let mu = zenith.dot(d);
+                    let (mu_s, nu) = (zenith.dot(sun), sun.dot(d).clamp(-1.0, 1.0));
+                    let want = mapping::enter_atmosphere(&shell, r, mu, mu_s, nu);
+                    let disc = (r * mu).powi(2) - (r - t) * (r + t);
+                    let sin_theta = d.cross(zenith).length();
+                    let tol = 8.0 * eps * r * r * sin_theta.min(mu.abs()) + 8.0 * eps * t * t;
+                    let at = || format!("{name} r={r} mu={mu:e} disc={disc:e} tol={tol:e}");
+                    if hit[l] != want.is_some() {
+                        assert!(disc.abs() <= tol, "hit test differs at {}", at());
+                        continue;
+                    }
+                    let Some((_, mu_top, mu_s_top, _)) = want else {
+                        assert_eq!((mu_lanes[l], mu_s_lanes[l]), (0.0, 0.0), "{}", at());
+                        continue;
+                    };
+                    hits += 1;
+                    let got_disc = (t * mu_lanes[l] as f64).powi(2);
+                    w_disc.check(got_disc, disc.max(0.0), tol, at);
+                    let cos_tol = tol / (2.0 * t * disc.max(tol).sqrt()) + 2.0 * eps;
+                    w_mu.check(mu_lanes[l] as f64, mu_top, cos_tol, at);
+                    w_mu_s.check(mu_s_lanes[l] as f64, mu_s_top, cos_tol + 8.0 * eps, at);
+                }
+            }
+        }
+    }
+    println!("entry points: {hits} of {lanes_seen} lanes hit the atmosphere");
+    assert!(
+        hits * 2 > lanes_seen,
+        "too few rays hit: {hits} of {lanes_seen}"
+    );
+    w_disc.finish();
+    w_mu.finish();
+    w_mu_s.finish();
 }
 
 fn tables() -> &'static (TableSet, TableSet) {

@@ -26,12 +26,10 @@ use super::reads::{Cut, Cuts, Row, TableReads};
 use super::shade::Scene;
 use crate::mapping;
 use crate::simd::mapping::{
-    irradiance_uv_x8, scattering_u_mu_s_x8, scattering_u_mu_x8, scattering_u_nu_x8, CameraRowX8,
-    CutCoordX8, TransmittanceURow,
+    irradiance_uv_x8, scattering_u_mu_s_x8, scattering_u_mu_x8, scattering_u_nu_x8, AboveCameraX8,
+    CameraRowX8, CutCoordX8, TransmittanceURow,
 };
-use crate::simd::{
-    clamp_cosine, clamp_unit, mask_from_bools, max_zero, safe_sqrt, RadiusX8, ShellX8,
-};
+use crate::simd::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, RadiusX8, ShellX8};
 use crate::tables::lanes::{CameraSlice, LaneRow};
 use glam::{DVec3, Vec3};
 use std::f32::consts::PI;
@@ -188,20 +186,27 @@ pub struct PacketCamera {
     /// Sun direction and the sun zenith cosine at the camera.
     sun: Vec3,
     mu_s: f32,
-    /// The same in f64, for the entry points of a camera above the atmosphere.
-    zenith_f64: DVec3,
-    sun_f64: DVec3,
-    mu_s_f64: f64,
     /// The (mu, nu) slice at the camera (`None` above the atmosphere).
     pub slice: Option<CameraSlice>,
     /// The transmittance table's row at the radius where the rays start (the camera's,
     /// clamped to the shell), and its u mapping.
     pub transmittance_row: LaneRow,
     start_u: TransmittanceURow,
-    /// The radial constants of the view mappings at the camera (`None` above the atmosphere),
-    /// and at the top of the atmosphere, where the rays of a camera above it enter.
-    row: Option<CameraRowX8>,
-    top_row: CameraRowX8,
+    /// Where the rays start and the radial constants of the view mappings there.
+    origin: Origin,
+}
+
+/// Where the rays of a [`PacketCamera`] start.
+#[derive(Clone, Copy, Debug)]
+enum Origin {
+    /// At the camera, inside the atmosphere: the view mappings' constants at its radius.
+    Inside(CameraRowX8),
+    /// Where each ray enters the atmosphere from the camera above it, at the top: the
+    /// entry-point constants and the view mappings' constants at the top.
+    Above {
+        entry: AboveCameraX8,
+        top_row: CameraRowX8,
+    },
 }
 
 impl PacketCamera {
@@ -220,16 +225,27 @@ impl PacketCamera {
             slice: inside.then(|| CameraSlice::new_with(tables, r, mu_s, scene.mu_s_blend)),
             transmittance_row: LaneRow::at(&tables.transmittance, v),
             start_u: TransmittanceURow::new(shell, sizes, r_start),
-            row: inside.then(|| CameraRowX8::new(shell, sizes, r)),
-            top_row: CameraRowX8::new(shell, sizes, shell.top_radius_km),
+            origin: if inside {
+                Origin::Inside(CameraRowX8::new(shell, sizes, r))
+            } else {
+                Origin::Above {
+                    entry: AboveCameraX8::new(shell, r, position / r, sun),
+                    top_row: CameraRowX8::new(shell, sizes, shell.top_radius_km),
+                }
+            },
             r,
             zenith: (position / r).as_vec3(),
             sun: sun.as_vec3(),
             mu_s: mu_s as f32,
-            zenith_f64: position / r,
-            sun_f64: sun,
-            mu_s_f64: mu_s,
         }
+    }
+}
+
+impl PacketCamera {
+    /// Whether the camera is inside the atmosphere (its rays start at it).
+    #[inline(always)]
+    fn is_inside(&self) -> bool {
+        matches!(self.origin, Origin::Inside(_))
     }
 }
 
@@ -324,60 +340,40 @@ impl<'a> PacketScene<'a> {
     /// cleared in `inside`.
     #[inline(always)]
     fn ray_start(&self, camera: &PacketCamera, dir: &[f32x8; 3]) -> RayStart {
-        let dot = |v: Vec3| {
-            dir[0].mul_add(
-                f32x8::splat(v.x),
-                dir[1].mul_add(f32x8::splat(v.y), dir[2] * f32x8::splat(v.z)),
-            )
-        };
-        let mu0 = dot(camera.zenith);
-        let nu = clamp_cosine(dot(camera.sun));
-        let mu_s0 = f32x8::splat(camera.mu_s);
-        let top = self.shell.top;
-        if let Some(row) = &camera.row {
-            // Inside the atmosphere: one shared discriminant per lane (see `CameraRowX8`).
-            let mu = clamp_cosine(mu0);
-            let view = row.view(mu);
-            return RayStart {
-                r: RadiusX8::splat(camera.r),
-                mu,
-                mu_s: clamp_cosine(mu_s0),
-                nu,
-                inside: f32x8::ZERO.cmp_eq(f32x8::ZERO),
-                ground: view.ground,
-                u_mu: view.u_mu,
-                d_ground: view.d_ground,
-                mu_ground: view.mu_ground,
-            };
-        }
-        // From far away the entry point cancels badly in f32 (r² ≈ 1e12 km² at 10⁶ km), and a
-        // unit vector's f32 component along the zenith resolves small angles from it only to
-        // ~6e-8/θ rad (1e-5 rad at the 0.36° the planet spans from 10⁶ km): each lane takes the
-        // scalar f64 mapping on its f32 direction renormalised in f64 (which keeps its angle
-        // exactly).
-        let (dx, dy, dz) = (dir[0].to_array(), dir[1].to_array(), dir[2].to_array());
-        let (mut mu, mut mu_s, mut hit) = ([0.0f32; 8], [0.0f32; 8], [false; 8]);
-        for lane in 0..8 {
-            let d = DVec3::new(dx[lane] as f64, dy[lane] as f64, dz[lane] as f64).normalize();
-            let entry = mapping::enter_atmosphere(
-                &self.scene.tables.shell,
-                camera.r,
-                camera.zenith_f64.dot(d),
-                camera.mu_s_f64,
-                camera.sun_f64.dot(d).clamp(-1.0, 1.0),
-            );
-            if let Some((_, mu_top, mu_s_top, _)) = entry {
-                (mu[lane], mu_s[lane], hit[lane]) = (mu_top as f32, mu_s_top as f32, true);
+        let (entry, top_row) = match &camera.origin {
+            Origin::Inside(row) => {
+                // Inside the atmosphere: one shared discriminant per lane (see `CameraRowX8`).
+                let dot = |v: Vec3| {
+                    dir[0].mul_add(
+                        f32x8::splat(v.x),
+                        dir[1].mul_add(f32x8::splat(v.y), dir[2] * f32x8::splat(v.z)),
+                    )
+                };
+                let mu = clamp_cosine(dot(camera.zenith));
+                let view = row.view(mu);
+                return RayStart {
+                    r: RadiusX8::splat(camera.r),
+                    mu,
+                    mu_s: clamp_cosine(f32x8::splat(camera.mu_s)),
+                    nu: clamp_cosine(dot(camera.sun)),
+                    inside: f32x8::ZERO.cmp_eq(f32x8::ZERO),
+                    ground: view.ground,
+                    u_mu: view.u_mu,
+                    d_ground: view.d_ground,
+                    mu_ground: view.mu_ground,
+                };
             }
-        }
-        let (mu, inside) = (f32x8::from(mu), mask_from_bools(hit));
+            Origin::Above { entry, top_row } => (entry.enter(dir), top_row),
+        };
+        let (entry, nu) = entry;
+        let (mu, inside) = (entry.mu, entry.hit);
         // Every entry point is at the top: the per-frame row mappings at r = top (lanes that
         // miss have mu = 0, which does not hit the ground).
-        let view = camera.top_row.view(mu);
+        let view = top_row.view(mu);
         RayStart {
-            r: RadiusX8::from(top),
+            r: RadiusX8::from(self.shell.top),
             mu,
-            mu_s: f32x8::from(mu_s),
+            mu_s: entry.mu_s,
             nu,
             inside,
             ground: view.ground & inside,
@@ -448,8 +444,7 @@ impl<'a> PacketScene<'a> {
             // The Mie fade at the start point's sun angle: one value per frame from inside the
             // atmosphere (the camera's, as `ray_start` sets it).
             let mie_fade = camera
-                .row
-                .is_some()
+                .is_inside()
                 .then(|| smoothstep(0.0, 0.01, clamp_cosine(f32x8::splat(camera.mu_s))));
             let coords = &mut batch.ground[..n];
             for (start, coords) in starts.iter().zip(coords.iter_mut()) {
@@ -523,7 +518,7 @@ impl<'a> PacketScene<'a> {
             };
             // Lanes that miss the atmosphere see the sun unattenuated (from inside it, every
             // lane meets it).
-            radiance[c] = if camera.row.is_some() {
+            radiance[c] = if camera.is_inside() {
                 with_disc
             } else {
                 start.inside.blend(with_disc, self.sun_radiance[c] * disc)

@@ -465,3 +465,121 @@ impl CameraRowX8 {
         }
     }
 }
+
+/// `a·b − c·d` with an error of a few ulps of the result, also where the products cancel
+/// (Kahan's FMA algorithm: `c·d = p + e` exactly, then `(a·b − p) − e`).
+#[inline(always)]
+fn difference_of_products(a: f32x8, b: f32x8, c: f32x8, d: f32x8) -> f32x8 {
+    let p = c * d;
+    let e = c.mul_sub(d, p);
+    a.mul_sub(b, p) - e
+}
+
+/// A camera above the atmosphere (radius `r` > top) as [`AboveCameraX8::enter`] needs it: the
+/// radius, its unit zenith `z` and the sun direction `s` (unit), splatted into lanes once per
+/// frame (the radial constants in f64, rounded once).
+#[derive(Clone, Copy, Debug)]
+pub struct AboveCameraX8 {
+    /// `r`, `r²` and `top²`, and `r² − top²` (km, km², double-f32).
+    r: RadiusX8,
+    r2: RadiusX8,
+    top2: RadiusX8,
+    r2_minus_top2: RadiusX8,
+    inv_top: f32x8,
+    zenith: [f32x8; 3],
+    sun: [f32x8; 3],
+}
+
+/// Where 8 rays from a camera above the atmosphere enter it ([`AboveCameraX8::enter`]).
+#[derive(Clone, Copy, Debug)]
+pub struct EntryX8 {
+    /// Lanes whose ray meets the atmosphere.
+    pub hit: f32x8,
+    /// The view cosine `mu'` and the sun zenith cosine `mu_s'` at the entry point (radius
+    /// top); 0 in lanes that miss.
+    pub mu: f32x8,
+    pub mu_s: f32x8,
+}
+
+impl AboveCameraX8 {
+    /// The camera at radius `r` (km, above `shell`'s top) with unit zenith `zenith` and the
+    /// sun along `sun` (unit).
+    pub fn new(
+        shell: &crate::mapping::Shell,
+        r: f64,
+        zenith: glam::DVec3,
+        sun: glam::DVec3,
+    ) -> AboveCameraX8 {
+        let top = shell.top_radius_km;
+        let s = |x: f64| f32x8::splat(x as f32);
+        let v = |v: glam::DVec3| v.to_array().map(s);
+        AboveCameraX8 {
+            r: RadiusX8::splat(r),
+            r2: RadiusX8::splat(r * r),
+            top2: RadiusX8::splat(top * top),
+            r2_minus_top2: RadiusX8::splat((r - top) * (r + top)),
+            inv_top: s(1.0 / top),
+            zenith: v(zenith),
+            sun: v(sun),
+        }
+    }
+
+    /// The entry points of the rays `dir` (unit, SoA) and their cosine nu with the sun (lane
+    /// twin of [`crate::mapping::enter_atmosphere`] for `r` > top, on the same directions).
+    ///
+    /// With `mu = z·d = −cos θ` (θ from the nadir) and `sin²θ = |d × z|²`, the ray meets the
+    /// top sphere iff `mu < 0` and `disc = r²mu² − r² + top² ≥ 0`. The discriminant is
+    /// evaluated in double-f32 as `top² − r²·sin²θ` where `sin θ < |mu|` and as
+    /// `(r·mu)² − (r² − top²)` elsewhere: an f32 cosine near ±1 does not resolve the small
+    /// angles from the nadir under which the planet is seen from far away, nor an f32 sine
+    /// near 1 the rays that graze it from near by; the smaller of the two resolves the angle
+    /// to ~1 ulp. The entry distance is `d = −r·mu − sqrt(disc)`, so `mu' = (r·mu + d)/top = −sqrt(disc)/top` and
+    /// `mu_s' = (r·mu_s + d·nu)/top = (r·(mu_s − mu·nu) − sqrt(disc)·nu)/top` with
+    /// `mu_s − mu·nu = (d × z)·(d × s)`: no form cancels the large `r·mu` against `d`, nor
+    /// two cosines near ±1 against each other. The errors are a few f32 ulps of `b` and of
+    /// the cosines, i.e. those of moving the f32 direction by ~1e-7 rad (which the f32
+    /// direction carries already).
+    #[inline(always)]
+    pub fn enter(&self, dir: &[f32x8; 3]) -> (EntryX8, f32x8) {
+        let dot = |v: &[f32x8; 3]| dir[0].mul_add(v[0], dir[1].mul_add(v[1], dir[2] * v[2]));
+        let z = &self.zenith;
+        let mu = dot(z);
+        let nu = clamp_cosine(dot(&self.sun));
+        // d × z, each component `a·b − c·d` accurate relative to itself: near the nadir the
+        // two products cancel to ~θ.
+        let w = [
+            difference_of_products(dir[1], z[2], dir[2], z[1]),
+            difference_of_products(dir[2], z[0], dir[0], z[2]),
+            difference_of_products(dir[0], z[1], dir[1], z[0]),
+        ];
+        let sin2 = w[0].mul_add(w[0], w[1].mul_add(w[1], w[2] * w[2]));
+        // top² − r²·sin²θ, r²·sin²θ = b2 + b2_lo.
+        let b2 = self.r2.hi * sin2;
+        let b2_lo = self.r2.hi.mul_sub(sin2, b2) + self.r2.lo * sin2;
+        let disc_sin = (self.top2.hi - b2) + (self.top2.lo - b2_lo);
+        // (r·mu)² − (r² − top²), compensated as the ground discriminant.
+        let (s_mu, s_mu_lo) = radius_times_cosine(self.r, mu);
+        let c = &self.r2_minus_top2;
+        let disc_cos = ground_discriminant(s_mu, s_mu_lo, c.hi, c.lo);
+        let disc = sin2.cmp_lt(mu * mu).blend(disc_sin, disc_cos);
+        let hit = mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO);
+        let q = safe_sqrt(disc);
+        let mu_top = clamp_cosine(-q * self.inv_top);
+        // mu_s − mu·nu = (d × z)·(d × s) (Binet–Cauchy, |d| = 1): small where d is near ±z
+        // and accurate relative to |d × z|, unlike the difference of the two cosines.
+        let s = &self.sun;
+        let v = [
+            dir[1].mul_sub(s[2], dir[2] * s[1]),
+            dir[2].mul_sub(s[0], dir[0] * s[2]),
+            dir[0].mul_sub(s[1], dir[1] * s[0]),
+        ];
+        let mu_s_minus_mu_nu = w[0].mul_add(v[0], w[1].mul_add(v[1], w[2] * v[2]));
+        let mu_s_top = clamp_cosine(self.r.hi.mul_sub(mu_s_minus_mu_nu, q * nu) * self.inv_top);
+        let entry = EntryX8 {
+            hit,
+            mu: hit.blend(mu_top, f32x8::ZERO),
+            mu_s: hit.blend(mu_s_top, f32x8::ZERO),
+        };
+        (entry, nu)
+    }
+}
