@@ -256,3 +256,54 @@ fn per_frame_row_mappings_equal_the_general_lane_mappings() {
         }
     }
 }
+
+/// The slab lookup's shortcut for texel pairs that blend linearly (`linear_pairs`: lerp the
+/// texels instead of evaluating the stored power-mean coefficients) changes no bit: lookups at
+/// random coordinates, and at texel nodes and cell edges (weights exactly 0 and 1), equal
+/// those of the same slab with every pair marked non-linear, on both slabs, where both kinds of
+/// pair occur.
+#[test]
+fn linear_pair_shortcut_changes_no_bit() {
+    let tables = tables();
+    let sizes = tables.sizes;
+    let mut rng = Rng(0x11ea);
+    for i_r in [0, sizes.scattering_r - 1] {
+        let slab = ScatteringSlab::at_radius_texel(&tables, i_r);
+        let linear = slab.linear_pairs.iter().filter(|l| **l).count();
+        let rows = slab.n_mu * slab.n_nu;
+        // Every pair but the last of each mu_s row has a neighbour; both kinds occur.
+        assert!(
+            linear > 0 && linear < slab.texels.len() - rows,
+            "{linear} linear pairs"
+        );
+        let mut never = slab.clone();
+        never.linear_pairs.fill(false);
+        let node = |rng: &mut Rng, n: usize| {
+            let i = (rng.unit() * n as f64) as usize;
+            ((i as f64 + 0.5) / n as f64) as f32
+        };
+        for k in 0..4096 {
+            let u: [[f32; 8]; 3] = std::array::from_fn(|axis| {
+                let n = [slab.n_mu, slab.n_mu_s, slab.n_nu][axis];
+                std::array::from_fn(|_| match k % 3 {
+                    0 => rng.unit() as f32,
+                    1 => node(&mut rng, n),
+                    _ => [0.0, 1.0][(rng.unit() * 2.0) as usize],
+                })
+            });
+            let coord = CutCoordX8 {
+                u_mu: f32x8::from(u[0]),
+                u_mu_s: f32x8::from(u[1]),
+                u_nu: f32x8::from(u[2]),
+            };
+            let bits = |(s, m): ([f32x8; 3], [f32x8; 3])| {
+                [s, m].map(|v| v.map(|c| c.to_array().map(f32::to_bits)))
+            };
+            assert_eq!(
+                bits(sample_slab_x8(&slab, &coord)),
+                bits(sample_slab_x8(&never, &coord)),
+                "r texel {i_r}, coordinates {u:?}"
+            );
+        }
+    }
+}

@@ -452,6 +452,16 @@ fn pair_coefficients(pairs: &[[f32x8; 4]], i: usize) -> [f32x8; 4] {
     unsafe { *pairs.get_unchecked(i) }
 }
 
+/// Whether texel pair `i` of a slab blends linearly, read without a bounds check (twin of
+/// [`texel`]: `linear_pairs` has the length of the slab's texels, asserted once per call).
+#[inline(always)]
+fn pair_is_linear(linear_pairs: &[bool], i: usize) -> bool {
+    debug_assert!(i < linear_pairs.len(), "pair {i} of {}", linear_pairs.len());
+    // SAFETY: `i < linear_pairs.len()`: the same clamped taps as `texel`, and the caller
+    // asserts `linear_pairs.len() == texels.len()` (checked in debug builds).
+    unsafe { *linear_pairs.get_unchecked(i) }
+}
+
 /// The per-lane results (each an `f32x8` of `[S_r, S_g, S_b, M_r, M_g, M_b, 0, 0]`) as SoA
 /// lanes: (combined scattering RGB, single Mie RGB).
 #[inline(always)]
@@ -482,15 +492,21 @@ pub fn sample_slab_x8(slab: &ScatteringSlab, c: &CutCoordX8) -> ([f32x8; 3], [f3
         mu_s.f.to_array(),
         nu.f.to_array(),
     );
-    let (t, pairs) = (&slab.texels, &slab.pairs);
+    let (t, pairs, linear_pairs) = (&slab.texels, &slab.pairs, &slab.linear_pairs);
     let power_mean = slab.mu_s_blend == MuSBlend::PowerMean;
     if power_mean {
-        assert_eq!(pairs.len(), t.len());
+        assert!(pairs.len() == t.len() && linear_pairs.len() == t.len());
     }
     let mut per_lane = [f32x8::ZERO; 8];
     for (l, out) in per_lane.iter_mut().enumerate() {
         let b = base[l] as usize;
         let f = f32x8::splat(f_mu_s[l]);
+        // Where the lane's four pairs blend linearly, their texels give the same values as the
+        // coefficients (see `ScatteringSlab::linear_pairs`) from half the bytes.
+        let power_mean = power_mean && {
+            let linear = |o: usize| pair_is_linear(linear_pairs, b + o);
+            !(linear(0) && linear(s_mu) && linear(s_nu) && linear(s_mu + s_nu))
+        };
         let pair = |o: usize| {
             let i = b + o;
             if power_mean {

@@ -54,6 +54,12 @@ pub struct ScatteringSlab {
     /// i + 1 on the mu_s axis; the last texel paired with itself) at index i; empty for
     /// [`MuSBlend::Linear`].
     pub pairs: Vec<[f32x8; 4]>,
+    /// For [`MuSBlend::PowerMean`], whether pair i blends exactly linearly in every lane
+    /// (`α = Δ = 0`, `k0 = a`, `k1 = b − a` in f32: the ramp weight is 0, the two texels
+    /// within a ratio of 1.5), so that a lookup may lerp the texels instead of reading the
+    /// coefficients, with the same result bit for bit; false for the last texel of each mu_s
+    /// row (no neighbour). Empty for [`MuSBlend::Linear`].
+    pub linear_pairs: Vec<bool>,
 }
 
 impl ScatteringSlab {
@@ -91,6 +97,20 @@ impl ScatteringSlab {
                 .collect(),
             MuSBlend::Linear => Vec::new(),
         };
+        // Equal as numbers (±0 alike: the blend adds `(α + f·Δ)⁸ = +0` and clamps at 0).
+        let equal = |a: f32x8, b: f32x8| a.to_array() == b.to_array();
+        let linear_pairs = pairs
+            .iter()
+            .enumerate()
+            .map(|(i, [alpha, delta, k0, k1])| {
+                let has_next = (i + 1) % n_mu_s != 0;
+                has_next
+                    && equal(*alpha, f32x8::ZERO)
+                    && equal(*delta, f32x8::ZERO)
+                    && equal(*k0, texels[i])
+                    && equal(*k1, texels[i + 1] - texels[i])
+            })
+            .collect();
         ScatteringSlab {
             n_mu,
             n_mu_s,
@@ -98,6 +118,7 @@ impl ScatteringSlab {
             texels,
             mu_s_blend: blend,
             pairs,
+            linear_pairs,
         }
     }
 
