@@ -4,7 +4,8 @@
 //! (`tests/render_views.rs` compares them per pixel on every named view).
 //!
 //! Per packet the work follows what its lanes see: a packet none of whose rays meets the
-//! ground does one scattering lookup (in the camera's slice, or the top slab from space) and,
+//! ground does one scattering lookup (in the camera's slice, or the top slab from space; none
+//! from space if no ray of it meets the atmosphere) and,
 //! in tiles that may hold the sun, one transmittance lookup for the disc; a packet with a
 //! ground lane adds two transmittance lookups for the aerial perspective, one transmittance and
 //! one irradiance lookup for the light on the ground (and the scattering at the ground point
@@ -478,6 +479,20 @@ impl<'a> PacketScene<'a> {
         may_see_sun: bool,
         reads: &mut impl TableReads,
     ) -> Sky {
+        let disc = if may_see_sun {
+            self.disc_darkening(start.nu)
+        } else {
+            f32x8::ZERO
+        };
+        if !start.inside.any() {
+            // From above, a packet none of whose rays meets the atmosphere (beside the limb,
+            // in a tile that may meet it): the disc unattenuated, as the blend below gives
+            // such lanes, and nothing to read.
+            return Sky {
+                radiance: self.sun_radiance.map(|l| l * disc),
+                ..Sky::ZERO
+            };
+        }
         let sizes = &self.scene.tables.sizes;
         // Inside the atmosphere the camera's slice is at its (fixed) mu_s: no u_mu_s per lane.
         let (start_cut, u_mu_s) = if camera.slice.is_some() {
@@ -497,11 +512,6 @@ impl<'a> PacketScene<'a> {
         let (p_r, p_m) = self.phases(start.nu);
         // Sky lanes: S·P_R + M·P_M + T(r, mu)·L_disc.
         let mut radiance = [f32x8::ZERO; 3];
-        let disc = if may_see_sun {
-            self.disc_darkening(start.nu)
-        } else {
-            f32x8::ZERO
-        };
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
         let t_top = if sun_in_packet {
             reads.transmittance(cuts, Row::Start, camera.start_u.u(start.mu))
