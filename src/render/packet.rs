@@ -198,6 +198,9 @@ pub struct PacketCamera {
 }
 
 /// Where the rays of a [`PacketCamera`] start.
+// One per frame, read by every packet: kept inline (a box would add a pointer chase per
+// packet to save ~500 bytes once).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 enum Origin {
     /// At the camera, inside the atmosphere: the view mappings' constants at its radius.
