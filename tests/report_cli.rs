@@ -130,6 +130,10 @@ fn bad_report_arguments_are_input_errors() {
             vec!["--out", out, "--reference-stderr", "nan"],
             "--reference-stderr",
         ),
+        (
+            vec!["--out", out, "--reference-peak-stderr", "1.5"],
+            "--reference-peak-stderr",
+        ),
         (vec!["--out", out, "--max-samples", "1"], "--max-samples"),
         (vec!["--out", out, "--max-samples", "31"], "--max-samples"),
         (vec!["--out", out, "--atmosphere", "jupiter"], "jupiter"),

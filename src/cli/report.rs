@@ -49,6 +49,12 @@ pub struct ReportArgs {
     /// Most reference paths per pixel, at least 32 (default 1024 with --quick, else 32768).
     #[arg(long)]
     pub max_samples: Option<usize>,
+    /// Standard error of luminance, relative to the view's peak, that a reference pixel at
+    /// --max-samples must also reach to stop (else it goes on to 8× --max-samples): the
+    /// bright pixels that set the PSNR's noise floor get the paths (default 0.004 with
+    /// --quick, else 0.002; 0 turns it off).
+    #[arg(long)]
+    pub reference_peak_stderr: Option<f64>,
     /// Also write DIR/maps/: each view's reference and each frame as PNG, and a false-colour
     /// map of each frame's relative luminance error (±10 % full scale).
     #[arg(long)]
@@ -78,6 +84,14 @@ fn config(args: &ReportArgs) -> Result<ReportConfig, Failure> {
             )));
         }
         config.reference.target_rel_stderr = e;
+    }
+    if let Some(e) = args.reference_peak_stderr {
+        if !(e.is_finite() && (0.0..1.0).contains(&e)) {
+            return Err(Failure::input(format!(
+                "--reference-peak-stderr must lie in [0, 1), got {e}"
+            )));
+        }
+        config.reference.peak_rel_stderr = e;
     }
     if let Some(n) = args.max_samples {
         // At least two rounds of one group of paths (one per wavelength stratum).

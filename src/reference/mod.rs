@@ -16,7 +16,11 @@
 //!   `q > 0` wherever the integrand is).
 //! - Every later segment: free flight by delta tracking with the majorant
 //!   `σ̄ = β_R + β_M,ext + β_O` (densities are clamped to [0, 1]); a real collision multiplies
-//!   the path throughput by the single-scattering albedo `σ_s/σ_t`.
+//!   the path throughput by the single-scattering albedo `σ_s/σ_t`. From a vertex in the
+//!   planet's shadow the next distance is drawn half the time from an exponential in the
+//!   sunlit part of the ray instead, with the weight of the mixture density (the light of a
+//!   twilight sky arrives where paths leave the shadow, high up, where free flight rarely
+//!   stops; see `Reference::next_vertex`).
 //! - Next-event estimation at every vertex (medium or ground): with [`Lighting::Sun`] a
 //!   direction ω_l uniform in the sun's cone (pdf 1/Ω), contribution
 //!   `f(ω_l) · L_sun · Ω · T_shadow(y, ω_l)` with `L_sun = E_sun/(π sin²α)` (so that the disc
@@ -68,6 +72,29 @@ pub const RUSSIAN_ROULETTE_START: usize = 4;
 
 /// Intervals of the camera-segment proposal pdf.
 const PROPOSAL_INTERVALS: usize = 512;
+
+/// Probability of the sunlit proposal of a path's next vertex from a vertex in the planet's
+/// shadow (see [`Reference::next_vertex`]).
+const LIT_PROPOSAL_PROBABILITY: f64 = 0.5;
+
+/// Scale height (km) of the sunlit proposal's exponential fall-off along the ray (a proposal:
+/// any value keeps the estimate unbiased; that of Earth's Rayleigh profile).
+const LIT_PROPOSAL_SCALE_HEIGHT_KM: f64 = 8.0;
+
+/// The shadow proposals ([`Reference::next_vertex`], [`Reference::continuation_in_medium`])
+/// are used from the first this many vertices of a path only. Each multiplies the throughput
+/// of a path that stays in the shadow by up to 2 (`1/(1 − α)`, `1/(1 − β)`): over the many
+/// shadowed bounces of a grazing night-side limb ray their second moments grow without bound
+/// (a 100× noisier limb from space), while the light they find is order 2 and 3.
+const SHADOW_PROPOSAL_ORDERS: usize = 2;
+
+/// Probability of the sunward lobe for a path's direction from a vertex in the planet's
+/// shadow (see [`Reference::continuation_in_medium`]).
+const SUNWARD_LOBE_PROBABILITY: f64 = 0.5;
+
+/// Asymmetry of the sunward lobe (a proposal: any value in (−1, 1) keeps the estimate
+/// unbiased; about that of Earth's aerosols).
+const SUNWARD_LOBE_G: f64 = 0.7;
 
 /// Samples handed to one rayon task.
 const SAMPLES_PER_TASK: usize = 32;
@@ -154,6 +181,13 @@ pub struct Reference {
     atmosphere: Atmosphere,
     profiles: Profiles,
     pub options: ReferenceOptions,
+    /// Probability with which a path leaving a vertex in the planet's shadow draws its next
+    /// vertex in the sunlit part of the ray instead of by free flight
+    /// ([`LIT_PROPOSAL_PROBABILITY`]; 0 gives plain free flight, for the tests).
+    lit_proposal_probability: f64,
+    /// Probability with which a path from a vertex in the shadow goes on in a direction drawn
+    /// about the sun ([`SUNWARD_LOBE_PROBABILITY`]; 0 for the tests).
+    sunward_lobe_probability: f64,
 }
 
 /// A scattering vertex of a path.
@@ -194,19 +228,93 @@ struct CameraSegment {
 const SHADOW_PROPOSAL_WEIGHT: f64 = 0.02;
 
 impl CameraSegment {
-    /// Marks the grid points that see the sun in direction `sun` over a planet of radius
-    /// `bottom_km`: the ray `y + t·sun` misses the sphere iff `b ≥ 0` or `b² < c` with
-    /// `b = y·sun`, `c = |y|² − R²`.
+    /// Marks the grid points that see the sun's centre in direction `sun` over a planet of
+    /// radius `bottom_km` ([`sees_sun_centre`]).
     fn mark_sunlit(&mut self, sun: DVec3, bottom_km: f64) {
         let n = self.grid_densities.len();
         self.grid_sunlit = (0..n)
             .map(|i| {
                 let y = self.origin + self.direction * (self.length * i as f64 / (n - 1) as f64);
-                let b = y.dot(sun);
-                let c = y.length_squared() - bottom_km * bottom_km;
-                b >= 0.0 || b * b < c
+                sees_sun_centre(y, sun, bottom_km)
             })
             .collect();
+    }
+}
+
+/// Whether the point `y` sees the sun's centre in direction `sun` over a planet of radius
+/// `bottom_km`: the ray `y + t·sun` misses the sphere iff `b ≥ 0` or `b² < c` with
+/// `b = y·sun`, `c = |y|² − R²`.
+fn sees_sun_centre(y: DVec3, sun: DVec3, bottom_km: f64) -> bool {
+    let b = y.dot(sun);
+    let c = y.length_squared() - bottom_km * bottom_km;
+    b >= 0.0 || b * b < c
+}
+
+/// For `x` in the planet's shadow, the part `[t_a, length]` of the ray `x + t·w` (t km) that
+/// has left it, or `None` if the ray stays in the shadow up to `length`. The shadow of the
+/// sphere of radius R, `{y : y·s < 0 and |y − (y·s)s| < R}`, is convex, so a ray from inside
+/// leaves it once, at the first of the half-space's exit `t = −(x·s)/(w·s)` (if `w·s > 0`)
+/// and the cylinder's `|x⊥ + t w⊥|² = R²`: with `a = |w⊥|²`, `b = x⊥·w⊥`,
+/// `c = |x⊥|² − R² ≤ 0`, the root `t = (−b + √(b² − ac))/a` (written `−c/(b + √·)` if b > 0).
+fn lit_interval(x: DVec3, w: DVec3, sun: DVec3, bottom_km: f64, length: f64) -> Option<(f64, f64)> {
+    let (x_s, w_s) = (x.dot(sun), w.dot(sun));
+    let half_space_exit = if w_s > 0.0 {
+        (-x_s / w_s).max(0.0)
+    } else {
+        f64::INFINITY
+    };
+    let (x_perp, w_perp) = (x - sun * x_s, w - sun * w_s);
+    let a = w_perp.length_squared();
+    let b = x_perp.dot(w_perp);
+    let c = (x_perp.length_squared() - bottom_km * bottom_km).min(0.0);
+    let cylinder_exit = if a > 1e-18 {
+        let root = (b * b - a * c).max(0.0).sqrt();
+        if b > 0.0 {
+            -c / (b + root)
+        } else {
+            (root - b) / a
+        }
+    } else {
+        f64::INFINITY
+    };
+    let t_a = half_space_exit.min(cylinder_exit);
+    (t_a < length).then_some((t_a, length))
+}
+
+/// The exponential pdf `p(t) = k e^{−k(t − t_a)} / (1 − e^{−k(t_b − t_a)})` on `[t_a, t_b]`
+/// (km⁻¹), k > 0 in km⁻¹.
+#[derive(Clone, Copy, Debug)]
+struct ExponentialInterval {
+    t_a: f64,
+    t_b: f64,
+    rate: f64,
+    /// `1 − e^{−k(t_b − t_a)}`.
+    mass: f64,
+}
+
+impl ExponentialInterval {
+    fn new(t_a: f64, t_b: f64, rate: f64) -> ExponentialInterval {
+        let mass = -(-rate * (t_b - t_a)).exp_m1();
+        ExponentialInterval {
+            t_a,
+            t_b,
+            rate,
+            mass,
+        }
+    }
+
+    /// The distance at the CDF value `u ∈ [0, 1)`: `t_a − ln(1 − u·mass)/k`.
+    fn sample(&self, u: f64) -> f64 {
+        (self.t_a - (-u * self.mass).ln_1p() / self.rate).clamp(self.t_a, self.t_b)
+    }
+
+    /// The pdf at `t` (0 outside the interval).
+    fn pdf(&self, t: f64) -> f64 {
+        if t < self.t_a || t > self.t_b || self.mass <= 0.0 {
+            0.0
+        } else {
+            self.rate * (-self.rate * (t - self.t_a)).exp() / self.mass
+        }
     }
 }
 
@@ -276,6 +384,8 @@ impl Reference {
             atmosphere: atmosphere.clone(),
             profiles: Profiles::of(atmosphere),
             options,
+            lit_proposal_probability: LIT_PROPOSAL_PROBABILITY,
+            sunward_lobe_probability: SUNWARD_LOBE_PROBABILITY,
         }
     }
 
@@ -632,11 +742,13 @@ impl Reference {
         let mut value = 0.0;
         let mut order = 1;
         loop {
-            let continuation = match vertex {
+            let (continuation, direction_weight) = match vertex {
                 Vertex::Medium { densities } => {
-                    self.sample_phase_mixture(mono, densities, direction, rng)
+                    let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
+                    let dirs = (direction, sun);
+                    self.continuation_in_medium(mono, dirs, x, densities, shadow_proposals, rng)
                 }
-                Vertex::Ground { normal } => sample_cosine_hemisphere(normal, rng),
+                Vertex::Ground { normal } => (sample_cosine_hemisphere(normal, rng), 1.0),
             };
             value +=
                 throughput * self.next_event(mono, sun, x, direction, continuation, vertex, rng);
@@ -644,6 +756,7 @@ impl Reference {
                 return (value, throughput);
             }
             direction = continuation;
+            throughput *= direction_weight;
             if let Vertex::Ground { .. } = vertex {
                 throughput *= mono.ground_albedo;
             }
@@ -657,7 +770,11 @@ impl Reference {
             if throughput == 0.0 {
                 return (value, 0.0);
             }
-            match self.free_flight(mono, x, direction, rng) {
+            let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
+            let (flight, weight) =
+                self.next_vertex(mono, (direction, sun), x, shadow_proposals, rng);
+            throughput *= weight;
+            match flight {
                 Flight::Escape => return (value, 0.0),
                 Flight::Ground(point) => {
                     let normal = point.normalize();
@@ -665,14 +782,100 @@ impl Reference {
                     vertex = Vertex::Ground { normal };
                 }
                 Flight::Collision(point, densities) => {
-                    let (s_r, s_m) = mono.scattering(densities);
-                    throughput *= (s_r + s_m) / mono.extinction(densities);
                     x = point;
                     vertex = Vertex::Medium { densities };
                 }
             }
             order += 1;
         }
+    }
+
+    /// The next vertex of a path leaving `x` along `direction`, and the factor of the path
+    /// throughput it brings.
+    ///
+    /// From a sunlit `x` (or with no sun), free flight ([`Self::free_flight`]): a collision at
+    /// `y` has density `σ_t(y) T(x, y)` and factor `σ_s/σ_t`, the ground has probability
+    /// `T(x, x_b)` and factor 1.
+    ///
+    /// From `x` in the planet's shadow, light reaches the path only where it leaves the
+    /// shadow, often high up where free flight rarely stops (at twilight nearly all the sky's
+    /// light is of this kind). With probability `α` the distance is drawn instead from
+    /// `p_lit`, an exponential in the ray's sunlit part `[t_a, t_b]` ([`lit_interval`]); the
+    /// collision density is the mixture `q(t) = (1 − α) σ_t T + α p_lit`, so a collision at
+    /// `y` brings `T(x, y) σ_s(y) / q(t)` (T exact by quadrature where `p_lit > 0`) and the
+    /// ground, reached only by free flight, `1/(1 − α)`. Unbiased for any `α < 1`.
+    fn next_vertex(
+        &self,
+        mono: &Monochromatic,
+        (direction, sun): (DVec3, DVec3),
+        x: DVec3,
+        shadow_proposals: bool,
+        rng: &mut Rng,
+    ) -> (Flight, f64) {
+        let bottom = self.profiles.bottom_radius_km();
+        let alpha = self.lit_proposal_probability;
+        let lit = if self.options.lighting == Lighting::Sun
+            && shadow_proposals
+            && alpha > 0.0
+            && !sees_sun_centre(x, sun, bottom)
+        {
+            let (length, _) = self.profiles.segment(x, direction);
+            lit_interval(x, direction, sun, bottom, length).map(|(t_a, t_b)| {
+                // The altitude's rate of change where the ray leaves the shadow sets the
+                // exponential's rate (floored: a grazing or descending ray gets a long tail).
+                let y_a = x + direction * t_a;
+                let climb = (y_a.dot(direction) / y_a.length()).max(0.05);
+                ExponentialInterval::new(t_a, t_b, climb / LIT_PROPOSAL_SCALE_HEIGHT_KM)
+            })
+        } else {
+            None
+        };
+        let Some(lit) = lit else {
+            let flight = self.free_flight(mono, x, direction, rng);
+            let weight = match &flight {
+                Flight::Collision(_, densities) => {
+                    let (s_r, s_m) = mono.scattering(*densities);
+                    (s_r + s_m) / mono.extinction(*densities)
+                }
+                _ => 1.0,
+            };
+            return (flight, weight);
+        };
+        // The collision's factor T σ_s / q at distance t, with q the mixture density.
+        let collision = |t: f64, densities: DVec3| {
+            let (s_r, s_m) = mono.scattering(densities);
+            let transmittance =
+                (-mono.optical_depth(self.profiles.density_integrals(x, direction, t))).exp();
+            let q = (1.0 - alpha) * mono.extinction(densities) * transmittance + alpha * lit.pdf(t);
+            if q > 0.0 {
+                transmittance * (s_r + s_m) / q
+            } else {
+                0.0
+            }
+        };
+        if rng.uniform() < alpha {
+            let t = lit.sample(rng.uniform());
+            let y = x + direction * t;
+            let densities = self.profiles.densities_at(y);
+            let weight = collision(t, densities);
+            return (Flight::Collision(y, densities), weight);
+        }
+        let flight = self.free_flight(mono, x, direction, rng);
+        let weight = match &flight {
+            Flight::Collision(y, densities) => {
+                let t = (*y - x).dot(direction);
+                if lit.pdf(t) > 0.0 {
+                    collision(t, *densities)
+                } else {
+                    // In the shadow part p_lit = 0: q = (1 − α) σ_t T and T cancels.
+                    let (s_r, s_m) = mono.scattering(*densities);
+                    (s_r + s_m) / ((1.0 - alpha) * mono.extinction(*densities))
+                }
+            }
+            Flight::Ground(_) => 1.0 / (1.0 - alpha),
+            Flight::Escape => 0.0,
+        };
+        (flight, weight)
     }
 
     /// Delta tracking from `x` along `direction`: tentative collisions at exponential steps of
@@ -706,6 +909,46 @@ impl Reference {
         } else {
             Flight::Escape
         }
+    }
+
+    /// The direction a path goes on in from a medium vertex at `x`, and the factor of the
+    /// throughput it brings. From a sunlit `x` (or with no sun), exactly the phase mixture
+    /// (factor 1). From `x` in the planet's shadow, the light that reaches it was scattered
+    /// once more where the path leaves the shadow, mostly forwards by the aerosols: a path
+    /// going on towards the sun, at angle θ with it, sees that light through the Mie peak at
+    /// cos θ. With probability `β` ([`SUNWARD_LOBE_PROBABILITY`]) the direction is drawn from
+    /// a Cornette–Shanks lobe `p_lobe(s·ω)` of asymmetry [`SUNWARD_LOBE_G`] about the sun
+    /// instead; the factor is `p(ω)/((1 − β) p(ω) + β p_lobe(ω))` (at most `1/(1 − β)`).
+    fn continuation_in_medium(
+        &self,
+        mono: &Monochromatic,
+        (direction, sun): (DVec3, DVec3),
+        x: DVec3,
+        densities: DVec3,
+        shadow_proposals: bool,
+        rng: &mut Rng,
+    ) -> (DVec3, f64) {
+        let beta = self.sunward_lobe_probability;
+        if self.options.lighting != Lighting::Sun
+            || !shadow_proposals
+            || beta <= 0.0
+            || sees_sun_centre(x, sun, self.profiles.bottom_radius_km())
+        {
+            return (
+                self.sample_phase_mixture(mono, densities, direction, rng),
+                1.0,
+            );
+        }
+        let continuation = if rng.uniform() < beta {
+            let cos_theta = sample_cornette_shanks_cosine(SUNWARD_LOBE_G, rng);
+            sampling::direction_about(sun, cos_theta, 2.0 * PI * rng.uniform())
+        } else {
+            self.sample_phase_mixture(mono, densities, direction, rng)
+        };
+        let phase = self.phase_mixture(mono, densities, direction.dot(continuation));
+        let lobe = cornette_shanks_phase(SUNWARD_LOBE_G, sun.dot(continuation).clamp(-1.0, 1.0));
+        let q = (1.0 - beta) * phase + beta * lobe;
+        (continuation, if q > 0.0 { phase / q } else { 0.0 })
     }
 
     /// A continuation direction drawn from the phase mixture at densities ρ:

@@ -371,3 +371,115 @@ fn stratified_xyz_agrees_with_uniform_xyz_at_a_fraction_of_the_paths() {
         );
     }
 }
+
+/// `lit_interval` starts where the ray leaves the planet's shadow: just before `t_a` the
+/// point is in the shadow, just after it sees the sun; a ray it says stays in the shadow is
+/// still in it at its end. Points and directions from a fixed generator, in the shadow of a
+/// sun along +x near the terminator, from the ground to 100 km.
+#[test]
+fn lit_interval_is_where_the_ray_leaves_the_shadow() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let reference = Reference::new(&atmosphere, ReferenceOptions::default());
+    let profiles = &reference.profiles;
+    let bottom = profiles.bottom_radius_km();
+    let sun = DVec3::X;
+    let mut rng = Rng::new(5);
+    let (mut checked, mut stays) = (0, 0);
+    while checked < 2000 {
+        let altitude = 100.0 * rng.uniform() * rng.uniform();
+        // Near the terminator (within ~35° of it, on the night side), where rays leave the
+        // shadow as often as not.
+        let direction =
+            sampling::direction_about(-DVec3::X, 0.6 * rng.uniform(), 2.0 * PI * rng.uniform());
+        let x = direction * (bottom + altitude);
+        if sees_sun_centre(x, sun, bottom) {
+            continue;
+        }
+        let w = sampling::direction_about(
+            DVec3::Z,
+            2.0 * rng.uniform() - 1.0,
+            2.0 * PI * rng.uniform(),
+        );
+        let (length, _) = profiles.segment(x, w);
+        checked += 1;
+        let at = |t: f64| sees_sun_centre(x + w * t, sun, bottom);
+        match lit_interval(x, w, sun, bottom, length) {
+            Some((t_a, t_b)) => {
+                assert_eq!(t_b, length);
+                assert!(
+                    (0.0..length).contains(&t_a),
+                    "x {x} w {w}: t_a {t_a} of {length}"
+                );
+                let eps = 1e-6 * length.max(1.0);
+                if t_a > eps {
+                    assert!(!at(t_a - eps), "x {x} w {w}: lit before t_a = {t_a}");
+                }
+                assert!(
+                    at((t_a + eps).min(length)),
+                    "x {x} w {w}: shadow after t_a = {t_a}"
+                );
+            }
+            None => {
+                stays += 1;
+                assert!(
+                    !at(length * (1.0 - 1e-9)),
+                    "x {x} w {w}: lit at the end {length}"
+                );
+            }
+        }
+    }
+    assert!(
+        stays > 100 && stays < 1900,
+        "{stays} of 2000 rays stay in the shadow"
+    );
+}
+
+/// The sunlit distance proposal and sunward lobe from shadowed vertices change the noise,
+/// not the mean: at twilight (sun 6° and 10° below the horizon, camera on the ground and at
+/// 10 km) the estimate with them agrees with plain free flight and phase sampling within 4
+/// combined standard errors, at 550 and 440 nm, and its standard errors are lower.
+#[test]
+fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let plain = Reference {
+        lit_proposal_probability: 0.0,
+        sunward_lobe_probability: 0.0,
+        ..Reference::new(&atmosphere, ReferenceOptions::sky_only(6000, 3))
+    };
+    let lit = Reference::new(&atmosphere, ReferenceOptions::sky_only(6000, 3));
+    let bottom = atmosphere.bottom_radius_km;
+    let down = |degrees: f64| -degrees.to_radians().sin();
+    let rays = [
+        (bottom + 0.002, 0.17, down(6.0), 0.9),
+        (bottom + 0.002, 0.5, down(6.0), -0.3),
+        (bottom + 0.002, 0.05, down(10.0), 0.95),
+        (bottom + 10.0, -0.05, down(6.0), 0.8),
+    ];
+    let mut variance_ratio = Vec::new();
+    for (r, mu, mu_s, nu) in rays {
+        let (camera, view, sun) = ray(r, mu, mu_s, nu);
+        let a = plain.radiance(camera, view, sun, &[550.0, 440.0]);
+        let b = lit.radiance(camera, view, sun, &[550.0, 440.0]);
+        for band in 0..2 {
+            let (ma, sa, mb, sb) = (a.mean[band], a.stderr[band], b.mean[band], b.stderr[band]);
+            assert!(ma > 0.0 && mb > 0.0 && ma.is_finite() && mb.is_finite());
+            assert!(
+                (ma - mb).abs() <= 4.0 * (sa * sa + sb * sb).sqrt(),
+                "ray {:?} band {band}: free flight {ma} ± {sa}, lit proposal {mb} ± {sb}",
+                (r, mu, mu_s, nu)
+            );
+            variance_ratio.push((sa / ma, sb / mb));
+        }
+    }
+    // The standard errors are themselves noisy (heavy tails): the test is on their geometric
+    // mean ratio over the 8 estimates (about 0.45 when written).
+    let log_ratio: f64 = variance_ratio
+        .iter()
+        .map(|(a, b)| (b / a).ln())
+        .sum::<f64>()
+        / variance_ratio.len() as f64;
+    assert!(
+        log_ratio.exp() < 0.7,
+        "relative stderr, free flight -> lit proposal: {variance_ratio:?}"
+    );
+}

@@ -7,11 +7,17 @@
 //!   inside the sun disc, which the reference leaves out): `PSNR = 10 log₁₀(Y_peak² / MSE)`
 //!   with `Y_peak` the largest reference luminance among them and `MSE = mean (Y − Y_ref)²`;
 //! - relative luminance error `|Y − Y_ref| / Y_ref` over the *sky* pixels (compared, the ray
-//!   does not meet the ground, `Y_ref > 0`): mean, 95th percentile (nearest rank), max;
+//!   does not meet the ground, `Y_ref > SKY_MIN_OF_PEAK · Y_peak`: the night side of the limb
+//!   from space is lit ~1e-8 of the day side, far below any display, and its relative error
+//!   would swamp the mean): mean, 95th percentile (nearest rank), max;
 //! - mean CIEDE2000 over the compared pixels, both images shown the same way
 //!   ([`DisplayTransform`]): the difference a viewer of the two pictures would see.
 
 use glam::DVec3;
+
+/// Sky pixels dimmer than this fraction of the view's peak reference luminance are left out
+/// of the relative errors (20 stops below the peak).
+pub const SKY_MIN_OF_PEAK: f64 = 1e-6;
 
 /// What a pixel's ray sees, for the metrics.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -241,13 +247,19 @@ pub fn image_errors(
     let mut relative = Vec::new();
     let mut excess_square_sum = 0.0;
     let mut de_sum = 0.0;
+    let peak = reference
+        .iter()
+        .zip(classes)
+        .filter(|(_, c)| c.compared())
+        .map(|(r, _)| r.y)
+        .fold(0.0, f64::max);
     for (i, ((t, r), class)) in test.iter().zip(reference).zip(classes).enumerate() {
         if !class.compared() {
             continue;
         }
         y_test.push(t.y);
         y_ref.push(r.y);
-        if *class == PixelClass::Sky && r.y > 0.0 {
+        if *class == PixelClass::Sky && r.y > 0.0 && r.y > SKY_MIN_OF_PEAK * peak {
             let e = (t.y - r.y) / r.y;
             let s = reference_stderr_y.map_or(0.0, |s| s[i] / r.y);
             relative.push(e.abs());
@@ -347,6 +359,12 @@ mod tests {
         let psnr = 10.0 * (1.0f64 / (2.0 * 0.0025 / 3.0)).log10();
         assert!((e.psnr_db - psnr).abs() < 1e-9);
         assert!(e.mean_de2000 > 0.0);
+        // A sky pixel a million times dimmer than the peak is left out of the relative errors.
+        let mut dim = reference.clone();
+        dim[1] = white * 1e-7;
+        let d = image_errors(&test, &dim, &classes, &display, None);
+        assert_eq!(d.sky_pixels, 1);
+        assert!((d.mean_rel_err - 0.1).abs() < 1e-12);
         let same = image_errors(&reference, &reference, &classes, &display, None);
         assert_eq!(same.mean_de2000, 0.0);
         assert_eq!(same.psnr_db, f64::INFINITY);

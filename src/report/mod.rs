@@ -211,7 +211,8 @@ pub struct ReportConfig {
 }
 
 impl ReportConfig {
-    /// `--quick`: 96×54, 200 timed frames, reference to 1.5 % (128 to 1 024 paths per pixel).
+    /// `--quick`: 96×54, 200 timed frames, reference to 1.5 % (128 to 1 024 paths per pixel,
+    /// up to 8 192 until the standard error is within 0.4 % of the peak).
     pub fn quick() -> ReportConfig {
         ReportConfig {
             width: 96,
@@ -221,13 +222,15 @@ impl ReportConfig {
                 target_rel_stderr: 0.015,
                 batch_samples: 64,
                 max_samples: 1024,
+                peak_rel_stderr: 0.004,
                 max_orders: 256,
                 seed: 1,
             },
         }
     }
 
-    /// The full report: 256×144, 100 timed frames, reference to 0.5 % (256 to 32 768 paths).
+    /// The full report: 256×144, 100 timed frames, reference to 0.5 % (256 to 32 768 paths,
+    /// up to 262 144 until the standard error is within 0.2 % of the peak).
     pub fn full() -> ReportConfig {
         ReportConfig {
             width: 256,
@@ -237,6 +240,7 @@ impl ReportConfig {
                 target_rel_stderr: 0.005,
                 batch_samples: 128,
                 max_samples: 32768,
+                peak_rel_stderr: 0.002,
                 max_orders: 256,
                 seed: 1,
             },

@@ -6,7 +6,11 @@
 //! rounds: round k adds `batch_samples` paths (seed `seed + k`) to every pixel
 //! that is not yet converged, and a pixel is converged once it has at least two rounds and
 //! `stderr(Y) ≤ target · Y` (or its estimate is exactly 0 with no spread: a ray that misses
-//! the atmosphere), or once it reaches `max_samples`. Rounds are merged exactly: sample
+//! the atmosphere), or once it reaches `max_samples` with `stderr(Y) ≤ peak_rel_stderr · Y_peak`
+//! (`Y_peak` the brightest compared pixel after the previous round), or at
+//! [`BRIGHT_SAMPLES_FACTOR`]` × max_samples` whatever its error. The second rule spends paths
+//! where the PSNR's noise floor `10 log₁₀(Y_peak² / mean stderr²)` is made: the bright, noisy
+//! pixels (at twilight, the glow over the sun), not the dim ones. Rounds are merged exactly: sample
 //! counts, means and sums of squared deviations pool as
 //! `M₂ = M₂,a + M₂,b + δ² n_a n_b / (n_a + n_b)` (Chan et al.). The result is deterministic
 //! for a given seed and thread count-independent (each round is).
@@ -22,6 +26,10 @@ use rayon::prelude::*;
 /// round's batch is a whole number (at least 2) of groups.
 pub const WAVELENGTH_STRATA: usize = 16;
 
+/// Most paths of a pixel that has reached `max_samples` but not `peak_rel_stderr`, as a
+/// multiple of `max_samples`.
+pub const BRIGHT_SAMPLES_FACTOR: usize = 8;
+
 /// How a reference image is converged.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReferenceImageOptions {
@@ -29,8 +37,12 @@ pub struct ReferenceImageOptions {
     pub target_rel_stderr: f64,
     /// Paths added to an unconverged pixel per round.
     pub batch_samples: usize,
-    /// Most paths per pixel.
+    /// Most paths per pixel whose standard error of Y is within `peak_rel_stderr` of the
+    /// image's peak Y (else up to [`BRIGHT_SAMPLES_FACTOR`] times more).
     pub max_samples: usize,
+    /// Standard error of Y, relative to the image's peak Y, that a pixel at `max_samples`
+    /// must reach to stop (0: stop at `max_samples`).
+    pub peak_rel_stderr: f64,
     /// Cap on the path vertices (see [`ReferenceOptions::max_orders`]).
     pub max_orders: usize,
     pub seed: u64,
@@ -147,9 +159,18 @@ pub fn render_reference_image(
         })
         .collect();
     let batch = options.batch_samples.div_ceil(WAVELENGTH_STRATA).max(2) * WAVELENGTH_STRATA;
-    let rounds = options.max_samples.div_ceil(batch).max(2);
+    let most_samples = options
+        .max_samples
+        .saturating_mul(if options.peak_rel_stderr > 0.0 {
+            BRIGHT_SAMPLES_FACTOR
+        } else {
+            1
+        });
+    let rounds = most_samples.div_ceil(batch).max(2);
     let total = (pixels.iter().filter(|p| !p.done).count() * rounds * batch) as u64;
     let done_paths = std::sync::atomic::AtomicU64::new(0);
+    // The brightest compared pixel after the previous round (none before the first).
+    let mut peak_y = f64::INFINITY;
     for round in 0..rounds {
         let reference = Reference::new(
             atm,
@@ -180,7 +201,10 @@ pub fn render_reference_image(
                 let zero = pixel.mean == DVec3::ZERO && stderr == 0.0;
                 let converged = round >= 1
                     && (zero || stderr <= options.target_rel_stderr * pixel.mean.y.abs());
-                if converged || pixel.n >= options.max_samples {
+                let capped = pixel.n >= options.max_samples
+                    && (options.peak_rel_stderr <= 0.0
+                        || stderr <= options.peak_rel_stderr * peak_y);
+                if converged || capped || pixel.n >= most_samples {
                     pixel.done = true;
                     let skipped = (rounds - 1 - round) * batch;
                     done_paths.fetch_add(skipped as u64, std::sync::atomic::Ordering::Relaxed);
@@ -192,6 +216,12 @@ pub fn render_reference_image(
         if pixels.iter().all(|p| p.done) {
             break;
         }
+        peak_y = pixels
+            .iter()
+            .zip(&classes)
+            .filter(|(_, c)| c.compared())
+            .map(|(p, _)| p.mean.y)
+            .fold(0.0, f64::max);
     }
     progress(total, total);
     ReferenceImage {
@@ -207,13 +237,23 @@ pub fn render_reference_image(
 }
 
 impl ReferenceImage {
-    /// Relative standard errors `stderr(Y)/Y` of the sky pixels with `Y > 0`.
+    /// Relative standard errors `stderr(Y)/Y` of the sky pixels with
+    /// `Y > max(0, SKY_MIN_OF_PEAK · Y_peak)` (those the relative errors are taken over, see
+    /// [`super::metrics`]).
     pub fn sky_relative_stderr(&self) -> Vec<f64> {
+        let peak = self
+            .xyz
+            .iter()
+            .zip(&self.classes)
+            .filter(|(_, c)| c.compared())
+            .map(|(xyz, _)| xyz.y)
+            .fold(0.0, f64::max);
+        let floor = super::metrics::SKY_MIN_OF_PEAK * peak;
         self.xyz
             .iter()
             .zip(&self.stderr_y)
             .zip(&self.classes)
-            .filter(|((xyz, _), c)| **c == PixelClass::Sky && xyz.y > 0.0)
+            .filter(|((xyz, _), c)| **c == PixelClass::Sky && xyz.y > 0.0 && xyz.y > floor)
             .map(|((xyz, s), _)| s / xyz.y)
             .collect()
     }
@@ -259,6 +299,48 @@ mod tests {
         assert!((p.mean.y - 2.5).abs() < 1e-12);
         let want = (5.0f64 / 3.0 / 4.0).sqrt();
         assert!((p.stderr_y() - want).abs() < 1e-12, "{}", p.stderr_y());
+    }
+
+    /// The bright-pixel rule: with `peak_rel_stderr` a pixel at `max_samples` whose error is
+    /// large against the peak goes on (up to `BRIGHT_SAMPLES_FACTOR` × `max_samples`) and its
+    /// error drops; without it every pixel stops at `max_samples`.
+    #[test]
+    fn bright_noisy_pixels_get_more_paths() {
+        use crate::render::camera::{named_view, sun_direction};
+        let atm = Atmosphere::preset("earth").unwrap();
+        let view = named_view("twilight").unwrap();
+        let camera = Camera::new(&view, atm.bottom_radius_km, 8, 4);
+        let sun = sun_direction(&view);
+        let options = |peak_rel_stderr| ReferenceImageOptions {
+            target_rel_stderr: 1e-4,
+            batch_samples: 32,
+            max_samples: 64,
+            peak_rel_stderr,
+            max_orders: 64,
+            seed: 3,
+        };
+        let capped = render_reference_image(&atm, &camera, sun, &options(0.0), &|_, _| {});
+        let longer = render_reference_image(&atm, &camera, sun, &options(1e-3), &|_, _| {});
+        assert!(
+            capped.samples.iter().all(|&n| n <= 64),
+            "{:?}",
+            capped.samples
+        );
+        assert!(longer
+            .samples
+            .iter()
+            .all(|&n| n <= 64 * BRIGHT_SAMPLES_FACTOR));
+        assert!(
+            longer.samples.iter().any(|&n| n > 64),
+            "{:?}",
+            longer.samples
+        );
+        assert!(
+            longer.noise_floor_psnr_db() > capped.noise_floor_psnr_db() + 3.0,
+            "noise floor {} dB with the rule, {} without",
+            longer.noise_floor_psnr_db(),
+            capped.noise_floor_psnr_db()
+        );
     }
 
     #[test]

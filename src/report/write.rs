@@ -203,11 +203,14 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         md,
         "Converged per pixel to a relative standard error of luminance of {} % (rounds of {} \
-         paths, at most {} per pixel; at most {} vertices per path, Russian roulette from order \
+         paths, at most {} per pixel, or up to {} while the standard error exceeds {} % of the \
+         view's peak luminance; at most {} vertices per path, Russian roulette from order \
          4).\n",
         percent(c.reference.target_rel_stderr),
         c.reference.batch_samples,
         c.reference.max_samples,
+        c.reference.max_samples * crate::report::reference_image::BRIGHT_SAMPLES_FACTOR,
+        percent(c.reference.peak_rel_stderr),
         c.reference.max_orders
     );
     let _ = writeln!(
