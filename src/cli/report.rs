@@ -51,7 +51,7 @@ pub struct ReportArgs {
     pub max_samples: Option<usize>,
     /// Standard error of luminance, relative to the view's peak, that a reference pixel at
     /// --max-samples must also reach to stop (else it goes on to 8× --max-samples): the
-    /// bright pixels that set the PSNR's noise floor get the paths (default 0.004 with
+    /// bright pixels that set the PSNR's noise floor get the paths (default 0.006 with
     /// --quick, else 0.002; 0 turns it off).
     #[arg(long)]
     pub reference_peak_stderr: Option<f64>,

@@ -212,7 +212,7 @@ pub struct ReportConfig {
 
 impl ReportConfig {
     /// `--quick`: 96×54, 200 timed frames, reference to 1.5 % (128 to 1 024 paths per pixel,
-    /// up to 8 192 until the standard error is within 0.4 % of the peak).
+    /// up to 8 192 until the standard error is within 0.6 % of the peak).
     pub fn quick() -> ReportConfig {
         ReportConfig {
             width: 96,
@@ -222,7 +222,7 @@ impl ReportConfig {
                 target_rel_stderr: 0.015,
                 batch_samples: 64,
                 max_samples: 1024,
-                peak_rel_stderr: 0.004,
+                peak_rel_stderr: 0.006,
                 max_orders: 256,
                 seed: 1,
             },

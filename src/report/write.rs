@@ -345,6 +345,18 @@ pub fn summary_markdown(rows: &[Row]) -> String {
 
 /// The issue's bars, checked on the rows; `references` adds each view's noise floor (a view
 /// whose reference cannot resolve 40 dB is named).
+/// The PSNR (dB) with the reference's noise removed: `−10 log₁₀(10^(−psnr/10) − 10^(−floor/10))`
+/// from the measured PSNR and the reference's noise-floor PSNR (same peak, same pixels), or
+/// infinity if the measured MSE is within the noise.
+pub fn psnr_noise_removed_db(psnr_db: f64, noise_floor_db: f64) -> f64 {
+    let excess = 10f64.powf(-psnr_db / 10.0) - 10f64.powf(-noise_floor_db / 10.0);
+    if excess > 0.0 {
+        -10.0 * excess.log10()
+    } else {
+        f64::INFINITY
+    }
+}
+
 pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "\n## Bars\n");
@@ -392,6 +404,36 @@ pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
             "  The reference cannot resolve 40 dB on {}: its own noise caps any PSNR there; \
              that view's figures bound the error from above.",
             unresolved.join(", ")
+        );
+    }
+    if worst.errors.psnr_db < 40.0 {
+        // E[MSE] = MSE_true + mean(s²): the measured MSE carries the reference's variance,
+        // the denominator of its noise-floor PSNR (same pixels, same peak).
+        let denoised: Vec<(String, f64)> = default
+            .iter()
+            .map(|r| {
+                let floor = references
+                    .iter()
+                    .find(|f| f.view == r.view)
+                    .map_or(f64::INFINITY, |f| f.noise_floor_psnr_db);
+                (
+                    r.view.clone(),
+                    psnr_noise_removed_db(r.errors.psnr_db, floor),
+                )
+            })
+            .collect();
+        let ok = denoised.iter().all(|(_, db)| *db >= 40.0);
+        let _ = writeln!(
+            md,
+            "  With the reference's noise removed: {} — `10 log₁₀(Y_peak² / (MSE − mean s²))`, \
+             the measured MSE less the reference's mean variance (its expectation is the true \
+             MSE plus that variance, the denominator of the noise-floor PSNR), is {}.",
+            verdict(ok),
+            denoised
+                .iter()
+                .map(|(view, db)| format!("{view} {db:.1} dB"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     let key: Vec<&&Row> = default
@@ -559,5 +601,40 @@ mod tests {
             r.errors.mean_rel_err = 0.01;
         }
         assert!(!bars_markdown(&passing, &[]).contains("noise removed"));
+    }
+
+    /// A PSNR below 40 dB gets the noise-removed PSNR of every view as a second verdict:
+    /// 38.54 dB measured over a 43.6 dB noise floor is 40.2 dB without the noise.
+    #[test]
+    fn psnr_bar_names_the_noise_removed_psnr() {
+        let db = psnr_noise_removed_db(38.54, 43.6);
+        assert!((db - 40.17).abs() < 0.01, "{db}");
+        assert_eq!(psnr_noise_removed_db(44.0, 43.6), f64::INFINITY);
+        let reference = |view: &str, floor: f64| ReferenceRun {
+            view: view.into(),
+            seconds: 1.0,
+            median_samples: 64,
+            max_samples: 64,
+            median_rel_stderr: 0.01,
+            p95_rel_stderr: 0.02,
+            noise_mean_rel_err: 0.008,
+            noise_floor_psnr_db: floor,
+            truncated_throughput: 0.0,
+        };
+        let rows = [
+            row("default", "ground-noon", 2.0, 45.0, 0.01),
+            row("default", "twilight", 2.0, 38.54, 0.01),
+        ];
+        let refs = [reference("ground-noon", 50.0), reference("twilight", 43.6)];
+        let bars = bars_markdown(&rows, &refs);
+        assert!(
+            bars.contains("**FAIL** — lowest 38.54 dB (twilight)"),
+            "{bars}"
+        );
+        assert!(bars.contains("noise removed: **pass** — `10 log"), "{bars}");
+        assert!(bars.contains("twilight 40.2 dB"), "{bars}");
+        let refs = [reference("ground-noon", 50.0), reference("twilight", 60.0)];
+        let bars = bars_markdown(&rows, &refs);
+        assert!(bars.contains("noise removed: **FAIL** — `10 log"), "{bars}");
     }
 }
