@@ -20,7 +20,9 @@
 //!   planet's shadow the next distance is drawn half the time from an exponential in the
 //!   sunlit part of the ray instead, with the weight of the mixture density (the light of a
 //!   twilight sky arrives where paths leave the shadow, high up, where free flight rarely
-//!   stops; see `Reference::next_vertex`).
+//!   stops; see `Reference::next_vertex`), and the direction half the time from a forward
+//!   lobe about the sun (`Reference::continuation_in_medium`); both only from a path's first
+//!   two vertices.
 //! - Next-event estimation at every vertex (medium or ground): with [`Lighting::Sun`] a
 //!   direction ω_l uniform in the sun's cone (pdf 1/Ω), contribution
 //!   `f(ω_l) · L_sun · Ω · T_shadow(y, ω_l)` with `L_sun = E_sun/(π sin²α)` (so that the disc
@@ -83,9 +85,9 @@ const LIT_PROPOSAL_SCALE_HEIGHT_KM: f64 = 8.0;
 
 /// The shadow proposals ([`Reference::next_vertex`], [`Reference::continuation_in_medium`])
 /// are used from the first this many vertices of a path only. Each multiplies the throughput
-/// of a path that stays in the shadow by up to 2 (`1/(1 − α)`, `1/(1 − β)`): over the many
-/// shadowed bounces of a grazing night-side limb ray their second moments grow without bound
-/// (a 100× noisier limb from space), while the light they find is order 2 and 3.
+/// of a path that stays in the shadow by up to 2 (`1/(1 − α)`, `1/(1 − β)`), so their second
+/// moments can grow with every shadowed bounce (a grazing night-side ray bounces many times
+/// in the shadow), while the light they are for is found at orders 2 and 3.
 const SHADOW_PROPOSAL_ORDERS: usize = 2;
 
 /// Probability of the sunward lobe for a path's direction from a vertex in the planet's
@@ -279,6 +281,16 @@ fn lit_interval(x: DVec3, w: DVec3, sun: DVec3, bottom_km: f64, length: f64) -> 
     };
     let t_a = half_space_exit.min(cylinder_exit);
     (t_a < length).then_some((t_a, length))
+}
+
+/// A collision whose throughput factor is 0 (no scatterers there: pure absorption, or a
+/// sunlit sample above the scatterers) ends the path: its vertex would divide by σ_s in the
+/// phase mixture.
+fn ends_without_scatterers(flight: Flight, weight: f64) -> (Flight, f64) {
+    match flight {
+        Flight::Collision(..) if weight <= 0.0 => (Flight::Escape, 0.0),
+        _ => (flight, weight),
+    }
 }
 
 /// The exponential pdf `p(t) = k e^{−k(t − t_a)} / (1 − e^{−k(t_b − t_a)})` on `[t_a, t_b]`
@@ -839,7 +851,7 @@ impl Reference {
                 }
                 _ => 1.0,
             };
-            return (flight, weight);
+            return ends_without_scatterers(flight, weight);
         };
         // The collision's factor T σ_s / q at distance t, with q the mixture density.
         let collision = |t: f64, densities: DVec3| {
@@ -858,7 +870,7 @@ impl Reference {
             let y = x + direction * t;
             let densities = self.profiles.densities_at(y);
             let weight = collision(t, densities);
-            return (Flight::Collision(y, densities), weight);
+            return ends_without_scatterers(Flight::Collision(y, densities), weight);
         }
         let flight = self.free_flight(mono, x, direction, rng);
         let weight = match &flight {
@@ -875,7 +887,7 @@ impl Reference {
             Flight::Ground(_) => 1.0 / (1.0 - alpha),
             Flight::Escape => 0.0,
         };
-        (flight, weight)
+        ends_without_scatterers(flight, weight)
     }
 
     /// Delta tracking from `x` along `direction`: tentative collisions at exponential steps of
