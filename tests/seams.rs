@@ -1,6 +1,6 @@
 //! Twilight and seam checks of the table path's scalar shading (`render::shade::Scene`) on
-//! Earth tables at the default sizes (256×64, 48×128×32×8, 64×16: Bruneton 2017's with 48
-//! r texels), 4 orders, f32, computed once for this binary. The checks themselves live in
+//! Earth tables at the default sizes (256×64, 48×128×32×8, 256×16: Bruneton 2017's with 48
+//! r and 256 irradiance mu_s texels), 4 orders, f32, computed once for this binary. The checks themselves live in
 //! `skyscatter::report::seams` (the report runs them too); the figures behind every
 //! tolerance are in the assertion messages.
 

@@ -40,7 +40,7 @@ pub struct TableArgs {
     /// them into f32 lanes either way, so frames cost the same).
     #[arg(long, default_value = "f16")]
     pub precision: Precision,
-    /// Multiply every table size by this factor (1 = 256×64, 48×128×32×8, 64×16).
+    /// Multiply every table size by this factor (1 = 256×64, 48×128×32×8, 256×16).
     #[arg(long, default_value_t = 1.0)]
     pub size_scale: f64,
     /// Load the tables from this file instead of the cache.

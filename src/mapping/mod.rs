@@ -67,7 +67,11 @@ pub struct TableSizes {
 impl Default for TableSizes {
     /// Bruneton 2017's sizes (transmittance 256×64, scattering 32×128×32×8, irradiance 64×16)
     /// except 48 instead of 32 texels on the scattering r axis, which
-    /// [`scattering_unit_r`] spaces more densely near the ground and less near the top.
+    /// [`scattering_unit_r`] spaces more densely near the ground and less near the top, and
+    /// 256 instead of 64 on the irradiance mu_s axis: below the horizon the sky irradiance
+    /// falls ~2× per 64-texel step (1.8° of sun), and the bilinear look-up read it 77 % too
+    /// bright with the sun 6° down (5.75°: 92 %; against 1 024 texels); with 256, 6 % there
+    /// and ≤ 2 % at most sun angles, for 37 KiB and the same four taps per look-up.
     fn default() -> Self {
         TableSizes {
             transmittance_mu: 256,
@@ -76,7 +80,7 @@ impl Default for TableSizes {
             scattering_mu: 128,
             scattering_mu_s: 32,
             scattering_nu: 8,
-            irradiance_mu_s: 64,
+            irradiance_mu_s: 256,
             irradiance_r: 16,
         }
     }
