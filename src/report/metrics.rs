@@ -15,6 +15,16 @@
 
 use glam::DVec3;
 
+/// The largest Y among the compared pixels of an image (0 if none): `Y_peak` of the PSNR and
+/// of the sky floor [`SKY_MIN_OF_PEAK`].
+pub fn compared_peak_y(xyz: &[DVec3], classes: &[PixelClass]) -> f64 {
+    xyz.iter()
+        .zip(classes)
+        .filter(|(_, c)| c.compared())
+        .map(|(v, _)| v.y)
+        .fold(0.0, f64::max)
+}
+
 /// Sky pixels dimmer than this fraction of the view's peak reference luminance are left out
 /// of the relative errors (20 stops below the peak).
 pub const SKY_MIN_OF_PEAK: f64 = 1e-6;
@@ -247,12 +257,7 @@ pub fn image_errors(
     let mut relative = Vec::new();
     let mut excess_square_sum = 0.0;
     let mut de_sum = 0.0;
-    let peak = reference
-        .iter()
-        .zip(classes)
-        .filter(|(_, c)| c.compared())
-        .map(|(r, _)| r.y)
-        .fold(0.0, f64::max);
+    let peak = compared_peak_y(reference, classes);
     for (i, ((t, r), class)) in test.iter().zip(reference).zip(classes).enumerate() {
         if !class.compared() {
             continue;

@@ -241,14 +241,8 @@ impl ReferenceImage {
     /// `Y > max(0, SKY_MIN_OF_PEAK · Y_peak)` (those the relative errors are taken over, see
     /// [`super::metrics`]).
     pub fn sky_relative_stderr(&self) -> Vec<f64> {
-        let peak = self
-            .xyz
-            .iter()
-            .zip(&self.classes)
-            .filter(|(_, c)| c.compared())
-            .map(|(xyz, _)| xyz.y)
-            .fold(0.0, f64::max);
-        let floor = super::metrics::SKY_MIN_OF_PEAK * peak;
+        let floor = super::metrics::SKY_MIN_OF_PEAK
+            * super::metrics::compared_peak_y(&self.xyz, &self.classes);
         self.xyz
             .iter()
             .zip(&self.stderr_y)
@@ -267,7 +261,7 @@ impl ReferenceImage {
         if compared.is_empty() {
             return f64::INFINITY;
         }
-        let peak = compared.iter().map(|&i| self.xyz[i].y).fold(0.0, f64::max);
+        let peak = super::metrics::compared_peak_y(&self.xyz, &self.classes);
         let mse = compared
             .iter()
             .map(|&i| self.stderr_y[i] * self.stderr_y[i])
