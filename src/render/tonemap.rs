@@ -280,8 +280,9 @@ const DISPLAY_LUT_LEN: usize = OETF_LUT_SIZE + 4;
 /// exact code: within one code of [`encode_pixel`], equal to it except very close to a
 /// rounding boundary.
 ///
-/// The table is followed by 4 copies of its last entry, so that the byte gather of
-/// [`DisplayEncoder::encode_x8`] (4 bytes from each index) stays inside it.
+/// The table is followed by 4 copies of its last entry: [`bytes_x8`], which
+/// [`DisplayEncoder::encode_x8`] reads it with, clamps its indices to `len − 4` (room for a
+/// 4-byte read at each index), and every index the encoder makes is below that.
 fn display_lut(curve: ToneCurve) -> &'static [u8; DISPLAY_LUT_LEN] {
     static LUTS: [OnceLock<Box<[u8; DISPLAY_LUT_LEN]>>; 3] =
         [OnceLock::new(), OnceLock::new(), OnceLock::new()];
@@ -468,7 +469,7 @@ impl DisplayEncoder {
 
     /// Encodes 8 pixels whose linear R, G, B are lanes of `rgb[0]`, `rgb[1]`, `rgb[2]`
     /// (pixel `p` in lane `p`), exactly as [`encode_rgb_to_u32`] encodes them: the table
-    /// indices in lanes, one byte gather per channel ([`bytes_x8`]), packed in lanes.
+    /// indices in lanes, one byte read per lane and channel ([`bytes_x8`]), packed in lanes.
     #[inline(always)]
     pub fn encode_x8(&self, rgb: &[f32x8; 3]) -> [u32; 8] {
         let lut: &[u8] = &self.lut[..];

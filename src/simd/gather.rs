@@ -565,8 +565,10 @@ pub fn linear_lanes_x8(row: &LaneRow, u: f32x8) -> [f32x8; 3] {
 }
 
 /// The bytes `table[idx[l]]` of 8 lanes as i32 lanes, indices clamped to `[0, table.len() − 4]`
-/// (a byte table read this way needs 3 bytes of padding after its last entry). With AVX2 one
-/// gather of the 4 bytes at each index, masked to the first; otherwise 8 scalar reads.
+/// (a byte table read this way needs 3 bytes of padding after its last entry): 8 scalar
+/// reads. (An AVX2 `vpgatherdd` of the 4 bytes at each index was the slower choice on Zen 1,
+/// where the three gathers of a packet's display encoding cost 3.5 % of the ground-noon
+/// frame: 15.03 → 14.50 ms with scalar reads.)
 ///
 /// Panics if `table` is shorter than 4 bytes or longer than `i32::MAX`.
 #[inline(always)]
@@ -574,26 +576,7 @@ pub fn bytes_x8(table: &[u8], idx: i32x8) -> i32x8 {
     assert!(table.len() >= 4 && table.len() <= i32::MAX as usize);
     let last = (table.len() - 4) as i32;
     let idx = idx.max(i32x8::ZERO).min(i32x8::splat(last));
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    {
-        use std::arch::x86_64::{__m256i, _mm256_i32gather_epi32};
-        debug_assert!(idx
-            .to_array()
-            .iter()
-            .all(|&i| i >= 0 && i as usize + 4 <= table.len()));
-        let offsets: __m256i = bytemuck::cast(idx);
-        // SAFETY: the gather reads the 4 bytes at `table.as_ptr() + idx[l]` for each lane
-        // (scale 1, no alignment needed), and every `idx[l]` is clamped to [0, len − 4] above,
-        // so each read lies within `table` (checked in debug builds); AVX2 is enabled at
-        // compile time (this block exists only with `target_feature = "avx2"`).
-        let words: __m256i =
-            unsafe { _mm256_i32gather_epi32::<1>(table.as_ptr().cast::<i32>(), offsets) };
-        bytemuck::cast::<__m256i, i32x8>(words) & i32x8::splat(0xff)
-    }
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
-    {
-        i32x8::from(idx.to_array().map(|i| i32::from(table[i as usize])))
-    }
+    i32x8::from(idx.to_array().map(|i| i32::from(table[i as usize])))
 }
 
 #[cfg(test)]
