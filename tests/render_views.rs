@@ -310,3 +310,51 @@ fn colour_matrix_applies_to_every_pixel() {
         }
     }
 }
+
+/// With the RGB mode's matrices per sun elevation, each frame takes the one matrix of its
+/// camera (the sun elevation at the camera, moving to the global fit with altitude): on
+/// every named view, in packets and in the scalar path, the frame equals the frame of a
+/// scene whose only matrix is that one, bit for bit; from the ground under a sun 6° down
+/// that matrix is the −6° node's, and from space the global fit.
+#[test]
+fn each_frame_takes_the_colour_matrix_of_its_camera() {
+    use skyscatter::render::camera::Projection;
+    use skyscatter::render::frame::{render_linear_with, FrameOptions};
+    use skyscatter::render::output::LinearImage;
+    use skyscatter::spectral::rgb_colour::fit_rgb_colours;
+    let (atm, tables) = earth_tables();
+    let matrices = fit_rgb_colours(&Atmosphere::preset("earth").unwrap());
+    let per_sun = Scene::new(tables, atm).with_colour_matrices(matrices.clone());
+    let (w, h) = (64, 36);
+    for (name, view) in NAMED_VIEWS {
+        let camera = Camera::new(view, atm.bottom_radius_km, w, h);
+        let sun = sun_direction(view);
+        let k = per_sun
+            .frame_colour_matrix(camera.position, sun)
+            .expect("a matrix");
+        if *name == "twilight" {
+            let node = matrices.at_sun((-6.0f64).to_radians().sin());
+            let gap = (k - node)
+                .to_cols_array()
+                .iter()
+                .fold(0.0f64, |m, x| m.max(x.abs()));
+            assert!(gap < 1e-4, "twilight: {k:?} vs the −6° node {node:?}");
+        }
+        if camera.position.length() > atm.top_radius_km {
+            assert_eq!(k, matrices.global, "{name}");
+        }
+        let fixed = Scene::new(tables, atm).with_colour_matrix(k);
+        for simd in [true, false] {
+            let options = FrameOptions {
+                classify: true,
+                simd,
+            };
+            let mut a = LinearImage::new(w, h);
+            let mut b = LinearImage::new(w, h);
+            let p = Projection::Perspective;
+            render_linear_with(&per_sun, &camera, sun, p, &mut a, options);
+            render_linear_with(&fixed, &camera, sun, p, &mut b, options);
+            assert_eq!(a.rgb, b.rgb, "{name} simd {simd}");
+        }
+    }
+}

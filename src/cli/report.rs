@@ -11,7 +11,7 @@ use skyscatter::report::reference_image::{render_reference_image, ReferenceImage
 use skyscatter::report::write::{self, ReferenceRun, Report, SettingRun};
 use skyscatter::report::{
     display_srgb8, error_map_srgb8, interleaved_frame_times, metrics, plot, render_view,
-    settings_grid, view_camera, view_display, view_errors, ReportConfig, Row, Setting,
+    settings_grid, view_camera, view_display, view_errors, ReportConfig, RgbColour, Row, Setting,
     REPORT_VIEWS, TIMING_ROUNDS,
 };
 use skyscatter::spectral::SpectralMode;
@@ -290,8 +290,13 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         .zip(&settings)
         .map(|((tables, shading, targs), setting)| {
             let mut scene = tables_arg::display_scene(targs, tables, shading)?;
-            if !setting.rgb_colour_matrix {
-                scene.colour_matrix = None;
+            match setting.rgb_colour {
+                RgbColour::PerSunElevation => {}
+                RgbColour::Global => {
+                    let k = skyscatter::spectral::rgb_colour::fit_rgb_colour(&atm).matrix;
+                    scene = scene.with_colour_matrix(k);
+                }
+                RgbColour::Diagonal => scene.colour_matrices = None,
             }
             Ok(scene)
         })

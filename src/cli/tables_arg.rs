@@ -60,9 +60,9 @@ pub fn mu_s_blend(mode: SpectralMode) -> skyscatter::tables::MuSBlend {
 }
 
 /// The scene the viewer, `render`, `bench` and `report` show `tables` with: mu_s blended as
-/// [`mu_s_blend`] says, and in the RGB mode through the colour matrix fitted to the
-/// atmosphere ([`skyscatter::spectral::rgb_colour`]: three samples → the spectral colour;
-/// folded tables hold linear sRGB already).
+/// [`mu_s_blend`] says, and in the RGB mode through the colour matrices fitted to the
+/// atmosphere per sun elevation ([`skyscatter::spectral::rgb_colour::fit_rgb_colours`]:
+/// three samples → the spectral colour; folded tables hold linear sRGB already).
 pub fn display_scene<'a>(
     args: &TableArgs,
     tables: &'a TableSet,
@@ -72,7 +72,7 @@ pub fn display_scene<'a>(
     let scene = Scene::with_mu_s_blend(tables, atm, mu_s_blend(mode));
     Ok(match mode {
         SpectralMode::Rgb => {
-            scene.with_colour_matrix(rgb_colour::fit_rgb_colour(&atmosphere(args)?).matrix)
+            scene.with_colour_matrices(rgb_colour::fit_rgb_colours(&atmosphere(args)?))
         }
         _ => scene,
     })

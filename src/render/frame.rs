@@ -206,8 +206,10 @@ struct FrameShader<'a> {
     packets: PacketScene<'a>,
     packet_camera: PacketCamera,
     rays: PacketRays<'a>,
-    /// The scene's colour matrix in lanes (`None`: frames as shaded).
+    /// The frame's colour matrix ([`Scene::frame_colour_matrix`]) in lanes and as it is
+    /// (`None`: frames as shaded).
     colour: Option<ColourMatrixX8>,
+    colour_scalar: Option<DMat3>,
 }
 
 /// A 3×3 colour matrix `K` splatted into lanes: `apply` is `K · L` for 8 pixels (9 FMAs).
@@ -237,6 +239,7 @@ impl<'a> FrameShader<'a> {
         projection: Projection,
         options: FrameOptions,
     ) -> FrameShader<'a> {
+        let colour = scene.frame_colour_matrix(camera.position, sun);
         FrameShader {
             scene,
             camera,
@@ -246,7 +249,8 @@ impl<'a> FrameShader<'a> {
             packets: PacketScene::new(scene),
             packet_camera: PacketCamera::new(scene, camera.position, sun),
             rays: PacketRays::new(camera, projection),
-            colour: scene.colour_matrix.map(ColourMatrixX8::new),
+            colour: colour.map(ColourMatrixX8::new),
+            colour_scalar: colour,
         }
     }
 
@@ -309,7 +313,7 @@ impl<'a> FrameShader<'a> {
                     for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                         let ray = camera.ray_in(self.projection, x, y);
                         let mut l = shade_in_tile(scene, class, camera.position, ray, sun);
-                        if let Some(k) = scene.colour_matrix {
+                        if let Some(k) = self.colour_scalar {
                             l = k * l;
                         }
                         px.copy_from_slice(&l.as_vec3().to_array());

@@ -5,6 +5,7 @@
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
+use crate::spectral::rgb_colour::ColourMatrices;
 use crate::tables::lanes::{LaneRow, ScatteringSlab};
 use crate::tables::{MuSBlend, TableSet};
 use glam::{DMat3, DVec3};
@@ -21,11 +22,11 @@ pub struct Scene<'a> {
     pub atmosphere: &'a BandAtmosphere,
     /// How the scattering lookups interpolate between mu_s texels ([`MuSBlend`]).
     pub mu_s_blend: MuSBlend,
-    /// The colour matrix `K` every rendered frame applies to each pixel's radiance, `K · L`
-    /// (`None`: the radiance as shaded). The RGB mode's is
-    /// [`crate::spectral::rgb_colour::fit_rgb_colour`]; the per-ray functions of `Scene`
-    /// (`radiance`, `sky_radiance`, …) never apply it.
-    pub colour_matrix: Option<DMat3>,
+    /// The colour matrices whose `K` every rendered frame applies to each pixel's radiance,
+    /// `K · L`, one `K` per frame ([`Scene::frame_colour_matrix`]; `None`: the radiance as
+    /// shaded). The RGB mode's are [`crate::spectral::rgb_colour::fit_rgb_colours`]; the
+    /// per-ray functions of `Scene` (`radiance`, `sky_radiance`, …) never apply them.
+    pub colour_matrices: Option<ColourMatrices>,
     slabs: OnceLock<Slabs>,
 }
 
@@ -61,16 +62,36 @@ impl<'a> Scene<'a> {
             tables,
             atmosphere,
             mu_s_blend,
-            colour_matrix: None,
+            colour_matrices: None,
             slabs: OnceLock::new(),
         }
     }
 
-    /// This scene with frames shown through the colour matrix `k` ([`Scene::colour_matrix`];
-    /// the identity or a matrix that is not finite leaves frames as shaded).
-    pub fn with_colour_matrix(mut self, k: DMat3) -> Scene<'a> {
-        self.colour_matrix = (k != DMat3::IDENTITY && k.is_finite()).then_some(k);
+    /// This scene with every frame shown through the one colour matrix `k`
+    /// ([`Scene::colour_matrices`]; the identity or a matrix that is not finite leaves frames
+    /// as shaded).
+    pub fn with_colour_matrix(self, k: DMat3) -> Scene<'a> {
+        self.with_colour_matrices(ColourMatrices::constant(k))
+    }
+
+    /// This scene with frames shown through `matrices` ([`Scene::colour_matrices`]).
+    pub fn with_colour_matrices(mut self, matrices: ColourMatrices) -> Scene<'a> {
+        self.colour_matrices = Some(matrices);
         self
+    }
+
+    /// The colour matrix of a frame seen from `camera` (km, planet-centred) with the sun
+    /// towards `sun` (unit): [`ColourMatrices::for_camera`] at the camera's altitude and sun
+    /// zenith cosine; `None` without matrices, or where that matrix is the identity or not
+    /// finite (the frame as shaded).
+    pub fn frame_colour_matrix(&self, camera: DVec3, sun: DVec3) -> Option<DMat3> {
+        let matrices = self.colour_matrices.as_ref()?;
+        let shell = &self.tables.shell;
+        let r = camera.length();
+        let mu_s = if r > 0.0 { camera.dot(sun) / r } else { 1.0 };
+        let thickness = shell.top_radius_km - shell.bottom_radius_km;
+        let k = matrices.for_camera(r - shell.bottom_radius_km, thickness, mu_s);
+        (k != DMat3::IDENTITY && k.is_finite()).then_some(k)
     }
 
     /// [`TableSet::scattering_with`] this scene's mu_s interpolation.

@@ -7,7 +7,7 @@
 //!
 //! The real-time frame is the viewer's: [`render_display_only`] (packets, tiles, tone mapping)
 //! is timed, and [`render_display`]'s linear output is converted to absolute CIE XYZ — the RGB
-//! mode's radiance at 680, 550 and 440 nm (through the scene's colour matrix,
+//! mode's radiance at 680, 550 and 440 nm (through the frame's colour matrix,
 //! [`crate::spectral::rgb_colour`], as the viewer's frames are) read as the viewer shows it
 //! ([`rgb_mode_display_factors`]), precomputed luminance from linear sRGB
 //! ([`linear_srgb_to_xyz`]).
@@ -69,10 +69,8 @@ pub struct Setting {
     pub orders: Orders,
     /// [`SpectralMode::Rgb`] or [`SpectralMode::Luminance`].
     pub mode: SpectralMode,
-    /// In the RGB mode: frames through the fitted colour matrix
-    /// ([`crate::spectral::rgb_colour`]), as the viewer shows them; `false` reads the three
-    /// samples by the diagonal white balance alone.
-    pub rgb_colour_matrix: bool,
+    /// In the RGB mode, how frames turn the three samples into colour.
+    pub rgb_colour: RgbColour,
 }
 
 impl Setting {
@@ -84,7 +82,7 @@ impl Setting {
             precision: Precision::F16,
             orders: Orders::Fixed(4),
             mode: SpectralMode::Rgb,
-            rgb_colour_matrix: true,
+            rgb_colour: RgbColour::PerSunElevation,
         }
     }
 
@@ -96,10 +94,10 @@ impl Setting {
             self.precision,
             orders_label(self.orders),
             mode_label(self.mode),
-            if self.mode == SpectralMode::Rgb && !self.rgb_colour_matrix {
-                " without colour matrix"
-            } else {
-                ""
+            match (self.mode, self.rgb_colour) {
+                (SpectralMode::Rgb, RgbColour::Diagonal) => " without colour matrix",
+                (SpectralMode::Rgb, RgbColour::Global) => " with one colour matrix",
+                _ => "",
             }
         )
     }
@@ -131,9 +129,10 @@ pub fn mode_label(mode: SpectralMode) -> String {
 }
 
 /// The settings of the report. Quick: the default and each factor varied alone (scale ½ and
-/// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands, the RGB mode without
-/// its colour matrix). Full: every combination (3 × 2 × 4 × 2 = 48, the default's row named
-/// [`DEFAULT_SETTING`]) and [`RGB_SAMPLES_SETTING`].
+/// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands, the RGB mode with one
+/// colour matrix for every sun elevation and without any). Full: every combination
+/// (3 × 2 × 4 × 2 = 48, the default's row named [`DEFAULT_SETTING`]), [`RGB_GLOBAL_SETTING`]
+/// and [`RGB_SAMPLES_SETTING`].
 pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let default = Setting::viewer_default();
     let auto: Orders = "auto".parse().expect("auto orders");
@@ -153,7 +152,8 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary("orders-2", &|s| s.orders = Orders::Fixed(2)),
             vary("orders-auto", &|s| s.orders = auto),
             vary("luminance-15", &|s| s.mode = luminance),
-            vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour_matrix = false),
+            vary(RGB_GLOBAL_SETTING, &|s| s.rgb_colour = RgbColour::Global),
+            vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour = RgbColour::Diagonal),
         ];
     }
     let mut grid = Vec::new();
@@ -167,7 +167,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
                         precision,
                         orders,
                         mode,
-                        rgb_colour_matrix: true,
+                        rgb_colour: RgbColour::PerSunElevation,
                     };
                     let name = if s == Setting::viewer_default().with_name(String::new()) {
                         DEFAULT_SETTING.to_string()
@@ -189,8 +189,11 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             }
         }
     }
+    let mut global = default.clone().with_name(RGB_GLOBAL_SETTING.to_string());
+    global.rgb_colour = RgbColour::Global;
+    grid.push(global);
     let mut samples = default.with_name(RGB_SAMPLES_SETTING.to_string());
-    samples.rgb_colour_matrix = false;
+    samples.rgb_colour = RgbColour::Diagonal;
     grid.push(samples);
     grid
 }
@@ -198,6 +201,24 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
 /// The setting that reads the RGB mode's three samples without the colour matrix (the
 /// diagonal white balance alone), to show what the matrix buys.
 pub const RGB_SAMPLES_SETTING: &str = "rgb-diagonal";
+
+/// The setting that reads the RGB mode through the one colour matrix fitted over every sun
+/// elevation ([`crate::spectral::rgb_colour::fit_rgb_colour`]) instead of the matrices per sun
+/// elevation, to show what those buy.
+pub const RGB_GLOBAL_SETTING: &str = "rgb-global-matrix";
+
+/// How the RGB mode's frames turn its three samples into colour
+/// ([`crate::spectral::rgb_colour`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RgbColour {
+    /// The diagonal white balance alone.
+    Diagonal,
+    /// One colour matrix for every sun elevation.
+    Global,
+    /// The matrix of the frame's sun elevation and altitude, as the viewer shows them
+    /// ([`crate::spectral::rgb_colour::ColourMatrices`]).
+    PerSunElevation,
+}
 
 /// Resolution, frames and reference convergence of a report run.
 #[derive(Clone, Copy, Debug, PartialEq)]

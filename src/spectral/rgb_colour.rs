@@ -37,6 +37,13 @@
 //! 3.6 % → 0.68 % with the sun up, 2.5 % → 0.35 % with it above 11.5°, 14 % → 1.4 % with it
 //! 0°–5.7° down, 24 % → 3.7 % from 5.7° to 17.5° down. The fit takes ~30 ms and is
 //! deterministic, so it is redone on every load rather than stored with the tables.
+//!
+//! Frames use [`ColourMatrices`]: besides that global fit, one fit per node of sun elevation
+//! (−10° to 90°, [`SUN_NODES_DEG`]) over the rays lit from between its neighbours, so that a
+//! frame seen from near the ground under one sun takes the matrix of that sun (interpolated
+//! between nodes), moving to the global one as the camera rises to the top
+//! ([`ColourMatrices::for_camera`]). All 15 fits take 0.19 s on 2 cores (the test
+//! `the_frame_matrix_reaches_the_global_one_at_the_top`, which does little else).
 
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, Atmosphere, BandAtmosphere};
 use crate::integrate::{densities, optical_depth_from_density_integrals, radius_along_ray};
@@ -231,18 +238,24 @@ impl Uniform {
     }
 }
 
-/// The spectra of a fit (module doc), from the stream seeded with `seed`.
-fn fit_samples(spectra: &FitSpectra, seed: u64) -> Vec<SpectralSample> {
+/// The spectra of a fit (module doc), from the stream seeded with `seed`: `rays` view rays
+/// with the sun's zenith cosine uniform in `sun_mu_s` (and the [`FIT_SUN_PATHS`] sun paths).
+fn fit_samples(
+    spectra: &FitSpectra,
+    seed: u64,
+    sun_mu_s: (f64, f64),
+    rays: usize,
+) -> Vec<SpectralSample> {
     let shell = Shell::of(&spectra.rgb);
     let thickness = shell.top_radius_km - shell.bottom_radius_km;
     let mut u = Uniform(seed | 1);
-    let mut samples = Vec::with_capacity(FIT_RAYS + FIT_SUN_PATHS);
-    for _ in 0..FIT_RAYS {
+    let mut samples = Vec::with_capacity(rays + FIT_SUN_PATHS);
+    for _ in 0..rays {
         // Altitudes ∝ u² (denser near the ground, where the views are).
         let h = thickness * u.next() * u.next();
         let r = shell.bottom_radius_km + h;
         let mu = 2.0 * u.next() - 1.0;
-        let mu_s = LOWEST_SUN_MU_S + (1.0 - LOWEST_SUN_MU_S) * u.next();
+        let mu_s = sun_mu_s.0 + (sun_mu_s.1 - sun_mu_s.0) * u.next();
         let (lo, hi) = nu_range(mu, mu_s);
         let nu = lo + (hi - lo) * u.next();
         let nodes = RayNodes::new(&spectra.rgb, &shell, r, mu, mu_s, nu);
@@ -273,16 +286,129 @@ fn mean_rel_err(spectra: &FitSpectra, samples: &[(DVec3, DVec3)], k: DMat3) -> f
     sum / samples.len().max(1) as f64
 }
 
-/// Fits the RGB mode's colour matrix of `atmosphere` (module doc). An atmosphere whose sky
-/// holds too little light to fit (no scattering constituent, or a singular system) gets the
-/// identity: the diagonal reading alone.
+/// Fits the RGB mode's colour matrix of `atmosphere` (module doc) over every sun elevation
+/// from −10° to 90°. An atmosphere whose sky holds too little light to fit (no scattering
+/// constituent, or a singular system) gets the identity: the diagonal reading alone.
 pub fn fit_rgb_colour(atmosphere: &Atmosphere) -> RgbColourFit {
-    fit_with_seed(atmosphere, 0x5eed_c0105)
+    fit_with_seed(atmosphere, FIT_SEED, (LOWEST_SUN_MU_S, 1.0), FIT_RAYS)
 }
 
-fn fit_with_seed(atmosphere: &Atmosphere, seed: u64) -> RgbColourFit {
+const FIT_SEED: u64 = 0x5eed_c0105;
+
+/// Sun elevations (degrees) of the nodes of [`ColourMatrices`]: dense where the sky's
+/// spectrum changes fast (the sun near and below the horizon).
+pub const SUN_NODES_DEG: [f64; 14] = [
+    -10.0, -8.0, -6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 7.0, 10.0, 15.0, 25.0, 45.0, 90.0,
+];
+
+/// View rays of each node's fit in [`fit_rgb_colours`].
+pub const NODE_FIT_RAYS: usize = 256;
+
+/// The RGB mode's colour matrices of one atmosphere: the fit over every sun elevation
+/// ([`fit_rgb_colour`]) and, at each of [`SUN_NODES_DEG`], a fit over the rays whose sun
+/// elevation lies between the neighbouring nodes. The spectrum of skylight changes with the
+/// sun's elevation (the long, ozone-filtered paths of twilight), so one matrix for all of
+/// them is a compromise: on Earth's twilight spectra with the sun 5°–7° down (held out from
+/// every fit) the global matrix leaves a mean luminance error of 6.1 %, the −6° node's 2.5 %
+/// (`the_matrix_of_the_sun_elevation_fits_twilight_better`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColourMatrices {
+    /// The fit over every sun elevation.
+    pub global: DMat3,
+    /// `(sun elevation in degrees, K)` per node, in increasing elevation.
+    pub nodes: Vec<(f64, DMat3)>,
+}
+
+impl ColourMatrices {
+    /// One matrix for every sun elevation.
+    pub fn constant(k: DMat3) -> ColourMatrices {
+        ColourMatrices {
+            global: k,
+            nodes: Vec::new(),
+        }
+    }
+
+    /// K for a sun at zenith cosine `mu_s` (above the ground where the light is seen): the
+    /// nodes' matrices interpolated linearly in elevation, clamped to the end nodes; the
+    /// global one without nodes or for a NaN `mu_s`.
+    pub fn at_sun(&self, mu_s: f64) -> DMat3 {
+        if self.nodes.is_empty() || mu_s.is_nan() {
+            return self.global;
+        }
+        let elevation = mu_s.clamp(-1.0, 1.0).asin().to_degrees();
+        let (first, last) = (self.nodes[0], self.nodes[self.nodes.len() - 1]);
+        if elevation <= first.0 {
+            return first.1;
+        }
+        if elevation >= last.0 {
+            return last.1;
+        }
+        let i = self
+            .nodes
+            .windows(2)
+            .position(|w| elevation <= w[1].0)
+            .unwrap_or(self.nodes.len() - 2);
+        let ((e0, k0), (e1, k1)) = (self.nodes[i], self.nodes[i + 1]);
+        let f = (elevation - e0) / (e1 - e0);
+        k0 * (1.0 - f) + k1 * f
+    }
+
+    /// K for a frame seen from `altitude_km` above the ground with the sun at zenith cosine
+    /// `mu_s` there, in an atmosphere `thickness_km` deep: near the ground the sky a camera
+    /// sees is lit under one sun elevation, so [`Self::at_sun`]; higher up its view takes in
+    /// air under more sun elevations, so the matrix moves linearly in altitude to the global
+    /// one, which it reaches at the top and keeps above it (no jump in colour when the
+    /// camera crosses the top).
+    pub fn for_camera(&self, altitude_km: f64, thickness_km: f64, mu_s: f64) -> DMat3 {
+        let t = if thickness_km > 0.0 {
+            (altitude_km / thickness_km).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        if t.is_nan() || t >= 1.0 {
+            return self.global;
+        }
+        self.at_sun(mu_s) * (1.0 - t) + self.global * t
+    }
+}
+
+/// The colour matrices of `atmosphere` ([`ColourMatrices`]): [`fit_rgb_colour`] and one fit
+/// of [`NODE_FIT_RAYS`] rays per node of [`SUN_NODES_DEG`], in parallel; a node whose fit
+/// fails (the identity) takes the global matrix.
+pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
+    use rayon::prelude::*;
+    let global = fit_rgb_colour(atmosphere).matrix;
+    let nodes = (0..SUN_NODES_DEG.len())
+        .into_par_iter()
+        .map(|i| {
+            let lo = SUN_NODES_DEG[i.saturating_sub(1)];
+            let hi = SUN_NODES_DEG[(i + 1).min(SUN_NODES_DEG.len() - 1)];
+            let mu_s = |deg: f64| deg.to_radians().sin();
+            let fit = fit_with_seed(
+                atmosphere,
+                FIT_SEED ^ (i as u64 + 1),
+                (mu_s(lo), mu_s(hi)),
+                NODE_FIT_RAYS,
+            );
+            let k = if fit.matrix == DMat3::IDENTITY {
+                global
+            } else {
+                fit.matrix
+            };
+            (SUN_NODES_DEG[i], k)
+        })
+        .collect();
+    ColourMatrices { global, nodes }
+}
+
+fn fit_with_seed(
+    atmosphere: &Atmosphere,
+    seed: u64,
+    sun_mu_s: (f64, f64),
+    rays: usize,
+) -> RgbColourFit {
     let spectra = FitSpectra::new(atmosphere);
-    let pairs: Vec<(DVec3, DVec3)> = fit_samples(&spectra, seed)
+    let pairs: Vec<(DVec3, DVec3)> = fit_samples(&spectra, seed, sun_mu_s, rays)
         .iter()
         .map(|s| (s.rgb, spectra.target(s)))
         .filter(|(l, t)| l.is_finite() && t.is_finite())
@@ -314,7 +440,7 @@ fn fit_with_seed(atmosphere: &Atmosphere, seed: u64) -> RgbColourFit {
         a += outer(l, l) * w;
         b += outer(target, l) * w;
     }
-    if pairs.len() < 3 * FIT_RAYS / 8
+    if pairs.len() < 3 * rays / 8
         || a.determinant().abs()
             < 1e-12
                 * a.to_cols_array()
@@ -375,11 +501,12 @@ mod tests {
         let atm = earth();
         let fit = fit_rgb_colour(&atm);
         let spectra = FitSpectra::new(&atm);
-        let held_out: Vec<(DVec3, DVec3)> = fit_samples(&spectra, 987_654_321)
-            .iter()
-            .map(|s| (s.rgb, spectra.target(s)))
-            .filter(|(l, _)| l.min_element() > 0.0)
-            .collect();
+        let held_out: Vec<(DVec3, DVec3)> =
+            fit_samples(&spectra, 987_654_321, (LOWEST_SUN_MU_S, 1.0), FIT_RAYS)
+                .iter()
+                .map(|s| (s.rgb, spectra.target(s)))
+                .filter(|(l, _)| l.min_element() > 0.0)
+                .collect();
         let before = mean_rel_err(&spectra, &held_out, DMat3::IDENTITY);
         let after = mean_rel_err(&spectra, &held_out, fit.matrix);
         eprintln!(
@@ -416,6 +543,87 @@ mod tests {
                 "h {h} mu {mu} mu_s {mu_s}: {ours:?} vs {direct:?}"
             );
         }
+    }
+
+    /// Every node's matrix, and every matrix between nodes, keeps sunlight exactly white, and
+    /// all are finite.
+    #[test]
+    fn colour_matrices_keep_the_sun_white() {
+        for name in ["earth", "mars", "dense-haze"] {
+            let atm = Atmosphere::preset(name).unwrap();
+            let matrices = fit_rgb_colours(&atm);
+            assert_eq!(matrices.nodes.len(), SUN_NODES_DEG.len());
+            let e = atm.rgb().solar_irradiance;
+            for deg in (-15..=90).map(|d| d as f64 + 0.3) {
+                let k = matrices.at_sun(deg.to_radians().sin());
+                let ke = k * e;
+                assert!(k.is_finite(), "{name} at {deg}°: {k:?}");
+                assert!(
+                    ((ke - e) / e).abs().max_element() < 1e-9,
+                    "{name} at {deg}°: K·E = {ke:?}, E = {e:?}"
+                );
+            }
+        }
+    }
+
+    /// On twilight spectra the fits did not see (another seed, the sun 5°–7° down; the view
+    /// rays only, not the sun paths that follow them), the matrix of that sun elevation reads
+    /// the luminance closer than the global one. Measured on Earth: 6.09 % mean error with the
+    /// global matrix, 2.54 % with the node's.
+    #[test]
+    fn the_matrix_of_the_sun_elevation_fits_twilight_better() {
+        let atm = earth();
+        let matrices = fit_rgb_colours(&atm);
+        let spectra = FitSpectra::new(&atm);
+        let mu_s = |deg: f64| deg.to_radians().sin();
+        let held_out: Vec<(DVec3, DVec3)> =
+            fit_samples(&spectra, 123_456_789, (mu_s(-7.0), mu_s(-5.0)), 384)
+                .iter()
+                .take(384)
+                .map(|s| (s.rgb, spectra.target(s)))
+                .filter(|(l, t)| l.min_element() > 0.0 && t.is_finite())
+                .collect();
+        assert!(held_out.len() > 100, "{} twilight spectra", held_out.len());
+        let global = mean_rel_err(&spectra, &held_out, matrices.global);
+        let local = mean_rel_err(&spectra, &held_out, matrices.at_sun(mu_s(-6.0)));
+        eprintln!(
+            "twilight: {} spectra, global {global:.4}, sun-elevation {local:.4}",
+            held_out.len()
+        );
+        assert!(local < 0.7 * global, "global {global} vs local {local}");
+    }
+
+    /// A frame's matrix moves from the sun elevation's at the ground to the global one at
+    /// the top, continuously, and stays global above.
+    #[test]
+    fn the_frame_matrix_reaches_the_global_one_at_the_top() {
+        let matrices = fit_rgb_colours(&earth());
+        let mu_s = (-6.0f64).to_radians().sin();
+        let thickness = 60.0;
+        assert_eq!(
+            matrices.for_camera(0.0, thickness, mu_s),
+            matrices.at_sun(mu_s)
+        );
+        assert_eq!(
+            matrices.for_camera(-1.0, thickness, mu_s),
+            matrices.at_sun(mu_s)
+        );
+        assert_eq!(
+            matrices.for_camera(thickness, thickness, mu_s),
+            matrices.global
+        );
+        assert_eq!(matrices.for_camera(1e6, thickness, mu_s), matrices.global);
+        let below = matrices.for_camera(thickness - 1e-6, thickness, mu_s);
+        let gap = (below - matrices.global)
+            .to_cols_array()
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(gap < 1e-6, "gap {gap} just below the top");
+        assert_eq!(
+            matrices.for_camera(f64::NAN, thickness, mu_s),
+            matrices.global
+        );
+        assert!(matrices.for_camera(1.0, thickness, f64::NAN).is_finite());
     }
 
     /// An atmosphere with nothing that scatters has no sky to fit: the identity, no NaN.
