@@ -293,8 +293,10 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             match setting.rgb_colour {
                 RgbColour::PerSunElevation => {}
                 RgbColour::Global => {
-                    let k = skyscatter::spectral::rgb_colour::fit_rgb_colour(&atm).matrix;
-                    scene = scene.with_colour_matrix(k);
+                    // The global fit the per-sun-elevation matrices already hold.
+                    if let Some(global) = scene.colour_matrices.as_ref().map(|m| m.global) {
+                        scene = scene.with_colour_matrix(global);
+                    }
                 }
                 RgbColour::Diagonal => scene.colour_matrices = None,
             }

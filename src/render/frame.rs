@@ -206,10 +206,9 @@ struct FrameShader<'a> {
     packets: PacketScene<'a>,
     packet_camera: PacketCamera,
     rays: PacketRays<'a>,
-    /// The frame's colour matrix ([`Scene::frame_colour_matrix`]) in lanes and as it is
-    /// (`None`: frames as shaded).
-    colour: Option<ColourMatrixX8>,
-    colour_scalar: Option<DMat3>,
+    /// The frame's colour matrix ([`Scene::frame_colour_matrix`]) as it is (for the scalar
+    /// path) and in lanes (`None`: frames as shaded).
+    colour: Option<(DMat3, ColourMatrixX8)>,
 }
 
 /// A 3×3 colour matrix `K` splatted into lanes: `apply` is `K · L` for 8 pixels (9 FMAs).
@@ -239,7 +238,6 @@ impl<'a> FrameShader<'a> {
         projection: Projection,
         options: FrameOptions,
     ) -> FrameShader<'a> {
-        let colour = scene.frame_colour_matrix(camera.position, sun);
         FrameShader {
             scene,
             camera,
@@ -249,8 +247,9 @@ impl<'a> FrameShader<'a> {
             packets: PacketScene::new(scene),
             packet_camera: PacketCamera::new(scene, camera.position, sun),
             rays: PacketRays::new(camera, projection),
-            colour: colour.map(ColourMatrixX8::new),
-            colour_scalar: colour,
+            colour: scene
+                .frame_colour_matrix(camera.position, sun)
+                .map(|k| (k, ColourMatrixX8::new(k))),
         }
     }
 
@@ -313,7 +312,7 @@ impl<'a> FrameShader<'a> {
                     for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                         let ray = camera.ray_in(self.projection, x, y);
                         let mut l = shade_in_tile(scene, class, camera.position, ray, sun);
-                        if let Some(k) = self.colour_scalar {
+                        if let Some((k, _)) = self.colour {
                             l = k * l;
                         }
                         px.copy_from_slice(&l.as_vec3().to_array());
@@ -365,7 +364,7 @@ impl<'a> FrameShader<'a> {
                 *l = self.packets.space_radiance(camera, *dir);
             }
         }
-        if let Some(k) = &self.colour {
+        if let Some((_, k)) = &self.colour {
             for l in &mut l[..packets] {
                 *l = k.apply(*l);
             }

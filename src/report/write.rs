@@ -343,8 +343,6 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     md
 }
 
-/// The bars, checked on the rows; `references` adds each view's noise floor (a view
-/// whose reference cannot resolve 40 dB is named).
 /// The PSNR (dB) with the reference's noise removed: `−10 log₁₀(10^(−psnr/10) − 10^(−floor/10))`
 /// from the measured PSNR and the reference's noise-floor PSNR (same peak, same pixels), or
 /// infinity if the measured MSE is within the noise.
@@ -357,6 +355,8 @@ pub fn psnr_noise_removed_db(psnr_db: f64, noise_floor_db: f64) -> f64 {
     }
 }
 
+/// The bars, checked on the rows; `references` adds each view's noise floor (a view
+/// whose reference cannot resolve 40 dB is named).
 pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "\n## Bars\n");

@@ -290,7 +290,12 @@ fn mean_rel_err(spectra: &FitSpectra, samples: &[(DVec3, DVec3)], k: DMat3) -> f
 /// from −10° to 90°. An atmosphere whose sky holds too little light to fit (no scattering
 /// constituent, or a singular system) gets the identity: the diagonal reading alone.
 pub fn fit_rgb_colour(atmosphere: &Atmosphere) -> RgbColourFit {
-    fit_with_seed(atmosphere, FIT_SEED, (LOWEST_SUN_MU_S, 1.0), FIT_RAYS)
+    fit_spectra(
+        &FitSpectra::new(atmosphere),
+        FIT_SEED,
+        (LOWEST_SUN_MU_S, 1.0),
+        FIT_RAYS,
+    )
 }
 
 const FIT_SEED: u64 = 0x5eed_c0105;
@@ -377,15 +382,16 @@ impl ColourMatrices {
 /// fails (the identity) takes the global matrix.
 pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
     use rayon::prelude::*;
-    let global = fit_rgb_colour(atmosphere).matrix;
+    let spectra = FitSpectra::new(atmosphere);
+    let global = fit_spectra(&spectra, FIT_SEED, (LOWEST_SUN_MU_S, 1.0), FIT_RAYS).matrix;
     let nodes = (0..SUN_NODES_DEG.len())
         .into_par_iter()
         .map(|i| {
             let lo = SUN_NODES_DEG[i.saturating_sub(1)];
             let hi = SUN_NODES_DEG[(i + 1).min(SUN_NODES_DEG.len() - 1)];
             let mu_s = |deg: f64| deg.to_radians().sin();
-            let fit = fit_with_seed(
-                atmosphere,
+            let fit = fit_spectra(
+                &spectra,
                 FIT_SEED ^ (i as u64 + 1),
                 (mu_s(lo), mu_s(hi)),
                 NODE_FIT_RAYS,
@@ -401,14 +407,10 @@ pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
     ColourMatrices { global, nodes }
 }
 
-fn fit_with_seed(
-    atmosphere: &Atmosphere,
-    seed: u64,
-    sun_mu_s: (f64, f64),
-    rays: usize,
-) -> RgbColourFit {
-    let spectra = FitSpectra::new(atmosphere);
-    let pairs: Vec<(DVec3, DVec3)> = fit_samples(&spectra, seed, sun_mu_s, rays)
+/// The fit of `rays` view rays with the sun's zenith cosine in `sun_mu_s` (and the sun
+/// paths), drawn from the stream seeded with `seed`, to the spectra of `spectra`.
+fn fit_spectra(spectra: &FitSpectra, seed: u64, sun_mu_s: (f64, f64), rays: usize) -> RgbColourFit {
+    let pairs: Vec<(DVec3, DVec3)> = fit_samples(spectra, seed, sun_mu_s, rays)
         .iter()
         .map(|s| (s.rgb, spectra.target(s)))
         .filter(|(l, t)| l.is_finite() && t.is_finite())
@@ -427,8 +429,8 @@ fn fit_with_seed(
     let identity = RgbColourFit {
         matrix: DMat3::IDENTITY,
         samples: pairs.len(),
-        mean_rel_err_uncorrected: mean_rel_err(&spectra, &pairs, DMat3::IDENTITY),
-        mean_rel_err_corrected: mean_rel_err(&spectra, &pairs, DMat3::IDENTITY),
+        mean_rel_err_uncorrected: mean_rel_err(spectra, &pairs, DMat3::IDENTITY),
+        mean_rel_err_corrected: mean_rel_err(spectra, &pairs, DMat3::IDENTITY),
     };
     let e = spectra.rgb.solar_irradiance;
     // Normal equations, scaled by the sun so that A is of order 1 whatever the units.
@@ -465,7 +467,7 @@ fn fit_with_seed(
         matrix,
         samples: pairs.len(),
         mean_rel_err_uncorrected: identity.mean_rel_err_uncorrected,
-        mean_rel_err_corrected: mean_rel_err(&spectra, &pairs, matrix),
+        mean_rel_err_corrected: mean_rel_err(spectra, &pairs, matrix),
     }
 }
 
