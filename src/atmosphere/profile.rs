@@ -117,6 +117,34 @@ impl DensityProfile {
         (0..=1024).all(|i| self.density(thickness_km * i as f64 / 1024.0) == 0.0)
     }
 
+    /// True if the density never grows with altitude on `[0, thickness_km]` (exactly, not on
+    /// a grid): in each layer the raw density's slope `a·b·exp(b·h) + c` is monotone in `h`
+    /// (its own derivative `a·b²·exp(b·h)` keeps one sign), so it is ≤ 0 over the layer iff
+    /// it is ≤ 0 at the layer's two ends; and at the boundary of two layers the density must
+    /// not step up. Clamping to [0, 1] keeps a non-increasing function non-increasing.
+    /// Conservative: a raw density that rises only where it is clamped counts as rising.
+    pub fn is_non_increasing(&self, thickness_km: f64) -> bool {
+        let slope = |layer: &DensityProfileLayer, h: f64| {
+            layer.exp_term * layer.exp_scale_per_km * (layer.exp_scale_per_km * h).exp()
+                + layer.linear_term_per_km
+        };
+        let falls = |layer: &DensityProfileLayer, low: f64, high: f64| {
+            low >= high || (slope(layer, low) <= 0.0 && slope(layer, high) <= 0.0)
+        };
+        match self.layers.as_slice() {
+            [only] => falls(only, 0.0, thickness_km),
+            [lower, upper, ..] => {
+                let boundary = lower.width_km.clamp(0.0, thickness_km);
+                falls(lower, 0.0, boundary)
+                    && falls(upper, boundary, thickness_km)
+                    && (boundary >= thickness_km
+                        || upper.raw_density(boundary).clamp(0.0, 1.0)
+                            <= lower.raw_density(boundary).clamp(0.0, 1.0))
+            }
+            [] => true,
+        }
+    }
+
     /// Altitudes (km) where the profile may have a kink: the layer boundary, and the
     /// points where a linear layer crosses 0 or 1. Quadrature splits its intervals there.
     pub fn kink_altitudes_km(&self) -> Vec<f64> {
@@ -155,6 +183,44 @@ impl DensityProfile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn non_increasing_profiles_are_told_from_the_others() {
+        assert!(DensityProfile::exponential(8.0).is_non_increasing(60.0));
+        assert!(DensityProfile::zero().is_non_increasing(60.0));
+        assert!(!DensityProfile::tent(10.0, 25.0, 40.0).is_non_increasing(60.0));
+        assert!(!DensityProfile::exponential(-8.0).is_non_increasing(60.0));
+        // A constant lower layer under an exponential that starts above it: a step up at 5 km.
+        let step_up = DensityProfile {
+            layers: vec![
+                DensityProfileLayer {
+                    width_km: 5.0,
+                    constant_term: 0.2,
+                    ..Default::default()
+                },
+                DensityProfileLayer {
+                    exp_term: 1.0,
+                    exp_scale_per_km: -0.01,
+                    ..Default::default()
+                },
+            ],
+        };
+        assert!(!step_up.is_non_increasing(60.0));
+        // The same layers above the top of a 4 km atmosphere: only the constant one counts.
+        assert!(step_up.is_non_increasing(4.0));
+        // A slope that turns from falling to rising within a layer: e^{-h/8} + h/40 has its
+        // minimum at h = 8 ln 5 ≈ 12.9 km.
+        let turning = DensityProfile {
+            layers: vec![DensityProfileLayer {
+                exp_term: 1.0,
+                exp_scale_per_km: -1.0 / 8.0,
+                linear_term_per_km: 1.0 / 40.0,
+                ..Default::default()
+            }],
+        };
+        assert!(turning.is_non_increasing(12.0));
+        assert!(!turning.is_non_increasing(14.0));
+    }
 
     #[test]
     fn tent_peaks_at_one_and_vanishes_outside() {

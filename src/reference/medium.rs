@@ -12,6 +12,12 @@ use glam::DVec3;
 #[derive(Clone, Debug)]
 pub struct Profiles {
     pub carrier: BandAtmosphere,
+    /// 1 for each constituent (Rayleigh, Mie, absorption) whose density never grows with
+    /// altitude ([`crate::atmosphere::DensityProfile::is_non_increasing`]), else 0. Along a
+    /// straight ray such a density is smallest at one end of any interval (the altitude is
+    /// convex along the ray, so it is highest at an end), which gives cheap lower bounds of
+    /// optical depth ([`Profiles::lower_bound_densities`]).
+    pub non_increasing: DVec3,
 }
 
 impl Profiles {
@@ -29,7 +35,25 @@ impl Profiles {
         carrier.mie_scattering_per_km = unit_if_present(&atmosphere.mie_density);
         carrier.mie_extinction_per_km = unit_if_present(&atmosphere.mie_density);
         carrier.absorption_extinction_per_km = unit_if_present(&atmosphere.absorption_density);
-        Profiles { carrier }
+        let falls = |profile: &crate::atmosphere::DensityProfile| {
+            f64::from(u8::from(profile.is_non_increasing(thickness)))
+        };
+        let non_increasing = DVec3::new(
+            falls(&atmosphere.rayleigh_density),
+            falls(&atmosphere.mie_density),
+            falls(&atmosphere.absorption_density),
+        );
+        Profiles {
+            carrier,
+            non_increasing,
+        }
+    }
+
+    /// Densities no larger than those anywhere on the straight segment between two points of
+    /// densities `a` and `b`: `min(a, b)` for the constituents that never grow with altitude,
+    /// 0 for the others.
+    pub fn lower_bound_densities(&self, a: DVec3, b: DVec3) -> DVec3 {
+        a.min(b) * self.non_increasing
     }
 
     pub fn bottom_radius_km(&self) -> f64 {

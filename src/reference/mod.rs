@@ -11,18 +11,23 @@
 //! (ground or top), `T = exp(−∫σ_t)` and `p = (β_R ρ_R P_R + β_M ρ_M P_M)/σ_s`.
 //! - Camera segment: the boundary transmittance `T(x, x_b)` is exact (adaptive quadrature of
 //!   the optical depth); the in-scattering integral is importance-sampled: `t` is drawn from a
-//!   piecewise-constant pdf `q(t)` built once per ray from `σ_s·T` on 512 intervals, and the
-//!   sample is weighted by the exact `T(x, y)·σ_s(y)/q(t)` (unbiased whatever `q` is, since
-//!   `q > 0` wherever the integrand is).
+//!   piecewise-constant pdf `q(t)` built once per ray on 512 intervals, half from `σ_s·T`
+//!   (with the planet's shadow weighted down) and half from the single-scattering integrand
+//!   `σ_s p(ν) T T_sun` (`T_sun` from a small table of sunlight, `sunlight::SunDepths`: at
+//!   sunset it grows by orders of magnitude up the ray while `σ_s T` falls), and the sample is
+//!   weighted by the exact `T(x, y)·σ_s(y)/q(t)` (unbiased whatever `q` is, since `q > 0`
+//!   wherever the integrand is).
 //! - Every later segment: free flight by delta tracking with the majorant
 //!   `σ̄ = β_R + β_M,ext + β_O` (densities are clamped to [0, 1]); a real collision multiplies
-//!   the path throughput by the single-scattering albedo `σ_s/σ_t`. From a vertex in the
-//!   planet's shadow the next distance is drawn half the time from an exponential in the
-//!   sunlit part of the ray instead, with the weight of the mixture density (the light of a
-//!   twilight sky arrives where paths leave the shadow, high up, where free flight rarely
-//!   stops; see `Reference::next_vertex`), and the direction half the time from a forward
-//!   lobe about the sun (`Reference::continuation_in_medium`); both only from a path's first
-//!   two vertices.
+//!   the path throughput by the single-scattering albedo `σ_s/σ_t`. From a path's first two
+//!   vertices, with the sun, the next distance is drawn half the time from a proposal instead,
+//!   the two combined by multiple importance sampling (see `Reference::next_vertex`): from a
+//!   vertex in the planet's shadow an exponential in the sunlit part of the ray (the light of
+//!   a twilight sky arrives where paths leave the shadow, high up, where free flight rarely
+//!   stops), from a sunlit vertex the single scattering of sunlight along the ray. From a
+//!   vertex in the
+//!   shadow the direction is drawn half the time from a forward lobe about the sun
+//!   (`Reference::continuation_in_medium`).
 //! - Next-event estimation at every vertex (medium or ground): with [`Lighting::Sun`] a
 //!   direction ω_l uniform in the sun's cone (pdf 1/Ω), contribution
 //!   `f(ω_l) · L_sun · Ω · T_shadow(y, ω_l)` with `L_sun = E_sun/(π sin²α)` (so that the disc
@@ -54,6 +59,7 @@
 mod medium;
 pub mod rng;
 pub mod sampling;
+mod sunlight;
 pub mod wavelength;
 
 #[cfg(test)]
@@ -68,6 +74,8 @@ use sampling::{
     sample_cone, sample_cornette_shanks_cosine, sample_cosine_hemisphere, sample_rayleigh_cosine,
 };
 use std::f64::consts::PI;
+use std::sync::OnceLock;
+use sunlight::SunDepths;
 
 /// Order (vertex count) from which Russian roulette may stop a path.
 pub const RUSSIAN_ROULETTE_START: usize = 4;
@@ -83,12 +91,13 @@ const LIT_PROPOSAL_PROBABILITY: f64 = 0.5;
 /// any value keeps the estimate unbiased; that of Earth's Rayleigh profile).
 const LIT_PROPOSAL_SCALE_HEIGHT_KM: f64 = 8.0;
 
-/// The shadow proposals ([`Reference::next_vertex`], [`Reference::continuation_in_medium`])
-/// are used from the first this many vertices of a path only. Each multiplies the throughput
-/// of a path that stays in the shadow by up to 2 (`1/(1 − α)`, `1/(1 − β)`), so their second
-/// moments can grow with every shadowed bounce (a grazing night-side ray bounces many times
-/// in the shadow), while the light they are for is found at orders 2 and 3.
-const SHADOW_PROPOSAL_ORDERS: usize = 2;
+/// The distance and direction proposals ([`Reference::next_vertex`],
+/// [`Reference::continuation_in_medium`]) are used from the first this many vertices of a
+/// path only. Each multiplies the throughput of a path that stays in the shadow by up to 2
+/// (`1/(1 − α)`, `1/(1 − β)`), so their second moments can grow with every shadowed bounce (a
+/// grazing night-side ray bounces many times in the shadow), while the light they are for is
+/// found at orders 2 and 3; and the sunlit one costs a quadrature per vertex.
+const PROPOSAL_ORDERS: usize = 2;
 
 /// Probability of the sunward lobe for a path's direction from a vertex in the planet's
 /// shadow (see [`Reference::continuation_in_medium`]).
@@ -190,6 +199,15 @@ pub struct Reference {
     /// Probability with which a path from a vertex in the shadow goes on in a direction drawn
     /// about the sun ([`SUNWARD_LOBE_PROBABILITY`]; 0 for the tests).
     sunward_lobe_probability: f64,
+    /// Probability with which a path leaving a sunlit vertex draws its next vertex from the
+    /// sunlight along the ray instead of by free flight ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`];
+    /// 0 gives plain free flight, for the tests).
+    sunlit_vertex_proposal_probability: f64,
+    /// Share of the camera segment's proposal that follows the single-scattering integrand
+    /// ([`SUNLIGHT_PROPOSAL_SHARE`]; 0 for the tests).
+    sunlight_proposal_share: f64,
+    /// The sunlight table of the proposals, built on first use.
+    sun_depths: OnceLock<SunDepths>,
 }
 
 /// A scattering vertex of a path.
@@ -218,9 +236,13 @@ struct CameraSegment {
     hits_ground: bool,
     total_density_integrals: DVec3,
     grid_densities: Vec<DVec3>,
-    /// Whether each grid point sees the sun's centre (the ray to it misses the planet); empty
-    /// when the lighting is not the sun (every point counts as lit).
-    grid_sunlit: Vec<bool>,
+    /// At each grid point, the approximate density integrals towards the sun's centre
+    /// ([`SunDepths::at`]), `None` where the planet hides it; empty when the lighting is not
+    /// the sun (every point counts as lit).
+    grid_sunlight: Vec<Option<DVec3>>,
+    /// `ν = view · sun`, the scattering angle's cosine of single scattering (the same at every
+    /// point of the segment).
+    nu: f64,
 }
 
 /// Weight of a grid point in the planet's shadow in the camera segment's proposal, relative
@@ -229,17 +251,37 @@ struct CameraSegment {
 /// nearly every sample in the shadow, where next-event estimation finds the sun hidden.
 const SHADOW_PROPOSAL_WEIGHT: f64 = 0.02;
 
+/// Share of the camera segment's proposal that follows the single-scattering integrand
+/// `σ_s p(ν) T(x, y) T_sun(y)` (the rest follows `σ_s T(x, y)`, see [`Proposal::camera`]).
+const SUNLIGHT_PROPOSAL_SHARE: f64 = 0.5;
+
+/// Probability of the sunlit proposal of a path's next vertex from a sunlit vertex (see
+/// [`Reference::next_vertex`]).
+const SUNLIT_VERTEX_PROPOSAL_PROBABILITY: f64 = 0.5;
+
+/// Bins of the sunlit proposal along a path's ray ([`Proposal::along_sunlit_ray`]). Coarse
+/// is enough: in the quick report's ground-sunset reference 8 bins gave the same median
+/// relative stderr as 16 (1.82 against 1.81 %) in 0.81× the time; 64 no less noise either.
+const SUNLIT_RAY_INTERVALS: usize = 8;
+
 impl CameraSegment {
-    /// Marks the grid points that see the sun's centre in direction `sun` over a planet of
-    /// radius `bottom_km` ([`sees_sun_centre`]).
-    fn mark_sunlit(&mut self, sun: DVec3, bottom_km: f64) {
-        let n = self.grid_densities.len();
-        self.grid_sunlit = (0..n)
-            .map(|i| {
-                let y = self.origin + self.direction * (self.length * i as f64 / (n - 1) as f64);
-                sees_sun_centre(y, sun, bottom_km)
-            })
+    /// The point of grid index `i`.
+    fn grid_point(&self, i: usize) -> DVec3 {
+        let n = self.grid_densities.len() - 1;
+        self.origin + self.direction * (self.length * i as f64 / n as f64)
+    }
+
+    /// Fills [`Self::grid_sunlight`] from `sun_depths` for the sun in direction `sun`.
+    fn mark_sunlight(&mut self, sun: DVec3, sun_depths: &SunDepths) {
+        self.nu = self.direction.dot(sun);
+        self.grid_sunlight = (0..self.grid_densities.len())
+            .map(|i| sun_depths.at(self.grid_point(i), sun))
             .collect();
+    }
+
+    /// Whether grid point `i` sees the sun's centre (always with no sun).
+    fn sunlit(&self, i: usize) -> bool {
+        self.grid_sunlight.get(i).is_none_or(Option::is_some)
     }
 }
 
@@ -330,53 +372,198 @@ impl ExponentialInterval {
     }
 }
 
-/// The camera segment's proposal pdf at one wavelength: cumulative bin masses.
+/// A piecewise-constant pdf of distances on `[0, n·Δ]`: cumulative bin masses.
 struct Proposal {
     cumulative: Vec<f64>,
     bin_width: f64,
 }
 
+/// Trapezoid optical depths `τ_i` from the first of the points `densities[i]` of a ray, `Δ`
+/// apart (km).
+fn trapezoid_optical_depths(mono: &Monochromatic, dt: f64, densities: &[DVec3]) -> Vec<f64> {
+    let mut tau = 0.0;
+    let mut previous = 0.0;
+    let mut optical_depths = Vec::with_capacity(densities.len());
+    for (i, rho) in densities.iter().enumerate() {
+        let extinction = mono.extinction(*rho);
+        if i > 0 {
+            tau += 0.5 * dt * (previous + extinction);
+        }
+        previous = extinction;
+        optical_depths.push(tau);
+    }
+    optical_depths
+}
+
+/// The shape `g_i = (β_R ρ_R P_R(ν) + β_M ρ_M P_M(ν)) · exp(−τ_i) · T_sun` of single
+/// scattering towards `ν` at the points `densities[i]` of a ray, with the optical depths `τ_i`
+/// from the ray's start and the density integrals towards the sun of each point (`None`: in
+/// the shadow, 0).
+fn single_scattering_shape(
+    mono: &Monochromatic,
+    nu: f64,
+    densities: &[DVec3],
+    optical_depths: &[f64],
+    sunlight: impl Fn(usize) -> Option<DVec3>,
+) -> Vec<f64> {
+    let phase_rayleigh = rayleigh_phase(nu);
+    let phase_mie = cornette_shanks_phase(mono.mie_phase_g, nu);
+    densities
+        .iter()
+        .zip(optical_depths)
+        .enumerate()
+        .map(|(i, (rho, tau))| {
+            let (s_r, s_m) = mono.scattering(*rho);
+            let sun = sunlight(i).map_or(0.0, |integrals| (-mono.optical_depth(integrals)).exp());
+            (s_r * phase_rayleigh + s_m * phase_mie) * (-tau).exp() * sun
+        })
+        .collect()
+}
+
+/// Bin masses `m_i = Δ · max(g_i, g_{i+1})` of a shape sampled at the bin edges (the larger
+/// end, so that a bin where the shape rises from 0 keeps some mass).
+fn bin_masses(g: &[f64], dt: f64) -> Vec<f64> {
+    g.windows(2).map(|w| dt * w[0].max(w[1])).collect()
+}
+
 impl Proposal {
-    /// Bin masses `m_i = Δ · max(g_i, g_{i+1})` of `g = σ_s · exp(−τ_trapezoid) · w` on the
-    /// grid, `w` = 1 where the point sees the sun and [`SHADOW_PROPOSAL_WEIGHT`] where it does
-    /// not, floored at 1e-3 of the mean mass so that q > 0 everywhere (uniform if all are 0).
-    fn new(segment: &CameraSegment, mono: &Monochromatic) -> Proposal {
+    /// The pdf of bin masses `masses` (each bin `bin_width` km), or `None` if they sum to 0
+    /// (or are not finite).
+    fn from_masses(masses: &[f64], bin_width: f64) -> Option<Proposal> {
+        let mut cumulative = Vec::with_capacity(masses.len() + 1);
+        let mut sum = 0.0;
+        cumulative.push(0.0);
+        for m in masses {
+            sum += m;
+            cumulative.push(sum);
+        }
+        (sum > 0.0 && sum.is_finite() && bin_width > 0.0).then_some(Proposal {
+            cumulative,
+            bin_width,
+        })
+    }
+
+    /// The camera segment's proposal at one wavelength: bin masses of a mixture of two shapes
+    /// on the grid, each normalised, in shares `1 − a` and `a` (`share`,
+    /// [`SUNLIGHT_PROPOSAL_SHARE`] by default): `g = σ_s · exp(−τ_trapezoid) · w`, with
+    /// `w` = 1 where the point sees the sun and [`SHADOW_PROPOSAL_WEIGHT`] where it does not,
+    /// and the single-scattering integrand [`single_scattering_shape`]. At sunset `T_sun`
+    /// falls by orders of magnitude towards the ground, where `σ_s T` is largest: `g` alone
+    /// puts most samples where little sunlight arrives. The `g` share keeps the
+    /// multiple-scattering light of the shadowed and dim parts sampled (its weights are at
+    /// most `1/(1 − a)` times those of `g` alone). Floored at 1e-3 of the mean mass so that
+    /// q > 0 everywhere (uniform if all are 0); [`Proposal::empty`] for a segment of zero length.
+    fn camera(segment: &CameraSegment, mono: &Monochromatic, share: f64) -> Proposal {
         let n = PROPOSAL_INTERVALS;
         let dt = segment.length / n as f64;
-        let mut tau = 0.0;
-        let mut g = Vec::with_capacity(n + 1);
-        for (i, rho) in segment.grid_densities.iter().enumerate() {
-            if i > 0 {
-                let previous = mono.extinction(segment.grid_densities[i - 1]);
-                tau += 0.5 * dt * (previous + mono.extinction(*rho));
-            }
-            let (s_r, s_m) = mono.scattering(*rho);
-            let lit = segment.grid_sunlit.get(i).copied().unwrap_or(true);
-            let w = if lit { 1.0 } else { SHADOW_PROPOSAL_WEIGHT };
-            g.push((s_r + s_m) * (-tau).exp() * w);
-        }
-        let masses: Vec<f64> = g.windows(2).map(|w| dt * w[0].max(w[1])).collect();
+        let optical_depths = trapezoid_optical_depths(mono, dt, &segment.grid_densities);
+        let g: Vec<f64> = segment
+            .grid_densities
+            .iter()
+            .zip(&optical_depths)
+            .enumerate()
+            .map(|(i, (rho, tau))| {
+                let (s_r, s_m) = mono.scattering(*rho);
+                let w = if segment.sunlit(i) {
+                    1.0
+                } else {
+                    SHADOW_PROPOSAL_WEIGHT
+                };
+                (s_r + s_m) * (-tau).exp() * w
+            })
+            .collect();
+        let masses_view = bin_masses(&g, dt);
+        let masses_single = if share > 0.0 && !segment.grid_sunlight.is_empty() {
+            let g_single = single_scattering_shape(
+                mono,
+                segment.nu,
+                &segment.grid_densities,
+                &optical_depths,
+                |i| segment.grid_sunlight[i],
+            );
+            bin_masses(&g_single, dt)
+        } else {
+            Vec::new()
+        };
+        let normalised = |m: &[f64]| {
+            let total: f64 = m.iter().sum();
+            (total > 0.0 && total.is_finite())
+                .then(|| m.iter().map(|x| x / total).collect::<Vec<f64>>())
+        };
+        let masses: Vec<f64> = match (normalised(&masses_view), normalised(&masses_single)) {
+            (Some(view), Some(single)) => view
+                .iter()
+                .zip(&single)
+                .map(|(v, s)| (1.0 - share) * v + share * s)
+                .collect(),
+            (Some(view), None) => view,
+            (None, Some(single)) => single,
+            (None, None) => vec![0.0; n],
+        };
         let total: f64 = masses.iter().sum();
         let floor = if total > 0.0 {
             1e-3 * total / n as f64
         } else {
             1.0
         };
-        let mut cumulative = Vec::with_capacity(n + 1);
-        let mut sum = 0.0;
-        cumulative.push(0.0);
-        for m in masses {
-            sum += m + floor;
-            cumulative.push(sum);
+        let floored: Vec<f64> = masses.iter().map(|m| m + floor).collect();
+        Proposal::from_masses(&floored, dt).unwrap_or_else(Proposal::empty)
+    }
+
+    /// The sunlit distance proposal of a path leaving a sunlit vertex at `x` along the unit
+    /// `direction` for `length` km: the single-scattering shape towards the sun
+    /// ([`single_scattering_shape`], `ν = direction · sun`, trapezoid optical depths) on
+    /// [`SUNLIT_RAY_INTERVALS`] bins, with the bounds of
+    /// [`SunlitRayProposal::transmittance_bound`]; `None` if no sunlight reaches the ray.
+    fn along_sunlit_ray(
+        mono: &Monochromatic,
+        profiles: &Profiles,
+        sun_depths: &SunDepths,
+        (x, direction, sun): (DVec3, DVec3, DVec3),
+        length: f64,
+    ) -> Option<SunlitRayProposal> {
+        let n = SUNLIT_RAY_INTERVALS;
+        let dt = length / n as f64;
+        let points: Vec<DVec3> = (0..=n).map(|i| x + direction * (dt * i as f64)).collect();
+        let densities: Vec<DVec3> = points.iter().map(|y| profiles.densities_at(*y)).collect();
+        let optical_depths = trapezoid_optical_depths(mono, dt, &densities);
+        let g =
+            single_scattering_shape(mono, direction.dot(sun), &densities, &optical_depths, |i| {
+                sun_depths.at(points[i], sun)
+            });
+        let proposal = Proposal::from_masses(&bin_masses(&g, dt), dt)?;
+        // Lower bounds of the extinction in each bin, and of the optical depth at its start.
+        let bin_lower_extinction: Vec<f64> = densities
+            .windows(2)
+            .map(|w| mono.extinction(profiles.lower_bound_densities(w[0], w[1])))
+            .collect();
+        let mut lower_optical_depths = Vec::with_capacity(n);
+        let mut tau = 0.0;
+        for sigma in &bin_lower_extinction {
+            lower_optical_depths.push(tau);
+            tau += sigma * dt;
         }
+        Some(SunlitRayProposal {
+            proposal,
+            lower_optical_depths,
+            bin_lower_extinction,
+        })
+    }
+
+    /// The proposal of a segment of zero length: its samples have pdf 0 (nothing scatters on
+    /// the segment).
+    fn empty() -> Proposal {
         Proposal {
-            cumulative,
-            bin_width: dt,
+            cumulative: vec![0.0, 1.0],
+            bin_width: 0.0,
         }
     }
 
-    /// A distance `t` and its pdf `q(t)` (km⁻¹).
+    /// A distance `t` and its pdf `q(t)` (km⁻¹; `(0, 0)` for [`Proposal::empty`]).
     fn sample(&self, rng: &mut Rng) -> (f64, f64) {
+        if self.bin_width <= 0.0 {
+            return (0.0, 0.0);
+        }
         let total = self.cumulative[self.cumulative.len() - 1];
         let target = rng.uniform() * total;
         // First bin whose upper cumulative mass exceeds the target.
@@ -385,6 +572,66 @@ impl Proposal {
         let mass = self.cumulative[bin + 1] - self.cumulative[bin];
         let t = (bin as f64 + rng.uniform()) * self.bin_width;
         (t, mass / (total * self.bin_width))
+    }
+
+    /// The pdf at `t` (km⁻¹; 0 outside `[0, n·Δ]`).
+    fn pdf(&self, t: f64) -> f64 {
+        let bins = self.cumulative.len() - 1;
+        if !(t >= 0.0 && t <= self.bin_width * bins as f64 && self.bin_width > 0.0) {
+            return 0.0;
+        }
+        let bin = ((t / self.bin_width) as usize).min(bins - 1);
+        let total = self.cumulative[bins];
+        (self.cumulative[bin + 1] - self.cumulative[bin]) / (total * self.bin_width)
+    }
+}
+
+/// The sunlit distance proposal along a ray ([`Proposal::along_sunlit_ray`]) with the bounds
+/// of transmittance with which [`Reference::next_vertex`] weighs it against free flight.
+struct SunlitRayProposal {
+    proposal: Proposal,
+    /// Lower bounds of the optical depth from the ray's start to each bin's start.
+    lower_optical_depths: Vec<f64>,
+    /// Lower bounds of the extinction (km⁻¹) over each bin
+    /// ([`Profiles::lower_bound_densities`] of its ends).
+    bin_lower_extinction: Vec<f64>,
+}
+
+impl SunlitRayProposal {
+    /// An upper bound `T̂(t) ≥ T(t)` of the transmittance from the ray's start to distance
+    /// `t`: `exp(−(τ_lo,i + (t − t_i) σ_lo,i))` in bin `i`, from the lower bounds of the
+    /// extinction of the bins. It keeps the weights of [`Reference::next_vertex`] below
+    /// `σ_s/((1 − α) σ_t)` whatever the bins.
+    fn transmittance_bound(&self, t: f64) -> f64 {
+        let bins = self.lower_optical_depths.len();
+        let i = ((t / self.proposal.bin_width).max(0.0) as usize).min(bins - 1);
+        let into_bin = (t - i as f64 * self.proposal.bin_width).max(0.0);
+        (-(self.lower_optical_depths[i] + into_bin * self.bin_lower_extinction[i])).exp()
+    }
+}
+
+/// A proposal of the next vertex's distance from a vertex, mixed with free flight by
+/// [`Reference::next_vertex`].
+enum DistanceProposal {
+    /// From a vertex in the planet's shadow: an exponential in the ray's sunlit part.
+    LeavingShadow(ExponentialInterval),
+    /// From a sunlit vertex: where single scattering of sunlight along the ray is.
+    Sunlit(SunlitRayProposal),
+}
+
+impl DistanceProposal {
+    fn sample(&self, rng: &mut Rng) -> f64 {
+        match self {
+            DistanceProposal::LeavingShadow(e) => e.sample(rng.uniform()),
+            DistanceProposal::Sunlit(p) => p.proposal.sample(rng).0,
+        }
+    }
+
+    fn pdf(&self, t: f64) -> f64 {
+        match self {
+            DistanceProposal::LeavingShadow(e) => e.pdf(t),
+            DistanceProposal::Sunlit(p) => p.proposal.pdf(t),
+        }
     }
 }
 
@@ -398,7 +645,16 @@ impl Reference {
             options,
             lit_proposal_probability: LIT_PROPOSAL_PROBABILITY,
             sunward_lobe_probability: SUNWARD_LOBE_PROBABILITY,
+            sunlit_vertex_proposal_probability: SUNLIT_VERTEX_PROPOSAL_PROBABILITY,
+            sunlight_proposal_share: SUNLIGHT_PROPOSAL_SHARE,
+            sun_depths: OnceLock::new(),
         }
+    }
+
+    /// The sunlight table of the proposals ([`SunDepths`]).
+    fn sun_depths(&self) -> &SunDepths {
+        self.sun_depths
+            .get_or_init(|| SunDepths::new(&self.profiles))
     }
 
     /// The atmosphere at one wavelength.
@@ -428,7 +684,9 @@ impl Reference {
         };
         for &lambda in wavelengths_nm {
             let mono = self.monochromatic(lambda);
-            let proposal = segment.as_ref().map(|s| Proposal::new(s, &mono));
+            let proposal = segment
+                .as_ref()
+                .map(|s| Proposal::camera(s, &mono, self.sunlight_proposal_share));
             let key = self.ray_key(camera_km, view, sun, lambda);
             let (mean, stderr, truncated) = self.accumulate(|index| {
                 let mut rng = Rng::new(hash_words(&[key, index as u64]));
@@ -462,7 +720,7 @@ impl Reference {
             let mono = self.monochromatic(lambda);
             let (mut value, truncated) = match &segment {
                 Some(s) => {
-                    let proposal = Proposal::new(s, &mono);
+                    let proposal = Proposal::camera(s, &mono, self.sunlight_proposal_share);
                     self.sample_camera_ray(s, &proposal, &mono, sun, &mut rng)
                 }
                 None => (0.0, 0.0),
@@ -505,7 +763,7 @@ impl Reference {
             Some(s) => (0..strata)
                 .map(|j| {
                     let (centre, _) = sampler.sample((j as f64 + 0.5) / strata as f64);
-                    Proposal::new(s, &self.monochromatic(centre))
+                    Proposal::camera(s, &self.monochromatic(centre), self.sunlight_proposal_share)
                 })
                 .collect(),
             None => Vec::new(),
@@ -606,7 +864,7 @@ impl Reference {
     fn camera_segment(&self, camera: DVec3, view: DVec3, sun: DVec3) -> Option<CameraSegment> {
         let mut segment = self.camera_segment_geometry(camera, view)?;
         if self.options.lighting == Lighting::Sun {
-            segment.mark_sunlit(sun, self.profiles.bottom_radius_km());
+            segment.mark_sunlight(sun, self.sun_depths());
         }
         Some(segment)
     }
@@ -634,7 +892,8 @@ impl Reference {
             hits_ground,
             total_density_integrals: p.density_integrals(origin, view, length),
             grid_densities,
-            grid_sunlit: Vec::new(),
+            grid_sunlight: Vec::new(),
+            nu: 0.0,
         })
     }
 
@@ -756,9 +1015,9 @@ impl Reference {
         loop {
             let (continuation, direction_weight) = match vertex {
                 Vertex::Medium { densities } => {
-                    let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
+                    let proposals = order <= PROPOSAL_ORDERS;
                     let dirs = (direction, sun);
-                    self.continuation_in_medium(mono, dirs, x, densities, shadow_proposals, rng)
+                    self.continuation_in_medium(mono, dirs, x, densities, proposals, rng)
                 }
                 Vertex::Ground { normal } => (sample_cosine_hemisphere(normal, rng), 1.0),
             };
@@ -782,9 +1041,7 @@ impl Reference {
             if throughput == 0.0 {
                 return (value, 0.0);
             }
-            let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
-            let (flight, weight) =
-                self.next_vertex(mono, (direction, sun), x, shadow_proposals, rng);
+            let (flight, weight) = self.next_vertex(mono, (direction, sun), x, order, rng);
             throughput *= weight;
             match flight {
                 Flight::Escape => return (value, 0.0),
@@ -805,44 +1062,79 @@ impl Reference {
     /// The next vertex of a path leaving `x` along `direction`, and the factor of the path
     /// throughput it brings.
     ///
-    /// From a sunlit `x` (or with no sun), free flight ([`Self::free_flight`]): a collision at
-    /// `y` has density `σ_t(y) T(x, y)` and factor `σ_s/σ_t`, the ground has probability
-    /// `T(x, x_b)` and factor 1.
+    /// Plain free flight ([`Self::free_flight`]): a collision at `y` has density
+    /// `σ_t(y) T(x, y)` and factor `σ_s/σ_t`, the ground has probability `T(x, x_b)` and
+    /// factor 1. That is all with no sun, and from a path's later vertices.
     ///
-    /// From `x` in the planet's shadow, light reaches the path only where it leaves the
-    /// shadow, often high up where free flight rarely stops (at twilight nearly all the sky's
-    /// light is of this kind). With probability `α` the distance is drawn instead from
-    /// `p_lit`, an exponential in the ray's sunlit part `[t_a, t_b]` ([`lit_interval`]); the
-    /// collision density is the mixture `q(t) = (1 − α) σ_t T + α p_lit`, so a collision at
-    /// `y` brings `T(x, y) σ_s(y) / q(t)` (T exact by quadrature where `p_lit > 0`) and the
-    /// ground, reached only by free flight, `1/(1 − α)`. Unbiased for any `α < 1`.
+    /// From a path's first [`PROPOSAL_ORDERS`] vertices (`order` counts them from 1), with
+    /// the sun, free flight follows the air where the light mostly is not:
+    /// - from `x` in the planet's shadow, light reaches the path only where it leaves the
+    ///   shadow, often high up where free flight rarely stops (at twilight nearly all the
+    ///   sky's light is of this kind): the proposal `p` is an exponential in the ray's sunlit
+    ///   part `[t_a, t_b]` ([`lit_interval`]), taken with probability `α`
+    ///   ([`LIT_PROPOSAL_PROBABILITY`]);
+    /// - from a sunlit `x`, the next vertex's light is mostly the sun's, seen through
+    ///   `T_sun`, which at sunset grows by orders of magnitude up the ray while `σ_t T` falls:
+    ///   `p` follows the single scattering of sunlight along the ray
+    ///   ([`Proposal::along_sunlit_ray`]), taken with probability `α`
+    ///   ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`]).
+    ///
+    /// The two strategies (free flight with probability `1 − α`, `p` with `α`) are combined by
+    /// one-sample multiple importance sampling with the balance heuristic, its weights taken
+    /// with a transmittance `T̂ ≥ T`: with `D(t) = (1 − α) σ_t T̂ + α p`, a collision at `y`
+    /// brings `σ_s T̂ / D` from free flight (whose own `T` cancels) and `σ_s T / D` from the
+    /// proposal (`T` exact by quadrature). The two MIS weights sum to 1 whatever `T̂` is, so
+    /// the estimate is unbiased for any `α < 1`, and with `T̂ ≥ T` both factors stay below
+    /// `σ_s/((1 − α) σ_t)`. `T̂` is exact for the shadow proposal; for the sunlit one it is
+    /// a bound from the extinction at the proposal's bin edges
+    /// ([`SunlitRayProposal::transmittance_bound`]), which spares free flight a quadrature.
+    /// Where `p = 0` free flight brings `σ_s/((1 − α) σ_t)`, and the ground, reached only by
+    /// free flight, `1/(1 − α)`.
     fn next_vertex(
         &self,
         mono: &Monochromatic,
         (direction, sun): (DVec3, DVec3),
         x: DVec3,
-        shadow_proposals: bool,
+        order: usize,
         rng: &mut Rng,
     ) -> (Flight, f64) {
         let bottom = self.profiles.bottom_radius_km();
-        let alpha = self.lit_proposal_probability;
-        let lit = if self.options.lighting == Lighting::Sun
-            && shadow_proposals
-            && alpha > 0.0
-            && !sees_sun_centre(x, sun, bottom)
-        {
+        let proposal = if self.options.lighting == Lighting::Sun && order <= PROPOSAL_ORDERS {
             let (length, _) = self.profiles.segment(x, direction);
-            lit_interval(x, direction, sun, bottom, length).map(|(t_a, t_b)| {
-                // The altitude's rate of change where the ray leaves the shadow sets the
-                // exponential's rate (floored: a grazing or descending ray gets a long tail).
-                let y_a = x + direction * t_a;
-                let climb = (y_a.dot(direction) / y_a.length()).max(0.05);
-                ExponentialInterval::new(t_a, t_b, climb / LIT_PROPOSAL_SCALE_HEIGHT_KM)
-            })
+            if !sees_sun_centre(x, sun, bottom) {
+                let alpha = self.lit_proposal_probability;
+                (alpha > 0.0)
+                    .then(|| lit_interval(x, direction, sun, bottom, length))
+                    .flatten()
+                    .map(|(t_a, t_b)| {
+                        // The altitude's rate of change where the ray leaves the shadow sets
+                        // the exponential's rate (floored: a grazing or descending ray gets a
+                        // long tail).
+                        let y_a = x + direction * t_a;
+                        let climb = (y_a.dot(direction) / y_a.length()).max(0.05);
+                        let rate = climb / LIT_PROPOSAL_SCALE_HEIGHT_KM;
+                        let e = ExponentialInterval::new(t_a, t_b, rate);
+                        (alpha, DistanceProposal::LeavingShadow(e))
+                    })
+            } else {
+                let alpha = self.sunlit_vertex_proposal_probability;
+                (alpha > 0.0)
+                    .then(|| {
+                        Proposal::along_sunlit_ray(
+                            mono,
+                            &self.profiles,
+                            self.sun_depths(),
+                            (x, direction, sun),
+                            length,
+                        )
+                    })
+                    .flatten()
+                    .map(|p| (alpha, DistanceProposal::Sunlit(p)))
+            }
         } else {
             None
         };
-        let Some(lit) = lit else {
+        let Some((alpha, proposal)) = proposal else {
             let flight = self.free_flight(mono, x, direction, rng);
             let weight = match &flight {
                 Flight::Collision(_, densities) => {
@@ -853,34 +1145,41 @@ impl Reference {
             };
             return ends_without_scatterers(flight, weight);
         };
-        // The collision's factor T σ_s / q at distance t, with q the mixture density.
-        let collision = |t: f64, densities: DVec3| {
-            let (s_r, s_m) = mono.scattering(densities);
-            let transmittance =
-                (-mono.optical_depth(self.profiles.density_integrals(x, direction, t))).exp();
-            let q = (1.0 - alpha) * mono.extinction(densities) * transmittance + alpha * lit.pdf(t);
-            if q > 0.0 {
-                transmittance * (s_r + s_m) / q
-            } else {
-                0.0
-            }
+        // One-sample MIS of free flight and the proposal (see above): T̂ is exact for the
+        // shadow proposal, an upper bound for the sunlit one.
+        let exact_transmittance =
+            |t: f64| (-mono.optical_depth(self.profiles.density_integrals(x, direction, t))).exp();
+        let transmittance_for_weights = |t: f64| match &proposal {
+            DistanceProposal::Sunlit(p) => p.transmittance_bound(t),
+            DistanceProposal::LeavingShadow(_) => exact_transmittance(t),
+        };
+        let denominator = |t: f64, densities: DVec3, transmittance: f64| {
+            (1.0 - alpha) * mono.extinction(densities) * transmittance + alpha * proposal.pdf(t)
         };
         if rng.uniform() < alpha {
-            let t = lit.sample(rng.uniform());
+            let t = proposal.sample(rng);
             let y = x + direction * t;
             let densities = self.profiles.densities_at(y);
-            let weight = collision(t, densities);
+            let (s_r, s_m) = mono.scattering(densities);
+            let transmittance = exact_transmittance(t);
+            let d = denominator(t, densities, transmittance_for_weights(t));
+            let weight = if d > 0.0 {
+                (s_r + s_m) * transmittance / d
+            } else {
+                0.0
+            };
             return ends_without_scatterers(Flight::Collision(y, densities), weight);
         }
         let flight = self.free_flight(mono, x, direction, rng);
         let weight = match &flight {
             Flight::Collision(y, densities) => {
                 let t = (*y - x).dot(direction);
-                if lit.pdf(t) > 0.0 {
-                    collision(t, *densities)
+                let (s_r, s_m) = mono.scattering(*densities);
+                if proposal.pdf(t) > 0.0 {
+                    let estimate = transmittance_for_weights(t);
+                    (s_r + s_m) * estimate / denominator(t, *densities, estimate)
                 } else {
-                    // In the shadow part p_lit = 0: q = (1 − α) σ_t T and T cancels.
-                    let (s_r, s_m) = mono.scattering(*densities);
+                    // Where p = 0 free flight's weight is 1 and T cancels.
                     (s_r + s_m) / ((1.0 - alpha) * mono.extinction(*densities))
                 }
             }

@@ -434,19 +434,27 @@ fn lit_interval_is_where_the_ray_leaves_the_shadow() {
     );
 }
 
-/// The sunlit distance proposal and sunward lobe from shadowed vertices change the noise,
-/// not the mean: at twilight (sun 6° and 10° below the horizon, camera on the ground and at
-/// 10 km) the estimate with them agrees with plain free flight and phase sampling within 4
-/// combined standard errors, at 550 and 440 nm, and its standard errors are lower.
+/// The lit distance proposal and sunward lobe from shadowed vertices change the noise, not
+/// the mean: at twilight (sun 6° and 10° below the horizon, camera on the ground and at
+/// 10 km), at 550 and 440 nm, the estimate with them, pooled over three seeds, agrees with
+/// plain free flight and phase sampling within 4 combined standard errors, and their relative
+/// standard errors are lower (geometric mean ratio over the 24 single-seed estimates).
+///
+/// The paths' weights are heavy-tailed here, most of all without the proposals: plain
+/// sampling can miss the rare bright paths and come out at half the mean with a standard
+/// error that does not show it. On the second ray (looking 30° up, away from the sun) the
+/// three seeds of 4000 plain paths pool to 6.7 ± 0.8 e-6 at 550 nm, while 400 000 plain
+/// paths give 11.9 ± 0.4 e-6 and 100 000 with the proposals 12.6 ± 0.3 e-6 (the scratch
+/// runs of session 8); on the third ray at 440 nm the pooled plain paths give 7.4 e-6 while
+/// 800 000 paths, with or without any of the proposals, give 10.0–10.1 ± 0.7 e-6. The mean
+/// check leaves those two rays out, as plain sampling would need ~100× the paths there. Over seeds 0–5 the stderr ratios were 0.64,
+/// 0.51, 1.85 and 0.36 for the four rays, 0.68 overall. The third ray (sun 10° down, looking
+/// along the horizon towards it) is the one they make worse: its light is mostly single
+/// scattering where the view leaves the shadow, which the camera segment's sunlight share
+/// already samples, and the proposals add paths of up to twice the weight.
 #[test]
 fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
     let atmosphere = Atmosphere::preset("earth").unwrap();
-    let plain = Reference {
-        lit_proposal_probability: 0.0,
-        sunward_lobe_probability: 0.0,
-        ..Reference::new(&atmosphere, ReferenceOptions::sky_only(6000, 3))
-    };
-    let lit = Reference::new(&atmosphere, ReferenceOptions::sky_only(6000, 3));
     let bottom = atmosphere.bottom_radius_km;
     let down = |degrees: f64| -degrees.to_radians().sin();
     let rays = [
@@ -455,31 +463,155 @@ fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
         (bottom + 0.002, 0.05, down(10.0), 0.95),
         (bottom + 10.0, -0.05, down(6.0), 0.8),
     ];
-    let mut variance_ratio = Vec::new();
-    for (r, mu, mu_s, nu) in rays {
+    let seeds = 3;
+    // Per ray and band: (sum of means, sum of variances) of the plain and the lit estimates.
+    let mut pooled = [[[(0.0, 0.0); 2]; 2]; 4];
+    let mut log_ratios = Vec::new();
+    for seed in 0..seeds {
+        let plain = Reference {
+            lit_proposal_probability: 0.0,
+            sunward_lobe_probability: 0.0,
+            ..Reference::new(&atmosphere, ReferenceOptions::sky_only(4000, seed))
+        };
+        let lit = Reference::new(&atmosphere, ReferenceOptions::sky_only(4000, seed));
+        for (k, (r, mu, mu_s, nu)) in rays.into_iter().enumerate() {
+            let (camera, view, sun) = ray(r, mu, mu_s, nu);
+            let a = plain.radiance(camera, view, sun, &[550.0, 440.0]);
+            let b = lit.radiance(camera, view, sun, &[550.0, 440.0]);
+            for (band, pooled_band) in pooled[k].iter_mut().enumerate() {
+                let (ma, sa, mb, sb) = (a.mean[band], a.stderr[band], b.mean[band], b.stderr[band]);
+                assert!(ma > 0.0 && mb > 0.0 && ma.is_finite() && mb.is_finite());
+                for (slot, (m, s)) in pooled_band.iter_mut().zip([(ma, sa), (mb, sb)]) {
+                    slot.0 += m;
+                    slot.1 += s * s;
+                }
+                log_ratios.push(((sb / mb) / (sa / ma)).ln());
+            }
+        }
+    }
+    for k in [0, 3] {
+        for (band, [(sum_a, var_a), (sum_b, var_b)]) in pooled[k].iter().enumerate() {
+            let n = seeds as f64;
+            let (ma, mb) = (sum_a / n, sum_b / n);
+            let combined = (var_a + var_b).sqrt() / n;
+            assert!(
+                (ma - mb).abs() <= 4.0 * combined,
+                "ray {:?} band {band}: free flight {ma}, lit proposal {mb}, combined stderr {combined}",
+                rays[k]
+            );
+        }
+    }
+    let ratio = (log_ratios.iter().sum::<f64>() / log_ratios.len() as f64).exp();
+    assert!(
+        ratio < 0.8,
+        "relative stderr, free flight -> lit proposal: geometric mean {ratio}, logs {log_ratios:?}"
+    );
+}
+
+/// The sunlight proposals (the camera segment's share that follows single scattering of the
+/// sun, and the sunlit distance proposal from a path's first vertices) change the noise, not
+/// the mean: at sunset (sun 1° up), at noon (60° up) and from 10 km looking down at the
+/// ground with the sun 3° up, the estimate with them agrees with the estimate without
+/// within 4 combined standard errors at 550 and 440 nm; at sunset their relative standard
+/// errors are lower (geometric mean ratio over the sunset estimates).
+#[test]
+fn sunlight_proposals_are_unbiased_and_lower_sunset_noise() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let options = ReferenceOptions {
+        include_ground_surface: true,
+        ..ReferenceOptions::sky_only(6000, 9)
+    };
+    let plain = Reference {
+        sunlit_vertex_proposal_probability: 0.0,
+        sunlight_proposal_share: 0.0,
+        ..Reference::new(&atmosphere, options)
+    };
+    let guided = Reference::new(&atmosphere, options);
+    let bottom = atmosphere.bottom_radius_km;
+    let up = |degrees: f64| degrees.to_radians().sin();
+    // (r, mu, mu_s, nu, sunset)
+    let rays = [
+        (bottom + 0.002, up(2.0), up(1.0), 0.7, true),
+        (bottom + 0.002, up(30.0), up(1.0), 0.0, true),
+        (bottom + 0.002, up(60.0), up(1.0), 0.5, true),
+        (bottom + 0.002, up(20.0), up(60.0), 0.3, false),
+        (bottom + 10.0, -0.3, up(3.0), 0.2, false),
+    ];
+    let mut sunset_ratios = Vec::new();
+    for (r, mu, mu_s, nu, sunset) in rays {
         let (camera, view, sun) = ray(r, mu, mu_s, nu);
         let a = plain.radiance(camera, view, sun, &[550.0, 440.0]);
-        let b = lit.radiance(camera, view, sun, &[550.0, 440.0]);
+        let b = guided.radiance(camera, view, sun, &[550.0, 440.0]);
         for band in 0..2 {
             let (ma, sa, mb, sb) = (a.mean[band], a.stderr[band], b.mean[band], b.stderr[band]);
             assert!(ma > 0.0 && mb > 0.0 && ma.is_finite() && mb.is_finite());
             assert!(
                 (ma - mb).abs() <= 4.0 * (sa * sa + sb * sb).sqrt(),
-                "ray {:?} band {band}: free flight {ma} ± {sa}, lit proposal {mb} ± {sb}",
+                "ray {:?} band {band}: plain {ma} ± {sa}, guided {mb} ± {sb}",
                 (r, mu, mu_s, nu)
             );
-            variance_ratio.push((sa / ma, sb / mb));
+            if sunset {
+                sunset_ratios.push((sb / mb) / (sa / ma));
+            }
         }
     }
-    // The standard errors are themselves noisy (heavy tails): the test is on their geometric
-    // mean ratio over the 8 estimates (about 0.45 when written).
-    let log_ratio: f64 = variance_ratio
-        .iter()
-        .map(|(a, b)| (b / a).ln())
-        .sum::<f64>()
-        / variance_ratio.len() as f64;
+    let log_ratio: f64 =
+        sunset_ratios.iter().map(|q| q.ln()).sum::<f64>() / sunset_ratios.len() as f64;
     assert!(
-        log_ratio.exp() < 0.7,
-        "relative stderr, free flight -> lit proposal: {variance_ratio:?}"
+        log_ratio.exp() < 0.8,
+        "relative stderr, guided / plain, at sunset: {sunset_ratios:?}"
     );
+}
+
+/// The sunlit proposal's transmittance bound is never below the exact transmittance (which
+/// keeps the MIS weights of `next_vertex` bounded), and not far above it where it matters:
+/// random rays from random points of Earth's and the dense-haze atmosphere at 440 and 680 nm,
+/// the sun straight up (every point lit), random distances along each.
+#[test]
+fn sunlit_transmittance_bound_is_an_upper_bound() {
+    for preset in ["earth", "dense-haze"] {
+        let atmosphere = Atmosphere::preset(preset).unwrap();
+        let reference = Reference::new(&atmosphere, ReferenceOptions::sky_only(1, 1));
+        let profiles = &reference.profiles;
+        assert_eq!(
+            profiles.non_increasing,
+            DVec3::new(1.0, 1.0, 0.0),
+            "{preset}"
+        );
+        let bottom = profiles.bottom_radius_km();
+        let thickness = profiles.top_radius_km() - bottom;
+        let mut rng = Rng::new(5);
+        let mut tight = 0;
+        for k in 0..400 {
+            let mono = reference.monochromatic(if k % 2 == 0 { 440.0 } else { 680.0 });
+            let x = DVec3::Z * (bottom + 1e-3 + thickness * rng.uniform().powi(2));
+            let direction = sampling::direction_about(
+                DVec3::X,
+                2.0 * rng.uniform() - 1.0,
+                2.0 * PI * rng.uniform(),
+            );
+            let (length, _) = profiles.segment(x, direction);
+            let Some(p) = Proposal::along_sunlit_ray(
+                &mono,
+                profiles,
+                reference.sun_depths(),
+                (x, direction, DVec3::Z),
+                length,
+            ) else {
+                continue;
+            };
+            for _ in 0..8 {
+                let t = length * rng.uniform();
+                let exact =
+                    (-mono.optical_depth(profiles.density_integrals(x, direction, t))).exp();
+                let bound = p.transmittance_bound(t);
+                assert!(
+                    bound >= exact * (1.0 - 1e-9),
+                    "{preset} x {x} w {direction} t {t}: bound {bound} < exact {exact}"
+                );
+                tight += usize::from(exact > 0.01 && bound < 2.0 * exact);
+            }
+        }
+        assert!(tight > 1000, "{preset}: {tight} of 3200 bounds within 2x");
+    }
 }
