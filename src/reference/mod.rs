@@ -19,15 +19,14 @@
 //!   wherever the integrand is).
 //! - Every later segment: free flight by delta tracking with the majorant
 //!   `σ̄ = β_R + β_M,ext + β_O` (densities are clamped to [0, 1]); a real collision multiplies
-//!   the path throughput by the single-scattering albedo `σ_s/σ_t`. From a path's first two
+//!   the path throughput by the single-scattering albedo `σ_s/σ_t`. From a path's first
 //!   vertices, with the sun, the next distance is drawn half the time from a proposal instead,
 //!   the two combined by multiple importance sampling (see `Reference::next_vertex`): from a
-//!   vertex in the planet's shadow an exponential in the sunlit part of the ray (the light of
-//!   a twilight sky arrives where paths leave the shadow, high up, where free flight rarely
-//!   stops), from a sunlit vertex the single scattering of sunlight along the ray. From a
-//!   vertex in the
-//!   shadow the direction is drawn half the time from a forward lobe about the sun
-//!   (`Reference::continuation_in_medium`).
+//!   vertex in the planet's shadow (first four vertices) an exponential in the sunlit part of
+//!   the ray (the light of a twilight sky arrives where paths leave the shadow, high up, where
+//!   free flight rarely stops), from a sunlit vertex (first two) the single scattering of
+//!   sunlight along the ray. From a vertex in the shadow the direction is drawn half the time
+//!   from a forward lobe about the sun (`Reference::continuation_in_medium`).
 //! - Next-event estimation at every vertex (medium or ground): with [`Lighting::Sun`] a
 //!   direction ω_l uniform in the sun's cone (pdf 1/Ω), contribution
 //!   `f(ω_l) · L_sun · Ω · T_shadow(y, ω_l)` with `L_sun = E_sun/(π sin²α)` (so that the disc
@@ -91,13 +90,21 @@ const LIT_PROPOSAL_PROBABILITY: f64 = 0.5;
 /// any value keeps the estimate unbiased; that of Earth's Rayleigh profile).
 const LIT_PROPOSAL_SCALE_HEIGHT_KM: f64 = 8.0;
 
-/// The distance and direction proposals ([`Reference::next_vertex`],
-/// [`Reference::continuation_in_medium`]) are used from the first this many vertices of a
-/// path only. Each multiplies the throughput of a path that stays in the shadow by up to 2
-/// (`1/(1 − α)`, `1/(1 − β)`), so their second moments can grow with every shadowed bounce (a
-/// grazing night-side ray bounces many times in the shadow), while the light they are for is
-/// found at orders 2 and 3; and the sunlit one costs a quadrature per vertex.
-const PROPOSAL_ORDERS: usize = 2;
+/// The proposals from a vertex in the planet's shadow (the lit distance proposal of
+/// [`Reference::next_vertex`], the sunward lobe of [`Reference::continuation_in_medium`]) are
+/// used from the first this many vertices of a path only. Each multiplies the throughput of a
+/// path that stays in the shadow by up to 2 (`1/(1 − α)`, `1/(1 − β)`), so their second
+/// moments can grow with every shadowed bounce (a grazing night-side ray bounces many times in
+/// the shadow). With 2, the brightest paths of a twilight ray were ones that bounced low in
+/// the shadow and reached sunlit air by free flight at order 5 (one path of 800 000 held 6 %
+/// of the estimate). In the quick report's twilight reference 4 raised the noise-floor
+/// PSNR from 44.2 to 45.6 dB in the same time (182 s); 8 gave 45.7 dB in 231 s.
+const SHADOW_PROPOSAL_ORDERS: usize = 4;
+
+/// The sunlit distance proposal of [`Reference::next_vertex`] is used from the first this many
+/// vertices of a path only: the sunlight it follows is mostly found at orders 1 and 2, and it
+/// costs a quadrature per vertex.
+const SUNLIT_PROPOSAL_ORDERS: usize = 2;
 
 /// Probability of the sunward lobe for a path's direction from a vertex in the planet's
 /// shadow (see [`Reference::continuation_in_medium`]).
@@ -1015,9 +1022,9 @@ impl Reference {
         loop {
             let (continuation, direction_weight) = match vertex {
                 Vertex::Medium { densities } => {
-                    let proposals = order <= PROPOSAL_ORDERS;
+                    let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
                     let dirs = (direction, sun);
-                    self.continuation_in_medium(mono, dirs, x, densities, proposals, rng)
+                    self.continuation_in_medium(mono, dirs, x, densities, shadow_proposals, rng)
                 }
                 Vertex::Ground { normal } => (sample_cosine_hemisphere(normal, rng), 1.0),
             };
@@ -1066,18 +1073,18 @@ impl Reference {
     /// `σ_t(y) T(x, y)` and factor `σ_s/σ_t`, the ground has probability `T(x, x_b)` and
     /// factor 1. That is all with no sun, and from a path's later vertices.
     ///
-    /// From a path's first [`PROPOSAL_ORDERS`] vertices (`order` counts them from 1), with
-    /// the sun, free flight follows the air where the light mostly is not:
+    /// From a path's first vertices (`order` counts them from 1), with the sun, free flight
+    /// follows the air where the light mostly is not:
     /// - from `x` in the planet's shadow, light reaches the path only where it leaves the
     ///   shadow, often high up where free flight rarely stops (at twilight nearly all the
     ///   sky's light is of this kind): the proposal `p` is an exponential in the ray's sunlit
     ///   part `[t_a, t_b]` ([`lit_interval`]), taken with probability `α`
-    ///   ([`LIT_PROPOSAL_PROBABILITY`]);
+    ///   ([`LIT_PROPOSAL_PROBABILITY`]), from the first [`SHADOW_PROPOSAL_ORDERS`] vertices;
     /// - from a sunlit `x`, the next vertex's light is mostly the sun's, seen through
     ///   `T_sun`, which at sunset grows by orders of magnitude up the ray while `σ_t T` falls:
     ///   `p` follows the single scattering of sunlight along the ray
     ///   ([`Proposal::along_sunlit_ray`]), taken with probability `α`
-    ///   ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`]).
+    ///   ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`]), from the first [`SUNLIT_PROPOSAL_ORDERS`].
     ///
     /// The two strategies (free flight with probability `1 − α`, `p` with `α`) are combined by
     /// one-sample multiple importance sampling with the balance heuristic, its weights taken
@@ -1099,9 +1106,15 @@ impl Reference {
         rng: &mut Rng,
     ) -> (Flight, f64) {
         let bottom = self.profiles.bottom_radius_km();
-        let proposal = if self.options.lighting == Lighting::Sun && order <= PROPOSAL_ORDERS {
+        let shadowed = !sees_sun_centre(x, sun, bottom);
+        let orders = if shadowed {
+            SHADOW_PROPOSAL_ORDERS
+        } else {
+            SUNLIT_PROPOSAL_ORDERS
+        };
+        let proposal = if self.options.lighting == Lighting::Sun && order <= orders {
             let (length, _) = self.profiles.segment(x, direction);
-            if !sees_sun_centre(x, sun, bottom) {
+            if shadowed {
                 let alpha = self.lit_proposal_probability;
                 (alpha > 0.0)
                     .then(|| lit_interval(x, direction, sun, bottom, length))

@@ -440,18 +440,19 @@ fn lit_interval_is_where_the_ray_leaves_the_shadow() {
 /// plain free flight and phase sampling within 4 combined standard errors, and their relative
 /// standard errors are lower (geometric mean ratio over the 24 single-seed estimates).
 ///
-/// The paths' weights are heavy-tailed here, most of all without the proposals: plain
-/// sampling can miss the rare bright paths and come out at half the mean with a standard
-/// error that does not show it. On the second ray (looking 30° up, away from the sun) the
-/// three seeds of 4000 plain paths pool to 6.7 ± 0.8 e-6 at 550 nm, while 400 000 plain
-/// paths give 11.9 ± 0.4 e-6 and 100 000 with the proposals 12.6 ± 0.3 e-6 (the scratch
-/// runs of session 8); on the third ray at 440 nm the pooled plain paths give 7.4 e-6 while
-/// 800 000 paths, with or without any of the proposals, give 10.0–10.1 ± 0.7 e-6. The mean
-/// check leaves those two rays out, as plain sampling would need ~100× the paths there. Over seeds 0–5 the stderr ratios were 0.64,
-/// 0.51, 1.85 and 0.36 for the four rays, 0.68 overall. The third ray (sun 10° down, looking
-/// along the horizon towards it) is the one they make worse: its light is mostly single
-/// scattering where the view leaves the shadow, which the camera segment's sunlight share
-/// already samples, and the proposals add paths of up to twice the weight.
+/// The paths' weights are heavy-tailed here, most of all without the proposals: plain sampling
+/// can miss the rare bright paths and come out at half the mean with a standard error that does
+/// not show it. On the second ray (looking 30° up, away from the sun) the three seeds of 4000
+/// plain paths pool to 6.7 ± 0.8 e-6 at 550 nm, while 400 000 plain paths give 11.9 ± 0.4 e-6
+/// and 100 000 with the proposals 12.6 ± 0.3 e-6 (the scratch runs of session 8); on the third
+/// ray at 440 nm the pooled plain paths give 7.4 e-6 while 800 000 paths, with or without any
+/// of the proposals, give 10.0–10.1 ± 0.7 e-6. The mean check leaves those two rays out, as
+/// plain sampling would need ~100× the paths there. Over seeds 0–5 the stderr ratios were 0.51,
+/// 0.51, 1.86 and 0.36 for the four rays, 0.64 overall (0.64, 0.51, 1.85, 0.36 and 0.68 with
+/// the shadow proposals at the first two vertices instead of four). The third ray (sun 10°
+/// down, looking along the horizon towards it) is the one they make worse: its light is mostly
+/// single scattering where the view leaves the shadow, which the camera segment's sunlight
+/// share already samples, and the proposals add paths of up to twice the weight.
 #[test]
 fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
     let atmosphere = Atmosphere::preset("earth").unwrap();
