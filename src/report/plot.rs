@@ -64,10 +64,14 @@ fn draw_on<DB: DrawingBackend>(
         let _ = x_lo;
         (0.0, 1.15 * x_hi.max(1e-3))
     };
+    // Whole decades: plotters labels a log axis at its decades and their 1–9 steps, so a
+    // range that starts just above a decade (1.01 %) would leave the points unlabelled.
     let (y_lo, y_hi) = if points.is_empty() {
         (0.1, 10.0)
     } else {
-        (y_lo / 1.6, y_hi * 1.6)
+        let lo = 10f64.powf((y_lo / 1.6).log10().floor());
+        let hi = 10f64.powf((y_hi * 1.6).log10().ceil());
+        (lo, hi.max(10.0 * lo))
     };
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 24))
@@ -77,6 +81,7 @@ fn draw_on<DB: DrawingBackend>(
         .build_cartesian_2d(x_lo..x_hi, (y_lo..y_hi).log_scale())?;
     chart
         .configure_mesh()
+        .y_labels(24)
         .x_desc("frame time at 1280×720, mean over the views (ms)")
         .y_desc("RMS relative luminance error, sky, reference noise removed (%)")
         .label_style(("sans-serif", 16))
