@@ -664,6 +664,12 @@ impl Reference {
             .get_or_init(|| SunDepths::new(&self.profiles))
     }
 
+    /// The camera segment's proposal at one wavelength ([`Proposal::camera`] with this
+    /// reference's sunlight share).
+    fn camera_proposal(&self, segment: &CameraSegment, mono: &Monochromatic) -> Proposal {
+        Proposal::camera(segment, mono, self.sunlight_proposal_share)
+    }
+
     /// The atmosphere at one wavelength.
     pub fn monochromatic(&self, wavelength_nm: f64) -> Monochromatic {
         Monochromatic::at(&self.atmosphere, &self.profiles, wavelength_nm)
@@ -691,9 +697,7 @@ impl Reference {
         };
         for &lambda in wavelengths_nm {
             let mono = self.monochromatic(lambda);
-            let proposal = segment
-                .as_ref()
-                .map(|s| Proposal::camera(s, &mono, self.sunlight_proposal_share));
+            let proposal = segment.as_ref().map(|s| self.camera_proposal(s, &mono));
             let key = self.ray_key(camera_km, view, sun, lambda);
             let (mean, stderr, truncated) = self.accumulate(|index| {
                 let mut rng = Rng::new(hash_words(&[key, index as u64]));
@@ -727,7 +731,7 @@ impl Reference {
             let mono = self.monochromatic(lambda);
             let (mut value, truncated) = match &segment {
                 Some(s) => {
-                    let proposal = Proposal::camera(s, &mono, self.sunlight_proposal_share);
+                    let proposal = self.camera_proposal(s, &mono);
                     self.sample_camera_ray(s, &proposal, &mono, sun, &mut rng)
                 }
                 None => (0.0, 0.0),
@@ -770,7 +774,7 @@ impl Reference {
             Some(s) => (0..strata)
                 .map(|j| {
                     let (centre, _) = sampler.sample((j as f64 + 0.5) / strata as f64);
-                    Proposal::camera(s, &self.monochromatic(centre), self.sunlight_proposal_share)
+                    self.camera_proposal(s, &self.monochromatic(centre))
                 })
                 .collect(),
             None => Vec::new(),
@@ -1175,7 +1179,11 @@ impl Reference {
             let densities = self.profiles.densities_at(y);
             let (s_r, s_m) = mono.scattering(densities);
             let transmittance = exact_transmittance(t);
-            let d = denominator(t, densities, transmittance_for_weights(t));
+            let estimate = match &proposal {
+                DistanceProposal::Sunlit(p) => p.transmittance_bound(t),
+                DistanceProposal::LeavingShadow(_) => transmittance,
+            };
+            let d = denominator(t, densities, estimate);
             let weight = if d > 0.0 {
                 (s_r + s_m) * transmittance / d
             } else {

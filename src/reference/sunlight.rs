@@ -9,6 +9,7 @@
 
 use super::medium::Profiles;
 use crate::mapping::{self, Shell, TableSizes};
+use crate::tables;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -72,19 +73,15 @@ impl SunDepths {
         Some(self.bilinear(u, v))
     }
 
-    /// Bilinear interpolation between texel centres, clamped at the edges.
+    /// Bilinear interpolation between texel centres, clamped at the edges (the taps of
+    /// [`tables::axis`], as the renderer's tables).
     fn bilinear(&self, u: f64, v: f64) -> DVec3 {
-        let axis = |x: f64, n: usize| {
-            let p = (x * n as f64 - 0.5).clamp(0.0, (n - 1) as f64);
-            let i = (p.floor() as usize).min(n - 2);
-            (i, p - i as f64)
-        };
-        let (i, fu) = axis(u, MU_TEXELS);
-        let (j, fv) = axis(v, R_TEXELS);
+        let x = tables::axis(u, MU_TEXELS);
+        let y = tables::axis(v, R_TEXELS);
         let at = |i: usize, j: usize| self.integrals[j * MU_TEXELS + i];
-        let low = at(i, j).lerp(at(i + 1, j), fu);
-        let high = at(i, j + 1).lerp(at(i + 1, j + 1), fu);
-        low.lerp(high, fv)
+        let low = at(x.i0, y.i0).lerp(at(x.i1, y.i0), x.f);
+        let high = at(x.i0, y.i1).lerp(at(x.i1, y.i1), x.f);
+        low.lerp(high, y.f)
     }
 }
 
