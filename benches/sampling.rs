@@ -2,14 +2,14 @@
 //! at half the default sizes with 2 scattering orders, computed once per run:
 //!
 //! * `quadrilinear`: the full 4D lookup, scalar `Table4::sample` (f64) against
-//!   `simd::gather::sample_scattering_x8`, and the pair (combined + single Mie at the same
+//!   `simd::lanes::full::sample_scattering_x8`, and the pair (combined + single Mie at the same
 //!   coordinates: two scalar lookups against `sample_scattering_pair_x8`), for f32 and f16
 //!   tables, at `random` coordinates (uniform in the table) and at `coherent` ones (the
 //!   camera's coordinates of consecutive pixels of the rows of a `ground-noon` frame, which
 //!   is the order a frame reads in);
-//! * `cuts`: the renderer's lookups in the cuts of `tables::lanes` — the camera's (mu, nu)
-//!   slice (`sample_slice_x8`), the ground slab (`sample_slab_x8`) and a transmittance row
-//!   (`linear_lanes_x8`) — at the same coordinates.
+//! * `cuts`: the renderer's lookups in the cuts of `simd::lanes` — the camera's (mu, nu)
+//!   slice (`CameraSlice::sample_x8`), the ground slab (`ScatteringSlab::sample_x8`) and a
+//!   transmittance row (`LaneRow::sample_x8`) — at the same coordinates.
 //!
 //! `cargo bench --bench sampling -- --quick --noplot`
 
@@ -18,12 +18,9 @@ use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::{self, ScatteringCoord, TableSizes};
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::camera::{named_view, sun_direction, Camera};
-use skyscatter::simd::gather::{
-    linear_lanes_x8, sample_scattering_pair_x8, sample_scattering_x8, sample_slab_x8,
-    sample_slice_x8, GatherTexel,
-};
+use skyscatter::simd::lanes::full::{sample_scattering_pair_x8, sample_scattering_x8, GatherTexel};
+use skyscatter::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::simd::mapping::{CutCoordX8, ScatteringCoordX8};
-use skyscatter::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::tables::{Precision, ScatteringTable, Table4, TableSet};
 use std::hint::black_box;
 use std::time::Duration;
@@ -147,7 +144,7 @@ fn table4_x8<T: GatherTexel>(
         b.iter(|| {
             let mut acc = f32x8::ZERO;
             for c in black_box(&coords.packets) {
-                acc += sample_scattering_x8(table, c)[0];
+                acc += sample_scattering_x8(table, c).x;
             }
             acc
         })
@@ -203,7 +200,7 @@ fn sampling(c: &mut Criterion) {
                     let mut acc = f32x8::ZERO;
                     for c in black_box(&coords.packets) {
                         let (s, m) = sample_scattering_pair_x8(s, m, c);
-                        acc += s[0] + m[0];
+                        acc += s.x + m.x;
                     }
                     acc
                 })
@@ -231,8 +228,8 @@ fn sampling(c: &mut Criterion) {
             b.iter(|| {
                 let mut acc = f32x8::ZERO;
                 for c in black_box(&coords.cut_packets) {
-                    let (s, m) = sample_slice_x8(&slice, c);
-                    acc += s[0] + m[0];
+                    let (s, m) = slice.sample_x8(c);
+                    acc += s.x + m.x;
                 }
                 acc
             })
@@ -241,8 +238,8 @@ fn sampling(c: &mut Criterion) {
             b.iter(|| {
                 let mut acc = f32x8::ZERO;
                 for c in black_box(&coords.cut_packets) {
-                    let (s, m) = sample_slab_x8(&slab, c);
-                    acc += s[0] + m[0];
+                    let (s, m) = slab.sample_x8(c);
+                    acc += s.x + m.x;
                 }
                 acc
             })
@@ -251,7 +248,7 @@ fn sampling(c: &mut Criterion) {
             b.iter(|| {
                 let mut acc = f32x8::ZERO;
                 for c in black_box(&coords.cut_packets) {
-                    acc += linear_lanes_x8(&row, c.u_mu)[0];
+                    acc += row.sample_x8(c.u_mu).x;
                 }
                 acc
             })

@@ -24,7 +24,7 @@
 //! use skyscatter::render::shade::Scene;
 //! use skyscatter::render::tonemap::ToneMapping;
 //! use skyscatter::tables::Precision;
-//! use wide::f32x8;
+//! use skyscatter::simd::Vec3x8;
 //!
 //! // (a) Tables. `precompute` computes them; `tables::cache::load_or_compute(hash, compute)`
 //! // (with `hash = precompute::parameter_hash(&atm, &options)`) reuses them from the table
@@ -66,14 +66,14 @@
 //!     let (sin_e, cos_e) = (5.0 + 10.0 * i as f64).to_radians().sin_cos();
 //!     glam::DVec3::new(cos_e, 0.0, sin_e)
 //! });
-//! let dir = [0, 1, 2].map(|axis| f32x8::from(rays.map(|d| d[axis] as f32)));
+//! let dir = Vec3x8::from_lanes(rays.map(|d| d.as_vec3()));
 //! // `true, true`: some lane may see the ground or the sun disc (always correct; a frame
 //! // passes false for tiles that cannot, to skip that work).
 //! let l = packets.radiance(&packet_camera, dir, true, true, &mut DirectReads);
 //! for (lane, ray) in rays.iter().enumerate() {
 //!     let want = scene.radiance(camera.position, *ray, sun);
 //!     for c in 0..3 {
-//!         let got = l[c].to_array()[lane] as f64;
+//!         let got = l.lane(lane)[c] as f64;
 //!         // f32 lanes against the f64 scalar oracle: within 0.01 % (here ~2e-6).
 //!         let error = (got - want[c]).abs() / want[c];
 //!         assert!(error <= 1e-4, "lane {lane}, channel {c}: {got} vs {}", want[c]);

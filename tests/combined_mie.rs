@@ -5,7 +5,7 @@
 //! (Bruneton 2017, `GetExtrapolatedSingleMieScattering`).
 //!
 //! The trick halves the Mie storage but not the renderer's work: with the lane layout of
-//! `tables::lanes`, one aligned 32-byte load per tap already carries all six values. What it
+//! `simd::lanes`, one aligned 32-byte load per tap already carries all six values. What it
 //! costs is accuracy, measured here over every texel of the Earth tables where single Mie
 //! matters (≥ 1e-3 of its maximum): the extrapolation is exact only where the combined table
 //! is single Rayleigh scattering with the same transmittance spectrum as Mie, so multiple

@@ -1,5 +1,5 @@
-//! The renderer's table cuts (`tables::lanes`) against the full tables they are cut from, and
-//! their 8-lane lookups (`simd::gather`) against their scalar twins: a quadrilinear lookup at
+//! The renderer's table cuts (`simd::lanes`) against the full tables they are cut from, and
+//! their 8-lane lookups against their scalar twins: a quadrilinear lookup at
 //! the ground or the top radius equals a trilinear lookup in that slab, at the camera's radius
 //! and sun angle a bilinear lookup in its slice, and a bilinear 2D lookup at a fixed v a linear
 //! lookup in that row — each up to f32 rounding (tolerance 1e-5 relative + 1e-6 of the
@@ -8,9 +8,8 @@
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::{self, ScatteringCoord, TableSizes};
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
-use skyscatter::simd::gather::{linear_lanes_x8, sample_slab_x8, sample_slice_x8};
+use skyscatter::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::simd::mapping::CutCoordX8;
-use skyscatter::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::tables::{Precision, TableSet};
 use wide::f32x8;
 
@@ -88,17 +87,11 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
                 u_mu_s: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][1])),
                 u_nu: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][2])),
             };
-            let (s, m) = sample_slab_x8(&slab, &coord);
+            let (s, m) = slab.sample_x8(&coord);
             for (l, c) in chunk.iter().enumerate() {
                 let c = c.map(f64::from);
                 let (ws, wm) = slab.sample(c[0], c[1], c[2]);
-                let lane = |v: &[f32x8; 3]| {
-                    glam::DVec3::new(
-                        v[0].to_array()[l] as f64,
-                        v[1].to_array()[l] as f64,
-                        v[2].to_array()[l] as f64,
-                    )
-                };
+                let lane = |v: &skyscatter::simd::Vec3x8| v.lane(l).as_dvec3();
                 assert_close(&format!("slab x8 {k}.{l}"), lane(&s), ws, max);
                 assert_close(&format!("slab x8 {k}.{l} Mie"), lane(&m), wm, max);
             }
@@ -141,13 +134,13 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
                 u_mu_s: f32x8::ZERO,
                 u_nu: f32x8::from(std::array::from_fn::<f32, 8, _>(|l| chunk[l][1])),
             };
-            let (s, _) = sample_slice_x8(&slice, &coord);
+            let (s, _) = slice.sample_x8(&coord);
             for (l, c) in chunk.iter().enumerate() {
                 let (ws, _) = slice.sample(c[0] as f64, c[1] as f64);
                 let got = glam::DVec3::new(
-                    s[0].to_array()[l] as f64,
-                    s[1].to_array()[l] as f64,
-                    s[2].to_array()[l] as f64,
+                    s.x.to_array()[l] as f64,
+                    s.y.to_array()[l] as f64,
+                    s.z.to_array()[l] as f64,
                 );
                 assert_close(&format!("slice x8 {k}.{l}"), got, ws, max);
             }
@@ -164,7 +157,7 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
         let row = LaneRow::at(t, v);
         let us: Vec<f32> = (0..1024).map(|_| rng.unit() as f32).collect();
         for (k, chunk) in us.chunks_exact(8).enumerate() {
-            let x8 = linear_lanes_x8(&row, f32x8::from(<[f32; 8]>::try_from(chunk).unwrap()));
+            let x8 = row.sample_x8(f32x8::from(<[f32; 8]>::try_from(chunk).unwrap()));
             for (l, &u) in chunk.iter().enumerate() {
                 let want = t.bilinear(u as f64, v);
                 assert_close(
@@ -174,9 +167,9 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
                     1.0,
                 );
                 let got = glam::DVec3::new(
-                    x8[0].to_array()[l] as f64,
-                    x8[1].to_array()[l] as f64,
-                    x8[2].to_array()[l] as f64,
+                    x8.x.to_array()[l] as f64,
+                    x8.y.to_array()[l] as f64,
+                    x8.z.to_array()[l] as f64,
                 );
                 assert_close(&format!("row x8 {r} km {k}.{l}"), got, want, 1.0);
             }
@@ -257,53 +250,56 @@ fn per_frame_row_mappings_equal_the_general_lane_mappings() {
     }
 }
 
-/// The slab lookup's shortcut for texel pairs that blend linearly (`linear_pairs`: lerp the
-/// texels instead of evaluating the stored power-mean coefficients) changes no bit: lookups at
-/// random coordinates, and at texel nodes and cell edges (weights exactly 0 and 1), equal
-/// those of the same slab with every pair marked non-linear, on both slabs, where both kinds of
-/// pair occur.
+/// The cuts' sizes are private and checked when a cut is built, so a safe caller cannot make
+/// a lookup read outside its texels: shapes with an axis too short or too long for f32 tap
+/// positions (the `1 << 63` of a slice with no texels), whose product overflows, does not
+/// match the texels or exceeds i32 lane indices, are errors.
 #[test]
-fn linear_pair_shortcut_changes_no_bit() {
-    let tables = tables();
-    let sizes = tables.sizes;
-    let mut rng = Rng(0x11ea);
-    for i_r in [0, sizes.scattering_r - 1] {
-        let slab = ScatteringSlab::at_radius_texel(&tables, i_r);
-        let linear = slab.linear_pairs.iter().filter(|l| **l).count();
-        let rows = slab.n_mu * slab.n_nu;
-        // Every pair but the last of each mu_s row has a neighbour; both kinds occur.
-        assert!(
-            linear > 0 && linear < slab.texels.len() - rows,
-            "{linear} linear pairs"
-        );
-        let mut never = slab.clone();
-        never.linear_pairs.fill(false);
-        let node = |rng: &mut Rng, n: usize| {
-            let i = (rng.unit() * n as f64) as usize;
-            ((i as f64 + 0.5) / n as f64) as f32
-        };
-        for k in 0..4096 {
-            let u: [[f32; 8]; 3] = std::array::from_fn(|axis| {
-                let n = [slab.n_mu, slab.n_mu_s, slab.n_nu][axis];
-                std::array::from_fn(|_| match k % 3 {
-                    0 => rng.unit() as f32,
-                    1 => node(&mut rng, n),
-                    _ => [0.0, 1.0][(rng.unit() * 2.0) as usize],
-                })
-            });
-            let coord = CutCoordX8 {
-                u_mu: f32x8::from(u[0]),
-                u_mu_s: f32x8::from(u[1]),
-                u_nu: f32x8::from(u[2]),
-            };
-            let bits = |(s, m): ([f32x8; 3], [f32x8; 3])| {
-                [s, m].map(|v| v.map(|c| c.to_array().map(f32::to_bits)))
-            };
-            assert_eq!(
-                bits(sample_slab_x8(&slab, &coord)),
-                bits(sample_slab_x8(&never, &coord)),
-                "r texel {i_r}, coordinates {u:?}"
-            );
-        }
+fn hostile_cut_shapes_are_errors_not_reads() {
+    use skyscatter::simd::lanes::MAX_AXIS_TEXELS;
+    use skyscatter::tables::MuSBlend;
+    let t = f32x8::ZERO;
+    let reason = |e: skyscatter::simd::lanes::ShapeError| e.reason;
+    let slice = |n: [usize; 2], len: usize| CameraSlice::from_texels(n, vec![t; len]);
+    assert!(reason(slice([1 << 63, 2], 0).unwrap_err()).contains("axis"));
+    assert!(reason(slice([usize::MAX, usize::MAX], 0).unwrap_err()).contains("axis"));
+    assert!(reason(slice([4, 2], 7).unwrap_err()).contains("need 8"));
+    assert!(reason(slice([1, 2], 2).unwrap_err()).contains("axis"));
+    assert!(reason(slice([MAX_AXIS_TEXELS + 1, 2], 0).unwrap_err()).contains("axis"));
+    assert!(reason(slice([1 << 16, 1 << 16], 0).unwrap_err()).contains("i32"));
+    assert!(slice([4, 2], 8).is_ok());
+    for blend in [MuSBlend::PowerMean, MuSBlend::Linear] {
+        let slab = |n: [usize; 3], len: usize| ScatteringSlab::from_texels(n, vec![t; len], blend);
+        let n = MAX_AXIS_TEXELS;
+        assert!(reason(slab([n, n, n], 0).unwrap_err()).contains("overflow"));
+        assert!(reason(slab([2, 2, 2], 7).unwrap_err()).contains("need 8"));
+        assert!(reason(slab([2, 0, 2], 0).unwrap_err()).contains("axis"));
+        assert!(slab([2, 2, 2], 8).is_ok());
     }
+    assert!(LaneRow::from_texels(vec![t; 1]).is_err());
+    assert!(LaneRow::from_texels(vec![]).is_err());
+    assert!(LaneRow::from_texels(vec![t; 2]).is_ok());
+    // A valid cut answers any coordinate, NaN and infinities included, with finite lanes.
+    let slice = slice([4, 2], 8).unwrap();
+    let wild = f32x8::from([
+        f32::NAN,
+        f32::INFINITY,
+        -f32::INFINITY,
+        -1e30,
+        1e30,
+        0.5,
+        1.0,
+        0.0,
+    ]);
+    let coord = CutCoordX8 {
+        u_mu: wild,
+        u_mu_s: wild,
+        u_nu: wild,
+    };
+    let (s, m) = slice.sample_x8(&coord);
+    assert!(s
+        .to_array()
+        .iter()
+        .chain(&m.to_array())
+        .all(|c| c.to_array().iter().all(|x| x.is_finite())));
 }

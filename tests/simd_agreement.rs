@@ -23,7 +23,10 @@ use glam::DVec3;
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::{self, ScatteringCoord, Shell, TableSizes};
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
-use skyscatter::simd::gather::{bilinear_x8_checked, sample_scattering_x8_checked};
+use skyscatter::simd::lanes::full::{
+    bilinear_x8, sample_scattering_table_x8, sample_scattering_x8, transmittance_to_top_x8,
+    GatherTexel,
+};
 use skyscatter::simd::{self, ScatteringCoordX8, ShellX8};
 use skyscatter::tables::{Precision, ScatteringTable, Table4, TableSet, Texel};
 use std::sync::OnceLock;
@@ -436,7 +439,7 @@ fn entry_points_from_above_agree_with_scalar() {
                     f32_rounded(nadir * cos_theta + side * sin_theta)
                 });
                 let lane = |axis: usize| f32x8::from(dirs.map(|d| d[axis] as f32));
-                let (entry, _) = camera.enter(&[lane(0), lane(1), lane(2)]);
+                let (entry, _) = camera.enter(&simd::Vec3x8::new(lane(0), lane(1), lane(2)));
                 let hit = simd::mask_to_bools(entry.hit);
                 let (mu_lanes, mu_s_lanes) = (lanes(entry.mu), lanes(entry.mu_s));
                 for l in 0..8 {
@@ -520,7 +523,7 @@ fn table_coord(rng: &mut Rng, n: usize) -> f32 {
     }
 }
 
-fn check_scattering_table<T: simd::GatherTexel>(label: &'static str, table: &Table4<T>) {
+fn check_scattering_table<T: GatherTexel>(label: &'static str, table: &Table4<T>) {
     let mut rng = Rng(3);
     let max = table_max(table);
     let mut w = Worst::new(label, 1e-4);
@@ -532,11 +535,7 @@ fn check_scattering_table<T: simd::GatherTexel>(label: &'static str, table: &Tab
             u_nu: table_coord(&mut rng, table.n_nu) as f64,
         });
         let cx = ScatteringCoordX8::from_lanes(&c);
-        let got = simd::sample_scattering_x8(table, &cx);
-        let checked = sample_scattering_x8_checked(table, &cx);
-        for ch in 0..3 {
-            assert_eq!(got[ch].to_array(), checked[ch].to_array());
-        }
+        let got = sample_scattering_x8(table, &cx).to_array();
         for (l, cl) in c.iter().enumerate() {
             let want = table.sample(*cl).to_array();
             for ch in 0..3 {
@@ -597,12 +596,10 @@ fn transmittance_and_irradiance_samples_agree() {
         for _ in 0..50_000 {
             let u: [f32; 8] = std::array::from_fn(|_| table_coord(&mut rng, table.width));
             let v: [f32; 8] = std::array::from_fn(|_| table_coord(&mut rng, table.height));
-            let got = simd::bilinear_x8(table, f32x8::from(u), f32x8::from(v));
-            let checked = bilinear_x8_checked(table, f32x8::from(u), f32x8::from(v));
+            let got = bilinear_x8(table, f32x8::from(u), f32x8::from(v)).to_array();
             for l in 0..8 {
                 let want = table.bilinear(u[l] as f64, v[l] as f64).to_array();
                 for ch in 0..3 {
-                    assert_eq!(got[ch].to_array()[l], checked[ch].to_array()[l]);
                     let tol = 1e-4 * want[ch].abs() + 1e-7 * max;
                     w.check(got[ch].to_array()[l] as f64, want[ch], tol, || {
                         format!("u={} v={} channel {ch}", u[l], v[l])
@@ -618,13 +615,14 @@ fn transmittance_and_irradiance_samples_agree() {
     for _ in 0..20_000 {
         let r: [f32; 8] = std::array::from_fn(|_| radius(&mut rng, &shell));
         let mu: [f32; 8] = std::array::from_fn(|l| cosine(&mut rng, &shell, r[l]));
-        let got = simd::gather::transmittance_to_top_x8(
+        let got = transmittance_to_top_x8(
             &sx,
             &set.sizes,
             &set.transmittance,
             f32x8::from(r),
             f32x8::from(mu),
-        );
+        )
+        .to_array();
         for l in 0..8 {
             let want = set
                 .transmittance_to_top(r[l] as f64, mu[l] as f64)
@@ -711,15 +709,8 @@ fn throughput_scalar_vs_simd() {
         }
     );
     println!(
-        "{:<5} {:>16} {:>16} {:>6} | {:>14} {:>14} {:>14} {:>6}",
-        "",
-        "TableSet::scat.",
-        "coord_x8+2×x8",
-        "ratio",
-        "Table4::sample",
-        "sample_x8",
-        "x8_checked",
-        "ratio"
+        "{:<5} {:>16} {:>16} {:>6} | {:>14} {:>14} {:>6}",
+        "", "TableSet::scat.", "coord_x8+2×x8", "ratio", "Table4::sample", "sample_x8", "ratio"
     );
     for set in [f32_set, f16_set] {
         let scalar_full = time(&|| {
@@ -734,9 +725,9 @@ fn throughput_scalar_vs_simd() {
             let mut acc = f32x8::ZERO;
             for &(r, mu, mu_s, nu, g) in &packets {
                 let c = simd::scattering_coord_x8(&sx, &sizes, r, mu, mu_s, nu, g);
-                let a = simd::sample_scattering_table_x8(&set.scattering, &c);
-                let b = simd::sample_scattering_table_x8(&set.single_mie_scattering, &c);
-                acc += a[0] + b[2];
+                let a = sample_scattering_table_x8(&set.scattering, &c);
+                let b = sample_scattering_table_x8(&set.single_mie_scattering, &c);
+                acc += a.x + b.z;
             }
             acc.reduce_add() as f64
         });
@@ -750,29 +741,18 @@ fn throughput_scalar_vs_simd() {
         let simd_sample = time(&|| {
             let mut acc = f32x8::ZERO;
             for c in &coord_packets {
-                acc += simd::sample_scattering_table_x8(&set.scattering, c)[0];
-            }
-            acc.reduce_add() as f64
-        });
-        let simd_checked = time(&|| {
-            let mut acc = f32x8::ZERO;
-            for c in &coord_packets {
-                acc += match &set.scattering {
-                    ScatteringTable::F32(t) => sample_scattering_x8_checked(t, c)[0],
-                    ScatteringTable::F16(t) => sample_scattering_x8_checked(t, c)[0],
-                };
+                acc += sample_scattering_table_x8(&set.scattering, c).x;
             }
             acc.reduce_add() as f64
         });
         println!(
-            "{:<5} {:>16.2} {:>16.2} {:>6.2} | {:>14.2} {:>14.2} {:>14.2} {:>6.2}",
+            "{:<5} {:>16.2} {:>16.2} {:>6.2} | {:>14.2} {:>14.2} {:>6.2}",
             set.precision().to_string(),
             scalar_full,
             simd_full,
             scalar_full / simd_full,
             scalar_sample,
             simd_sample,
-            simd_checked,
             scalar_sample / simd_sample
         );
     }

@@ -4,9 +4,9 @@ use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{
     named_view, named_view_exposure, sun_direction, Camera, Projection, NAMED_VIEWS,
 };
+use skyscatter::render::frame::replay_table_reads;
 use skyscatter::render::frame::{record_table_reads, render_display_only, FrameOptions};
 use skyscatter::render::output::MAX_IMAGE_SIDE;
-use skyscatter::render::reads::replay;
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -107,7 +107,7 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
                     let start = Instant::now();
                     if path == BenchPath::Roofline {
                         if let Some((reads, packet_camera)) = &recorded {
-                            checksum += replay(&scene, packet_camera, reads);
+                            checksum += replay_table_reads(&scene, packet_camera, reads);
                         }
                     } else {
                         render_display_only(

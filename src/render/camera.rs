@@ -4,6 +4,10 @@
 
 use glam::DVec3;
 
+/// The lowest camera altitude (km) a camera and shading handle (1 mm); lower cameras are
+/// lifted to it.
+pub const MIN_CAMERA_ALTITUDE_KM: f64 = 1e-6;
+
 /// A pose: altitude above the ground (km), view zenith/azimuth, sun zenith/azimuth (deg),
 /// vertical field of view (deg).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,7 +105,11 @@ impl Camera {
     /// `height` image. The "up" of the image is the local zenith projected on the image plane
     /// (or +y when looking straight up or down).
     pub fn new(view: &View, bottom_radius_km: f64, width: usize, height: usize) -> Camera {
-        let position = DVec3::new(0.0, 0.0, bottom_radius_km + view.altitude_km.max(1e-6));
+        let position = DVec3::new(
+            0.0,
+            0.0,
+            bottom_radius_km + view.altitude_km.max(MIN_CAMERA_ALTITUDE_KM),
+        );
         let forward = direction(view.view_zenith_deg, view.view_azimuth_deg);
         let reference = if forward.z.abs() > 0.999_999 {
             direction(90.0, view.view_azimuth_deg)
@@ -121,12 +129,49 @@ impl Camera {
         }
     }
 
-    /// Unit direction through the centre of pixel (x, y), y = 0 the top row.
+    /// Unit direction through the centre of pixel (x, y), y = 0 the top row:
+    /// `normalize(F + R·sx + U·sy)` at the [`ImagePlane`] point of the pixel.
     pub fn ray(&self, x: usize, y: usize) -> DVec3 {
+        let plane = self.image_plane();
+        (self.forward + self.right * plane.x(x as f64) + self.up * plane.y(y as f64)).normalize()
+    }
+
+    /// The map from pixels to the image plane at distance 1.
+    pub fn image_plane(&self) -> ImagePlane {
         let aspect = self.width as f64 / self.height as f64;
-        let sx = ((x as f64 + 0.5) / self.width as f64 * 2.0 - 1.0) * self.tan_half_fov * aspect;
-        let sy = (1.0 - (y as f64 + 0.5) / self.height as f64 * 2.0) * self.tan_half_fov;
-        (self.forward + self.right * sx + self.up * sy).normalize()
+        let ax = self.tan_half_fov * aspect;
+        ImagePlane {
+            kx: 2.0 * ax / self.width as f64,
+            ax,
+            ky: 2.0 * self.tan_half_fov / self.height as f64,
+            ay: self.tan_half_fov,
+        }
+    }
+}
+
+/// The image plane of a pinhole camera at distance 1 along its forward axis: the centre of
+/// pixel column x is at `sx = (x + 0.5)·kx − ax` along the right axis and that of row y at
+/// `sy = ay − (y + 0.5)·ky` along the up axis (`ax = tan(fov/2)·width/height`,
+/// `ay = tan(fov/2)`, `kx = 2·ax/width`, `ky = 2·ay/height`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImagePlane {
+    pub kx: f64,
+    pub ax: f64,
+    pub ky: f64,
+    pub ay: f64,
+}
+
+impl ImagePlane {
+    /// `sx` of (fractional) pixel column x.
+    #[inline]
+    pub fn x(&self, x: f64) -> f64 {
+        (x + 0.5) * self.kx - self.ax
+    }
+
+    /// `sy` of (fractional) pixel row y.
+    #[inline]
+    pub fn y(&self, y: f64) -> f64 {
+        self.ay - (y + 0.5) * self.ky
     }
 }
 

@@ -8,12 +8,13 @@
 //! black space (plus the sun disc if the sun is in it); a tile no ray of which can meet the
 //! planet skips the ground and aerial perspective; a tile without the sun skips the disc.
 
-use super::camera::{Camera, Projection};
+use super::camera::{Camera, ImagePlane, Projection};
 use super::output::LinearImage;
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
-use super::reads::{DirectReads, RecordedReads, TableReads};
+use super::reads::{Cuts, DirectReads, Read, RecordedReads, TableReads};
 use super::shade::Scene;
 use super::tonemap::{encode_rgb_to_u32, DisplayEncoder, ToneMapping};
+use crate::simd::Vec3x8;
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use wide::f32x8;
@@ -90,7 +91,8 @@ pub fn classify_tile(
 }
 
 /// Radiance of one pixel ray in a tile of class `class` (equal to [`Scene::radiance`] for
-/// every ray the class admits).
+/// every ray the class admits; the scalar twin of a packet's shading in
+/// `FrameShader::shade_row_in_packets`).
 #[inline]
 pub fn shade_in_tile(
     scene: &Scene,
@@ -107,12 +109,7 @@ pub fn shade_in_tile(
             DVec3::ZERO
         };
     }
-    if class.ground {
-        if let Some(l) = scene.ground_radiance(camera, ray, sun) {
-            return l;
-        }
-    }
-    scene.sky_and_sun_radiance(camera, ray, sun, class.sun)
+    scene.radiance_seen(camera, ray, sun, class.ground, class.sun)
 }
 
 /// Renders linear radiance into `image` (its size sets the frame size; the camera's must
@@ -173,7 +170,7 @@ pub fn render_linear_with(
 
 /// Renders a frame like [`render_linear`] (packet path) and returns, per band of tile rows,
 /// every table read it made, in order, and the camera's cuts: the input of the `bench`
-/// roofline ([`super::reads::replay`]).
+/// roofline ([`replay_table_reads`]).
 pub fn record_table_reads(
     scene: &Scene,
     camera: &Camera,
@@ -213,20 +210,19 @@ struct FrameShader<'a> {
 
 /// A 3×3 colour matrix `K` splatted into lanes: `apply` is `K · L` for 8 pixels (9 FMAs).
 #[derive(Clone, Copy)]
-struct ColourMatrixX8([[f32x8; 3]; 3]);
+struct ColourMatrixX8([Vec3x8; 3]);
 
 impl ColourMatrixX8 {
     fn new(k: DMat3) -> ColourMatrixX8 {
-        // Row i, column j: K's j-th column's i-th entry.
-        ColourMatrixX8(std::array::from_fn(|i| {
-            std::array::from_fn(|j| f32x8::splat(k.col(j)[i] as f32))
-        }))
+        // Row i of K.
+        ColourMatrixX8(std::array::from_fn(|i| Vec3x8::splat(k.row(i).as_vec3())))
     }
 
+    /// `K · l`: each row `(k0, k1, k2)` gives `k2·l.z + (k1·l.y + k0·l.x)`.
     #[inline(always)]
-    fn apply(&self, l: [f32x8; 3]) -> [f32x8; 3] {
-        self.0
-            .map(|row| row[2].mul_add(l[2], row[1].mul_add(l[1], row[0] * l[0])))
+    fn apply(&self, l: Vec3x8) -> Vec3x8 {
+        let row = |k: &Vec3x8| k.z.mul_add(l.z, k.y.mul_add(l.y, k.x * l.x));
+        Vec3x8::new(row(&self.0[0]), row(&self.0[1]), row(&self.0[2]))
     }
 }
 
@@ -372,7 +368,7 @@ impl<'a> FrameShader<'a> {
         for (i, l) in l[..packets].iter().enumerate() {
             let used = (n - i * 8).min(8);
             if let Some(pixels) = linear.as_deref_mut() {
-                let lanes = l.map(|c| c.to_array());
+                let lanes = l.to_array().map(|c| c.to_array());
                 let chunk = &mut pixels[i * 24..i * 24 + used * 3];
                 for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
                     px.copy_from_slice(&[lanes[0][lane], lanes[1][lane], lanes[2][lane]]);
@@ -395,16 +391,16 @@ impl<'a> FrameShader<'a> {
 /// the packets' stages, directions and radiance.
 struct RowBuffers {
     batch: PacketBatch,
-    dirs: [[f32x8; 3]; MAX_PACKETS],
-    l: [[f32x8; 3]; MAX_PACKETS],
+    dirs: [Vec3x8; MAX_PACKETS],
+    l: [Vec3x8; MAX_PACKETS],
 }
 
 impl RowBuffers {
     fn new() -> RowBuffers {
         RowBuffers {
             batch: PacketBatch::new(),
-            dirs: [[f32x8::ZERO; 3]; MAX_PACKETS],
-            l: [[f32x8::ZERO; 3]; MAX_PACKETS],
+            dirs: [Vec3x8::ZERO; MAX_PACKETS],
+            l: [Vec3x8::ZERO; MAX_PACKETS],
         }
     }
 }
@@ -446,37 +442,29 @@ impl BandOut<'_, '_> {
     }
 }
 
-/// Pixel ray directions 8 at a time. A pinhole camera's unnormalised ray through pixel
-/// (x, y) is `F + R·sx + U·sy` with `sx = (x + 0.5)·kx − ax` and `sy = ay − (y + 0.5)·ky`
-/// (see [`Camera::ray`]): the row part `F + U·sy` is computed once per row in f64, the
-/// column part in f32 lanes (x exact in f32 below 2²⁴), then the sum is normalised. Other projections take
-/// [`Camera::ray_in`] per lane.
+/// Pixel ray directions 8 at a time: the lane form of [`Camera::ray`]. A pinhole camera's
+/// unnormalised ray through pixel (x, y) is `F + R·sx + U·sy` at the camera's
+/// [`ImagePlane`] point: the row part `F + U·sy` is computed once per row in f64, the column
+/// part in f32 lanes (x exact in f32 below 2²⁴), then the sum is normalised. Other
+/// projections take [`Camera::ray_in`] per lane.
 pub struct PacketRays<'a> {
     camera: &'a Camera,
     projection: Projection,
-    kx: f64,
-    ax: f64,
-    ky: f64,
-    ay: f64,
+    plane: ImagePlane,
 }
 
 impl<'a> PacketRays<'a> {
     pub fn new(camera: &'a Camera, projection: Projection) -> PacketRays<'a> {
-        let aspect = camera.width as f64 / camera.height as f64;
-        let ax = camera.tan_half_fov * aspect;
         PacketRays {
             camera,
             projection,
-            kx: 2.0 * ax / camera.width as f64,
-            ax,
-            ky: 2.0 * camera.tan_half_fov / camera.height as f64,
-            ay: camera.tan_half_fov,
+            plane: camera.image_plane(),
         }
     }
 
     /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of row `y`.
     #[inline]
-    pub fn directions(&self, x: usize, x_last: usize, y: usize) -> [f32x8; 3] {
+    pub fn directions(&self, x: usize, x_last: usize, y: usize) -> Vec3x8 {
         self.row(y).directions(x, x_last)
     }
 
@@ -484,16 +472,14 @@ impl<'a> PacketRays<'a> {
     #[inline]
     pub fn row(&self, y: usize) -> RowRays<'_> {
         let c = self.camera;
-        let sy = self.ay - (y as f64 + 0.5) * self.ky;
-        let row = (c.forward + c.up * sy).as_vec3();
-        let right = c.right.as_vec3();
+        let row = (c.forward + c.up * self.plane.y(y as f64)).as_vec3();
         RowRays {
             rays: self,
             y,
-            row: [row.x, row.y, row.z].map(f32x8::splat),
-            right: [right.x, right.y, right.z].map(f32x8::splat),
-            kx: f32x8::splat(self.kx as f32),
-            minus_ax: f32x8::splat(-self.ax as f32),
+            row: Vec3x8::splat(row),
+            right: Vec3x8::splat(c.right.as_vec3()),
+            kx: f32x8::splat(self.plane.kx as f32),
+            minus_ax: f32x8::splat(-self.plane.ax as f32),
         }
     }
 }
@@ -503,8 +489,8 @@ impl<'a> PacketRays<'a> {
 pub struct RowRays<'a> {
     rays: &'a PacketRays<'a>,
     y: usize,
-    row: [f32x8; 3],
-    right: [f32x8; 3],
+    row: Vec3x8,
+    right: Vec3x8,
     kx: f32x8,
     minus_ax: f32x8,
 }
@@ -512,25 +498,21 @@ pub struct RowRays<'a> {
 impl RowRays<'_> {
     /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of the row.
     #[inline]
-    pub fn directions(&self, x: usize, x_last: usize) -> [f32x8; 3] {
+    pub fn directions(&self, x: usize, x_last: usize) -> Vec3x8 {
         let c = self.rays.camera;
         if self.rays.projection != Projection::Perspective {
-            let mut d = [[0.0f32; 8]; 3];
-            for lane in 0..8 {
-                let ray = c.ray_in(self.rays.projection, (x + lane).min(x_last), self.y);
-                for (axis, component) in d.iter_mut().zip(ray.as_vec3().to_array()) {
-                    axis[lane] = component;
-                }
-            }
-            return d.map(f32x8::from);
+            let rays = std::array::from_fn(|lane| {
+                c.ray_in(self.rays.projection, (x + lane).min(x_last), self.y)
+                    .as_vec3()
+            });
+            return Vec3x8::from_lanes(rays);
         }
         const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
         let sx = (column + f32x8::splat(0.5)).mul_add(self.kx, self.minus_ax);
-        let v = [0, 1, 2].map(|a| sx.mul_add(self.right[a], self.row[a]));
-        let len = v[0].mul_add(v[0], v[1].mul_add(v[1], v[2] * v[2])).sqrt();
-        let inv = f32x8::ONE / len;
-        v.map(|a| a * inv)
+        Vec3x8::splat_lanes(sx)
+            .mul_add(self.right, self.row)
+            .normalize()
     }
 }
 
@@ -603,4 +585,30 @@ pub fn render_display_only(
             };
             frame.shade_band_into(band, out, &mut DirectReads);
         });
+}
+
+/// Replays recorded reads (one list per band of the frame, bands shared by rayon as in the
+/// frame) on `scene`'s tables with the frame's camera cuts, and returns the sum of every
+/// value read, so that none of the work can be optimised away.
+pub fn replay_table_reads(scene: &Scene, camera: &PacketCamera, bands: &[RecordedReads]) -> f32 {
+    let cuts = Cuts::new(scene, camera.slice.as_ref(), &camera.transmittance_row);
+    bands
+        .par_iter()
+        .map(|band| {
+            let mut sum = f32x8::ZERO;
+            let mut reads = DirectReads;
+            for read in &band.reads {
+                let values = match read {
+                    Read::Scattering(cut, coord) => {
+                        let (s, m) = reads.scattering(&cuts, *cut, coord);
+                        s + m
+                    }
+                    Read::Transmittance(row, u) => reads.transmittance(&cuts, *row, *u),
+                    Read::Irradiance(u) => reads.irradiance(&cuts, *u),
+                };
+                sum += values.x + values.y + values.z;
+            }
+            sum.reduce_add()
+        })
+        .sum()
 }

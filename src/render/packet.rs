@@ -11,27 +11,30 @@
 //! one irradiance lookup for the light on the ground (and the scattering at the ground point
 //! only if the tables hold anything there, see [`crate::render::shade::Slabs`]), for all 8
 //! lanes (the lanes that see the sky discard them). The tables are read in their lane layout
-//! ([`crate::tables::lanes`]) through [`TableReads`], so a frame's reads can be recorded
+//! ([`crate::simd::lanes`]) through [`TableReads`], so a frame's reads can be recorded
 //! and replayed alone (the `bench` roofline).
+//!
+//! The stages have the names and the order of the scalar [`Scene`]'s: [`PacketScene::radiance`]
+//! is `ray_start`, then `sky_radiance`, then (for packets with ground lanes) `ground_radiance`;
+//! the sun disc is `sun_disc_radiance` from `limb_darkening`.
 //!
 //! A frame shades the packets of a tile row as one batch ([`PacketScene::radiance_packets`])
 //! in stages — every packet's ray start (the mappings), then every packet's sky, then every
 //! ground packet's lookup coordinates, then their lookups and reflected light — rather than
 //! packet after packet: each packet is a long dependency chain (square root, division,
 //! gather, blend), and across a stage the chains of different packets are independent and
-//! overlap. (Measured on ground-noon: the same work fused into one loop per packet is 1.24×
-//! slower; splitting the ground stage's lookups from its arithmetic, or the phase functions
-//! from the sky lookups, gains nothing measurable.)
+//! overlap (docs/ARCHITECTURE.md, § Packet stages, has the measurements).
 
 use super::reads::{Cut, Cuts, Row, TableReads};
-use super::shade::Scene;
+use super::shade::{Scene, MIE_FADE_MU_S, SUN_LIMB_DARKENING_U};
 use crate::mapping;
+use crate::simd::blend::smoothstep_x8;
+use crate::simd::lanes::{CameraSlice, LaneRow};
 use crate::simd::mapping::{
     irradiance_uv_x8, scattering_u_mu_s_x8, scattering_u_mu_x8, scattering_u_nu_x8, AboveCameraX8,
     CameraRowX8, CutCoordX8, TransmittanceURow,
 };
-use crate::simd::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, RadiusX8, ShellX8};
-use crate::tables::lanes::{CameraSlice, LaneRow};
+use crate::simd::{clamp_cosine, max_zero, safe_sqrt, RadiusX8, ShellX8, Vec3x8};
 use glam::{DVec3, Vec3};
 use std::f32::consts::PI;
 use wide::{f32x8, CmpEq, CmpGt};
@@ -51,14 +54,14 @@ pub struct PacketScene<'a> {
     cos_sun_radius: f32x8,
     inv_alpha_sq: f32x8,
     sun_radius: f32,
-    sun_radiance: [f32x8; 3],
+    sun_radiance: Vec3x8,
     /// `1/bottom` (km⁻¹).
     inv_bottom: f32x8,
     /// The transmittance table's u mapping at the ground.
     ground_u: TransmittanceURow,
     /// Solar irradiance `E_sun` and the ground's `albedo/π` per band.
-    solar_irradiance: [f32x8; 3],
-    albedo_over_pi: [f32x8; 3],
+    solar_irradiance: Vec3x8,
+    albedo_over_pi: Vec3x8,
 }
 
 /// Most packets [`PacketScene::radiance_packets`] shades at once (a tile row).
@@ -68,10 +71,10 @@ pub const MAX_PACKETS: usize = 8;
 #[derive(Clone, Copy, Debug)]
 struct Sky {
     /// Sky radiance with the sun disc (the result for lanes that do not hit the ground).
-    radiance: [f32x8; 3],
+    radiance: Vec3x8,
     /// Combined and single Mie scattering at the start point (phase not applied).
-    scattering: [f32x8; 3],
-    mie: [f32x8; 3],
+    scattering: Vec3x8,
+    mie: Vec3x8,
     /// Rayleigh and Mie phase functions at nu.
     p_r: f32x8,
     p_m: f32x8,
@@ -126,16 +129,13 @@ impl Default for PacketBatch {
 
 impl Sky {
     const ZERO: Sky = Sky {
-        radiance: [f32x8::ZERO; 3],
-        scattering: [f32x8::ZERO; 3],
-        mie: [f32x8::ZERO; 3],
+        radiance: Vec3x8::ZERO,
+        scattering: Vec3x8::ZERO,
+        mie: Vec3x8::ZERO,
         p_r: f32x8::ZERO,
         p_m: f32x8::ZERO,
     };
 }
-
-/// Limb-darkening coefficient u of the sun disc (as [`Scene::sun_disc_radiance`]).
-const LIMB_U: f32 = 0.6;
 
 /// Where the 8 rays of a packet start in the atmosphere: the camera, or for a camera above the
 /// top the point where each ray enters it (the transmittance u mapping at the start radius is
@@ -253,11 +253,11 @@ impl PacketCamera {
     }
 }
 
-/// `3t² − 2t³` of `t = clamp((x − a)/(b − a), 0, 1)` (GLSL smoothstep).
+/// The fade-out of single Mie scattering to a point with the sun below the horizon
+/// (twin of [`super::shade::mie_fade`]): `smoothstep(0, MIE_FADE_MU_S, mu_s)`.
 #[inline(always)]
-fn smoothstep(a: f32, b: f32, x: f32x8) -> f32x8 {
-    let t = clamp_unit((x - f32x8::splat(a)) * f32x8::splat(1.0 / (b - a)));
-    t * t * f32x8::splat(3.0).mul_sub(f32x8::ONE, t + t)
+fn mie_fade_x8(mu_s: f32x8) -> f32x8 {
+    smoothstep_x8(0.0, MIE_FADE_MU_S as f32, mu_s)
 }
 
 /// Transmittance between two points from two transmittance-to-top values, `num/den` clamped
@@ -275,8 +275,8 @@ impl<'a> PacketScene<'a> {
         let alpha = atm.sun_angular_radius_rad;
         let disc = atm.solar_irradiance
             / (std::f64::consts::PI * alpha * alpha)
-            / (1.0 - LIMB_U as f64 / 3.0);
-        let lanes = |v: DVec3| v.to_array().map(|e| f32x8::splat(e as f32));
+            / (1.0 - SUN_LIMB_DARKENING_U / 3.0);
+        let lanes = |v: DVec3| Vec3x8::splat(v.as_vec3());
         PacketScene {
             scene,
             shell: ShellX8::new(&scene.tables.shell),
@@ -314,28 +314,31 @@ impl<'a> PacketScene<'a> {
         )
     }
 
-    /// Limb darkening of the sun disc for rays at cosine nu from its centre, 0 outside it:
-    /// `1 − u(1 − sqrt(1 − θ²/α²))` with `θ² ≈ 2(1 − nu)` (relative error θ²/12 < 2e-6 inside
-    /// the disc).
+    /// Limb darkening of the sun disc for rays at cosine nu from its centre, 0 outside it
+    /// (twin of [`Scene::limb_darkening`]): `1 − u(1 − sqrt(1 − θ²/α²))` with
+    /// `θ² ≈ 2(1 − nu)` (relative error θ²/12 < 2e-6 inside the disc).
     #[inline(always)]
-    fn disc_darkening(&self, nu: f32x8) -> f32x8 {
+    fn limb_darkening(&self, nu: f32x8) -> f32x8 {
         let one = f32x8::ONE;
         let x2 = (f32x8::splat(2.0) * (one - nu) * self.inv_alpha_sq).min(one);
-        let darkening = one - f32x8::splat(LIMB_U) * (one - safe_sqrt(one - x2));
+        let u = f32x8::splat(SUN_LIMB_DARKENING_U as f32);
+        let darkening = one - u * (one - safe_sqrt(one - x2));
         nu.cmp_gt(self.cos_sun_radius).blend(darkening, f32x8::ZERO)
     }
 
+    /// Radiance of the sun disc outside the atmosphere for rays at cosine nu from its centre
+    /// (twin of [`Scene::sun_disc_radiance`]).
+    #[inline(always)]
+    fn sun_disc_radiance(&self, nu: f32x8) -> Vec3x8 {
+        self.sun_radiance * self.limb_darkening(nu)
+    }
+
     /// Radiance along 8 rays of a tile that cannot meet the atmosphere: the sun disc,
-    /// unattenuated, where a ray points at it (twin of [`Scene::sun_disc_radiance`]).
+    /// unattenuated, where a ray points at it.
     #[inline]
-    pub fn space_radiance(&self, camera: &PacketCamera, dir: [f32x8; 3]) -> [f32x8; 3] {
-        let s = camera.sun;
-        let nu = clamp_cosine(dir[0].mul_add(
-            f32x8::splat(s.x),
-            dir[1].mul_add(f32x8::splat(s.y), dir[2] * f32x8::splat(s.z)),
-        ));
-        let disc = self.disc_darkening(nu);
-        self.sun_radiance.map(|l| l * disc)
+    pub fn space_radiance(&self, camera: &PacketCamera, dir: Vec3x8) -> Vec3x8 {
+        let nu = clamp_cosine(dir.dot(Vec3x8::splat(camera.sun)));
+        self.sun_disc_radiance(nu)
     }
 
     /// Where the rays `dir` (unit, SoA) from `camera` start in the atmosphere. A camera above
@@ -343,16 +346,11 @@ impl<'a> PacketScene<'a> {
     /// top²)`, `mu' = (r·mu + d)/top`, `mu_s' = (r·mu_s + d·nu)/top`); lanes that miss it are
     /// cleared in `inside`.
     #[inline(always)]
-    fn ray_start(&self, camera: &PacketCamera, dir: &[f32x8; 3]) -> RayStart {
+    fn ray_start(&self, camera: &PacketCamera, dir: &Vec3x8) -> RayStart {
         let (entry, top_row) = match &camera.origin {
             Origin::Inside(row) => {
                 // Inside the atmosphere: one shared discriminant per lane (see `CameraRowX8`).
-                let dot = |v: Vec3| {
-                    dir[0].mul_add(
-                        f32x8::splat(v.x),
-                        dir[1].mul_add(f32x8::splat(v.y), dir[2] * f32x8::splat(v.z)),
-                    )
-                };
+                let dot = |v: Vec3| dir.dot(Vec3x8::splat(v));
                 let mu = clamp_cosine(dot(camera.zenith));
                 let view = row.view(mu);
                 return RayStart {
@@ -396,12 +394,12 @@ impl<'a> PacketScene<'a> {
     pub fn radiance(
         &self,
         camera: &PacketCamera,
-        dir: [f32x8; 3],
+        dir: Vec3x8,
         may_see_ground: bool,
         may_see_sun: bool,
         reads: &mut impl TableReads,
-    ) -> [f32x8; 3] {
-        let mut out = [[f32x8::ZERO; 3]];
+    ) -> Vec3x8 {
+        let mut out = [Vec3x8::ZERO];
         let mut batch = PacketBatch::new();
         let (ground, sun) = (may_see_ground, may_see_sun);
         self.radiance_packets(&mut batch, camera, &[dir], ground, sun, reads, &mut out);
@@ -422,11 +420,11 @@ impl<'a> PacketScene<'a> {
         &self,
         batch: &mut PacketBatch,
         camera: &PacketCamera,
-        dirs: &[[f32x8; 3]],
+        dirs: &[Vec3x8],
         may_see_ground: bool,
         may_see_sun: bool,
         reads: &mut impl TableReads,
-        out: &mut [[f32x8; 3]],
+        out: &mut [Vec3x8],
     ) {
         let n = dirs.len();
         assert!(
@@ -441,7 +439,7 @@ impl<'a> PacketScene<'a> {
         let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
         let sky = &mut batch.sky[..n];
         for ((sky, start), out) in sky.iter_mut().zip(starts.iter()).zip(out.iter_mut()) {
-            *sky = self.sky(camera, &cuts, start, may_see_sun, reads);
+            *sky = self.sky_radiance(camera, &cuts, start, may_see_sun, reads);
             *out = sky.radiance;
         }
         if may_see_ground {
@@ -449,7 +447,7 @@ impl<'a> PacketScene<'a> {
             // atmosphere (the camera's, as `ray_start` sets it).
             let mie_fade = camera
                 .is_inside()
-                .then(|| smoothstep(0.0, 0.01, clamp_cosine(f32x8::splat(camera.mu_s))));
+                .then(|| mie_fade_x8(clamp_cosine(f32x8::splat(camera.mu_s))));
             let coords = &mut batch.ground[..n];
             for (start, coords) in starts.iter().zip(coords.iter_mut()) {
                 if start.ground.any() {
@@ -462,9 +460,7 @@ impl<'a> PacketScene<'a> {
                 if start.ground.any() {
                     let ground = (start, sky, coords);
                     let ground = self.ground_radiance(reads, &cuts, ground, mie_fade);
-                    for c in 0..3 {
-                        out[c] = start.ground.blend(ground[c], out[c]);
-                    }
+                    *out = Vec3x8::select(start.ground, ground, *out);
                 }
             }
         }
@@ -474,7 +470,7 @@ impl<'a> PacketScene<'a> {
     /// point with the phase functions applied, plus the sun disc (`may_see_sun`) seen through
     /// the air; lanes that miss the atmosphere see the disc unattenuated.
     #[inline(always)]
-    fn sky(
+    fn sky_radiance(
         &self,
         camera: &PacketCamera,
         cuts: &Cuts,
@@ -483,7 +479,7 @@ impl<'a> PacketScene<'a> {
         reads: &mut impl TableReads,
     ) -> Sky {
         let disc = if may_see_sun {
-            self.disc_darkening(start.nu)
+            self.limb_darkening(start.nu)
         } else {
             f32x8::ZERO
         };
@@ -492,7 +488,7 @@ impl<'a> PacketScene<'a> {
             // in a tile that may meet it): the disc unattenuated, as the blend below gives
             // such lanes, and nothing to read.
             return Sky {
-                radiance: self.sun_radiance.map(|l| l * disc),
+                radiance: self.sun_radiance * disc,
                 ..Sky::ZERO
             };
         }
@@ -514,29 +510,22 @@ impl<'a> PacketScene<'a> {
         let (scattering, mie) = reads.scattering(cuts, start_cut, &coord);
         let (p_r, p_m) = self.phases(start.nu);
         // Sky lanes: S·P_R + M·P_M + T(r, mu)·L_disc.
-        let mut radiance = [f32x8::ZERO; 3];
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
-        let t_top = if sun_in_packet {
-            reads.transmittance(cuts, Row::Start, camera.start_u.u(start.mu))
+        let sky = scattering.mul_add(Vec3x8::splat_lanes(p_r), mie * p_m);
+        let with_disc = if sun_in_packet {
+            let t_top = reads.transmittance(cuts, Row::Start, camera.start_u.u(start.mu));
+            let t = Vec3x8::select(start.ground, Vec3x8::ZERO, t_top);
+            (t * self.sun_radiance).mul_add(Vec3x8::splat_lanes(disc), sky)
         } else {
-            [f32x8::ZERO; 3]
+            sky
         };
-        for c in 0..3 {
-            let sky = scattering[c].mul_add(p_r, mie[c] * p_m);
-            let with_disc = if sun_in_packet {
-                let t = start.ground.blend(f32x8::ZERO, t_top[c]);
-                (t * self.sun_radiance[c]).mul_add(disc, sky)
-            } else {
-                sky
-            };
-            // Lanes that miss the atmosphere see the sun unattenuated (from inside it, every
-            // lane meets it).
-            radiance[c] = if camera.is_inside() {
-                with_disc
-            } else {
-                start.inside.blend(with_disc, self.sun_radiance[c] * disc)
-            };
-        }
+        // Lanes that miss the atmosphere see the sun unattenuated (from inside it, every lane
+        // meets it).
+        let radiance = if camera.is_inside() {
+            with_disc
+        } else {
+            Vec3x8::select(start.inside, with_disc, self.sun_radiance * disc)
+        };
         Sky {
             radiance,
             scattering,
@@ -579,7 +568,7 @@ impl<'a> PacketScene<'a> {
         cuts: &Cuts,
         (start, sky, coords): (&RayStart, &Sky, &GroundCoords),
         mie_fade: Option<f32x8>,
-    ) -> [f32x8; 3] {
+    ) -> Vec3x8 {
         let (s0, m0, p_r, p_m) = (&sky.scattering, &sky.mie, sky.p_r, sky.p_m);
         let tables = self.scene.tables;
         let sizes = &tables.sizes;
@@ -598,7 +587,7 @@ impl<'a> PacketScene<'a> {
             };
             reads.scattering(cuts, Cut::Ground, &coord_p)
         } else {
-            ([f32x8::ZERO; 3], [f32x8::ZERO; 3])
+            (Vec3x8::ZERO, Vec3x8::ZERO)
         };
         let t_num = reads.transmittance(cuts, Row::Ground, coords.u_num);
         let t_den = reads.transmittance(cuts, Row::Start, coords.u_den);
@@ -606,20 +595,22 @@ impl<'a> PacketScene<'a> {
         let e_sky = reads.irradiance(cuts, coords.u_irradiance);
         // The visible fraction of the sun disc above the ground's horizon (cosine 0):
         // smoothstep(−α, α, mu_s_p).
-        let sun_factor = smoothstep(-self.sun_radius, self.sun_radius, mu_s_p) * max_zero(mu_s_p);
-        let mie_fade = mie_fade.unwrap_or_else(|| smoothstep(0.0, 0.01, start.mu_s));
-        std::array::from_fn(|c| {
-            let t_view = safe_ratio(t_num[c], t_den[c]);
-            let e_sun = self.solar_irradiance[c] * t_sun[c] * sun_factor;
-            let reflected = self.albedo_over_pi[c] * (e_sun + e_sky[c]);
-            // With S(p) = M(p) = 0 (and t_view finite) `s0 − t_view·0` is `s0` exactly.
-            let (scattering, mie) = if cuts.ground_rays_scatter {
-                (s0[c] - t_view * s1[c], m0[c] - t_view * m1[c])
-            } else {
-                (s0[c], m0[c])
-            };
-            let mie = max_zero(mie) * mie_fade;
-            reflected.mul_add(t_view, max_zero(scattering).mul_add(p_r, mie * p_m))
-        })
+        let sun_factor =
+            smoothstep_x8(-self.sun_radius, self.sun_radius, mu_s_p) * max_zero(mu_s_p);
+        let mie_fade = mie_fade.unwrap_or_else(|| mie_fade_x8(start.mu_s));
+        let t_view = t_num.zip_map(t_den, safe_ratio);
+        let e_sun = self.solar_irradiance * t_sun * sun_factor;
+        let reflected = self.albedo_over_pi * (e_sun + e_sky);
+        // With S(p) = M(p) = 0 (and t_view finite) `s0 − t_view·0` is `s0` exactly.
+        let (scattering, mie) = if cuts.ground_rays_scatter {
+            (*s0 - t_view * s1, *m0 - t_view * m1)
+        } else {
+            (*s0, *m0)
+        };
+        let mie = mie.map(max_zero) * mie_fade;
+        let in_scatter = scattering
+            .map(max_zero)
+            .mul_add(Vec3x8::splat_lanes(p_r), mie * p_m);
+        reflected.mul_add(t_view, in_scatter)
     }
 }

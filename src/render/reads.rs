@@ -4,15 +4,13 @@
 //! (no ray math, no mappings, no tone mapping), measures how close a frame is to the cost of
 //! its irreducible work.
 
-use super::packet::PacketCamera;
 use super::shade::Scene;
-use crate::simd::gather::{linear_lanes_x8, sample_slab_x8, sample_slice_x8};
+use crate::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use crate::simd::mapping::CutCoordX8;
-use crate::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
-use rayon::prelude::*;
+use crate::simd::Vec3x8;
 use wide::f32x8;
 
-/// Which cut of the scattering tables a lookup reads (see [`crate::tables::lanes`]).
+/// Which cut of the scattering tables a lookup reads (see [`crate::simd::lanes`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Cut {
     /// The camera's (mu, nu) slice.
@@ -72,12 +70,11 @@ impl<'a> Cuts<'a> {
 pub trait TableReads {
     /// Combined scattering and single Mie scattering at `coord` in `cut` (phase not applied;
     /// the camera slice ignores `u_mu_s`).
-    fn scattering(&mut self, cuts: &Cuts, cut: Cut, coord: &CutCoordX8)
-        -> ([f32x8; 3], [f32x8; 3]);
+    fn scattering(&mut self, cuts: &Cuts, cut: Cut, coord: &CutCoordX8) -> (Vec3x8, Vec3x8);
     /// Transmittance-table value at texture coordinate u in `row`.
-    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3];
+    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8;
     /// Irradiance-table value at the ground at texture coordinate u.
-    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3];
+    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> Vec3x8;
 }
 
 /// Reads the tables (the real-time path).
@@ -86,29 +83,24 @@ pub struct DirectReads;
 
 impl TableReads for DirectReads {
     #[inline(always)]
-    fn scattering(
-        &mut self,
-        cuts: &Cuts,
-        cut: Cut,
-        coord: &CutCoordX8,
-    ) -> ([f32x8; 3], [f32x8; 3]) {
+    fn scattering(&mut self, cuts: &Cuts, cut: Cut, coord: &CutCoordX8) -> (Vec3x8, Vec3x8) {
         match (cut, cuts.camera) {
-            (Cut::Camera, Some(slice)) => sample_slice_x8(slice, coord),
-            (Cut::Ground, _) => sample_slab_x8(cuts.ground, coord),
+            (Cut::Camera, Some(slice)) => slice.sample_x8(coord),
+            (Cut::Ground, _) => cuts.ground.sample_x8(coord),
             // The camera's rays start at the top when it has no slice.
-            (Cut::Top, _) | (Cut::Camera, None) => sample_slab_x8(cuts.top, coord),
+            (Cut::Top, _) | (Cut::Camera, None) => cuts.top.sample_x8(coord),
         }
     }
     #[inline(always)]
-    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3] {
+    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8 {
         match row {
-            Row::Start => linear_lanes_x8(cuts.transmittance_start, u),
-            Row::Ground => linear_lanes_x8(cuts.transmittance_ground, u),
+            Row::Start => cuts.transmittance_start.sample_x8(u),
+            Row::Ground => cuts.transmittance_ground.sample_x8(u),
         }
     }
     #[inline(always)]
-    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3] {
-        linear_lanes_x8(cuts.irradiance_ground, u)
+    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> Vec3x8 {
+        cuts.irradiance_ground.sample_x8(u)
     }
 }
 
@@ -127,47 +119,16 @@ pub struct RecordedReads {
 }
 
 impl TableReads for RecordedReads {
-    fn scattering(
-        &mut self,
-        cuts: &Cuts,
-        cut: Cut,
-        coord: &CutCoordX8,
-    ) -> ([f32x8; 3], [f32x8; 3]) {
+    fn scattering(&mut self, cuts: &Cuts, cut: Cut, coord: &CutCoordX8) -> (Vec3x8, Vec3x8) {
         self.reads.push(Read::Scattering(cut, *coord));
         DirectReads.scattering(cuts, cut, coord)
     }
-    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> [f32x8; 3] {
+    fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8 {
         self.reads.push(Read::Transmittance(row, u));
         DirectReads.transmittance(cuts, row, u)
     }
-    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> [f32x8; 3] {
+    fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> Vec3x8 {
         self.reads.push(Read::Irradiance(u));
         DirectReads.irradiance(cuts, u)
     }
-}
-
-/// Replays recorded reads (one list per band of the frame, bands shared by rayon as in the
-/// frame) on `scene`'s tables with the frame's camera cuts, and returns the sum of every
-/// value read, so that none of the work can be optimised away.
-pub fn replay(scene: &Scene, camera: &PacketCamera, bands: &[RecordedReads]) -> f32 {
-    let cuts = Cuts::new(scene, camera.slice.as_ref(), &camera.transmittance_row);
-    bands
-        .par_iter()
-        .map(|band| {
-            let mut sum = f32x8::ZERO;
-            let mut reads = DirectReads;
-            for read in &band.reads {
-                let values = match read {
-                    Read::Scattering(cut, coord) => {
-                        let (s, m) = reads.scattering(&cuts, *cut, coord);
-                        [s[0] + m[0], s[1] + m[1], s[2] + m[2]]
-                    }
-                    Read::Transmittance(row, u) => reads.transmittance(&cuts, *row, *u),
-                    Read::Irradiance(u) => reads.irradiance(&cuts, *u),
-                };
-                sum += values[0] + values[1] + values[2];
-            }
-            sum.reduce_add()
-        })
-        .sum()
 }

@@ -1,19 +1,48 @@
 //! Scalar shading of one view ray from the tables (Bruneton 2017's `GetSkyRadiance`,
 //! `GetSkyRadianceToPoint`, `GetSunAndSkyIrradiance`): sky, ground through aerial
-//! perspective, the sun disc. This is the oracle the SIMD packets will be checked against.
+//! perspective, the sun disc. This is the oracle of the packet path ([`super::packet`]),
+//! whose stages have the same names and order: `ray_start`, `sky_radiance`,
+//! `ground_radiance`, `sun_disc_radiance` from `limb_darkening`.
 
+use super::camera::MIN_CAMERA_ALTITUDE_KM;
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
+use crate::simd::lanes::{LaneRow, ScatteringSlab};
 use crate::spectral::rgb_colour::ColourMatrices;
-use crate::tables::lanes::{LaneRow, ScatteringSlab};
 use crate::tables::{MuSBlend, TableSet};
 use glam::{DMat3, DVec3};
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
-/// The lowest camera altitude (km) shading handles; lower cameras are lifted to it.
-pub const MIN_CAMERA_ALTITUDE_KM: f64 = 1e-6;
+/// Limb-darkening coefficient u of the sun disc: `1 − u(1 − sqrt(1 − (θ/α)²))`.
+pub const SUN_LIMB_DARKENING_U: f64 = 0.6;
+
+/// The sun zenith cosine over which single Mie scattering to a point fades in from 0 (at the
+/// horizon), Bruneton's guard against single-Mie artefacts at sunset ([`mie_fade`]).
+pub const MIE_FADE_MU_S: f64 = 0.01;
+
+/// The fade of single Mie scattering to a point at sun zenith cosine `mu_s`:
+/// `smoothstep(0, MIE_FADE_MU_S, mu_s)`.
+#[inline]
+pub fn mie_fade(mu_s: f64) -> f64 {
+    smoothstep(0.0, MIE_FADE_MU_S, mu_s)
+}
+
+/// Where a view ray starts in the atmosphere (twin of the packet path's `RayStart`): the
+/// camera, or for a camera above the top the point where the ray enters it.
+#[derive(Clone, Copy, Debug)]
+struct RayStart {
+    /// Radius (km), view zenith cosine and sun zenith cosine at the start, and nu.
+    r: f64,
+    mu: f64,
+    mu_s: f64,
+    nu: f64,
+    /// Distance (km) from the camera to the start.
+    entry: f64,
+    /// Whether the ray meets the ground.
+    ground: bool,
+}
 
 /// What shading needs: the tables, the atmosphere's band parameters, and (built on first use
 /// by the packet path) the slabs of the scattering tables at the ground and at the top.
@@ -30,7 +59,7 @@ pub struct Scene<'a> {
     slabs: OnceLock<Slabs>,
 }
 
-/// The tables in the packet renderer's layout ([`crate::tables::lanes`]): the scattering
+/// The tables in the packet renderer's layout ([`crate::simd::lanes`]): the scattering
 /// tables at the first (ground) and last (top) texel of the r axis, and the ground rows of
 /// the transmittance and irradiance tables.
 #[derive(Debug)]
@@ -126,7 +155,7 @@ impl<'a> Scene<'a> {
     }
 
     /// A camera position lifted onto the lowest altitude shading handles, 1 mm (as
-    /// [`super::camera::Camera::new`]): `camera / r · max(r, bottom + 1e-6 km)`. Below or at
+    /// [`super::camera::Camera::new`]): `camera / r · max(r, bottom + MIN_CAMERA_ALTITUDE_KM)`. Below or at
     /// the ground the ground hit is at distance ≤ 0 (or ~1e-12 km, where the direction to it
     /// is noise); a camera at the centre (or non-finite) stands on the +z axis.
     pub fn clamp_camera(&self, camera: DVec3) -> DVec3 {
@@ -148,20 +177,43 @@ impl<'a> Scene<'a> {
             + mie * cornette_shanks_phase(self.atmosphere.mie_phase_g, nu)
     }
 
-    /// Sky radiance along an infinite ray from `camera` (km) in direction `view` (unit), and
-    /// the transmittance to the top boundary (0 if the ray hits the ground). A camera above
-    /// the atmosphere is moved to where the ray enters it; a ray that misses it gives 0 and 1.
-    pub fn sky_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> (DVec3, DVec3) {
-        let camera = self.clamp_camera(camera);
+    /// Where the ray from `camera` (km, already lifted by [`Self::clamp_camera`]) along `view`
+    /// (unit) starts in the atmosphere, with the sun towards `sun`: the camera, or for a camera
+    /// above the top the point where the ray enters it; `None` if the ray misses it.
+    fn ray_start(&self, camera: DVec3, view: DVec3, sun: DVec3) -> Option<RayStart> {
         let shell = &self.tables.shell;
         let r = camera.length();
         let mu = camera.dot(view) / r;
         let mu_s = camera.dot(sun) / r;
         let nu = view.dot(sun);
-        let Some((r, mu, mu_s, _)) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu) else {
+        let (r, mu, mu_s, entry) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu)?;
+        let ground = mapping::ray_intersects_ground(shell, r, mu);
+        Some(RayStart {
+            r,
+            mu,
+            mu_s,
+            nu,
+            entry,
+            ground,
+        })
+    }
+
+    /// Sky radiance along an infinite ray from `camera` (km) in direction `view` (unit), and
+    /// the transmittance to the top boundary (0 if the ray hits the ground). A camera above
+    /// the atmosphere is moved to where the ray enters it; a ray that misses it gives 0 and 1.
+    pub fn sky_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> (DVec3, DVec3) {
+        let camera = self.clamp_camera(camera);
+        let Some(RayStart {
+            r,
+            mu,
+            mu_s,
+            nu,
+            ground,
+            ..
+        }) = self.ray_start(camera, view, sun)
+        else {
             return (DVec3::ZERO, DVec3::ONE);
         };
-        let ground = mapping::ray_intersects_ground(shell, r, mu);
         let transmittance = if ground {
             DVec3::ZERO
         } else {
@@ -179,15 +231,18 @@ impl<'a> Scene<'a> {
         let camera = self.clamp_camera(camera);
         let shell = &self.tables.shell;
         let view = (point - camera).normalize();
-        let r = camera.length();
-        let mu = camera.dot(view) / r;
-        let mu_s = camera.dot(sun) / r;
-        let nu = view.dot(sun);
-        let Some((r, mu, mu_s, entry)) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu) else {
+        let Some(RayStart {
+            r,
+            mu,
+            mu_s,
+            nu,
+            entry,
+            ground,
+        }) = self.ray_start(camera, view, sun)
+        else {
             return (DVec3::ZERO, DVec3::ONE);
         };
         let d = ((point - camera).length() - entry).max(0.0);
-        let ground = mapping::ray_intersects_ground(shell, r, mu);
         let transmittance = transmittance_along_ray(self.tables, shell, r, mu, d, ground);
         let (s0, m0) = self.scattering(r, mu, mu_s, nu, ground);
         let r_p = mapping::clamp_radius(shell, integrate::radius_along_ray(r, mu, d));
@@ -195,8 +250,7 @@ impl<'a> Scene<'a> {
         let mu_s_p = mapping::clamp_cosine((r * mu_s + d * nu) / r_p);
         let (s1, m1) = self.scattering(r_p, mu_p, mu_s_p, nu, ground);
         let scattering = (s0 - transmittance * s1).max(DVec3::ZERO);
-        // Bruneton's guard against single-Mie artefacts at sunset: fade it out below the horizon.
-        let mie = (m0 - transmittance * m1).max(DVec3::ZERO) * smoothstep(0.0, 0.01, mu_s);
+        let mie = (m0 - transmittance * m1).max(DVec3::ZERO) * mie_fade(mu_s);
         (
             scattering * rayleigh_phase(nu)
                 + mie * cornette_shanks_phase(self.atmosphere.mie_phase_g, nu),
@@ -223,11 +277,28 @@ impl<'a> Scene<'a> {
     }
 
     /// Radiance reaching `camera` along `view`: sky, or the Lambertian ground seen through the
-    /// air, plus the sun disc (with limb darkening) where the ray points at it.
+    /// air, plus the sun disc (with limb darkening) where the ray points at it (twin of the
+    /// packet path's `PacketScene::radiance`).
     pub fn radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
-        let camera = self.clamp_camera(camera);
-        self.ground_radiance(camera, view, sun)
-            .unwrap_or_else(|| self.sky_and_sun_radiance(camera, view, sun, true))
+        self.radiance_seen(camera, view, sun, true, true)
+    }
+
+    /// [`Self::radiance`] of a ray known not to meet the ground unless `may_see_ground` and not
+    /// to point at the sun disc unless `may_see_sun` (a tile's classification: when false,
+    /// that part is skipped).
+    pub fn radiance_seen(
+        &self,
+        camera: DVec3,
+        view: DVec3,
+        sun: DVec3,
+        may_see_ground: bool,
+        may_see_sun: bool,
+    ) -> DVec3 {
+        // Both parts lift the camera themselves (see `clamp_camera`).
+        let ground = may_see_ground
+            .then(|| self.ground_radiance(camera, view, sun))
+            .flatten();
+        ground.unwrap_or_else(|| self.sky_and_sun_radiance(camera, view, sun, may_see_sun))
     }
 
     /// The ground seen along the ray through the air, or `None` if the ray misses the planet:
@@ -255,35 +326,45 @@ impl<'a> Scene<'a> {
     }
 
     /// Sky radiance along a ray that does not meet the ground, plus the attenuated sun disc if
-    /// `with_sun_disc`.
+    /// `may_see_sun`.
     pub fn sky_and_sun_radiance(
         &self,
         camera: DVec3,
         view: DVec3,
         sun: DVec3,
-        with_sun_disc: bool,
+        may_see_sun: bool,
     ) -> DVec3 {
         let (sky, transmittance) = self.sky_radiance(camera, view, sun);
-        if with_sun_disc {
+        if may_see_sun {
             sky + transmittance * self.sun_disc_radiance(view.dot(sun))
         } else {
             sky
         }
     }
 
-    /// Radiance of the sun disc outside the atmosphere for a ray at cosine `cos_angle` from its
-    /// centre: `E_sun / (π α²)` times the limb darkening `1 − u(1 − sqrt(1 − (θ/α)²))`
-    /// with u = 0.6 (normalised so the disc still delivers E_sun), 0 outside the disc.
-    pub fn sun_disc_radiance(&self, cos_angle: f64) -> DVec3 {
+    /// Limb darkening of the sun disc for a ray at cosine `cos_angle` from its centre,
+    /// `1 − u(1 − sqrt(1 − (θ/α)²))` with u = [`SUN_LIMB_DARKENING_U`]; 0 outside the disc.
+    pub fn limb_darkening(&self, cos_angle: f64) -> f64 {
         let alpha = self.atmosphere.sun_angular_radius_rad;
         let theta = cos_angle.clamp(-1.0, 1.0).acos();
         if theta >= alpha {
+            return 0.0;
+        }
+        let x = theta / alpha;
+        1.0 - SUN_LIMB_DARKENING_U * (1.0 - safe_sqrt(1.0 - x * x))
+    }
+
+    /// Radiance of the sun disc outside the atmosphere for a ray at cosine `cos_angle` from its
+    /// centre: `E_sun / (π α²)` times the [`Self::limb_darkening`] over `1 − u/3` (so that the
+    /// disc still delivers E_sun: ∫ over the disc of `(1 − u(1 − sqrt(1 − x²))) 2x dx = 1 − u/3`),
+    /// 0 outside the disc.
+    pub fn sun_disc_radiance(&self, cos_angle: f64) -> DVec3 {
+        let darkening = self.limb_darkening(cos_angle);
+        if darkening == 0.0 {
             return DVec3::ZERO;
         }
-        const U: f64 = 0.6;
-        let x = theta / alpha;
-        let darkening = 1.0 - U * (1.0 - safe_sqrt(1.0 - x * x));
-        // ∫ over the disc of (1 − u(1 − sqrt(1 − x²))) 2x dx = 1 − u/3.
-        self.atmosphere.solar_irradiance / (PI * alpha * alpha) * (darkening / (1.0 - U / 3.0))
+        let alpha = self.atmosphere.sun_angular_radius_rad;
+        self.atmosphere.solar_irradiance / (PI * alpha * alpha)
+            * (darkening / (1.0 - SUN_LIMB_DARKENING_U / 3.0))
     }
 }

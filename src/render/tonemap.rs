@@ -21,8 +21,8 @@ use std::sync::OnceLock;
 use bytemuck::cast;
 use wide::{f32x8, i32x8, CmpEq};
 
-use crate::simd::gather::bytes_x8;
 use crate::simd::max_zero;
+use crate::simd::Vec3x8;
 
 /// Rec. 709 / sRGB luminance weights: `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
 pub const REC709_LUMINANCE: [f32; 3] = [0.2126, 0.7152, 0.0722];
@@ -464,15 +464,16 @@ impl DisplayEncoder {
 
     /// The pixel value of black (linear 0 in every channel).
     pub fn black(&self) -> u32 {
-        self.encode_x8(&[f32x8::ZERO; 3])[0]
+        self.encode_x8(&Vec3x8::ZERO)[0]
     }
 
-    /// Encodes 8 pixels whose linear R, G, B are lanes of `rgb[0]`, `rgb[1]`, `rgb[2]`
+    /// Encodes 8 pixels whose linear R, G, B are the lanes of `rgb.x`, `rgb.y`, `rgb.z`
     /// (pixel `p` in lane `p`), exactly as [`encode_rgb_to_u32`] encodes them: the table
     /// indices in lanes, one byte read per lane and channel ([`bytes_x8`]), packed in lanes.
     #[inline(always)]
-    pub fn encode_x8(&self, rgb: &[f32x8; 3]) -> [u32; 8] {
+    pub fn encode_x8(&self, rgb: &Vec3x8) -> [u32; 8] {
         let lut: &[u8] = &self.lut[..];
+        let rgb = rgb.to_array();
         let code = |c: usize| bytes_x8(lut, lut_index_lanes(rgb[c], self.scale[c]));
         let px = (code(0) << 16) | (code(1) << 8) | code(2);
         // Pixels with a channel that is not finite are black: `x·0` is 0 for finite x and NaN
@@ -484,10 +485,32 @@ impl DisplayEncoder {
     }
 }
 
+/// The bytes `table[idx[l]]` of 8 lanes as i32 lanes, indices clamped to `[0, table.len() − 4]`
+/// (a byte table read this way needs 3 bytes of padding after its last entry): 8 scalar
+/// reads, which were faster than an AVX2 gather of 4 bytes per index.
+///
+/// Panics if `table` is shorter than 4 bytes or longer than `i32::MAX`.
+#[inline(always)]
+fn bytes_x8(table: &[u8], idx: i32x8) -> i32x8 {
+    assert!(table.len() >= 4 && table.len() <= i32::MAX as usize);
+    let last = (table.len() - 4) as i32;
+    let idx = idx.max(i32x8::ZERO).min(i32x8::splat(last));
+    i32x8::from(idx.to_array().map(|i| i32::from(table[i as usize])))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::time::Instant;
+
+    #[test]
+    fn bytes_x8_reads_the_indexed_bytes_and_clamps() {
+        let table: Vec<u8> = (0..300u32).map(|i| (i * 7 % 251) as u8).collect();
+        let idx = i32x8::from([0, 1, 2, 150, 295, 296, -5, i32::MAX]);
+        let got = bytes_x8(&table, idx).to_array();
+        let want = [0, 1, 2, 150, 295, 296, 0, 296].map(|i: usize| i32::from(table[i]));
+        assert_eq!(got, want);
+    }
 
     /// xorshift64* — deterministic, dependency-free.
     struct Rng(u64);
@@ -703,7 +726,7 @@ mod tests {
                         }
                     })
                 });
-                let soa: [f32x8; 3] = std::array::from_fn(|c| f32x8::from(px.map(|p| p[c])));
+                let soa = Vec3x8::from_lanes(px.map(glam::Vec3::from_array));
                 let interleaved: Vec<f32> = px.iter().flatten().copied().collect();
                 let mut want = [0u32; 8];
                 encode_rgb_to_u32(&interleaved, &mut want, &tm);

@@ -14,7 +14,7 @@
 //! With these, the coordinates agree with the f64 mappings (on the same f32 inputs) to ~1e-6
 //! everywhere, horizon included (`tests/simd_agreement.rs`).
 
-use super::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, RadiusX8, ShellX8};
+use super::{clamp_cosine, clamp_unit, max_zero, safe_sqrt, RadiusX8, ShellX8, Vec3x8};
 use crate::mapping::{ScatteringCoord, TableSizes};
 use wide::{f32x8, CmpGe, CmpGt, CmpLt};
 
@@ -50,7 +50,7 @@ impl ScatteringCoordX8 {
 }
 
 /// Coordinates of 8 samples in a cut of the scattering tables at a fixed radius
-/// ([`crate::tables::lanes`]): u_mu, u_mu_s, u_nu as in [`ScatteringCoordX8`] (the camera
+/// ([`crate::simd::lanes`]): u_mu, u_mu_s, u_nu as in [`ScatteringCoordX8`] (the camera
 /// slice, at a fixed mu_s too, reads only u_mu and u_nu).
 #[derive(Clone, Copy, Debug)]
 pub struct CutCoordX8 {
@@ -486,8 +486,8 @@ pub struct AboveCameraX8 {
     top2: RadiusX8,
     r2_minus_top2: RadiusX8,
     inv_top: f32x8,
-    zenith: [f32x8; 3],
-    sun: [f32x8; 3],
+    zenith: Vec3x8,
+    sun: Vec3x8,
 }
 
 /// Where 8 rays from a camera above the atmosphere enter it ([`AboveCameraX8::enter`]).
@@ -512,7 +512,7 @@ impl AboveCameraX8 {
     ) -> AboveCameraX8 {
         let top = shell.top_radius_km;
         let s = |x: f64| f32x8::splat(x as f32);
-        let v = |v: glam::DVec3| v.to_array().map(s);
+        let v = |v: glam::DVec3| Vec3x8::splat(v.as_vec3());
         AboveCameraX8 {
             r: RadiusX8::splat(r),
             r2: RadiusX8::splat(r * r),
@@ -540,19 +540,18 @@ impl AboveCameraX8 {
     /// the cosines, i.e. those of moving the f32 direction by ~1e-7 rad (which the f32
     /// direction carries already).
     #[inline(always)]
-    pub fn enter(&self, dir: &[f32x8; 3]) -> (EntryX8, f32x8) {
-        let dot = |v: &[f32x8; 3]| dir[0].mul_add(v[0], dir[1].mul_add(v[1], dir[2] * v[2]));
+    pub fn enter(&self, dir: &Vec3x8) -> (EntryX8, f32x8) {
         let z = &self.zenith;
-        let mu = dot(z);
-        let nu = clamp_cosine(dot(&self.sun));
+        let mu = dir.dot(*z);
+        let nu = clamp_cosine(dir.dot(self.sun));
         // d × z, each component `a·b − c·d` accurate relative to itself: near the nadir the
         // two products cancel to ~θ.
-        let w = [
-            difference_of_products(dir[1], z[2], dir[2], z[1]),
-            difference_of_products(dir[2], z[0], dir[0], z[2]),
-            difference_of_products(dir[0], z[1], dir[1], z[0]),
-        ];
-        let sin2 = w[0].mul_add(w[0], w[1].mul_add(w[1], w[2] * w[2]));
+        let w = Vec3x8::new(
+            difference_of_products(dir.y, z.z, dir.z, z.y),
+            difference_of_products(dir.z, z.x, dir.x, z.z),
+            difference_of_products(dir.x, z.y, dir.y, z.x),
+        );
+        let sin2 = w.dot(w);
         // top² − r²·sin²θ, r²·sin²θ = b2 + b2_lo.
         let b2 = self.r2.hi * sin2;
         let b2_lo = self.r2.hi.mul_sub(sin2, b2) + self.r2.lo * sin2;
@@ -567,13 +566,7 @@ impl AboveCameraX8 {
         let mu_top = clamp_cosine(-q * self.inv_top);
         // mu_s − mu·nu = (d × z)·(d × s) (Binet–Cauchy, |d| = 1): small where d is near ±z
         // and accurate relative to |d × z|, unlike the difference of the two cosines.
-        let s = &self.sun;
-        let v = [
-            dir[1].mul_sub(s[2], dir[2] * s[1]),
-            dir[2].mul_sub(s[0], dir[0] * s[2]),
-            dir[0].mul_sub(s[1], dir[1] * s[0]),
-        ];
-        let mu_s_minus_mu_nu = w[0].mul_add(v[0], w[1].mul_add(v[1], w[2] * v[2]));
+        let mu_s_minus_mu_nu = w.dot(dir.cross(self.sun));
         let mu_s_top = clamp_cosine(self.r.hi.mul_sub(mu_s_minus_mu_nu, q * nu) * self.inv_top);
         let entry = EntryX8 {
             hit,

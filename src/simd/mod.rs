@@ -1,32 +1,35 @@
-//! SIMD building blocks of the real-time renderer: 8 rays (pixels) per packet, in SoA
-//! [`f32x8`] lanes (DESIGN.md §6).
+//! The lane layer: 8 rays (pixels) per packet in SoA [`f32x8`] lanes, and everything that
+//! reads or blends tables 8 lanes at a time.
 //!
 //! Every function here is the lane-wise twin of a scalar f64 function in [`crate::mapping`] or
-//! [`crate::tables`], which stays the oracle (`tests/simd_agreement.rs` checks them lane by
-//! lane). The twins are branch-free (masks and blends), total (NaN, ±inf and out-of-domain
-//! lanes are clamped by the same conventions as the scalar code: NaN → the low end), and
-//! computed in f32. Where the scalar formula loses more than a few f32 ulps, the twin uses an
-//! algebraically identical form that does not (documented on each function); the scalar f64
-//! code is left as it is.
+//! [`crate::tables`], which stays the oracle (`tests/simd_agreement.rs` and `tests/lanes.rs`
+//! check them lane by lane). The twins are branch-free (masks and blends), total (NaN, ±inf and
+//! out-of-domain lanes are clamped by the same conventions as the scalar code: NaN → the low
+//! end), and computed in f32. Where the scalar formula loses more than a few f32 ulps, the
+//! twin uses an algebraically identical form that does not (documented on each function).
 //!
 //! * [`mapping`]: physical ray parameters → table coordinates.
-//! * [`gather`]: bilinear (2D) and quadrilinear (4D) table lookups, indices computed in lanes
-//!   and gathered per lane.
+//! * [`lanes`]: the tables' cuts in the renderer's lane layout, each with its scalar and its
+//!   8-lane sampler; [`lanes::full`] the lane twins of the full-table lookups.
+//! * [`blend`]: the interpolation arithmetic the samplers share (a leaf).
+//! * [`gather`]: the unchecked texel reads the samplers are built on, the crate's only
+//!   `unsafe` code.
+//! * [`vec3`]: [`Vec3x8`], 8 vectors or RGB triplets.
 //!
 //! Masks are comparison masks (all bits set = true), as returned by `wide`'s `cmp_*`; a lane
 //! is "true" when its sign bit is set (what `blend` reads).
 
+pub mod blend;
 pub mod gather;
+pub mod lanes;
 pub mod mapping;
+pub mod vec3;
 
-pub use gather::{
-    bilinear_x8, sample_irradiance_x8, sample_scattering_table_x8, sample_scattering_x8,
-    sample_transmittance_x8, GatherTexel,
-};
 pub use mapping::{
     distance_to_bottom_x8, distance_to_top_x8, irradiance_uv_x8, ray_intersects_ground_x8,
     scattering_coord_x8, scattering_u_mu_s_x8, transmittance_uv_x8, ScatteringCoordX8,
 };
+pub use vec3::Vec3x8;
 
 use crate::mapping::Shell;
 use wide::{f32x8, CmpEq};

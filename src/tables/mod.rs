@@ -5,7 +5,6 @@
 pub mod cache;
 pub mod file;
 pub mod hash;
-pub mod lanes;
 
 use crate::mapping::{self, Shell, TableSizes};
 use glam::DVec3;
@@ -190,8 +189,8 @@ pub const MU_S_BLEND_MAX_RATIO: f64 = 16.0;
 
 /// Eighth roots of the pair ratios between which [`mu_s_blend`] ramps from linear (ratio 1.5)
 /// to the power mean (ratio 4): `1.5^(1/8)` and `1/(4^(1/8) − 1.5^(1/8))`.
-const RAMP_LOW: f64 = 1.051_991_365_316_131;
-const RAMP_SCALE: f64 = 1.0 / (1.189_207_115_002_721 - RAMP_LOW);
+pub const MU_S_BLEND_RAMP_LOW: f64 = 1.051_991_365_316_131;
+pub const MU_S_BLEND_RAMP_SCALE: f64 = 1.0 / (1.189_207_115_002_721 - MU_S_BLEND_RAMP_LOW);
 
 /// `x⁸` by three squarings.
 #[inline(always)]
@@ -216,47 +215,52 @@ pub fn eighth_root(x: f64) -> f64 {
 /// `blend = max(L + w·(P − L), 0)` with `w = clamp((ρ' − 1.5^{1/8})/(4^{1/8} − 1.5^{1/8}),
 /// 0, 1)` of the ratio of the raised roots `ρ' = max(a', b')^{1/8}/min(a', b')^{1/8}`.
 ///
-/// Why not linear: once the sun is below the horizon the sky falls by orders of magnitude
-/// across a few mu_s texels (the zenith at the ground by ×2–×12 per texel between 0° and
-/// −18°), and a linear blend of an exponential bends its log-slope at every texel: the zenith
-/// luminance's steps of 0.1° were up to 17 % off their trend (`tests/seams.rs`), and against
-/// tables with 128 mu_s texels the zenith sky with the sun 3°–18° down was off by a median
-/// 26 % (up to 131 %). The power mean is exact for `x^8` linear in f and within
-/// `(1 − 1/8)·f(1 − f)(ln ρ)²/2` of the geometric blend `a^{1−f}b^f` (ρ = b/a): worst step
-/// 2.4 %, median error 2.5 %. Where the sky changes slowly (the sun above the horizon) the
-/// linear blend is the better one (0.04 % against 0.26 % median with the sun 0°–4° up), hence
-/// the ramp.
-///
-/// Why the ratio limit: a power mean is not Lipschitz at 0 — next to a large b, a relative
-/// error of a tiny a moves the blend by `(1 − f)(M/a)^{7/8}` times as much — so without it f16
-/// tables (whose twilight texels are subnormal) differed from f32 by up to 0.8 relative, and
-/// single Mie, which falls by 20 decades across a shadow edge, took the rounding of its
-/// smaller texel into the result. Raised to m/16 (ratios ≤ 16 untouched, ≥ the zenith's per
-/// texel), the amplification stays below 1 and the f16–f32 difference at 4.7e-4 (linear:
-/// 4.8e-4). The corrections are linear in a and b and the ramp continuous, so the blend is
-/// continuous in a, b and f, equals a at f = 0 (exactly: P is evaluated as
-/// `a + (P(f) − P(0)) − f((b' − b) − (a' − a))`, `P(0) = a'`) and b at f = 1 (to rounding),
-/// is 0 for a = b = 0, and scales with its inputs (f16 scale exponents pass through it).
+/// The power mean follows the sky's exponential fall below the horizon, where a linear blend
+/// bends its log-slope at every texel; the raise to m/16 keeps it Lipschitz (f16 rounding of a
+/// tiny texel is not amplified); the ramp keeps the linear blend where the sky changes slowly
+/// (docs/ARCHITECTURE.md, § The mu_s blend, has the measurements). The blend is continuous in
+/// a, b and f, equals a at f = 0 exactly (P is evaluated as
+/// `a + (P(f) − P(0)) − f((b' − b) − (a' − a))`, `P(0) = a'`) and b at f = 1 to rounding, is 0
+/// for a = b = 0, and scales with its inputs (f16 scale exponents pass through it).
 #[inline]
 pub fn mu_s_blend(a: f64, b: f64, f: f64) -> f64 {
     mu_s_blend_with_roots(a, b, eighth_root(a), eighth_root(b), f)
 }
 
+/// The terms of [`mu_s_blend`] that do not depend on f: the raised roots `a'^{1/8}`,
+/// `b'^{1/8}`, the raises `a' − a`, `b' − b` and the ramp weight w.
+struct BlendTerms {
+    ra: f64,
+    rb: f64,
+    ca: f64,
+    cb: f64,
+    w: f64,
+}
+
+impl BlendTerms {
+    #[inline(always)]
+    fn new(a: f64, b: f64, root_a: f64, root_b: f64) -> BlendTerms {
+        // (m/16)^(1/8) = m^(1/8)/sqrt(2).
+        let low_root = root_a.max(root_b) * std::f64::consts::FRAC_1_SQRT_2;
+        let (ra, rb) = (root_a.max(low_root), root_b.max(low_root));
+        let low = a.max(b) * (1.0 / MU_S_BLEND_MAX_RATIO);
+        let (ca, cb) = ((low - a).max(0.0), (low - b).max(0.0));
+        // Linear below a ratio of 1.5, the power mean above 4 (ramped in the roots' ratio).
+        let w = ((ra.max(rb) - MU_S_BLEND_RAMP_LOW * ra.min(rb)) * MU_S_BLEND_RAMP_SCALE
+            / ra.min(rb).max(f64::MIN_POSITIVE))
+        .clamp(0.0, 1.0);
+        BlendTerms { ra, rb, ca, cb, w }
+    }
+}
+
 /// [`mu_s_blend`] from the values and their eighth roots, in the operations of
-/// [`crate::simd::gather::mu_s_blend_x8`].
+/// its lane twin (in the lane layer) repeats.
 #[inline]
 pub fn mu_s_blend_with_roots(a: f64, b: f64, root_a: f64, root_b: f64, f: f64) -> f64 {
-    // (m/16)^(1/8) = m^(1/8)/sqrt(2).
-    let low_root = root_a.max(root_b) * std::f64::consts::FRAC_1_SQRT_2;
-    let (ra, rb) = (root_a.max(low_root), root_b.max(low_root));
+    let BlendTerms { ra, rb, ca, cb, w } = BlendTerms::new(a, b, root_a, root_b);
     // The power mean's rise from f = 0, so that the blend is a itself there (no rounding).
     let rise = pow8((rb - ra).mul_add(f, ra)) - pow8(ra);
-    let low = a.max(b) * (1.0 / MU_S_BLEND_MAX_RATIO);
-    let (ca, cb) = ((low - a).max(0.0), (low - b).max(0.0));
     let power = (cb - ca).mul_add(-f, rise) + a;
-    // Linear below a ratio of 1.5, the power mean above 3 (ramped in the roots' ratio).
-    let w = ((ra.max(rb) - RAMP_LOW * ra.min(rb)) * RAMP_SCALE / ra.min(rb).max(f64::MIN_POSITIVE))
-        .clamp(0.0, 1.0);
     let linear = (b - a).mul_add(f, a);
     (power - linear).mul_add(w, linear).max(0.0)
 }
@@ -268,13 +272,7 @@ pub fn mu_s_blend_with_roots(a: f64, b: f64, root_a: f64, root_b: f64, f: f64) -
 /// `[α, Δ, k0, k1]`: the lane-layout slabs store them per texel pair, so a lookup costs one
 /// FMA, three squarings and two adds per tap instead of the blend's 25 operations.
 pub fn mu_s_blend_pair(a: f64, b: f64) -> [f64; 4] {
-    let (root_a, root_b) = (eighth_root(a), eighth_root(b));
-    let low_root = root_a.max(root_b) * std::f64::consts::FRAC_1_SQRT_2;
-    let (ra, rb) = (root_a.max(low_root), root_b.max(low_root));
-    let low = a.max(b) * (1.0 / MU_S_BLEND_MAX_RATIO);
-    let (ca, cb) = ((low - a).max(0.0), (low - b).max(0.0));
-    let w = ((ra.max(rb) - RAMP_LOW * ra.min(rb)) * RAMP_SCALE / ra.min(rb).max(f64::MIN_POSITIVE))
-        .clamp(0.0, 1.0);
+    let BlendTerms { ra, rb, ca, cb, w } = BlendTerms::new(a, b, eighth_root(a), eighth_root(b));
     let w8 = eighth_root(w);
     [
         w8 * ra,

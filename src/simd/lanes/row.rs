@@ -1,0 +1,77 @@
+//! [`LaneRow`]: one row of a 2D table.
+
+use super::{axis_x8, check_shape, ShapeError};
+use crate::simd::blend::lerp_splat;
+use crate::simd::gather::read_unchecked;
+use crate::simd::vec3::Vec3x8;
+use crate::tables::{axis, Table2};
+use glam::DVec3;
+use wide::f32x8;
+
+/// One row of a 2D RGB table with one `f32x8` per texel (`[R, G, B, 0, …]`): the
+/// transmittance or irradiance table at a fixed radius, where a bilinear lookup is a linear
+/// one along u.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneRow {
+    texels: Vec<f32x8>,
+}
+
+impl LaneRow {
+    /// The row of `table` at texture coordinate `v`: texel x is the table interpolated
+    /// linearly in v between the two rows around `v·height − 0.5` (a row itself when v falls
+    /// on one, as at the ground, `v = 0.5/height`, and at the top, `v = 1 − 0.5/height`).
+    ///
+    /// Panics if the table is narrower than 2 texels.
+    pub fn at(table: &Table2, v: f64) -> LaneRow {
+        let y = axis(v, table.height);
+        let texels = (0..table.width)
+            .map(|x| {
+                let t = table.texel(x, y.i0).lerp(table.texel(x, y.i1), y.f);
+                f32x8::from([t.x as f32, t.y as f32, t.z as f32, 0.0, 0.0, 0.0, 0.0, 0.0])
+            })
+            .collect();
+        Self::from_texels(texels).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// The row holding `texels`; an error for fewer than 2 (or more than
+    /// [`super::MAX_AXIS_TEXELS`]).
+    pub fn from_texels(texels: Vec<f32x8>) -> Result<LaneRow, ShapeError> {
+        check_shape("table row", &[texels.len()], texels.len())?;
+        Ok(LaneRow { texels })
+    }
+
+    /// The texels (`[R, G, B, 0, …]` each).
+    pub fn texels(&self) -> &[f32x8] {
+        &self.texels
+    }
+
+    /// Linear lookup at texture coordinate u. The scalar twin of [`Self::sample_x8`].
+    pub fn sample(&self, u: f64) -> DVec3 {
+        let x = axis(u, self.texels.len());
+        let t = |i: usize| {
+            let a = self.texels[i].to_array();
+            DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64)
+        };
+        t(x.i0).lerp(t(x.i1), x.f)
+    }
+
+    /// Linear lookup of 8 samples at texture coordinate u (the lookup of
+    /// [`Table2::bilinear`] at the row's v): per lane 2 texels blended with the lane's weight
+    /// broadcast, transposed into SoA lanes. The lane twin of [`Self::sample`].
+    #[inline(always)]
+    pub fn sample_x8(&self, u: f32x8) -> Vec3x8 {
+        let t = &self.texels;
+        let x = axis_x8(u, t.len());
+        let (base, f) = (x.i0.to_array(), x.f.to_array());
+        let mut per_lane = [f32x8::ZERO; 8];
+        for (l, out) in per_lane.iter_mut().enumerate() {
+            let b = base[l] as usize;
+            // SAFETY: the first tap is at most n − 2, so `b + 1 < texels.len()`
+            // (`from_texels` checked n ≥ 2).
+            let (t0, t1) = unsafe { (read_unchecked(t, b), read_unchecked(t, b + 1)) };
+            *out = lerp_splat(t0, t1, f[l]);
+        }
+        let t = f32x8::transpose(per_lane);
+        Vec3x8::new(t[0], t[1], t[2])
+    }
+}
