@@ -249,6 +249,12 @@ impl<'a> FrameShader<'a> {
         }
     }
 
+    /// Panics unless `out` holds one pixel per pixel of the camera.
+    fn check_display_buffer(&self, out: &[u32]) {
+        let (w, h) = (self.camera.width, self.camera.height);
+        assert_eq!(out.len(), w * h, "display buffer size for {w}x{h}");
+    }
+
     /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
     fn shade_band(&self, band: usize, rows: &mut [f32], reads: &mut impl TableReads) {
         let out = BandOut {
@@ -532,14 +538,10 @@ pub fn render_display(
     out: &mut [u32],
 ) {
     let frame = FrameShader::new(scene, camera, sun, projection, options);
+    frame.check_display_buffer(out);
     debug_assert_eq!(
         (camera.width, camera.height),
         (scratch.width, scratch.height)
-    );
-    assert_eq!(
-        out.len(),
-        camera.width * camera.height,
-        "display buffer size"
     );
     let width = scratch.width;
     let display = Display::new(tone);
@@ -570,11 +572,7 @@ pub fn render_display_only(
     out: &mut [u32],
 ) {
     let frame = FrameShader::new(scene, camera, sun, projection, options);
-    assert_eq!(
-        out.len(),
-        camera.width * camera.height,
-        "display buffer size"
-    );
+    frame.check_display_buffer(out);
     let display = Display::new(tone);
     out.par_chunks_mut(camera.width * TILE_HEIGHT)
         .enumerate()

@@ -1,10 +1,16 @@
-//! Rendering: turning the precomputed tables into frames. The display end of the pipeline is
-//! here already: [`tonemap`] maps linear radiance through exposure, white balance, a tone curve
-//! and the sRGB OETF to 8-bit pixels (the scalar oracle and the `f32x8` hot path the viewer
-//! uses), and [`output`] writes frames as tone-mapped PNG or linear HDR/EXR files.
-//! [`camera`] holds the named views and the pinhole camera; [`shade`] the scalar shading of
-//! one ray from the tables (sky, ground through aerial perspective, sun disc) — the oracle of
-//! the SIMD renderer to come.
+//! Rendering: turning the precomputed tables into frames.
+//!
+//! * [`camera`]: the named views, the pinhole camera and its image plane, projections.
+//! * [`shade`]: the scalar shading of one ray from the tables (sky, ground through aerial
+//!   perspective, the sun disc), the oracle of the packet path.
+//! * [`packet`]: the same shading for 8 rays at once in `f32x8` lanes, stage for stage.
+//! * [`reads`]: the packet path's table reads behind a trait, so that they can be recorded
+//!   and replayed alone (the `bench` roofline).
+//! * [`frame`]: whole frames in tiles shared by rayon, classified so that a tile pays only
+//!   for what it shows.
+//! * [`tonemap`]: linear radiance → exposure, white balance, tone curve and sRGB OETF → 8-bit
+//!   pixels (the scalar oracle and the lane encoder the frames use).
+//! * [`output`]: frames as tone-mapped PNG or linear HDR/EXR files.
 
 pub mod camera;
 pub mod frame;

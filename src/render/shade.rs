@@ -171,8 +171,13 @@ impl<'a> Scene<'a> {
         }
     }
 
-    fn combined_radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3 {
-        let (scattering, mie) = self.scattering(r, mu, mu_s, nu, ground);
+    /// The table radiance at a ray's start, phase functions applied:
+    /// `S·P_R(nu) + M·P_M(nu)`.
+    fn combined_radiance(&self, start: &RayStart) -> DVec3 {
+        let RayStart {
+            r, mu, mu_s, nu, ..
+        } = *start;
+        let (scattering, mie) = self.scattering(r, mu, mu_s, nu, start.ground);
         scattering * rayleigh_phase(nu)
             + mie * cornette_shanks_phase(self.atmosphere.mie_phase_g, nu)
     }
@@ -203,26 +208,15 @@ impl<'a> Scene<'a> {
     /// the atmosphere is moved to where the ray enters it; a ray that misses it gives 0 and 1.
     pub fn sky_radiance(&self, camera: DVec3, view: DVec3, sun: DVec3) -> (DVec3, DVec3) {
         let camera = self.clamp_camera(camera);
-        let Some(RayStart {
-            r,
-            mu,
-            mu_s,
-            nu,
-            ground,
-            ..
-        }) = self.ray_start(camera, view, sun)
-        else {
+        let Some(start) = self.ray_start(camera, view, sun) else {
             return (DVec3::ZERO, DVec3::ONE);
         };
-        let transmittance = if ground {
+        let transmittance = if start.ground {
             DVec3::ZERO
         } else {
-            self.tables.transmittance_to_top(r, mu)
+            self.tables.transmittance_to_top(start.r, start.mu)
         };
-        (
-            self.combined_radiance(r, mu, mu_s, nu, ground),
-            transmittance,
-        )
+        (self.combined_radiance(&start), transmittance)
     }
 
     /// In-scattered radiance between `camera` and `point` (km) and the transmittance between

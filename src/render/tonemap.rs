@@ -503,6 +503,31 @@ mod tests {
     use super::*;
     use std::time::Instant;
 
+    /// Values at the edges of the encoding: signed zeros, subnormals, the OETF's knee, the
+    /// display table's range, infinities, NaN and negatives.
+    const EDGE_VALUES: [f32; 20] = [
+        0.0,
+        -0.0,
+        f32::MIN_POSITIVE,
+        1e-45,
+        1e-40,
+        1e-30,
+        1e-8,
+        0.003_130_8,
+        0.1,
+        0.5,
+        1.0,
+        7.24,
+        1e30,
+        f32::MAX,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -1.0,
+        -1e-40,
+        -f32::MAX,
+    ];
+
     #[test]
     fn bytes_x8_reads_the_indexed_bytes_and_clamps() {
         let table: Vec<u8> = (0..300u32).map(|i| (i * 7 % 251) as u8).collect();
@@ -634,27 +659,7 @@ mod tests {
     #[test]
     fn fast_path_matches_oracle_random_and_edges() {
         let mut rng = Rng(0x1234_5678_9abc_def1);
-        let edges = [
-            0.0,
-            -0.0,
-            f32::MIN_POSITIVE,
-            1e-45,
-            1e-40,
-            1e-30,
-            1e-8,
-            0.003_130_8,
-            0.1,
-            1.0,
-            7.24,
-            1e30,
-            f32::MAX,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-            -1.0,
-            -1e-40,
-            -f32::MAX,
-        ];
+        let edges = EDGE_VALUES;
         let n = 200_003; // not a multiple of 8: exercises the tail
         let mut rgb: Vec<f32> = (0..3 * n).map(|_| rng.radiance()).collect();
         // Put every ordered pair of edge values into some pixels.
@@ -699,20 +704,7 @@ mod tests {
         // pixels interleaved, bit for bit: random radiance and every edge value in every
         // channel and lane.
         let mut rng = Rng(0x5eed);
-        let edges = [
-            0.0,
-            -0.0,
-            1e-45,
-            1e-8,
-            0.5,
-            7.24,
-            1e30,
-            f32::MAX,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-            -1.0,
-        ];
+        let edges = EDGE_VALUES;
         for tm in tone_mappings() {
             let enc = DisplayEncoder::new(&tm);
             assert_eq!(enc.black(), encode_pixel([0.0; 3], &tm));

@@ -139,6 +139,15 @@ pub fn distance_to_top_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
     max_zero(safe_sqrt(disc) - s)
 }
 
+/// The ground terms of a ray from radius `r` along `mu`: `s = r·mu`, the compensated ground
+/// discriminant `disc = s² − rho²` ([`ground_discriminant`]) and `rho² = r² − bottom²`.
+#[inline(always)]
+fn ground_terms(shell: &ShellX8, r: RadiusX8, mu: f32x8) -> (f32x8, f32x8, f32x8) {
+    let (_, p, p_lo) = radial(shell, r);
+    let (s, s_lo) = radius_times_cosine(r, mu);
+    (s, ground_discriminant(s, s_lo, p, p_lo), p + p_lo)
+}
+
 /// Distance (km) from radius `r` along `mu` to the ground,
 /// `d = max(−r·mu − sqrt(r²(mu² − 1) + bottom²), 0)`, r and mu not clamped (twin of
 /// [`crate::mapping::distance_to_bottom_atmosphere_boundary`]). Uses the compensated
@@ -146,11 +155,8 @@ pub fn distance_to_top_x8(shell: &ShellX8, r: f32x8, mu: f32x8) -> f32x8 {
 /// NaN lanes give 0.
 #[inline]
 pub fn distance_to_bottom_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> f32x8 {
-    let r = r.into();
-    let (_, p, p_lo) = radial(shell, r);
-    let (s, s_lo) = radius_times_cosine(r, mu);
-    let disc = ground_discriminant(s, s_lo, p, p_lo);
-    max_zero(ground_distance(s, disc, p + p_lo))
+    let (s, disc, rho2) = ground_terms(shell, r.into(), mu);
+    max_zero(ground_distance(s, disc, rho2))
 }
 
 /// Where a ray from radius `r` along `mu` meets the ground: the distance `d` (km, as
@@ -161,11 +167,8 @@ pub fn distance_to_bottom_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8)
 /// cosine is clamped to [−1, 0].
 #[inline]
 pub fn ground_hit_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> (f32x8, f32x8) {
-    let r = r.into();
-    let (_, p, p_lo) = radial(shell, r);
-    let (s, s_lo) = radius_times_cosine(r, mu);
-    let disc = ground_discriminant(s, s_lo, p, p_lo);
-    let d = max_zero(ground_distance(s, disc, p + p_lo));
+    let (s, disc, rho2) = ground_terms(shell, r.into(), mu);
+    let d = max_zero(ground_distance(s, disc, rho2));
     let mu_ground = -(safe_sqrt(disc) / shell.bottom).fast_min(f32x8::ONE);
     (d, mu_ground)
 }
@@ -180,9 +183,7 @@ pub fn ground_hit_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> (f32
 #[inline]
 pub fn ray_intersects_ground_x8(shell: &ShellX8, r: impl Into<RadiusX8>, mu: f32x8) -> f32x8 {
     let r = r.into();
-    let (_, p, p_lo) = radial(shell, r);
-    let (s, s_lo) = radius_times_cosine(r, mu);
-    let disc = ground_discriminant(s, s_lo, p, p_lo);
+    let (_, disc, _) = ground_terms(shell, r, mu);
     // Infinite inputs make the compensation terms NaN (inf − inf); there the plain formula
     // has the scalar's IEEE semantics.
     let b = shell.bottom;

@@ -578,24 +578,11 @@ impl TableSet {
         self.irradiance.bilinear(u, v)
     }
 
-    /// (combined Rayleigh + multiple, single Mie) scattering at (r, mu, mu_s, nu), phase not
-    /// applied ([`ScatteringTable::sample`]: mu_s blended by [`mu_s_blend`]).
-    pub fn scattering(
-        &self,
-        r: f64,
-        mu: f64,
-        mu_s: f64,
-        nu: f64,
-        ray_r_mu_intersects_ground: bool,
-    ) -> (DVec3, DVec3) {
-        self.scattering_with(
-            r,
-            mu,
-            mu_s,
-            nu,
-            ray_r_mu_intersects_ground,
-            MuSBlend::PowerMean,
-        )
+    /// (combined Rayleigh + multiple, single Mie) scattering at (r, mu, mu_s, nu) of a ray that
+    /// meets the ground iff `ground`, phase not applied ([`ScatteringTable::sample`]: mu_s
+    /// blended by [`mu_s_blend`]).
+    pub fn scattering(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> (DVec3, DVec3) {
+        self.scattering_with(r, mu, mu_s, nu, ground, MuSBlend::PowerMean)
     }
 
     /// [`TableSet::scattering`] with the mu_s interpolation `blend`.
@@ -605,18 +592,10 @@ impl TableSet {
         mu: f64,
         mu_s: f64,
         nu: f64,
-        ray_r_mu_intersects_ground: bool,
+        ground: bool,
         blend: MuSBlend,
     ) -> (DVec3, DVec3) {
-        let c = mapping::scattering_coord(
-            &self.shell,
-            &self.sizes,
-            r,
-            mu,
-            mu_s,
-            nu,
-            ray_r_mu_intersects_ground,
-        );
+        let c = mapping::scattering_coord(&self.shell, &self.sizes, r, mu, mu_s, nu, ground);
         (
             self.scattering.sample_with(c, blend),
             self.single_mie_scattering.sample_with(c, blend),
