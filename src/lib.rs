@@ -93,3 +93,5 @@ pub mod report;
 pub mod simd;
 pub mod spectral;
 pub mod tables;
+#[doc(hidden)]
+pub mod testing;

@@ -157,28 +157,23 @@ fn store(dir: &Path, path: &Path, hash: u64, set: &TableSet) -> Result<(), Strin
 
 #[cfg(test)]
 mod tests {
-    use super::super::file::test_support::sample_set;
     use super::super::Precision;
     use super::*;
+    use crate::mapping::TableSizes;
+    use crate::testing::{random_table_set, scratch_path};
     use std::cell::Cell;
     use std::collections::HashMap;
     use std::fs;
 
+    /// A path in the temporary directory with nothing there yet.
     fn temp_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "skyscatter-cache-test-{name}-{}",
-            std::process::id()
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        dir
+        scratch_path(&format!("cache-test-{name}"))
     }
 
-    /// A set whose parameter hash is `hash`.
+    /// A small set of random values (seeded by `hash`) whose parameter hash is `hash`.
     fn set_for(hash: u64, precision: Precision) -> TableSet {
-        TableSet {
-            parameter_hash: hash,
-            ..sample_set(precision, hash)
-        }
+        let sizes = TableSizes::default().scaled(0.125);
+        random_table_set(sizes, precision, hash, -1.0..3.0, hash)
     }
 
     #[test]
