@@ -7,14 +7,12 @@
 //! `cargo bench --bench frames -- --quick --noplot`
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
-use skyscatter::atmosphere::Atmosphere;
-use skyscatter::mapping::TableSizes;
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::camera::{sun_direction, Camera, Projection, View, NAMED_VIEWS};
 use skyscatter::render::frame::{render_display_only, FrameOptions};
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
 use skyscatter::tables::Precision;
+use skyscatter::testing::TablesFixture;
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -22,13 +20,7 @@ const WIDTH: usize = 640;
 const HEIGHT: usize = 360;
 
 fn frames(c: &mut Criterion) {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default(),
-        orders: Orders::Fixed(2),
-        precision: Precision::F16,
-    };
-    let tables = precompute(&atm, &options, &|_| {}).unwrap().0;
+    let (atm, tables) = TablesFixture::earth(1.0, 2, Precision::F16).compute();
     let scene = Scene::new(&tables, &atm);
     let tone = ToneMapping::default();
     let mut out = vec![0u32; WIDTH * HEIGHT];

@@ -8,28 +8,13 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::{self, Shell, TableSizes};
 use skyscatter::simd::{self, ShellX8};
+use skyscatter::testing::SplitMix64;
 use std::hint::black_box;
 use std::time::Duration;
 use wide::f32x8;
 
 /// Samples per iteration (a multiple of 8).
 const N: usize = 4096;
-
-/// splitmix64, mapped to [0, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-}
 
 /// One sample: (r, mu, mu_s, nu) rounded to f32 (so both paths see the same values) and
 /// whether its ray hits the ground.
@@ -49,7 +34,7 @@ struct Packet {
 }
 
 fn samples(shell: &Shell) -> Vec<Sample> {
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64::new(7);
     (0..N)
         .map(|_| {
             let r = rng.range(shell.bottom_radius_km, shell.top_radius_km) as f32;

@@ -14,9 +14,7 @@
 //! `cargo bench --bench sampling -- --quick --noplot`
 
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
-use skyscatter::atmosphere::Atmosphere;
-use skyscatter::mapping::{self, ScatteringCoord, TableSizes};
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::mapping::{self, ScatteringCoord};
 use skyscatter::render::camera::{named_view, sun_direction, Camera};
 use skyscatter::simd::gather::{
     linear_lanes_x8, sample_scattering_pair_x8, sample_scattering_x8, sample_slab_x8,
@@ -25,25 +23,13 @@ use skyscatter::simd::gather::{
 use skyscatter::simd::mapping::{CutCoordX8, ScatteringCoordX8};
 use skyscatter::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::tables::{Precision, ScatteringTable, Table4, TableSet};
+use skyscatter::testing::{SplitMix64, TablesFixture};
 use std::hint::black_box;
 use std::time::Duration;
 use wide::f32x8;
 
 /// Lookups per iteration (a multiple of 8).
 const N: usize = 4096;
-
-/// splitmix64, mapped to [0, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// The same coordinates as scalar values and as packets of 8 (rounded to f32 first, so
 /// both paths read the same texels).
@@ -87,7 +73,7 @@ impl Coords {
 
 /// Uniform coordinates in [0, 1]⁴.
 fn random_coords() -> Vec<ScatteringCoord> {
-    let mut rng = Rng(11);
+    let mut rng = SplitMix64::new(11);
     (0..N)
         .map(|_| ScatteringCoord {
             u_r: rng.unit(),
@@ -155,13 +141,7 @@ fn table4_x8<T: GatherTexel>(
 }
 
 fn sampling(c: &mut Criterion) {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(2),
-        precision: Precision::F32,
-    };
-    let f32_tables = precompute(&atm, &options, &|_| {}).unwrap().0;
+    let (atm, f32_tables) = TablesFixture::earth(0.5, 2, Precision::F32).compute();
     let f16_tables = f32_tables.with_precision(Precision::F16);
     let coord_sets = [
         ("random", Coords::new(random_coords())),

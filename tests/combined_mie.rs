@@ -12,20 +12,12 @@
 //! scattering and the spectral difference of Rayleigh and Mie extinction along the paths
 //! make it err by far more than the f16 storage (2^-11 ≈ 4.9e-4).
 
-use skyscatter::atmosphere::Atmosphere;
-use skyscatter::mapping::TableSizes;
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::tables::{Precision, ScatteringTable};
+use skyscatter::testing::TablesFixture;
 
 #[test]
 fn the_combined_texture_trick_errs_far_more_than_f16_storage() {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(4),
-        precision: Precision::F32,
-    };
-    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let (atm, tables) = TablesFixture::earth(0.5, 4, Precision::F32).compute();
     let (ScatteringTable::F32(s), ScatteringTable::F32(m)) =
         (&tables.scattering, &tables.single_mie_scattering)
     else {

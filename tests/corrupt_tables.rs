@@ -17,9 +17,9 @@ use skyscatter::mapping::TableSizes;
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::tables::file::{self, TableFileError, HEADER_LEN};
 use skyscatter::tables::{Precision, TableSet};
+use skyscatter::testing::TablesFixture;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 /// Byte offsets of the header fields (the table in `src/tables/file.rs`).
 const PRECISION_AT: usize = 20;
@@ -29,21 +29,12 @@ const SHELL_AT: usize = 28;
 const SIZES_AT: usize = 52;
 const PAYLOAD_LEN_AT: usize = 84;
 
-/// Earth tables at 1/16 of the default sizes, 2 orders, in both precisions (computed once).
+/// Earth tables at 1/16 of the default sizes, 2 orders, in f32 and converted to f16
+/// (computed once).
 fn tables(precision: Precision) -> &'static TableSet {
-    static SETS: OnceLock<[TableSet; 2]> = OnceLock::new();
-    let sets = SETS.get_or_init(|| {
-        let atm = Atmosphere::preset("earth").unwrap().rgb();
-        let options = PrecomputeOptions {
-            sizes: TableSizes::default().scaled(0.0625),
-            orders: Orders::Fixed(2),
-            precision: Precision::F32,
-        };
-        let (set, _) = precompute(&atm, &options, &|_| {}).unwrap();
-        let f16 = set.with_precision(Precision::F16);
-        [set, f16]
-    });
-    &sets[(precision == Precision::F16) as usize]
+    &TablesFixture::earth(0.0625, 2, Precision::F32)
+        .shared_as(precision)
+        .1
 }
 
 fn encode(set: &TableSet) -> Vec<u8> {

@@ -11,41 +11,15 @@
 
 use glam::DVec3;
 use rayon::prelude::*;
-use skyscatter::atmosphere::{stress, Atmosphere, BandAtmosphere};
+use skyscatter::atmosphere::BandAtmosphere;
 use skyscatter::fuzzing::{mapping_roundtrip, FUZZ_SHELLS_KM};
-use skyscatter::mapping::TableSizes;
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::camera::{direction, sun_direction, Camera, Projection, View};
 use skyscatter::render::frame::render_linear;
 use skyscatter::render::output::LinearImage;
 use skyscatter::render::shade::Scene;
 use skyscatter::tables::{Precision, TableSet};
+use skyscatter::testing::{SplitMix64, TablesFixture};
 use std::sync::OnceLock;
-
-/// splitmix64, seeded per sample so that the parallel runs are deterministic.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    /// Uniform on the sphere.
-    fn direction(&mut self) -> DVec3 {
-        let z = 2.0 * self.unit() - 1.0;
-        let phi = std::f64::consts::TAU * self.unit();
-        let s = (1.0 - z * z).max(0.0).sqrt();
-        DVec3::new(s * phi.cos(), s * phi.sin(), z)
-    }
-}
 
 /// The table sets poses are shaded with: Earth (f32 and f16), the tiny planet and 1 km of
 /// air, at a quarter of the default sizes.
@@ -54,16 +28,13 @@ fn scenes() -> &'static [(String, BandAtmosphere, TableSet)] {
     SETS.get_or_init(|| {
         let mut out = Vec::new();
         for name in ["earth", "tiny-planet", "thin-air"] {
-            let atm = stress::by_name(name)
-                .or_else(|_| Atmosphere::preset(name))
-                .unwrap()
-                .rgb();
-            let options = PrecomputeOptions {
-                sizes: TableSizes::default().scaled(0.25),
-                orders: Orders::Fixed(3),
+            let (atm, tables) = TablesFixture {
+                atmosphere: name,
+                size_scale: 0.25,
+                orders: 3,
                 precision: Precision::F32,
-            };
-            let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+            }
+            .compute();
             if name == "earth" {
                 let f16 = tables.with_precision(Precision::F16);
                 out.push(("earth f16".to_string(), atm.clone(), f16));
@@ -75,7 +46,7 @@ fn scenes() -> &'static [(String, BandAtmosphere, TableSet)] {
 }
 
 /// Any unit vector perpendicular to `z`.
-fn tangent(z: DVec3, rng: &mut Rng) -> DVec3 {
+fn tangent(z: DVec3, rng: &mut SplitMix64) -> DVec3 {
     let t = z.cross(rng.direction());
     if t.length_squared() > 1e-12 {
         t.normalize()
@@ -87,7 +58,7 @@ fn tangent(z: DVec3, rng: &mut Rng) -> DVec3 {
 /// One random pose: (camera, view, sun) with the edge cases mixed in; the camera radius is
 /// one of: 1 mm below the ground, the ground, 1 mm above, the top, the top ± 1e-12
 /// relative, 10⁹ km, or log-uniform between 1 mm and 10⁹ km of altitude.
-fn pose(atm: &BandAtmosphere, rng: &mut Rng) -> (DVec3, DVec3, DVec3) {
+fn pose(atm: &BandAtmosphere, rng: &mut SplitMix64) -> (DVec3, DVec3, DVec3) {
     let bottom = atm.bottom_radius_km;
     let top = atm.top_radius_km;
     let r = match rng.below(10) {
@@ -120,7 +91,7 @@ fn clamped(atm: &BandAtmosphere, camera: DVec3) -> DVec3 {
 }
 
 /// A view and a sun direction for a camera at `camera`, edge cases mixed in.
-fn view_and_sun(atm: &BandAtmosphere, camera: DVec3, rng: &mut Rng) -> (DVec3, DVec3) {
+fn view_and_sun(atm: &BandAtmosphere, camera: DVec3, rng: &mut SplitMix64) -> (DVec3, DVec3) {
     let bottom = atm.bottom_radius_km;
     let top = atm.top_radius_km;
     let r = camera.length();
@@ -159,7 +130,7 @@ fn a_million_random_poses_shade_to_finite_non_negative_radiance() {
         .filter_map(|i| {
             let (name, atm, tables) = &sets[i % sets.len()];
             let scene = Scene::new(tables, atm);
-            let mut rng = Rng(i as u64);
+            let mut rng = SplitMix64::new(i as u64);
             let (camera, view, sun) = pose(atm, &mut rng);
             let camera = clamped(atm, camera);
             let l = scene.radiance(camera, view, sun);
@@ -187,7 +158,7 @@ fn raw_cameras_at_the_ground() {
     let bottom = atm.bottom_radius_km;
     let mut bad = Vec::new();
     for i in 0..100_000u64 {
-        let mut rng = Rng(0xd0 ^ i);
+        let mut rng = SplitMix64::new(0xd0 ^ i);
         let up = rng.direction();
         for r in [bottom - 1e-6, bottom, bottom * (1.0 + f64::EPSILON)] {
             let camera = up * r;
@@ -219,8 +190,8 @@ fn ten_thousand_small_frames_are_finite_and_non_negative() {
     for i in 0..FRAMES {
         let (name, atm, tables) = &sets[i % sets.len()];
         let scene = Scene::new(tables, atm);
-        let mut rng = Rng(0xf4a3e ^ i as u64);
-        let pick = |rng: &mut Rng, special: &[f64], lo: f64, hi: f64| {
+        let mut rng = SplitMix64::new(0xf4a3e ^ i as u64);
+        let pick = |rng: &mut SplitMix64, special: &[f64], lo: f64, hi: f64| {
             let k = rng.below(special.len() as u64 + 2) as usize;
             special
                 .get(k)

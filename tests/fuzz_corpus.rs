@@ -4,6 +4,7 @@
 //! thousand deterministic pseudo-random inputs, mutated from the corpus, so that the checks
 //! themselves run on more than the seeds.
 
+use skyscatter::testing::SplitMix64;
 use std::path::{Path, PathBuf};
 
 fn corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
@@ -24,18 +25,6 @@ fn corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
     files
 }
 
-/// splitmix64.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-}
-
 /// Replays the corpus, then `mutations` inputs made by flipping, overwriting, truncating and
 /// extending corpus files at random.
 fn replay(target: &str, check: fn(&[u8]), mutations: usize) {
@@ -48,24 +37,24 @@ fn replay(target: &str, check: fn(&[u8]), mutations: usize) {
             path.display()
         );
     }
-    let mut rng = Rng(0x5eed ^ target.len() as u64);
+    let mut rng = SplitMix64::new(0x5eed ^ target.len() as u64);
     for _ in 0..mutations {
-        let (_, seed) = &files[rng.next() as usize % files.len()];
+        let (_, seed) = &files[rng.next_u64() as usize % files.len()];
         let mut bytes = seed.clone();
-        for _ in 0..1 + rng.next() % 4 {
+        for _ in 0..1 + rng.next_u64() % 4 {
             let at = if bytes.is_empty() {
                 0
             } else {
-                rng.next() as usize % bytes.len()
+                rng.next_u64() as usize % bytes.len()
             };
-            match rng.next() % 5 {
-                0 if !bytes.is_empty() => bytes[at] ^= 1 << (rng.next() % 8),
-                1 if !bytes.is_empty() => bytes[at] = rng.next() as u8,
+            match rng.next_u64() % 5 {
+                0 if !bytes.is_empty() => bytes[at] ^= 1 << (rng.next_u64() % 8),
+                1 if !bytes.is_empty() => bytes[at] = rng.next_u64() as u8,
                 2 => bytes.truncate(at),
-                3 => bytes.insert(at, rng.next() as u8),
+                3 => bytes.insert(at, rng.next_u64() as u8),
                 _ => {
-                    let n = rng.next() as usize % 16;
-                    bytes.extend((0..n).map(|_| rng.next() as u8));
+                    let n = rng.next_u64() as usize % 16;
+                    bytes.extend((0..n).map(|_| rng.next_u64() as u8));
                 }
             }
         }

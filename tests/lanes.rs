@@ -5,13 +5,12 @@
 //! lookup in that row — each up to f32 rounding (tolerance 1e-5 relative + 1e-6 of the
 //! table's maximum: the cuts hold f32 values interpolated in f64 from the same texels).
 
-use skyscatter::atmosphere::Atmosphere;
-use skyscatter::mapping::{self, ScatteringCoord, TableSizes};
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::mapping::{self, ScatteringCoord};
 use skyscatter::simd::gather::{linear_lanes_x8, sample_slab_x8, sample_slice_x8};
 use skyscatter::simd::mapping::CutCoordX8;
 use skyscatter::tables::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::tables::{Precision, TableSet};
+use skyscatter::testing::TablesFixture;
 use wide::f32x8;
 
 /// xorshift64*, deterministic.
@@ -25,14 +24,9 @@ impl Rng {
     }
 }
 
-fn tables() -> TableSet {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(2),
-        precision: Precision::F16,
-    };
-    precompute(&atm, &options, &|_| {}).unwrap().0
+/// Earth tables at half the default sizes, 2 orders, f16 (computed once for this binary).
+fn tables() -> &'static TableSet {
+    &TablesFixture::earth(0.5, 2, Precision::F16).shared().1
 }
 
 fn max_of(v: &[glam::DVec3]) -> f64 {
@@ -59,7 +53,7 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
     // Scattering slabs at the ground (r texel 0, u_r = 0.5/n) and the top (u_r = 1 − 0.5/n).
     let n_r = sizes.scattering_r as f64;
     for (i_r, u_r) in [(0, 0.5 / n_r), (sizes.scattering_r - 1, 1.0 - 0.5 / n_r)] {
-        let slab = ScatteringSlab::at_radius_texel(&tables, i_r);
+        let slab = ScatteringSlab::at_radius_texel(tables, i_r);
         let mut full = Vec::new();
         let mut cut = Vec::new();
         let mut lanes = Vec::new();
@@ -109,7 +103,7 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
     // same (r, mu, mu_s, nu), and its lanes against it.
     for (altitude_km, mu_s) in [(0.002, 0.5), (30.0, -0.087)] {
         let r = tables.shell.bottom_radius_km + altitude_km;
-        let slice = CameraSlice::new(&tables, r, mu_s);
+        let slice = CameraSlice::new(tables, r, mu_s);
         let mut full = Vec::new();
         let mut cut = Vec::new();
         let mut coords = Vec::new();
@@ -268,7 +262,7 @@ fn linear_pair_shortcut_changes_no_bit() {
     let sizes = tables.sizes;
     let mut rng = Rng(0x11ea);
     for i_r in [0, sizes.scattering_r - 1] {
-        let slab = ScatteringSlab::at_radius_texel(&tables, i_r);
+        let slab = ScatteringSlab::at_radius_texel(tables, i_r);
         let linear = slab.linear_pairs.iter().filter(|l| **l).count();
         let rows = slab.n_mu * slab.n_nu;
         // Every pair but the last of each mu_s row has a neighbour; both kinds occur.

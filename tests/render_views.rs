@@ -4,27 +4,14 @@
 use glam::DVec3;
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::atmosphere::BandAtmosphere;
-use skyscatter::mapping::TableSizes;
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::camera::{direction, sun_direction, Camera, NAMED_VIEWS};
 use skyscatter::render::shade::Scene;
 use skyscatter::tables::{Precision, TableSet};
-use std::sync::OnceLock;
+use skyscatter::testing::TablesFixture;
 
 /// Earth tables at half the default sizes, 4 orders, f16, computed once for all tests here.
-fn earth_tables() -> (&'static BandAtmosphere, &'static TableSet) {
-    static TABLES: OnceLock<(BandAtmosphere, TableSet)> = OnceLock::new();
-    let (atm, tables) = TABLES.get_or_init(|| {
-        let atm = Atmosphere::preset("earth").unwrap().rgb();
-        let options = PrecomputeOptions {
-            sizes: TableSizes::default().scaled(0.5),
-            orders: Orders::Fixed(4),
-            precision: Precision::F16,
-        };
-        let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
-        (atm, tables)
-    });
-    (atm, tables)
+fn earth_tables() -> &'static (BandAtmosphere, TableSet) {
+    TablesFixture::earth(0.5, 4, Precision::F16).shared()
 }
 
 #[test]

@@ -4,31 +4,13 @@
 //! `skyscatter::report::seams` (the report runs them too); the figures behind every
 //! tolerance are in the assertion messages.
 
-use skyscatter::atmosphere::{Atmosphere, BandAtmosphere};
-use skyscatter::mapping::TableSizes;
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::render::shade::Scene;
 use skyscatter::report::seams::{altitude_check, horizon_check, twilight_check, SeamCheck};
-use skyscatter::tables::{Precision, TableSet};
-use std::sync::OnceLock;
-
-fn earth_tables() -> (&'static BandAtmosphere, &'static TableSet) {
-    static TABLES: OnceLock<(BandAtmosphere, TableSet)> = OnceLock::new();
-    let (atm, tables) = TABLES.get_or_init(|| {
-        let atm = Atmosphere::preset("earth").unwrap().rgb();
-        let options = PrecomputeOptions {
-            sizes: TableSizes::default(),
-            orders: Orders::Fixed(4),
-            precision: Precision::F32,
-        };
-        let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
-        (atm, tables)
-    });
-    (atm, tables)
-}
+use skyscatter::tables::Precision;
+use skyscatter::testing::TablesFixture;
 
 fn scene() -> Scene<'static> {
-    let (atmosphere, tables) = earth_tables();
+    let (atmosphere, tables) = TablesFixture::earth(1.0, 4, Precision::F32).shared();
     Scene::new(tables, atmosphere)
 }
 

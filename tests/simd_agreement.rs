@@ -22,34 +22,12 @@
 use glam::DVec3;
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::mapping::{self, ScatteringCoord, Shell, TableSizes};
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::simd::gather::{bilinear_x8_checked, sample_scattering_x8_checked};
 use skyscatter::simd::{self, ScatteringCoordX8, ShellX8};
 use skyscatter::tables::{Precision, ScatteringTable, Table4, TableSet, Texel};
-use std::sync::OnceLock;
+use skyscatter::testing::{SplitMix64, TablesFixture};
 use std::time::Instant;
 use wide::f32x8;
-
-/// Deterministic pseudo-random numbers in [0, 1) (splitmix64).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
-        xs[(self.next() % xs.len() as u64) as usize]
-    }
-}
 
 /// `x` moved by `k` f32 ulps.
 fn ulps(x: f32, k: i32) -> f32 {
@@ -85,13 +63,13 @@ fn horizon_mu(shell: &Shell, r: f64) -> f64 {
 }
 
 /// A radius: mostly inside the shell, with the edges, near-edges and out-of-domain values.
-fn radius(rng: &mut Rng, s: &Shell) -> f32 {
+fn radius(rng: &mut SplitMix64, s: &Shell) -> f32 {
     let (b, t) = (s.bottom_radius_km, s.top_radius_km);
-    match rng.next() % 16 {
+    match rng.next_u64() % 16 {
         0 => b as f32,
         1 => t as f32,
-        2 => ulps(b as f32, (rng.next() % 64) as i32),
-        3 => ulps(t as f32, -((rng.next() % 64) as i32)),
+        2 => ulps(b as f32, (rng.next_u64() % 64) as i32),
+        3 => ulps(t as f32, -((rng.next_u64() % 64) as i32)),
         4 => rng.range(b, b + 0.01) as f32,
         5 => rng.pick(&[f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0]),
         6 => rng.range(b - 100.0, b) as f32,
@@ -101,14 +79,14 @@ fn radius(rng: &mut Rng, s: &Shell) -> f32 {
 }
 
 /// A cosine: uniform, the edges, the horizon ± ulps (for radius r), and out-of-domain values.
-fn cosine(rng: &mut Rng, s: &Shell, r: f32) -> f32 {
-    match rng.next() % 16 {
+fn cosine(rng: &mut SplitMix64, s: &Shell, r: f32) -> f32 {
+    match rng.next_u64() % 16 {
         0 => rng.pick(&[-1.0, 1.0, 0.0, -0.0, 1e-30, -1e-30]),
         1 => rng.pick(&[f32::NAN, 1.5, -1.5, f32::INFINITY, f32::NEG_INFINITY]),
         2 => s.mu_s_min as f32,
         3..=6 => {
             let h = horizon_mu(s, r as f64) as f32;
-            ulps(h, (rng.next() % 17) as i32 - 8)
+            ulps(h, (rng.next_u64() % 17) as i32 - 8)
         }
         _ => rng.range(-1.0, 1.0) as f32,
     }
@@ -172,7 +150,7 @@ const COORD_TOL: f64 = 2e-5;
 #[test]
 fn mappings_agree_with_scalar() {
     let sizes = TableSizes::default();
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64::new(7);
     let mut w_t = [
         Worst::new("transmittance u", COORD_TOL),
         Worst::new("transmittance v", COORD_TOL),
@@ -204,7 +182,7 @@ fn mappings_agree_with_scalar() {
                 // The scalar bit for the clamped ray, and 1 lane in 8 the wrong one.
                 let rc = mapping::clamp_radius(&shell, r[l] as f64);
                 ground[l] = mapping::ray_intersects_ground(&shell, rc, mu[l] as f64)
-                    ^ (rng.next() % 8 == 0);
+                    ^ (rng.next_u64() % 8 == 0);
             }
             let (rv, muv, mu_sv, nuv) = (
                 f32x8::from(r),
@@ -321,7 +299,7 @@ fn horizon_lanes_agree_with_scalar() {
 
 #[test]
 fn ground_test_and_distances_agree_with_scalar() {
-    let mut rng = Rng(11);
+    let mut rng = SplitMix64::new(11);
     let mut disagreements = 0usize;
     let mut w_top = Worst::new("distance to top", 1.0);
     let mut w_bottom = Worst::new("distance to bottom", 1.0);
@@ -374,14 +352,6 @@ fn ground_test_and_distances_agree_with_scalar() {
     w_bottom.finish();
 }
 
-/// A unit vector in a random direction (uniform on the sphere).
-fn random_unit(rng: &mut Rng) -> DVec3 {
-    let z = rng.range(-1.0, 1.0);
-    let phi = rng.range(0.0, std::f64::consts::TAU);
-    let s = (1.0 - z * z).sqrt();
-    DVec3::new(s * phi.cos(), s * phi.sin(), z)
-}
-
 /// `v` rounded to f32 and widened back (what the lanes hold).
 fn f32_rounded(v: DVec3) -> DVec3 {
     v.as_vec3().as_dvec3()
@@ -402,7 +372,7 @@ fn f32_rounded(v: DVec3) -> DVec3 {
 fn entry_points_from_above_agree_with_scalar() {
     use skyscatter::simd::mapping::AboveCameraX8;
     let eps = f32::EPSILON as f64;
-    let mut rng = Rng(13);
+    let mut rng = SplitMix64::new(13);
     let mut w_disc = Worst::new("entry discriminant", 1.0);
     let mut w_mu = Worst::new("entry mu", 1.0);
     let mut w_mu_s = Worst::new("entry mu_s", 1.0);
@@ -413,7 +383,7 @@ fn entry_points_from_above_agree_with_scalar() {
             let r = b + altitude_km;
             for _ in 0..2_000 {
                 // The lanes hold the f32 vectors; the scalar gets them renormalised.
-                let (zenith, sun) = (random_unit(&mut rng), random_unit(&mut rng));
+                let (zenith, sun) = (rng.direction(), rng.direction());
                 let camera = AboveCameraX8::new(&shell, r, f32_rounded(zenith), f32_rounded(sun));
                 let (zenith, sun) = (
                     f32_rounded(zenith).normalize(),
@@ -424,7 +394,7 @@ fn entry_points_from_above_agree_with_scalar() {
                 let e1 = nadir.any_orthonormal_vector();
                 let e2 = nadir.cross(e1);
                 let dirs: [DVec3; 8] = std::array::from_fn(|_| {
-                    let sin_theta = match rng.next() % 4 {
+                    let sin_theta = match rng.next_u64() % 4 {
                         0 => b / r + rng.range(-1e-5, 1e-5),
                         1 => t / r + rng.range(-1e-5, 1e-5),
                         _ => (t / r) * rng.unit().sqrt(),
@@ -477,19 +447,12 @@ fn entry_points_from_above_agree_with_scalar() {
     w_mu_s.finish();
 }
 
-fn tables() -> &'static (TableSet, TableSet) {
-    static TABLES: OnceLock<(TableSet, TableSet)> = OnceLock::new();
-    TABLES.get_or_init(|| {
-        let atm = Atmosphere::preset("earth").unwrap().rgb();
-        let options = PrecomputeOptions {
-            sizes: TableSizes::default().scaled(0.5),
-            orders: Orders::Fixed(2),
-            precision: Precision::F32,
-        };
-        let f32_set = precompute(&atm, &options, &|_| {}).unwrap().0;
-        let f16_set = f32_set.with_precision(Precision::F16);
-        (f32_set, f16_set)
-    })
+/// Earth tables at half the default sizes, 2 orders, f32 (computed once for this binary).
+const TABLES: TablesFixture = TablesFixture::earth(0.5, 2, Precision::F32);
+
+/// The f32 tables and their f16 conversion.
+fn tables() -> (&'static TableSet, &'static TableSet) {
+    (&TABLES.shared().1, &TABLES.shared_as(Precision::F16).1)
 }
 
 fn table_max<T: Texel>(t: &Table4<T>) -> f64 {
@@ -501,9 +464,9 @@ fn table_max<T: Texel>(t: &Table4<T>) -> f64 {
 }
 
 /// A table coordinate: uniform, texel centres and boundaries, the ends, and out of range.
-fn table_coord(rng: &mut Rng, n: usize) -> f32 {
+fn table_coord(rng: &mut SplitMix64, n: usize) -> f32 {
     let n = n as f64;
-    match rng.next() % 10 {
+    match rng.next_u64() % 10 {
         0 => rng.pick(&[
             0.0,
             1.0,
@@ -513,15 +476,15 @@ fn table_coord(rng: &mut Rng, n: usize) -> f32 {
             f32::INFINITY,
             -f32::INFINITY,
         ]),
-        1 => (((rng.next() % n as u64) as f64 + 0.5) / n) as f32,
-        2 => ((rng.next() % (n as u64 + 1)) as f64 / n) as f32,
-        3 => ((rng.next() % n as u64) as f64 / (n - 1.0)) as f32,
+        1 => (((rng.next_u64() % n as u64) as f64 + 0.5) / n) as f32,
+        2 => ((rng.next_u64() % (n as u64 + 1)) as f64 / n) as f32,
+        3 => ((rng.next_u64() % n as u64) as f64 / (n - 1.0)) as f32,
         _ => rng.unit() as f32,
     }
 }
 
 fn check_scattering_table<T: simd::GatherTexel>(label: &'static str, table: &Table4<T>) {
-    let mut rng = Rng(3);
+    let mut rng = SplitMix64::new(3);
     let max = table_max(table);
     let mut w = Worst::new(label, 1e-4);
     for _ in 0..50_000 {
@@ -584,7 +547,7 @@ fn scattering_samples_agree_f32_and_f16() {
 fn transmittance_and_irradiance_samples_agree() {
     let (set, _) = tables();
     let sx = ShellX8::new(&set.shell);
-    let mut rng = Rng(5);
+    let mut rng = SplitMix64::new(5);
     for (label, table) in [
         ("transmittance sample", &set.transmittance),
         ("irradiance sample", &set.irradiance),
@@ -651,7 +614,7 @@ fn throughput_scalar_vs_simd() {
     let shell = f32_set.shell;
     let sizes = f32_set.sizes;
     let sx = ShellX8::new(&shell);
-    let mut rng = Rng(99);
+    let mut rng = SplitMix64::new(99);
     // Physical parameters of 1M random samples inside the shell.
     let mut params: Vec<[f32; 4]> = Vec::with_capacity(N);
     let mut ground: Vec<bool> = Vec::with_capacity(N);

@@ -8,7 +8,7 @@
 use glam::DVec3;
 use skyscatter::atmosphere::{spectra, Atmosphere, BandAtmosphere};
 use skyscatter::mapping::TableSizes;
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::precompute::{precompute, PrecomputeOptions};
 use skyscatter::render::camera::{direction, named_view, NAMED_VIEWS};
 use skyscatter::render::shade::Scene;
 use skyscatter::spectral::colour::{self, delta_uv, linear_srgb_to_xyz};
@@ -19,6 +19,7 @@ use skyscatter::spectral::{
     SpectralTables,
 };
 use skyscatter::tables::{Precision, TableSet};
+use skyscatter::testing::TablesFixture;
 use std::sync::OnceLock;
 
 const CIE_CSV: &str = include_str!("../data/cie1931_2deg_5nm.csv");
@@ -28,12 +29,13 @@ fn earth() -> Atmosphere {
     Atmosphere::preset("earth").unwrap()
 }
 
+/// Earth RGB tables at half the default sizes, f32.
+fn rgb_fixture(orders: u32) -> TablesFixture {
+    TablesFixture::earth(0.5, orders, Precision::F32)
+}
+
 fn options(orders: u32) -> PrecomputeOptions {
-    PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(orders),
-        precision: Precision::F32,
-    }
+    rgb_fixture(orders).options()
 }
 
 /// Columns of an embedded CSV file, parsed here independently of the crate's parser.
@@ -79,12 +81,7 @@ fn folded() -> &'static LuminanceTables {
 
 /// RGB-mode tables with the same options.
 fn rgb_tables() -> &'static (BandAtmosphere, TableSet) {
-    static TABLES: OnceLock<(BandAtmosphere, TableSet)> = OnceLock::new();
-    TABLES.get_or_init(|| {
-        let atm = earth().rgb();
-        let (t, _) = precompute(&atm, &options(4), &|_| {}).unwrap();
-        (atm, t)
-    })
+    rgb_fixture(4).shared()
 }
 
 #[test]

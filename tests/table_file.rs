@@ -2,63 +2,23 @@
 //! bit flips, trailing garbage, wrong hashes, empty and random files. Every case must be an
 //! `Err` naming the right problem, never a panic.
 
-use skyscatter::mapping::{Shell, TableSizes};
+use skyscatter::mapping::TableSizes;
 use skyscatter::tables::file::{self, TableFileError, HEADER_LEN};
-use skyscatter::tables::{Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use skyscatter::tables::{Precision, TableSet};
+use skyscatter::testing::{random_table_set, scratch_dir, SplitMix64};
 use std::fs;
 use std::path::PathBuf;
 
-/// splitmix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
+/// A small table set (1/8 of the default sizes) with pseudo-random values in [0, 2).
 fn sample_set(precision: Precision, seed: u64) -> TableSet {
     let sizes = TableSizes::default().scaled(0.125);
-    sizes.validate().unwrap();
-    let mut rng = Rng(seed);
-    let mut values = |n: usize| (0..n).map(|_| rng.unit() * 2.0).collect::<Vec<f32>>();
-    let transmittance = values(sizes.transmittance_mu * sizes.transmittance_r * CHANNELS);
-    let irradiance = values(sizes.irradiance_mu_s * sizes.irradiance_r * CHANNELS);
-    let scattering = values(sizes.scattering_texels() * CHANNELS);
-    let mie = values(sizes.scattering_texels() * CHANNELS);
-    let table4 = |data| Table4 {
-        n_r: sizes.scattering_r,
-        n_mu: sizes.scattering_mu,
-        n_mu_s: sizes.scattering_mu_s,
-        n_nu: sizes.scattering_nu,
-        scale_log2: 0,
-        data,
-    };
-    TableSet {
-        shell: Shell::new(6360.0, 6420.0, -0.2),
+    random_table_set(
         sizes,
-        parameter_hash: 0xfeed_0000_0000_0000 | seed,
-        orders: 4,
-        transmittance: Table2 {
-            width: sizes.transmittance_mu,
-            height: sizes.transmittance_r,
-            data: transmittance,
-        },
-        irradiance: Table2 {
-            width: sizes.irradiance_mu_s,
-            height: sizes.irradiance_r,
-            data: irradiance,
-        },
-        scattering: ScatteringTable::from_f32(table4(scattering), precision),
-        single_mie_scattering: ScatteringTable::from_f32(table4(mie), precision),
-    }
+        precision,
+        seed,
+        0.0..2.0,
+        0xfeed_0000_0000_0000 | seed,
+    )
 }
 
 fn encode(set: &TableSet) -> Vec<u8> {
@@ -69,13 +29,7 @@ fn encode(set: &TableSet) -> Vec<u8> {
 
 /// A fresh directory for one test, removed by the test when it passes.
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "skyscatter-table-file-{name}-{}",
-        std::process::id()
-    ));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir(&format!("table-file-{name}"))
 }
 
 fn is_length_error(e: &TableFileError) -> bool {
@@ -276,9 +230,9 @@ fn empty_and_random_files_are_rejected() {
     );
     assert!(file::read_table_set(&[]).is_err());
 
-    let mut rng = Rng(8);
+    let mut rng = SplitMix64::new(8);
     for len in [1usize, 7, 8, 95, 96, 97, 4096, 20_000] {
-        let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+        let bytes: Vec<u8> = (0..len).map(|_| rng.next_u64() as u8).collect();
         fs::write(&path, &bytes).unwrap();
         assert!(file::load(&path).is_err(), "{len} random bytes loaded");
         assert!(file::read_table_set(&bytes).is_err());

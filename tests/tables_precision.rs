@@ -1,30 +1,12 @@
 //! f16 tables against f32 tables, and a precomputed set through a file, bit for bit.
 
-use skyscatter::atmosphere::Atmosphere;
-use skyscatter::mapping::{self, TableSizes};
-use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::mapping::{self};
 use skyscatter::tables::{file, Precision, TableSet};
+use skyscatter::testing::{SplitMix64, TablesFixture};
 
-fn tables(precision: Precision) -> TableSet {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let options = PrecomputeOptions {
-        sizes: TableSizes::default().scaled(0.5),
-        orders: Orders::Fixed(3),
-        precision,
-    };
-    precompute(&atm, &options, &|_| {}).unwrap().0
-}
-
-/// Deterministic pseudo-random numbers in [0, 1) (splitmix64).
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// Earth tables at half the default sizes, 3 orders, f32 (computed once for this binary).
+fn f32_tables() -> &'static TableSet {
+    &TablesFixture::earth(0.5, 3, Precision::F32).shared().1
 }
 
 /// f16 storage rounds each normal element to 11 significant bits (relative error ≤ 2⁻¹¹
@@ -37,10 +19,10 @@ impl Rng {
 /// spacing 2⁻²⁴ of stored units) the absolute error is at most 2⁻³⁸ ≈ 3.6e-12 of the maximum.
 #[test]
 fn f16_lookups_agree_with_f32_to_5e_4() {
-    let f32_set = tables(Precision::F32);
+    let f32_set = f32_tables();
     let f16_set = f32_set.with_precision(Precision::F16);
     let shell = f32_set.shell;
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64::new(7);
     let mut worst: f64 = 0.0;
     let max = |t: &skyscatter::tables::ScatteringTable| match t {
         skyscatter::tables::ScatteringTable::F32(t) => {
@@ -88,7 +70,7 @@ fn a_precomputed_set_survives_a_file_bit_for_bit() {
     let dir = std::env::temp_dir().join(format!("skyscatter-precision-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for precision in [Precision::F32, Precision::F16] {
-        let set = tables(Precision::F32).with_precision(precision);
+        let set = f32_tables().with_precision(precision);
         let path = dir.join(format!("{precision}.sstab"));
         file::save(&set, &path).unwrap();
         let back = file::load_expecting(&path, set.parameter_hash).unwrap();
