@@ -1,36 +1,18 @@
 //! The command line as a user runs it: `atmosphere`, `precompute`, `probe`, and bad input.
 //! Tables are computed at a quarter of the default size into a private cache directory.
 
-use std::io::Write;
+use skyscatter::testing::{assert_fails_with, column, parse_csv, scratch_dir, text, Cli};
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 use std::sync::OnceLock;
 
 fn cache_dir() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("skyscatter-cli-test-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    })
+    DIR.get_or_init(|| scratch_dir("cli-test"))
 }
 
 fn run(args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_skyscatter"))
-        .args(args)
-        .env("SKYSCATTER_CACHE_DIR", cache_dir())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // The command may exit (on a bad option) before reading its input: ignore a broken pipe.
-    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
-    child.wait_with_output().unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache_dir()).run_with_input(args, stdin)
 }
 
 const SMALL: &[&str] = &["--size-scale", "0.25"];
@@ -44,20 +26,7 @@ fn probe(extra: &[&str], input: &str) -> Output {
 
 /// Parses probe output into (header, rows of numbers).
 fn parse(out: &Output) -> (Vec<String>, Vec<Vec<f64>>) {
-    let s = text(&out.stdout);
-    let mut lines = s.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name}"))
+    parse_csv(&text(&out.stdout))
 }
 
 #[test]
@@ -74,8 +43,7 @@ fn atmosphere_prints_a_scene_that_reads_back() {
     let scene = skyscatter::atmosphere::Scene::from_toml(&text(&out.stdout)).unwrap();
     assert_eq!(scene.atmosphere.spectrum.wavelengths_nm.len(), 48);
     let out = run(&["atmosphere", "venus"], "");
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("unknown atmosphere preset 'venus'"));
+    assert_fails_with(&out, 2, "unknown atmosphere preset 'venus'", "venus");
 }
 
 #[test]
@@ -160,13 +128,8 @@ fn bad_probe_input_is_a_clear_error_with_no_output() {
         ("r_km,mu,mu_s,nu\n6360,NaN,0,0\n", "not finite"),
     ] {
         let out = probe(&[], input);
-        assert_eq!(out.status.code(), Some(2), "{input:?}");
+        assert_fails_with(&out, 2, needle, input);
         assert!(out.stdout.is_empty(), "{input:?}: partial output");
-        assert!(
-            text(&out.stderr).contains(needle),
-            "{input:?}: {}",
-            text(&out.stderr)
-        );
     }
     let out = probe(&["--orders", "0"], "r_km,mu,mu_s,nu\n");
     assert_eq!(out.status.code(), Some(2));
@@ -174,8 +137,7 @@ fn bad_probe_input_is_a_clear_error_with_no_output() {
         &["--atmosphere", "/nonexistent/scene.toml"],
         "r_km,mu,mu_s,nu\n6360,0,0,0\n",
     );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("cannot read scene file"));
+    assert_fails_with(&out, 2, "cannot read scene file", "missing scene file");
 }
 
 #[test]
@@ -222,24 +184,14 @@ fn precompute_writes_a_file_that_probe_reads() {
         &["--orders", "3", "--tables", path.to_str().unwrap()],
         input,
     );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("parameter"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert_fails_with(&out, 2, "parameter", "--orders 3 with a 2-order file");
     // A corrupt file too.
     let mut bytes = std::fs::read(&path).unwrap();
     let n = bytes.len();
     bytes[n / 2] ^= 1;
     std::fs::write(&path, &bytes).unwrap();
     let out = probe(&args, input);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("checksum"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert_fails_with(&out, 2, "checksum", "corrupt file");
 }
 
 #[test]
@@ -308,17 +260,7 @@ fn render_writes_every_format_and_refuses_nonsense() {
         let mut full = vec!["render", "--size-scale", "0.25", "--out", png];
         full.extend(args.iter());
         let out = run(&full, "");
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(
-            text(&out.stderr).contains(needle),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
+        assert_fails_with(&out, 2, needle, &args);
     }
     let out = run(&["render", "--size", "8x8", "--out", "/tmp/x.jpg"], "");
     assert_eq!(out.status.code(), Some(2));
@@ -335,6 +277,5 @@ fn render_writes_every_format_and_refuses_nonsense() {
         ],
         "",
     );
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
-    assert!(text(&out.stderr).contains("cannot write"));
+    assert_fails_with(&out, 1, "cannot write", "an output under a file");
 }

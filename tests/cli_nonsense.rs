@@ -8,9 +8,8 @@
 //! unknown presets, malformed options}. The viewer runs without `DISPLAY`: its inputs are
 //! checked before it looks for a display, so nonsense is reported as nonsense (code 2).
 
-use std::io::Write;
+use skyscatter::testing::{scratch_dir, text, Cli};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
@@ -18,9 +17,7 @@ use std::time::{Duration, Instant};
 fn dir() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("skyscatter-nonsense-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
+        let d = scratch_dir("nonsense");
         std::fs::write(d.join("garbage.sstab"), b"GIF89a this is not a table file").unwrap();
         let mut header = b"SKYSCTAB".to_vec();
         header.extend_from_slice(&1u32.to_le_bytes());
@@ -68,23 +65,10 @@ fn case(args: &[&str], needle: &'static str) -> Case {
 }
 
 fn run(c: &Case) -> (Option<i32>, String, Duration) {
+    let cli = Cli::new(env!("CARGO_BIN_EXE_skyscatter"), dir().join("cache"));
     let start = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_skyscatter"))
-        .args(&c.args)
-        .env("SKYSCATTER_CACHE_DIR", dir().join("cache"))
-        .env_remove("DISPLAY")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let _ = child.stdin.take().unwrap().write_all(c.stdin.as_bytes());
-    let out = child.wait_with_output().unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-        start.elapsed(),
-    )
+    let out = cli.run_with_input(&c.args, c.stdin);
+    (out.status.code(), text(&out.stderr), start.elapsed())
 }
 
 /// The cases of the subcommands that take table arguments, with `command` in front. Small

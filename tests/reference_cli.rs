@@ -1,42 +1,20 @@
 //! `skyscatter probe --method reference`: the path-traced sky radiance with its standard error,
 //! through the command line. No tables are needed, so nothing is precomputed.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
+use skyscatter::testing::{assert_fails_with, column, parse_csv, text, Cli};
+use std::process::Output;
 
+/// `skyscatter probe ARGS` with `stdin`, with a private table cache directory.
 fn probe(args: &[&str], stdin: &str) -> Output {
     let cache = std::env::temp_dir().join(format!("skyscatter-ref-cli-{}", std::process::id()));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_skyscatter"))
-        .arg("probe")
-        .args(args)
-        .env("SKYSCATTER_CACHE_DIR", &cache)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
-    child.wait_with_output().unwrap()
+    let args = [&["probe"], args].concat();
+    Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache).run_with_input(args, stdin)
 }
 
 /// (header, rows) of a successful run.
 fn parse(out: &Output) -> (Vec<String>, Vec<Vec<f64>>) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap()
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    parse_csv(&text(&out.stdout))
 }
 
 /// Zenith at noon, the horizon with a low sun, down from 10 km, the limb (27 km tangent altitude) from 100 km.
@@ -136,7 +114,6 @@ fn zero_samples_is_a_clear_input_error() {
         &["--method", "reference", "--samples", "0"],
         "r_km,mu,mu_s,nu\n6361,1,1,1\n",
     );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--samples must be at least 1"));
+    assert_fails_with(&out, 2, "--samples must be at least 1", "--samples 0");
     assert!(out.stdout.is_empty());
 }

@@ -1,26 +1,18 @@
 //! `skyscatter report` end to end at a tiny size: the files it writes, their columns, that the
 //! errors it measures tell a good setting from a poor one, and its refusal of bad input.
 
+use skyscatter::testing::{assert_fails_with, scratch_path, text, Cli};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
+/// A path with nothing there yet (the report creates its directories).
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("skyscatter-report-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    scratch_path(&format!("report-{name}"))
 }
 
 fn report(args: &[&str], cache: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skyscatter"))
-        .arg("report")
-        .args(args)
-        .env("SKYSCATTER_CACHE_DIR", cache)
-        .output()
-        .unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    let args = [&["report"], args].concat();
+    Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache).run(args)
 }
 
 /// Two settings on one view at 24×12: `default` (4 orders) and `orders-1` (single scattering
@@ -139,19 +131,13 @@ fn bad_report_arguments_are_input_errors() {
         (vec!["--out", out, "--atmosphere", "jupiter"], "jupiter"),
     ] {
         let o = report(&args, &cache);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o.stderr));
-        assert!(
-            text(&o.stderr).contains(needle),
-            "{args:?}: {}",
-            text(&o.stderr)
-        );
+        assert_fails_with(&o, 2, needle, &args);
     }
     // An output path that is a file: a plain failure, exit 1.
     let file = temp("file");
     std::fs::write(&file, b"x").unwrap();
     let o = report(&["--out", file.to_str().unwrap()], &cache);
-    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
-    assert!(text(&o.stderr).contains("cannot"), "{}", text(&o.stderr));
+    assert_fails_with(&o, 1, "cannot", "--out names a file");
     let _ = std::fs::remove_file(&file);
     let _ = std::fs::remove_dir_all(&out_dir);
     let _ = std::fs::remove_dir_all(&cache);

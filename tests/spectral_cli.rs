@@ -3,44 +3,22 @@
 //! under their own key, and impossible combinations are input errors (exit code 2).
 //! Tables are computed at a quarter of the default size, 2 orders, in a private cache.
 
-use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use skyscatter::testing::{assert_fails_with, parse_csv, scratch_dir, text, Cli};
+use std::path::{Path, PathBuf};
+use std::process::Output;
 use std::sync::OnceLock;
 
 fn temp_dir() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!(
-            "skyscatter-spectral-cli-test-{}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    })
+    DIR.get_or_init(|| scratch_dir("spectral-cli-test"))
 }
 
-fn run_in(cache: &std::path::Path, args: &[&str], stdin: &str) -> Output {
-    use std::io::Write;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_skyscatter"))
-        .args(args)
-        .env("SKYSCATTER_CACHE_DIR", cache)
-        .env_remove("DISPLAY")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
-    child.wait_with_output().unwrap()
+fn run_in(cache: &Path, args: &[&str], stdin: &str) -> Output {
+    Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache).run_with_input(args, stdin)
 }
 
 fn run(args: &[&str]) -> Output {
     run_in(&temp_dir().join("cache"), args, "")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 const SMALL: &[&str] = &["--size-scale", "0.25", "--orders", "2"];
@@ -128,48 +106,28 @@ fn probe_caches_folded_and_rgb_tables_under_different_keys() {
     assert!(rgb.status.success(), "{}", text(&rgb.stderr));
     let after_rgb = files();
     assert_eq!(after_rgb.len(), 1, "{after_rgb:?}");
-    let lum = run_in(
-        &cache,
-        &[
-            "probe",
-            "--luminance",
-            "--bands",
-            "6",
-            "--size-scale",
-            "0.25",
-            "--orders",
-            "1",
-        ],
-        input,
-    );
+    let luminance = [
+        "probe",
+        "--luminance",
+        "--bands",
+        "6",
+        "--size-scale",
+        "0.25",
+        "--orders",
+        "1",
+    ];
+    let lum = run_in(&cache, &luminance, input);
     assert!(lum.status.success(), "{}", text(&lum.stderr));
     let after_lum = files();
     assert_eq!(after_lum.len(), 2, "{after_lum:?}");
     // Same transmittance (680/550/440 nm) in both modes; different sky values (sRGB / sun sRGB
     // instead of band radiance / band irradiance).
-    let row = |o: &Output| -> Vec<f64> {
-        let s = text(&o.stdout);
-        let line = s.lines().nth(1).unwrap().to_string();
-        line.split(',').map(|x| x.parse().unwrap()).collect()
-    };
+    let row = |o: &Output| -> Vec<f64> { parse_csv(&text(&o.stdout)).1.remove(0) };
     let (a, b) = (row(&rgb), row(&lum));
     assert_eq!(a[5..8], b[5..8]);
     assert_ne!(a[17..20], b[17..20]);
     // A second luminance run is a cache hit: no new file, same numbers.
-    let again = run_in(
-        &cache,
-        &[
-            "probe",
-            "--luminance",
-            "--bands",
-            "6",
-            "--size-scale",
-            "0.25",
-            "--orders",
-            "1",
-        ],
-        input,
-    );
+    let again = run_in(&cache, &luminance, input);
     assert_eq!(files(), after_lum);
     assert_eq!(text(&again.stdout), text(&lum.stdout));
 }
@@ -252,16 +210,6 @@ fn impossible_band_options_are_input_errors() {
         ),
     ] {
         let out = run(&args);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(
-            text(&out.stderr).contains(message),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
+        assert_fails_with(&out, 2, message, &args);
     }
 }

@@ -6,30 +6,23 @@
 //! "skipping: xvfb-run not found" and pass, unless `SKYSCATTER_REQUIRE_XVFB` is set (as on CI),
 //! in which case they fail.
 
+use skyscatter::testing::{scratch_dir, text, Cli};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::{Mutex, OnceLock};
 
 fn cache_dir() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("skyscatter-viewer-test-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    })
+    DIR.get_or_init(|| scratch_dir("viewer-test"))
 }
 
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+/// The binary with this test binary's cache directory (and no display unless wrapped).
+fn cli() -> Cli {
+    Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache_dir())
 }
 
 fn without_display(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skyscatter"))
-        .args(args)
-        .env_remove("DISPLAY")
-        .env("SKYSCATTER_CACHE_DIR", cache_dir())
-        .output()
-        .unwrap()
+    cli().run(args)
 }
 
 #[test]
@@ -89,15 +82,10 @@ fn xvfb_run() -> Option<PathBuf> {
 fn under_xvfb(xvfb: &Path, args: &[&str]) -> Output {
     static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    Command::new(xvfb)
-        .args(["-a", "-s", "-screen 0 1280x720x24"])
-        .arg(env!("CARGO_BIN_EXE_skyscatter"))
-        .arg("view")
-        .args(["--size-scale", "0.25"])
-        .args(args)
-        .env("SKYSCATTER_CACHE_DIR", cache_dir())
-        .output()
-        .unwrap()
+    let args = [&["view", "--size-scale", "0.25"], args].concat();
+    cli()
+        .wrapped(xvfb, &["-a", "-s", "-screen 0 1280x720x24"])
+        .run(args)
 }
 
 #[test]
