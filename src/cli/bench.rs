@@ -1,8 +1,9 @@
 //! `skyscatter bench`: frame times of the named views, one JSON object per line.
 
+use super::view_arg::{named_view_arg, parse_size};
 use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{
-    named_view, named_view_exposure, sun_direction, Camera, Projection, NAMED_VIEWS,
+    named_view_exposure, sun_direction, Camera, Projection, NAMED_VIEWS,
 };
 use skyscatter::render::frame::{record_table_reads, render_display_only, FrameOptions};
 use skyscatter::render::output::MAX_IMAGE_SIDE;
@@ -46,7 +47,7 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
 }
 
 pub fn run(args: &BenchArgs) -> Result<(), Failure> {
-    let (width, height) = super::render::parse_size(&args.size)?;
+    let (width, height) = parse_size(&args.size)?;
     if args.frames == 0 || args.frames > 100_000 {
         return Err(Failure::input(format!(
             "--frames must be 1 to 100000, got {}",
@@ -64,14 +65,7 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     debug_assert!(width <= MAX_IMAGE_SIDE && height <= MAX_IMAGE_SIDE);
     let views: Vec<(&str, _)> = match &args.view {
         Some(name) => {
-            let view = named_view(name).ok_or_else(|| {
-                let names: Vec<&str> = NAMED_VIEWS.iter().map(|(n, _)| *n).collect();
-                Failure::input(format!(
-                    "unknown view '{name}' (known: {})",
-                    names.join(", ")
-                ))
-            })?;
-            vec![(name.as_str(), view)]
+            vec![(name.as_str(), named_view_arg(name)?)]
         }
         None => NAMED_VIEWS.iter().map(|(n, v)| (*n, *v)).collect(),
     };

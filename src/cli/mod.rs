@@ -7,6 +7,7 @@ mod probe;
 mod render;
 mod report;
 mod tables_arg;
+mod view_arg;
 mod viewer;
 
 use clap::{Parser, Subcommand};

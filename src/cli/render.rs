@@ -2,12 +2,11 @@
 //! Uses the scalar shading path (the oracle of the coming SIMD renderer); `--bands N > 3`
 //! shades every pixel with each triplet's tables and writes absolute linear sRGB.
 
+use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
-use skyscatter::render::camera::{
-    named_view, named_view_exposure, sun_direction, Camera, Projection, View, NAMED_VIEWS,
-};
+use skyscatter::render::camera::{sun_direction, Camera, Projection, View};
 use skyscatter::render::frame::render_linear;
-use skyscatter::render::output::{write_image, ImageFormat, LinearImage, MAX_IMAGE_SIDE};
+use skyscatter::render::output::{write_image, ImageFormat, LinearImage};
 use skyscatter::spectral::shade::render_linear_spectral;
 use skyscatter::spectral::{luminance_atmosphere, SpectralMode, SpectralScene};
 use std::path::PathBuf;
@@ -16,12 +15,8 @@ use std::path::PathBuf;
 pub struct RenderArgs {
     #[command(flatten)]
     pub tables: TableArgs,
-    /// Named view: ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space.
-    #[arg(long, default_value = "ground-noon")]
-    pub view: String,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x720")]
-    pub size: String,
+    #[command(flatten)]
+    pub view_size: ViewSizeArgs,
     /// Output file: .png (8-bit sRGB, tone-mapped), .hdr or .exr (linear radiance).
     #[arg(long)]
     pub out: PathBuf,
@@ -89,33 +84,9 @@ fn view_with_overrides(args: &RenderArgs, mut view: View) -> Result<View, Failur
     Ok(view)
 }
 
-pub fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
-    let bad = || {
-        Failure::input(format!(
-            "--size must be WIDTHxHEIGHT (e.g. 1280x720), got '{s}'"
-        ))
-    };
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (usize, usize) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
-    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
-        return Err(Failure::input(format!(
-            "--size {w}x{h}: each side must be 1 to {MAX_IMAGE_SIDE} pixels"
-        )));
-    }
-    Ok((w, h))
-}
-
 pub fn run(args: &RenderArgs) -> Result<(), Failure> {
-    let view = named_view(&args.view).ok_or_else(|| {
-        let names: Vec<&str> = NAMED_VIEWS.iter().map(|(n, _)| *n).collect();
-        Failure::input(format!(
-            "unknown view '{}' (known: {})",
-            args.view,
-            names.join(", ")
-        ))
-    })?;
-    let view = view_with_overrides(args, view)?;
-    let (width, height) = parse_size(&args.size)?;
+    let view = view_with_overrides(args, args.view_size.named_view()?)?;
+    let (width, height) = args.view_size.size()?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
     super::out_path::check_writable(&args.out)?;
     let mode = tables_arg::mode(&args.tables)?;
@@ -125,7 +96,7 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
     let tone = args
         .tone
-        .tone_mapping(&atm, mode, named_view_exposure(&args.view))?;
+        .tone_mapping(&atm, mode, args.view_size.view_exposure())?;
     let tables = tables_arg::load(&args.tables, &atm)?;
     let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
@@ -148,7 +119,7 @@ fn render_spectral(
     let sun_atm = luminance_atmosphere(&spectral, &mode.bands());
     let tone = args
         .tone
-        .tone_mapping(&sun_atm, mode, named_view_exposure(&args.view))?;
+        .tone_mapping(&sun_atm, mode, args.view_size.view_exposure())?;
     let (tables, atmospheres) = tables_arg::load_spectral(&args.tables)?;
     let scene = SpectralScene::new(&tables, &atmospheres);
     let camera = Camera::new(view, spectral.bottom_radius_km, width, height);

@@ -69,7 +69,7 @@ fn config(args: &ReportArgs) -> Result<ReportConfig, Failure> {
         ReportConfig::full()
     };
     if let Some(size) = &args.size {
-        let (w, h) = super::render::parse_size(size)?;
+        let (w, h) = super::view_arg::parse_size(size)?;
         if w * h > 1 << 20 {
             return Err(Failure::input(format!(
                 "--size {w}x{h}: the reference would take days; at most 2^20 pixels"

@@ -14,15 +14,15 @@
 //! Test helpers: `--frames N` exits after N presented frames, `--script` tours all named views,
 //! `--screenshot-after N FILE` writes the window's pixels to a PNG after N presented frames.
 
+use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use glam::{DQuat, DVec3};
 use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
 use skyscatter::render::camera::{
-    direction, named_view, named_view_exposure, sun_direction, Camera, Projection, View,
-    NAMED_VIEWS,
+    direction, named_view_exposure, sun_direction, Camera, Projection, View, NAMED_VIEWS,
 };
 use skyscatter::render::frame::{render_display_only, render_linear, FrameOptions};
-use skyscatter::render::output::{write_image, LinearImage, MAX_IMAGE_SIDE};
+use skyscatter::render::output::{write_image, LinearImage};
 use skyscatter::render::tonemap::ToneMapping;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -41,12 +41,8 @@ const SCRIPT_FRAMES_PER_VIEW: u64 = 10;
 pub struct ViewArgs {
     #[command(flatten)]
     pub tables: TableArgs,
-    /// Starting view: ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space.
-    #[arg(long, default_value = "ground-noon")]
-    pub view: String,
-    /// Initial window size, WIDTHxHEIGHT (the window is resizable).
-    #[arg(long, default_value = "1280x720")]
-    pub size: String,
+    #[command(flatten)]
+    pub view_size: ViewSizeArgs,
     #[command(flatten)]
     pub tone: super::ToneArgs,
     /// Exit (code 0) after this many presented frames (for tests and soak runs).
@@ -93,33 +89,6 @@ skyscatter viewer controls
   Escape                quit
 Moving is done by rotating the world under the camera: travelling far over the ground changes
 the local sun elevation as on a real planet.";
-
-fn parse_size(s: &str) -> Result<(usize, usize), Failure> {
-    let bad = || {
-        Failure::input(format!(
-            "--size must be WIDTHxHEIGHT (e.g. 1280x720), got '{s}'"
-        ))
-    };
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (usize, usize) = (
-        w.trim().parse().map_err(|_| bad())?,
-        h.trim().parse().map_err(|_| bad())?,
-    );
-    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
-        return Err(Failure::input(format!(
-            "--size {w}x{h}: each side must be 1 to {MAX_IMAGE_SIDE} pixels"
-        )));
-    }
-    Ok((w, h))
-}
-
-fn unknown_view(name: &str) -> Failure {
-    let names: Vec<&str> = NAMED_VIEWS.iter().map(|(n, _)| *n).collect();
-    Failure::input(format!(
-        "unknown view '{name}' (known: {})",
-        names.join(", ")
-    ))
-}
 
 fn parse_screenshot(v: &Option<Vec<String>>) -> Result<Option<(u64, PathBuf)>, Failure> {
     let Some(v) = v else { return Ok(None) };
@@ -252,18 +221,18 @@ fn save_pixels(path: &Path, pixels: &[u32], width: usize, height: usize) -> Resu
 
 pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     // Check every input before touching the display or the tables.
-    let start = named_view(&args.view).ok_or_else(|| unknown_view(&args.view))?;
+    let start = args.view_size.named_view()?;
     let start_name = NAMED_VIEWS
         .iter()
-        .find(|(n, _)| *n == args.view)
+        .find(|(n, _)| *n == args.view_size.view)
         .map(|(n, _)| *n);
-    let (mut width, mut height) = parse_size(&args.size)?;
+    let (mut width, mut height) = args.view_size.size()?;
     let screenshot = parse_screenshot(&args.screenshot_after)?;
     let mode = tables_arg::mode(&args.tables)?;
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
     let base_tone = args
         .tone
-        .tone_mapping(&atm, mode, named_view_exposure(&args.view))?;
+        .tone_mapping(&atm, mode, args.view_size.view_exposure())?;
     let exposure_scale = mode.exposure_scale() as f32;
     tables_arg::options(&args.tables)?;
     // A table file given with --tables is read now, so that a missing, corrupt or mismatched
@@ -322,7 +291,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let mut state = State {
         view: start,
         name: start_name,
-        exposure: args.tone.exposure_or(named_view_exposure(&args.view))?,
+        exposure: args.tone.exposure_or(args.view_size.view_exposure())?,
     };
     let mut rendered: Option<(State, usize, usize)> = None;
     let mut title = String::with_capacity(256);
@@ -587,6 +556,7 @@ fn handle_input(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use skyscatter::render::camera::named_view;
 
     fn state() -> State {
         State {
@@ -641,10 +611,7 @@ mod tests {
     }
 
     #[test]
-    fn sizes_and_screenshot_args_parse() {
-        assert!(matches!(parse_size("320x180"), Ok((320, 180))));
-        assert!(parse_size("0x10").is_err());
-        assert!(parse_size("big").is_err());
+    fn screenshot_args_parse() {
         let ok = Some(vec!["3".to_string(), "a.png".to_string()]);
         assert_eq!(
             parse_screenshot(&ok).ok().flatten(),
