@@ -17,7 +17,7 @@ use skyscatter::mapping::TableSizes;
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
 use skyscatter::tables::file::{self, TableFileError, HEADER_LEN};
 use skyscatter::tables::{Precision, TableSet};
-use skyscatter::testing::TablesFixture;
+use skyscatter::testing::{scratch_dir, TablesFixture};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -44,11 +44,7 @@ fn encode(set: &TableSet) -> Vec<u8> {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("skyscatter-corrupt-{name}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir(&format!("corrupt-{name}"))
 }
 
 /// Writes `bytes` to `path` and loads it: must fail. Returns the error.

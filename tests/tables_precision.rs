@@ -2,7 +2,7 @@
 
 use skyscatter::mapping::{self};
 use skyscatter::tables::{file, Precision, TableSet};
-use skyscatter::testing::{SplitMix64, TablesFixture};
+use skyscatter::testing::{scratch_dir, SplitMix64, TablesFixture};
 
 /// Earth tables at half the default sizes, 3 orders, f32 (computed once for this binary).
 fn f32_tables() -> &'static TableSet {
@@ -67,8 +67,7 @@ fn f16_lookups_agree_with_f32_to_5e_4() {
 
 #[test]
 fn a_precomputed_set_survives_a_file_bit_for_bit() {
-    let dir = std::env::temp_dir().join(format!("skyscatter-precision-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("precision");
     for precision in [Precision::F32, Precision::F16] {
         let set = f32_tables().with_precision(precision);
         let path = dir.join(format!("{precision}.sstab"));
