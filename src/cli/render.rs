@@ -1,6 +1,6 @@
 //! `skyscatter render`: one named view to a PNG (tone-mapped), HDR or EXR (linear) file.
-//! Uses the scalar shading path (the oracle of the coming SIMD renderer); `--bands N > 3`
-//! shades every pixel with each triplet's tables and writes absolute linear sRGB.
+//! Frames come from the viewer's packet path (`render_linear`); `--bands N > 3` shades every
+//! pixel with each triplet's tables and writes absolute linear sRGB.
 
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
