@@ -84,6 +84,7 @@
 pub mod atmosphere;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod hash;
 pub mod integrate;
 pub mod mapping;
 pub mod precompute;

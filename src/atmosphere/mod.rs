@@ -375,7 +375,7 @@ impl BandAtmosphere {
     }
 
     /// Feeds every parameter, bit for bit, into `hash` (used to key table files).
-    pub fn hash_into(&self, hash: &mut crate::tables::hash::Fnv64) {
+    pub fn hash_into(&self, hash: &mut crate::hash::Fnv64) {
         for w in self.wavelengths_nm {
             hash.f64(w);
         }

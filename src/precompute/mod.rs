@@ -12,13 +12,14 @@ mod ray_simd;
 pub use ray_integrals::{compute_multiple_scattering, compute_single_scattering};
 
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
+use crate::hash::Fnv64;
 use crate::integrate::{
     self, bruneton_samples, densities, transmittance_along_ray, TransmittanceLookup,
 };
 use crate::mapping::{
     self, distance_to_bottom_atmosphere_boundary, ray_intersects_ground, Shell, TableSizes,
 };
-use crate::tables::{hash::Fnv64, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use crate::tables::{Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
 use density::{phase_weighted_sums, SphereSamples};
 use glam::DVec3;
 use rayon::prelude::*;

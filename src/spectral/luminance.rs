@@ -38,14 +38,13 @@
 //! folded modes.
 
 use crate::atmosphere::{Atmosphere, BandAtmosphere};
+use crate::hash::Fnv64;
 use crate::mapping::Shell;
 use crate::precompute::{
     self, PrecomputeError, PrecomputeOptions, PrecomputeReport, ProgressEvent,
 };
 use crate::render::shade::Scene;
-use crate::tables::{
-    hash::Fnv64, MuSBlend, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS,
-};
+use crate::tables::{MuSBlend, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use std::borrow::Cow;

@@ -4,7 +4,6 @@
 
 pub mod cache;
 pub mod file;
-pub mod hash;
 pub mod lanes;
 
 use crate::mapping::{self, Shell, TableSizes};

@@ -1,4 +1,6 @@
-//! FNV-1a 64-bit: a small, stable hash used to key table files by their parameters.
+//! FNV-1a 64-bit: a small, stable hash of parameters, a leaf module that every other module
+//! may use (the table cache keys table files by it: [`crate::precompute::parameter_hash`],
+//! [`crate::atmosphere::BandAtmosphere::hash_into`]).
 
 /// FNV-1a 64-bit hasher. Stable across platforms and releases (unlike `std`'s `DefaultHasher`).
 #[derive(Clone, Copy, Debug)]
