@@ -73,19 +73,6 @@ impl SpectralMode {
     pub fn outputs_srgb(self) -> bool {
         !matches!(self, SpectralMode::Rgb)
     }
-
-    /// Factor on the display exposure so that `--exposure` means the same in every mode for a
-    /// spectrally flat radiance: 1 W m⁻² sr⁻¹ nm⁻¹ is (1, 1, 1) in the RGB mode (Rec. 709
-    /// luminance 1) and has `Y = 683 ∫ ȳ dλ ≈ 7.3·10⁴ cd m⁻²` in the sRGB modes, so the factor
-    /// is 1 for [`SpectralMode::Rgb`] and `1/(683 ∫_{360}^{830} ȳ dλ)` otherwise.
-    pub fn exposure_scale(self) -> f64 {
-        if self.outputs_srgb() {
-            let y = super::colour::cmf_integral(LAMBDA_MIN_NM, LAMBDA_MAX_NM).y;
-            1.0 / (crate::atmosphere::spectra::MAX_LUMINOUS_EFFICACY * y)
-        } else {
-            1.0
-        }
-    }
 }
 
 /// N wavelength bands: centre wavelengths and widths, nm.

@@ -22,7 +22,7 @@
 use crate::atmosphere::spectra::{self, cie_1931, XYZ_TO_LINEAR_SRGB};
 use glam::{DMat3, DVec3};
 
-use super::bands::SpectralBands;
+use super::bands::{SpectralBands, SpectralMode, LAMBDA_MAX_NM, LAMBDA_MIN_NM};
 
 /// The matrix of [`XYZ_TO_LINEAR_SRGB`] (D65 sRGB primaries): `rgb = M · xyz`.
 pub fn xyz_to_linear_srgb_matrix() -> DMat3 {
@@ -65,6 +65,22 @@ pub fn integrate_against_cmf(f: &dyn Fn(f64) -> f64, knots_nm: &[f64], a: f64, b
 /// `∫_a^b (x̄, ȳ, z̄) dλ` (nm), exact for the linearly interpolated CIE tables.
 pub fn cmf_integral(a: f64, b: f64) -> DVec3 {
     integrate_against_cmf(&|_| 1.0, &[], a, b)
+}
+
+impl SpectralMode {
+    /// Factor on the display exposure so that `--exposure` means the same in every mode for a
+    /// spectrally flat radiance: 1 W m⁻² sr⁻¹ nm⁻¹ is (1, 1, 1) in the RGB mode (Rec. 709
+    /// luminance 1) and has `Y = 683 ∫ ȳ dλ ≈ 7.3·10⁴ cd m⁻²` in the sRGB modes, so the factor
+    /// is 1 for [`SpectralMode::Rgb`] and `1/(683 ∫_{360}^{830} ȳ dλ)` otherwise. (Defined
+    /// here, with the colour integrals, so that `bands` does not depend on `colour`.)
+    pub fn exposure_scale(self) -> f64 {
+        if self.outputs_srgb() {
+            let y = cmf_integral(LAMBDA_MIN_NM, LAMBDA_MAX_NM).y;
+            1.0 / (spectra::MAX_LUMINOUS_EFFICACY * y)
+        } else {
+            1.0
+        }
+    }
 }
 
 /// Per-band XYZ weights `w_i = 683 ∫_{λ_i − Δλ_i/2}^{λ_i + Δλ_i/2} (x̄, ȳ, z̄) dλ` (lm W⁻¹ nm):
