@@ -2,8 +2,9 @@
 //! of the atmosphere towards the sun, out of the top, read from a small table.
 //!
 //! The estimator's weights always use exact transmittances (adaptive quadrature); this table
-//! only shapes where distances are proposed ([`super::Proposal`], the sunlit distance proposal
-//! of `Reference::next_vertex`), so its interpolation error changes the noise, never the mean.
+//! only shapes where distances are proposed ([`super::proposals`]: the camera segment's
+//! proposal and the sunlit distance proposal), so its interpolation error changes the noise,
+//! never the mean.
 //! The density integrals `(∫ρ_R, ∫ρ_M, ∫ρ_O)` (km) do not depend on the wavelength: one table
 //! serves every wavelength through [`super::Monochromatic::optical_depth`].
 
@@ -14,8 +15,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Texels of the table along the direction (the transmittance table's `x_mu` axis, which
-/// crowds texels towards the horizon) and along the radius. With 32 along the radius the
-/// worst optical-depth error of the test below was 10.9 %, with 64 it is 5.4 %.
+/// crowds texels towards the horizon) and along the radius: 64 radii keep the test below
+/// within its 8 % of optical depth with a margin (docs/ARCHITECTURE.md, § Reference path
+/// tracer).
 const MU_TEXELS: usize = 128;
 const R_TEXELS: usize = 64;
 
@@ -94,8 +96,8 @@ mod tests {
     use std::f64::consts::PI;
 
     /// The table's sun transmittance at 550 nm agrees with the exact one within 8 % of
-    /// optical depth (5.4 % measured) at random sunlit points with τ < 20 (what a proposal needs), and reports the
-    /// planet's shadow exactly.
+    /// optical depth at random sunlit points with τ < 20 (what a proposal needs), and reports
+    /// the planet's shadow exactly.
     #[test]
     fn sun_depths_follow_the_exact_optical_depth() {
         let atmosphere = Atmosphere::preset("earth").unwrap();

@@ -1,17 +1,55 @@
 //! Validation of the reference path tracer: single scattering against the deterministic
 //! integrator, energy conservation in a white furnace, no NaN anywhere, determinism.
 
+use super::proposals::{lit_interval, sees_sun_centre, Proposal};
+use super::rng::Rng;
 use super::*;
-use crate::atmosphere::RGB_WAVELENGTHS_NM;
+use crate::atmosphere::{spectra, Atmosphere, RGB_WAVELENGTHS_NM};
 use crate::integrate::{
     single_scattering_direct, single_scattering_radiance, view_and_sun_directions,
 };
 use crate::mapping::{ray_intersects_ground, Shell};
+use glam::DVec3;
+use std::f64::consts::PI;
 
 /// Camera, view and sun of the ray parameters (r, mu, mu_s, nu): camera at `(0, 0, r)`.
 fn ray(r: f64, mu: f64, mu_s: f64, nu: f64) -> (DVec3, DVec3, DVec3) {
     let (view, sun) = view_and_sun_directions(mu, mu_s, nu);
     (DVec3::new(0.0, 0.0, r), view, sun)
+}
+
+/// `atmosphere` made a white furnace: no absorption (ozone 0, Mie extinction = Mie
+/// scattering) and a ground of albedo 1, so nothing destroys light.
+fn white_furnace(mut atmosphere: Atmosphere) -> Atmosphere {
+    let s = &mut atmosphere.spectrum;
+    s.absorption_extinction_per_m
+        .iter_mut()
+        .for_each(|v| *v = 0.0);
+    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
+    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
+    atmosphere
+}
+
+/// Options of `samples` paths seeded with `seed`, lit by a uniform environment of radiance 1.
+fn furnace_options(samples: usize, seed: u64) -> ReferenceOptions {
+    ReferenceOptions {
+        samples,
+        seed,
+        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
+        ..Default::default()
+    }
+}
+
+/// `∫_{360}^{830} (x̄, ȳ, z̄) dλ` of the linearly interpolated CIE table: the trapezoid rule
+/// on its 5 nm samples (exact for it).
+fn cmf_integrals() -> [f64; 3] {
+    let cmf = spectra::cie_1931();
+    let trapezoid = |v: &[f64]| -> f64 { v.windows(2).map(|w| 2.5 * (w[0] + w[1])).sum() };
+    [
+        trapezoid(&cmf.x_bar),
+        trapezoid(&cmf.y_bar),
+        trapezoid(&cmf.z_bar),
+    ]
 }
 
 /// With one scattering order the path tracer estimates the single-scattering integral that
@@ -67,13 +105,7 @@ fn one_order_matches_the_direct_single_scattering_integrator() {
 /// 0.25 % (so the test can fail), and the light lost to the order cap below 1e-3.
 #[test]
 fn white_furnace_returns_the_environment_radiance() {
-    let mut atmosphere = Atmosphere::preset("earth").unwrap();
-    let s = &mut atmosphere.spectrum;
-    s.absorption_extinction_per_m
-        .iter_mut()
-        .for_each(|v| *v = 0.0);
-    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
-    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
+    let atmosphere = white_furnace(Atmosphere::preset("earth").unwrap());
     atmosphere.validate().unwrap();
     let sun = DVec3::Z;
     // Zenith and horizon from the ground, down from 10 km, down from orbit, the limb from
@@ -92,13 +124,7 @@ fn white_furnace_returns_the_environment_radiance() {
         (DVec3::new(0.0, -8000.0, 7000.0), DVec3::Y, 16),
     ];
     for (camera, view, samples) in rays {
-        let options = ReferenceOptions {
-            samples,
-            seed: 5,
-            lighting: Lighting::UniformEnvironment { radiance: 1.0 },
-            ..Default::default()
-        };
-        let reference = Reference::new(&atmosphere, options);
+        let reference = Reference::new(&atmosphere, furnace_options(samples, 5));
         let got = reference.radiance(camera, view, sun, &[440.0, 680.0]);
         for k in 0..2 {
             let (m, s, t) = (got.mean[k], got.stderr[k], got.truncated_throughput[k]);
@@ -114,20 +140,8 @@ fn white_furnace_returns_the_environment_radiance() {
 /// orders): still 1 within 1 %, and the order cap of 256 loses less than 1e-3.
 #[test]
 fn white_furnace_holds_in_dense_haze() {
-    let mut atmosphere = Atmosphere::preset("dense-haze").unwrap();
-    let s = &mut atmosphere.spectrum;
-    s.absorption_extinction_per_m
-        .iter_mut()
-        .for_each(|v| *v = 0.0);
-    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
-    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
-    let options = ReferenceOptions {
-        samples: 120_000,
-        seed: 6,
-        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
-        ..Default::default()
-    };
-    let reference = Reference::new(&atmosphere, options);
+    let atmosphere = white_furnace(Atmosphere::preset("dense-haze").unwrap());
+    let reference = Reference::new(&atmosphere, furnace_options(120_000, 6));
     for (camera, view) in [
         (DVec3::new(0.0, 0.0, 6360.001), DVec3::new(0.0, 0.6, 0.8)),
         (DVec3::new(0.0, 0.0, 6365.0), -DVec3::Z),
@@ -251,28 +265,9 @@ fn results_do_not_depend_on_the_thread_count() {
 /// errors per component, and the standard error below 2 % (so the test can fail).
 #[test]
 fn xyz_of_the_white_furnace_is_the_integral_of_the_colour_matching_functions() {
-    let mut atmosphere = Atmosphere::preset("earth").unwrap();
-    let s = &mut atmosphere.spectrum;
-    s.absorption_extinction_per_m
-        .iter_mut()
-        .for_each(|v| *v = 0.0);
-    s.mie_extinction_per_m = s.mie_scattering_per_m.clone();
-    s.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
-    let options = ReferenceOptions {
-        samples: 20_000,
-        seed: 8,
-        lighting: Lighting::UniformEnvironment { radiance: 1.0 },
-        ..Default::default()
-    };
-    let reference = Reference::new(&atmosphere, options);
-    let cmf = spectra::cie_1931();
-    let trapezoid =
-        |values: &[f64]| -> f64 { values.windows(2).map(|w| 2.5 * (w[0] + w[1])).sum() };
-    let want = [
-        trapezoid(&cmf.x_bar),
-        trapezoid(&cmf.y_bar),
-        trapezoid(&cmf.z_bar),
-    ];
+    let atmosphere = white_furnace(Atmosphere::preset("earth").unwrap());
+    let reference = Reference::new(&atmosphere, furnace_options(20_000, 8));
+    let want = cmf_integrals();
     assert!((want[1] - 106.86).abs() < 0.1, "∫ȳ = {}", want[1]);
     let got = reference.radiance_xyz(
         DVec3::new(0.0, 0.0, 6361.0),
@@ -337,30 +332,10 @@ fn stratified_xyz_agrees_with_uniform_xyz_at_a_fraction_of_the_paths() {
             u.stderr[1]
         );
     }
-    // White furnace: ∫(x̄, ȳ, z̄) dλ (trapezoid on the 5 nm table, exact for it).
-    let mut furnace = atmosphere.clone();
-    let sp = &mut furnace.spectrum;
-    sp.absorption_extinction_per_m
-        .iter_mut()
-        .for_each(|v| *v = 0.0);
-    sp.mie_extinction_per_m = sp.mie_scattering_per_m.clone();
-    sp.ground_albedo.iter_mut().for_each(|v| *v = 1.0);
-    let reference = Reference::new(
-        &furnace,
-        ReferenceOptions {
-            samples: 256,
-            seed: 9,
-            lighting: Lighting::UniformEnvironment { radiance: 1.0 },
-            ..Default::default()
-        },
-    );
-    let cmf = spectra::cie_1931();
-    let trapezoid = |v: &[f64]| -> f64 { v.windows(2).map(|w| 2.5 * (w[0] + w[1])).sum() };
-    let want = [
-        trapezoid(&cmf.x_bar),
-        trapezoid(&cmf.y_bar),
-        trapezoid(&cmf.z_bar),
-    ];
+    // White furnace: ∫(x̄, ȳ, z̄) dλ.
+    let furnace = white_furnace(atmosphere.clone());
+    let reference = Reference::new(&furnace, furnace_options(256, 9));
+    let want = cmf_integrals();
     let got = reference.radiance_xyz_stratified(camera, DVec3::new(0.6, 0.0, 0.8), sun, strata);
     for (k, want) in want.iter().enumerate() {
         assert!(
@@ -440,19 +415,9 @@ fn lit_interval_is_where_the_ray_leaves_the_shadow() {
 /// plain free flight and phase sampling within 4 combined standard errors, and their relative
 /// standard errors are lower (geometric mean ratio over the 24 single-seed estimates).
 ///
-/// The paths' weights are heavy-tailed here, most of all without the proposals: plain sampling
-/// can miss the rare bright paths and come out at half the mean with a standard error that does
-/// not show it. On the second ray (looking 30° up, away from the sun) the three seeds of 4000
-/// plain paths pool to 6.7 ± 0.8 e-6 at 550 nm, while 400 000 plain paths give 11.9 ± 0.4 e-6
-/// and 100 000 with the proposals 12.6 ± 0.3 e-6 (the scratch runs of session 8); on the third
-/// ray at 440 nm the pooled plain paths give 7.4 e-6 while 800 000 paths, with or without any
-/// of the proposals, give 10.0–10.1 ± 0.7 e-6. The mean check leaves those two rays out, as
-/// plain sampling would need ~100× the paths there. Over seeds 0–5 the stderr ratios were 0.51,
-/// 0.51, 1.86 and 0.36 for the four rays, 0.64 overall (0.64, 0.51, 1.85, 0.36 and 0.68 with
-/// the shadow proposals at the first two vertices instead of four). The third ray (sun 10°
-/// down, looking along the horizon towards it) is the one they make worse: its light is mostly
-/// single scattering where the view leaves the shadow, which the camera segment's sunlight
-/// share already samples, and the proposals add paths of up to twice the weight.
+/// The mean check leaves out the second and third rays: the paths' weights are heavy-tailed
+/// there, and plain sampling misses the rare bright paths with a standard error that does not
+/// show it (docs/ARCHITECTURE.md, § Reference path tracer).
 #[test]
 fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
     let atmosphere = Atmosphere::preset("earth").unwrap();
@@ -565,7 +530,7 @@ fn sunlight_proposals_are_unbiased_and_lower_sunset_noise() {
 }
 
 /// The sunlit proposal's transmittance bound is never below the exact transmittance (which
-/// keeps the MIS weights of `next_vertex` bounded), and not far above it where it matters:
+/// keeps the MIS weights of `Reference::next_vertex_by_proposal` bounded), and not far above it where it matters:
 /// random rays from random points of Earth's and the dense-haze atmosphere at 440 and 680 nm,
 /// the sun straight up (every point lit), random distances along each.
 #[test]
