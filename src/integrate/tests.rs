@@ -1,7 +1,12 @@
 //! Tests of the integrators against closed forms and independent brute-force quadrature.
 
 use super::*;
-use crate::atmosphere::Atmosphere;
+use crate::atmosphere::{Atmosphere, BandAtmosphere};
+use crate::mapping::{
+    distance_to_nearest_atmosphere_boundary, distance_to_top_atmosphere_boundary,
+    ray_intersects_ground, Shell,
+};
+use glam::DVec3;
 
 fn earth() -> BandAtmosphere {
     Atmosphere::preset("earth").unwrap().rgb()
