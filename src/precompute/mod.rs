@@ -14,11 +14,9 @@ pub use ray_integrals::{compute_multiple_scattering, compute_single_scattering};
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::hash::Fnv64;
 use crate::integrate::{
-    self, bruneton_samples, densities, transmittance_along_ray, TransmittanceLookup,
+    self, bruneton_samples, densities, GroundHit, SphereGrid, TransmittanceLookup,
 };
-use crate::mapping::{
-    self, distance_to_bottom_atmosphere_boundary, ray_intersects_ground, Shell, TableSizes,
-};
+use crate::mapping::{self, Shell, TableSizes};
 use crate::tables::{Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
 use density::{phase_weighted_sums, SphereSamples};
 use glam::DVec3;
@@ -407,30 +405,58 @@ fn texel_nominal_nu(sizes: &TableSizes) -> Vec<f64> {
     nu
 }
 
-/// Radiance of scattering order `order` from the delta tables, phase functions applied:
-/// order 1 is `R·P_R(ν) + M·P_M(ν)` from the single-scattering tables; higher orders are the
-/// multiple-scattering table as stored.
-#[allow(clippy::too_many_arguments)]
-fn order_radiance(
-    atm: &BandAtmosphere,
-    shell: &Shell,
-    sizes: &TableSizes,
-    order: u32,
-    delta_rayleigh: &Table4<f32>,
-    delta_mie: &Table4<f32>,
-    delta_multiple: &Table4<f32>,
-    r: f64,
-    mu: f64,
-    mu_s: f64,
-    nu: f64,
-    ground: bool,
-) -> DVec3 {
-    let c = mapping::scattering_coord(shell, sizes, r, mu, mu_s, nu, ground);
-    if order == 1 {
-        delta_rayleigh.sample(c) * rayleigh_phase(nu)
-            + delta_mie.sample(c) * cornette_shanks_phase(atm.mie_phase_g, nu)
-    } else {
-        delta_multiple.sample(c)
+/// The delta tables of the orders computed so far: the single-scattering tables (Rayleigh,
+/// Mie) and the multiple-scattering table of the last order.
+struct DeltaTables<'a> {
+    atm: &'a BandAtmosphere,
+    shell: Shell,
+    sizes: TableSizes,
+    rayleigh: &'a Table4<f32>,
+    mie: &'a Table4<f32>,
+    multiple: &'a Table4<f32>,
+}
+
+impl<'a> DeltaTables<'a> {
+    fn new(
+        atm: &'a BandAtmosphere,
+        lut: &TransmittanceLookup,
+        rayleigh: &'a Table4<f32>,
+        mie: &'a Table4<f32>,
+        multiple: &'a Table4<f32>,
+    ) -> DeltaTables<'a> {
+        DeltaTables {
+            atm,
+            shell: lut.shell,
+            sizes: lut.sizes,
+            rayleigh,
+            mie,
+            multiple,
+        }
+    }
+
+    /// Radiance of scattering order `order` at (r, mu, mu_s, nu), phase functions applied:
+    /// order 1 is `R·P_R(ν) + M·P_M(ν)` from the single-scattering tables; higher orders are
+    /// the multiple-scattering table as stored.
+    fn order_radiance(
+        &self,
+        order: u32,
+        (r, mu, mu_s, nu): (f64, f64, f64, f64),
+        ground: bool,
+    ) -> DVec3 {
+        let c = mapping::scattering_coord(&self.shell, &self.sizes, r, mu, mu_s, nu, ground);
+        if order == 1 {
+            self.rayleigh.sample(c) * rayleigh_phase(nu)
+                + self.mie.sample(c) * cornette_shanks_phase(self.atm.mie_phase_g, nu)
+        } else {
+            self.multiple.sample(c)
+        }
+    }
+
+    /// [`Self::order_radiance`] of `order` as a [`integrate::RadianceSource`].
+    fn of_order(&self, order: u32) -> impl integrate::RadianceSource + '_ {
+        move |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
+            self.order_radiance(order, (r, mu, mu_s, nu), ground)
+        }
     }
 }
 
@@ -453,8 +479,8 @@ pub fn compute_scattering_density(
     let mut density: Table4<f32> = Table4::zeros(&sizes);
     let slab = sizes.scattering_mu * row_len(&sizes);
     let polar = bruneton_samples::SCATTERING_DENSITY;
-    let dtheta = PI / polar as f64;
-    let dphi = PI / polar as f64;
+    let grid = SphereGrid::new(polar);
+    let delta = DeltaTables::new(atm, lut, delta_rayleigh, delta_mie, delta_multiple);
     let with_rayleigh = atm.has_rayleigh();
     let with_mie = atm.has_mie_scattering();
     let ground_irradiance = |mu_s: f64| {
@@ -475,44 +501,17 @@ pub fn compute_scattering_density(
                 // Gather the incoming radiance over the sphere, in the sun's frame.
                 samples.clear();
                 for l in 0..polar {
-                    let theta = (l as f64 + 0.5) * dtheta;
-                    let (sin_theta, cos_theta) = theta.sin_cos();
-                    let ground = ray_intersects_ground(&shell, r, cos_theta);
-                    let (distance_to_ground, transmittance_to_ground) = if ground {
-                        let d = distance_to_bottom_atmosphere_boundary(&shell, r, cos_theta);
-                        (
-                            d,
-                            transmittance_along_ray(lut, &shell, r, cos_theta, d, true),
-                        )
-                    } else {
-                        (0.0, DVec3::ZERO)
-                    };
+                    let row = grid.row(l);
+                    let ground = GroundHit::along(lut, &shell, r, row.1);
                     for m in 0..2 * polar {
-                        let phi = (m as f64 + 0.5) * dphi;
-                        let omega_i =
-                            DVec3::new(phi.cos() * sin_theta, phi.sin() * sin_theta, cos_theta);
-                        let domega = dtheta * dphi * sin_theta;
+                        let (omega_i, domega) = grid.direction(row, m);
                         let nu1 = omega_s.dot(omega_i);
-                        let mut radiance = order_radiance(
-                            atm,
-                            &shell,
-                            &sizes,
-                            order - 1,
-                            delta_rayleigh,
-                            delta_mie,
-                            delta_multiple,
-                            r,
-                            omega_i.z,
-                            mu_s,
-                            nu1,
-                            ground,
-                        );
-                        if ground {
-                            let normal = (DVec3::Z * r + omega_i * distance_to_ground).normalize();
-                            radiance += transmittance_to_ground
-                                * atm.ground_albedo
-                                * (1.0 / PI)
-                                * ground_irradiance(normal.dot(omega_s));
+                        let ray = (r, omega_i.z, mu_s, nu1);
+                        let mut radiance = delta.order_radiance(order - 1, ray, ground.is_some());
+                        if let Some(hit) = &ground {
+                            let directions = (omega_i, omega_s);
+                            radiance +=
+                                hit.reflected_radiance(atm, r, directions, &ground_irradiance);
                         }
                         samples.push(omega_i.to_array(), (radiance * domega).to_array());
                     }
@@ -573,24 +572,10 @@ pub fn compute_indirect_irradiance(
 ) -> Table2 {
     let sizes = lut.sizes;
     let shell = lut.shell;
+    let delta = DeltaTables::new(atm, lut, delta_rayleigh, delta_mie, delta_multiple);
+    let sky = delta.of_order(order);
     Table2::from_fn_par(sizes.irradiance_mu_s, sizes.irradiance_r, |x, y| {
         let (r, mu_s) = irradiance_texel_params(&shell, &sizes, x, y);
-        let sky = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-            order_radiance(
-                atm,
-                &shell,
-                &sizes,
-                order,
-                delta_rayleigh,
-                delta_mie,
-                delta_multiple,
-                r,
-                mu,
-                mu_s,
-                nu,
-                ground,
-            )
-        };
         integrate::indirect_irradiance(r, mu_s, &sky, bruneton_samples::INDIRECT_IRRADIANCE)
     })
 }

@@ -46,6 +46,35 @@ struct Stages {
     mie: Table4<f32>,
 }
 
+impl Stages {
+    fn lut(&self) -> TransmittanceLookup<'_> {
+        TransmittanceLookup {
+            shell: Shell::of(&self.atm),
+            sizes: self.sizes,
+            table: &self.transmittance,
+        }
+    }
+
+    /// The delta tables after single scattering (no multiple scattering yet: `zero`).
+    fn order_1_tables<'a>(&'a self, zero: &'a Table4<f32>) -> DeltaTables<'a> {
+        DeltaTables::new(&self.atm, &self.lut(), &self.rayleigh, &self.mie, zero)
+    }
+
+    /// The scattering density of order 2 ([`compute_scattering_density`]).
+    fn order_2_density(&self, zero: &Table4<f32>) -> Table4<f32> {
+        let (lut, irradiance) = (self.lut(), &self.direct_irradiance);
+        compute_scattering_density(
+            &self.atm,
+            &lut,
+            2,
+            &self.rayleigh,
+            &self.mie,
+            zero,
+            irradiance,
+        )
+    }
+}
+
 fn stages() -> Stages {
     let atm = Atmosphere::preset("earth").unwrap().rgb();
     let sizes = small_sizes();
@@ -74,11 +103,7 @@ fn stages() -> Stages {
 fn single_scattering_table_equals_the_plain_integrator() {
     let s = stages();
     let shell = Shell::of(&s.atm);
-    let lut = TransmittanceLookup {
-        shell,
-        sizes: s.sizes,
-        table: &s.transmittance,
-    };
+    let lut = s.lut();
     for (i_r, i_mu, i_mu_s, i_nu) in sample_texels(&s.sizes) {
         let p = mapping::scattering_texel_params(&shell, &s.sizes, i_r, i_mu, i_mu_s, i_nu);
         let (want_r, want_m) = single_scattering(
@@ -111,37 +136,11 @@ fn single_scattering_table_equals_the_plain_integrator() {
 fn gathered_scattering_density_matches_the_plain_integral() {
     let s = stages();
     let shell = Shell::of(&s.atm);
-    let lut = TransmittanceLookup {
-        shell,
-        sizes: s.sizes,
-        table: &s.transmittance,
-    };
+    let lut = s.lut();
     let zero: Table4<f32> = Table4::zeros(&s.sizes);
-    let density = compute_scattering_density(
-        &s.atm,
-        &lut,
-        2,
-        &s.rayleigh,
-        &s.mie,
-        &zero,
-        &s.direct_irradiance,
-    );
-    let incoming = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-        order_radiance(
-            &s.atm,
-            &shell,
-            &s.sizes,
-            1,
-            &s.rayleigh,
-            &s.mie,
-            &zero,
-            r,
-            mu,
-            mu_s,
-            nu,
-            ground,
-        )
-    };
+    let density = s.order_2_density(&zero);
+    let single = s.order_1_tables(&zero);
+    let incoming = single.of_order(1);
     let ground_irradiance = |mu_s: f64| {
         let (u, v) = mapping::irradiance_uv(&shell, &s.sizes, s.atm.bottom_radius_km, mu_s);
         s.direct_irradiance.bilinear(u, v)
@@ -179,21 +178,9 @@ fn gathered_scattering_density_matches_the_plain_integral() {
 fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
     let s = stages();
     let shell = Shell::of(&s.atm);
-    let lut = TransmittanceLookup {
-        shell,
-        sizes: s.sizes,
-        table: &s.transmittance,
-    };
+    let lut = s.lut();
     let zero: Table4<f32> = Table4::zeros(&s.sizes);
-    let density = compute_scattering_density(
-        &s.atm,
-        &lut,
-        2,
-        &s.rayleigh,
-        &s.mie,
-        &zero,
-        &s.direct_irradiance,
-    );
+    let density = s.order_2_density(&zero);
     let multiple = compute_multiple_scattering(&s.atm, &lut, &density);
     let density_lookup = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
         density.sample(mapping::scattering_coord(
@@ -221,22 +208,8 @@ fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
         );
     }
     let irradiance = compute_indirect_irradiance(&s.atm, &lut, 1, &s.rayleigh, &s.mie, &zero);
-    let sky = |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
-        order_radiance(
-            &s.atm,
-            &shell,
-            &s.sizes,
-            1,
-            &s.rayleigh,
-            &s.mie,
-            &zero,
-            r,
-            mu,
-            mu_s,
-            nu,
-            ground,
-        )
-    };
+    let single = s.order_1_tables(&zero);
+    let sky = single.of_order(1);
     for y in 0..s.sizes.irradiance_r {
         for x in 0..s.sizes.irradiance_mu_s {
             let (r, mu_s) = irradiance_texel_params(&shell, &s.sizes, x, y);
