@@ -193,9 +193,9 @@ impl Atmosphere {
                 });
             }
         }
-        // The tables are f32: radiance up to ~1e38. 1e9 W m⁻² nm⁻¹ is ~5e8 times the Sun
-        // seen from the Earth, far beyond any planet, and keeps every table value finite even
-        // for a tiny sun disc (its radiance is E/(π α²)). Issue 5: 1e300 overflowed.
+        // The tables are f32 (radiance up to ~1e38): 1e9 W m⁻² nm⁻¹, ~5e8 times the Sun seen
+        // from the Earth, keeps every table value finite even for a tiny sun disc (its
+        // radiance is E/(π α²)).
         const MAX_SOLAR_IRRADIANCE: f64 = 1e9;
         if let Some(index) = s
             .solar_irradiance_w_m2_nm

@@ -26,10 +26,9 @@ const EARTH_MIE_SINGLE_SCATTERING_ALBEDO: f64 = 0.9;
 const EARTH_MAX_OZONE_NUMBER_DENSITY_PER_M3: f64 = 300.0 * 2.687e20 / 15000.0;
 
 /// The lowest sun the Earth tables cover, as a sun zenith angle in degrees: 108°, the sun 18°
-/// below the horizon, where astronomical twilight ends. Bruneton's demo stops at 102° (−12°),
-/// where the tables clamp and the zenith sky stops darkening (it rose 0.07 % per 0.1° below,
-/// `tests/seams.rs`). Below 108° the sky keeps its value at 108°, by then 5e-8 of the zenith
-/// luminance with the sun on the horizon.
+/// below the horizon, where astronomical twilight ends: Bruneton's demo stops at 102° (−12°),
+/// where the sky is still bright enough that its clamp shows (docs/ARCHITECTURE.md,
+/// § Atmosphere). Below 108° the sky keeps its value at 108°.
 pub const EARTH_MU_S_MIN_DEGREES: f64 = 108.0;
 
 /// The Earth of Bruneton's 2017 demo, spectral (360–830 nm every 10 nm), with `mu_s_min` =

@@ -31,9 +31,7 @@ fn exponential_segment_factors(kappa: f64) -> (f64, f64) {
 /// is 0 both are taken linear: `∫ = Δ·((g_i/3 + g_{i+1}/6) h_i + (g_i/6 + g_{i+1}/3) h_{i+1})`.
 ///
 /// Exact for exponential densities and transmittance whatever the optical depth of an
-/// interval — Bruneton's trapezoid is not: it overestimates an interval of optical depth κ by
-/// about κ/2 when κ is large (thick haze gains energy with every order) and a Mie layer of
-/// scale height 1.2 km sampled every 1.2 km by 8 %.
+/// interval, which Bruneton's trapezoid is not (docs/ARCHITECTURE.md, § Integrators).
 pub fn log_linear_weights(delta: f64, g: &[DVec3]) -> Vec<DVec3> {
     let n = g.len();
     let mut weights = vec![DVec3::ZERO; n];

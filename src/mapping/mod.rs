@@ -1,7 +1,8 @@
 //! Mappings between the physical parameters of a ray — `r` (km from the planet centre),
 //! `mu` (cosine of the view zenith angle), `mu_s` (cosine of the sun zenith angle), `nu`
-//! (cosine of the view–sun angle) — and texture coordinates in [0, 1] (Bruneton 2017, §4 of
-//! DESIGN.md). Texel centres sit at `texcoord(x, n) = 0.5/n + x·(1 − 1/n)`.
+//! (cosine of the view–sun angle) — and texture coordinates in [0, 1] (after Bruneton 2017;
+//! docs/ARCHITECTURE.md, § Mappings). Texel centres sit at
+//! `texcoord(x, n) = 0.5/n + x·(1 − 1/n)`.
 //!
 //! Every function here is total: NaN or out-of-domain inputs are clamped into the domain, so
 //! outputs are always finite and coordinates always lie in [0, 1].
@@ -68,10 +69,8 @@ impl Default for TableSizes {
     /// Bruneton 2017's sizes (transmittance 256×64, scattering 32×128×32×8, irradiance 64×16)
     /// except 48 instead of 32 texels on the scattering r axis, which
     /// [`scattering_unit_r`] spaces more densely near the ground and less near the top, and
-    /// 256 instead of 64 on the irradiance mu_s axis: below the horizon the sky irradiance
-    /// falls ~2× per 64-texel step (1.8° of sun), and the bilinear look-up read it 77 % too
-    /// bright with the sun 6° down (5.75°: 92 %; against 1 024 texels); with 256, 6 % there
-    /// and ≤ 2 % at most sun angles, for 37 KiB and the same four taps per look-up.
+    /// 256 instead of 64 on the irradiance mu_s axis, along which the sky irradiance falls
+    /// steeply with the sun below the horizon (docs/ARCHITECTURE.md, § Mappings).
     fn default() -> Self {
         TableSizes {
             transmittance_mu: 256,
@@ -327,19 +326,9 @@ fn unit_mu_s(shell: &Shell, mu_s: f64) -> f64 {
 /// `H`: `x_r = sqrt(rho/H)` (0 for a degenerate shell, H = 0); the inverse is
 /// `rho = H·x_r²`.
 ///
-/// Bruneton 2017 uses `x_r = rho/H`, which puts the scattering texels at the altitudes
-/// `h_i ≈ (H²/2R)·(i/(n − 1))²`: on Earth with his 32 texels the first above the ground is at
-/// 62 m, and a camera at 1 m is interpolated between it and the ground texel, where rays into
-/// the ground have zero length. In-scattering grows with the ray length L like
-/// `(1 − e^{−τL})/τ`, so that blend was 8–22 % low for the ground-side rays next to the
-/// horizon (their length at 1 m is 3.6 km, at 62 m 28 km) and bent their radiance by up to
-/// 7.6 % between 0.01° steps. The square root puts the texels at
-/// `h_i ≈ (H²/2R)·(i/(n − 1))⁴`; at the default 48 texels 1.2 cm, 20 cm, 1.0 m, 3.2 m, 7.8 m …
-/// 55 km, 60 km (ground-side rays up to 0.40, 1.6, 3.6 km long at the first three). On the
-/// horizon sweep of `tests/seams.rs` the ratio of the tables to single scattering then stays
-/// within 0.40 % of its neighbours for cameras from 10 cm to 30 km (0.15 % at 1 m). The texels
-/// near the top are coarser than with `rho/H` at the same count (5.0 km apart at 48 texels;
-/// 3.8 km with `rho/H` and 32), which is why the default has 48 instead of 32.
+/// Bruneton 2017's `x_r = rho/H` puts the texels at the altitudes `h_i ≈ (H²/2R)·(i/(n − 1))²`,
+/// too far apart near the ground for the ground-side rays of a camera there; the square root
+/// puts them at `h_i ≈ (H²/2R)·(i/(n − 1))⁴` (docs/ARCHITECTURE.md, § Mappings).
 #[inline]
 pub fn scattering_unit_r(rho: f64, horizon_distance_km: f64) -> f64 {
     if horizon_distance_km > 0.0 {

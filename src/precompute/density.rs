@@ -1,4 +1,5 @@
-//! The scattering-density stage, restructured (DESIGN.md §10): for a fixed (r, mu_s) the
+//! The scattering-density stage, restructured (docs/ARCHITECTURE.md, § Precomputation, the
+//! gather-once scattering density): for a fixed (r, mu_s) the
 //! radiance arriving from every direction of the quadrature sphere is gathered once; every
 //! (mu, nu) texel of that slice is then a phase-weighted sum over the same samples,
 //! `J_j = β_R Σ_k P_R(v_j·ω_k) L_k dω_k + β_M Σ_k P_M(v_j·ω_k) L_k dω_k`, evaluated eight

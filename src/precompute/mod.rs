@@ -295,14 +295,9 @@ pub fn precompute(
         let contribution = (added / radiance_so_far.max(DVec3::splat(1e-300))).max_element();
         report.order_contributions.push(contribution);
         radiance_so_far += added;
-        // With albedos ≤ 1 each order carries less light than the one before (every
-        // scattering or ground bounce loses some); an order that outgrows the previous one
-        // three times in a row is the quadrature failing on an optically thick medium, and
-        // left alone it grows geometrically until the tables overflow (issue 5: Mie
-        // extinction 0.01 m⁻¹ at albedo 1 reached inf by order 40). Growth by a few per
-        // cent is a real transient of optically thick air (`dense-haze` grows by ~1 % at
-        // orders 4–6 while the light settles into its slowest-decaying distribution), hence
-        // the 10 % margin.
+        // With albedos ≤ 1 each order carries less light than the one before, so growth by
+        // more than 10 % three orders in a row is the quadrature failing on an optically
+        // thick medium (docs/ARCHITECTURE.md, § Precomputation).
         let ratio = (added / previous_added.max(DVec3::splat(1e-300))).max_element();
         growing_orders = if ratio > 1.1 { growing_orders + 1 } else { 0 };
         if growing_orders >= 3 {
@@ -388,10 +383,8 @@ pub(crate) fn row_len(sizes: &TableSizes) -> usize {
 /// nominal nu (the nu range `mu·mu_s ± sqrt((1 − mu²)(1 − mu_s²))` shrinks to a point as
 /// mu_s → ±1 or mu → ±1), the texel holds the radiance of the clamped geometry; dividing it
 /// by the phase of the *clamped* nu instead would scale it by `P_R(nu)/P_R(nu_clamped)` at
-/// render time, which is not how multiple scattering depends on nu: with the sun high
-/// (between the last two mu_s texels, cos 42° … 1) that made the second order 12 % too high
-/// in green and blue on a sky ray from the ground (the path tracer and a table-free
-/// integration of the same order agree to 2 %).
+/// render time, which is not how multiple scattering depends on nu (docs/ARCHITECTURE.md,
+/// § Precomputation).
 fn texel_nominal_nu(sizes: &TableSizes) -> Vec<f64> {
     let n = sizes.scattering_texels();
     let per_row = sizes.scattering_nu * sizes.scattering_mu_s;
@@ -600,9 +593,7 @@ fn accumulate_multiple(scattering: &mut Table4<f32>, delta: &Table4<f32>, texel_
 /// `(R + M)/(4π)` per band (both phase functions integrate to 1 over the sphere).
 ///
 /// Not `R·P_R(ν) + M·P_M(ν)` at the texels' ν: the ν axis has texels at exactly ±1, where a
-/// sharp Mie peak dominates such a sum (P_M(1) ≈ 10¹² sr⁻¹ for g = 0.999999), so every later
-/// order looked negligible and `--orders auto` stopped after 2 orders although Rayleigh
-/// multiple scattering still added 30 % (issue 5).
+/// sharp Mie peak would dominate such a sum and make every later order look negligible.
 fn single_scattering_energy(rayleigh: &Table4<f32>, mie: &Table4<f32>) -> DVec3 {
     let sum = |t: &Table4<f32>| table_energy(t);
     (sum(rayleigh) + sum(mie)) / (4.0 * PI)

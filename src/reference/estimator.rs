@@ -233,7 +233,7 @@ impl Reference {
     /// that of the group means (so it counts the variance stratification removes). The camera
     /// segment's proposal of stratum j is built once per call at the stratum's centre
     /// wavelength (any proposal is unbiased, see the module doc). Removes most of the spectral
-    /// variance: on a noon sky ray about 16 times fewer paths for the same standard error of Y.
+    /// variance (docs/ARCHITECTURE.md, § Reference path tracer).
     pub fn radiance_xyz_stratified(
         &self,
         camera_km: DVec3,

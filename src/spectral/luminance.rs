@@ -25,12 +25,8 @@
 //!   albedo is taken at the RGB wavelengths, exact for a grey ground such as Earth's 0.1).
 //!
 //! The error grows with the optical depth and with how much T varies across each sRGB
-//! channel's spectral support. Measured against the 15-band per-triplet path on Earth (the
-//! `spectral` integration test `folded_transmittance_approximation_error_is_bounded`): the sun
-//! disc seen from the ground is off by 1.2 % in luminance (Δu'v' 0.0025) at sun zenith 30°, 7.8 %
-//! (Δu'v' 0.012) at 80° and 39 % (Δu'v' 0.028) at 88°; the ground lit by a sun at 40°, seen
-//! from 2 m, 10 km or 400 km through the air, is off by 1.2–1.6 % in luminance, Δu'v' ≤ 0.0033
-//! (mostly the direct sun light on the ground, `T_rgb · sRGB(E_sun)`).
+//! channel's spectral support, most of all for the sun disc near the horizon
+//! (docs/ARCHITECTURE.md, § Spectral modes and colour).
 //!
 //! The sun's colour is consistent with the tables: [`luminance_atmosphere`] holds
 //! `E_sun,sRGB = Σ_k A_k E_k` (the same band quadrature as the sky) as its

@@ -5,10 +5,9 @@
 //! The viewer shows an RGB-mode pixel as `sRGB_c = D_c · L_c` with `D_c = sun_c / E_c` (the
 //! white balance to the sun: the fraction of sunlight the sky sends at each sample times the
 //! sun's true linear sRGB; `crate::report::rgb_mode_display_factors`). Three point samples
-//! of a spectrum that falls as λ⁻⁴ are a poor estimate of its sRGB colour: sRGB red's
-//! spectral support peaks near 600 nm, not 680, so the sky's luminance is off by 3–4 % at noon
-//! and by 14–33 % with the sun below the horizon (texel-by-texel against the precomputed
-//! luminance tables of 15 bands). The colour matrix corrects it linearly:
+//! of a spectrum that falls as λ⁻⁴ are a poor estimate of its sRGB colour (sRGB red's
+//! spectral support peaks near 600 nm, not 680; docs/ARCHITECTURE.md, § Spectral modes and
+//! colour). The colour matrix corrects it linearly:
 //!
 //! ```text
 //! sRGB = D ⊙ (K · L)
@@ -31,19 +30,14 @@
 //! `K = K₀ + (E − K₀E)(A⁻¹E)ᵀ / (Eᵀ A⁻¹ E)`, `K₀ = B A⁻¹`, `A = Σ w L Lᵀ`, `B = Σ w (D⁻¹sRGB) Lᵀ`.
 //!
 //! The fit takes single scattering only (multiple scattering and the ground have spectra of
-//! the same family). Measured on Earth against every texel of the 15-band luminance tables
-//! (4 orders, default sizes; texel radiance `S_R P_R + S_M P_M` at the texel's nu), the mean
-//! relative luminance error of a texel read from the RGB tables is, uncorrected → with `K`:
-//! 3.6 % → 0.68 % with the sun up, 2.5 % → 0.35 % with it above 11.5°, 14 % → 1.4 % with it
-//! 0°–5.7° down, 24 % → 3.7 % from 5.7° to 17.5° down. The fit takes ~30 ms and is
-//! deterministic, so it is redone on every load rather than stored with the tables.
+//! the same family). It is cheap and deterministic, so it is redone on every load rather
+//! than stored with the tables.
 //!
 //! Frames use [`ColourMatrices`]: besides that global fit, one fit per node of sun elevation
 //! (−10° to 90°, [`SUN_NODES_DEG`]) over the rays lit from between its neighbours, so that a
 //! frame seen from near the ground under one sun takes the matrix of that sun (interpolated
 //! between nodes), moving to the global one as the camera rises to the top
-//! ([`ColourMatrices::for_camera`]). All 15 fits take 0.19 s on 2 cores (the test
-//! `the_frame_matrix_reaches_the_global_one_at_the_top`, which does little else).
+//! ([`ColourMatrices::for_camera`]).
 
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, Atmosphere, BandAtmosphere};
 use crate::integrate::{densities, optical_depth_from_density_integrals, radius_along_ray};
@@ -313,8 +307,7 @@ pub const NODE_FIT_RAYS: usize = 256;
 /// ([`fit_rgb_colour`]) and, at each of [`SUN_NODES_DEG`], a fit over the rays whose sun
 /// elevation lies between the neighbouring nodes. The spectrum of skylight changes with the
 /// sun's elevation (the long, ozone-filtered paths of twilight), so one matrix for all of
-/// them is a compromise: on Earth's twilight spectra with the sun 5°–7° down (held out from
-/// every fit) the global matrix leaves a mean luminance error of 6.1 %, the −6° node's 2.5 %
+/// them is a compromise, worst at twilight
 /// (`the_matrix_of_the_sun_elevation_fits_twilight_better`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ColourMatrices {
@@ -496,8 +489,7 @@ mod tests {
     }
 
     /// On spectra the fit did not see (another seed), the corrected reading's luminance is
-    /// far closer to the 15-band colour than the diagonal's. Measured on Earth: mean error
-    /// 5.7 % uncorrected, 0.72 % corrected.
+    /// far closer to the 15-band colour than the diagonal's.
     #[test]
     fn the_fit_holds_on_unseen_spectra() {
         let atm = earth();
@@ -570,8 +562,7 @@ mod tests {
 
     /// On twilight spectra the fits did not see (another seed, the sun 5°–7° down; the view
     /// rays only, not the sun paths that follow them), the matrix of that sun elevation reads
-    /// the luminance closer than the global one. Measured on Earth: 6.09 % mean error with the
-    /// global matrix, 2.54 % with the node's.
+    /// the luminance closer than the global one.
     #[test]
     fn the_matrix_of_the_sun_elevation_fits_twilight_better() {
         let atm = earth();
