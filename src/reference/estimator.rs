@@ -4,39 +4,19 @@
 //! [`super::proposals`].
 
 use super::medium::{Monochromatic, Profiles};
-use super::paths::CameraSegment;
-use super::proposals::{
-    Proposal, LIT_PROPOSAL_PROBABILITY, SUNLIGHT_PROPOSAL_SHARE,
-    SUNLIT_VERTEX_PROPOSAL_PROBABILITY, SUNWARD_LOBE_PROBABILITY,
-};
+use super::paths::{Lighting, Paths};
+use super::proposals::{CameraSegment, Proposal, Proposals};
 use super::rng::{hash_words, Rng};
-use super::sunlight::SunDepths;
 use super::wavelength;
 use crate::atmosphere::{spectra, Atmosphere};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::f64::consts::PI;
-use std::sync::OnceLock;
-
-/// Order (vertex count) from which Russian roulette may stop a path.
-pub const RUSSIAN_ROULETTE_START: usize = 4;
 
 /// Samples handed to one rayon task.
 const SAMPLES_PER_TASK: usize = 32;
 
 /// Range of wavelengths sampled by [`Reference::radiance_xyz`], nm (that of the CIE tables).
 pub const XYZ_WAVELENGTH_RANGE_NM: (f64, f64) = (360.0, 830.0);
-
-/// What lights the atmosphere.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Lighting {
-    /// The sun: a uniform disc of the atmosphere's angular radius whose irradiance at normal
-    /// incidence is the atmosphere's solar spectrum, in the direction passed to each call.
-    Sun,
-    /// A uniform environment of the given radiance (W m⁻² sr⁻¹ nm⁻¹) in every direction
-    /// outside the atmosphere, at every wavelength (the white-furnace test).
-    UniformEnvironment { radiance: f64 },
-}
 
 /// Options of the reference path tracer.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,22 +86,9 @@ pub struct Reference {
     pub(super) atmosphere: Atmosphere,
     pub(super) profiles: Profiles,
     pub options: ReferenceOptions,
-    /// Probability with which a path leaving a vertex in the planet's shadow draws its next
-    /// vertex in the sunlit part of the ray instead of by free flight
-    /// ([`LIT_PROPOSAL_PROBABILITY`]; 0 gives plain free flight, for the tests).
-    pub(super) lit_proposal_probability: f64,
-    /// Probability with which a path from a vertex in the shadow goes on in a direction drawn
-    /// about the sun ([`SUNWARD_LOBE_PROBABILITY`]; 0 for the tests).
-    pub(super) sunward_lobe_probability: f64,
-    /// Probability with which a path leaving a sunlit vertex draws its next vertex from the
-    /// sunlight along the ray instead of by free flight ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`];
-    /// 0 gives plain free flight, for the tests).
-    pub(super) sunlit_vertex_proposal_probability: f64,
-    /// Share of the camera segment's proposal that follows the single-scattering integrand
-    /// ([`SUNLIGHT_PROPOSAL_SHARE`]; 0 for the tests).
-    pub(super) sunlight_proposal_share: f64,
-    /// The sunlight table of the proposals, built on first use.
-    pub(super) sun_depths: OnceLock<SunDepths>,
+    /// The proposals' probabilities and sunlight table (their defaults; the tests turn some
+    /// off).
+    pub(super) proposals: Proposals,
 }
 
 impl Reference {
@@ -132,18 +99,20 @@ impl Reference {
             atmosphere: atmosphere.clone(),
             profiles: Profiles::of(atmosphere),
             options,
-            lit_proposal_probability: LIT_PROPOSAL_PROBABILITY,
-            sunward_lobe_probability: SUNWARD_LOBE_PROBABILITY,
-            sunlit_vertex_proposal_probability: SUNLIT_VERTEX_PROPOSAL_PROBABILITY,
-            sunlight_proposal_share: SUNLIGHT_PROPOSAL_SHARE,
-            sun_depths: OnceLock::new(),
+            proposals: Proposals::default(),
         }
     }
 
-    /// The sunlight table of the proposals ([`SunDepths`]).
-    pub(super) fn sun_depths(&self) -> &SunDepths {
-        self.sun_depths
-            .get_or_init(|| SunDepths::new(&self.profiles))
+    /// What this renderer's paths need, with the current options.
+    fn paths(&self) -> Paths<'_> {
+        Paths {
+            profiles: &self.profiles,
+            proposals: &self.proposals,
+            lighting: self.options.lighting,
+            max_orders: self.options.max_orders,
+            include_ground_surface: self.options.include_ground_surface,
+            sun_angular_radius_rad: self.atmosphere.sun_angular_radius_rad,
+        }
     }
 
     /// The atmosphere at one wavelength.
@@ -165,7 +134,8 @@ impl Reference {
     ) -> Estimate {
         let view = view.normalize();
         let sun = sun.normalize();
-        let segment = self.camera_segment(camera_km, view, sun);
+        let paths = self.paths();
+        let segment = paths.camera_segment(camera_km, view, sun);
         let mut estimate = Estimate {
             mean: Vec::new(),
             stderr: Vec::new(),
@@ -173,12 +143,12 @@ impl Reference {
         };
         for &lambda in wavelengths_nm {
             let mono = self.monochromatic(lambda);
-            let proposal = segment.as_ref().map(|s| self.camera_proposal(s, &mono));
+            let proposal = segment.as_ref().map(|s| self.proposals.camera(s, &mono));
             let key = self.ray_key(camera_km, view, sun, lambda);
             let (mean, stderr, truncated) = self.accumulate(|index| {
                 let mut rng = Rng::new(hash_words(&[key, index as u64]));
                 let (value, truncated) = match (&segment, &proposal) {
-                    (Some(s), Some(p)) => self.sample_camera_ray(s, p, &mono, sun, &mut rng),
+                    (Some(s), Some(p)) => paths.sample_camera_ray(s, p, &mono, sun, &mut rng),
                     _ => (0.0, 0.0),
                 };
                 ([value, 0.0, 0.0], truncated)
@@ -197,7 +167,8 @@ impl Reference {
     pub fn radiance_xyz(&self, camera_km: DVec3, view: DVec3, sun: DVec3) -> XyzEstimate {
         let view = view.normalize();
         let sun = sun.normalize();
-        let segment = self.camera_segment(camera_km, view, sun);
+        let paths = self.paths();
+        let segment = paths.camera_segment(camera_km, view, sun);
         let (lo, hi) = XYZ_WAVELENGTH_RANGE_NM;
         let cmf = spectra::cie_1931();
         let key = self.ray_key(camera_km, view, sun, -1.0);
@@ -207,8 +178,8 @@ impl Reference {
             let mono = self.monochromatic(lambda);
             let (mut value, truncated) = match &segment {
                 Some(s) => {
-                    let proposal = self.camera_proposal(s, &mono);
-                    self.sample_camera_ray(s, &proposal, &mono, sun, &mut rng)
+                    let proposal = self.proposals.camera(s, &mono);
+                    paths.sample_camera_ray(s, &proposal, &mono, sun, &mut rng)
                 }
                 None => (0.0, 0.0),
             };
@@ -244,13 +215,14 @@ impl Reference {
         let strata = strata.max(1);
         let view = view.normalize();
         let sun = sun.normalize();
-        let segment = self.camera_segment(camera_km, view, sun);
+        let paths = self.paths();
+        let segment = paths.camera_segment(camera_km, view, sun);
         let sampler = wavelength::WavelengthSampler::cie();
         let proposals: Vec<Proposal> = match &segment {
             Some(s) => (0..strata)
                 .map(|j| {
                     let (centre, _) = sampler.sample((j as f64 + 0.5) / strata as f64);
-                    self.camera_proposal(s, &self.monochromatic(centre))
+                    self.proposals.camera(s, &self.monochromatic(centre))
                 })
                 .collect(),
             None => Vec::new(),
@@ -267,7 +239,7 @@ impl Reference {
                 let (lambda, pdf) = sampler.sample((j as f64 + rng.uniform()) / strata as f64);
                 let mono = self.monochromatic(lambda);
                 let (mut value, t) = match (&segment, proposal) {
-                    (Some(s), Some(p)) => self.sample_camera_ray(s, p, &mono, sun, &mut rng),
+                    (Some(s), Some(p)) => paths.sample_camera_ray(s, p, &mono, sun, &mut rng),
                     _ => (0.0, 0.0),
                 };
                 value += self.deterministic_terms(segment.as_ref(), view, sun, &mono);
@@ -377,12 +349,12 @@ impl Reference {
     /// Radiance of the uniform sun disc, `L_sun = E_sun / (π sin²α)` (W m⁻² sr⁻¹ nm⁻¹): the
     /// irradiance `∫_disc L cosθ dω = L π sin²α` at normal incidence is `E_sun`.
     pub fn sun_radiance(&self, mono: &Monochromatic) -> f64 {
-        let sin_alpha = self.atmosphere.sun_angular_radius_rad.sin();
-        mono.solar_irradiance / (PI * sin_alpha * sin_alpha)
+        self.paths().sun_radiance(mono)
     }
 
-    /// `1 − cos α = 2 sin²(α/2)` of the sun's angular radius α.
-    pub(super) fn sun_one_minus_cos(&self) -> f64 {
-        2.0 * (0.5 * self.atmosphere.sun_angular_radius_rad).sin().powi(2)
+    /// Transmittance from `x` along `w` out of the atmosphere: `exp(−τ)` by adaptive
+    /// quadrature, 0 if the ray meets the ground.
+    pub fn shadow_transmittance(&self, mono: &Monochromatic, x: DVec3, w: DVec3) -> f64 {
+        self.paths().shadow_transmittance(mono, x, w)
     }
 }

@@ -57,10 +57,12 @@
 //!
 //! # Files
 //! - `estimator.rs`: [`Reference`], its options and estimates, seeding and accumulation.
-//! - `paths.rs`: the camera segment, free flight, vertices, continuation and next-event
-//!   estimation.
-//! - `proposals.rs`: the camera segment's proposal, the shadow, lit and sunlit proposals,
-//!   and their multiple-importance-sampling weights.
+//! - `paths.rs`: the paths (free flight, vertices, continuation, Russian roulette, next-event
+//!   estimation; [`Lighting`]).
+//! - `proposals.rs`: the camera segment and its proposal, the shadow, lit and sunlit
+//!   proposals, and their multiple-importance-sampling weights.
+//!
+//! Each depends only on the ones below it: estimator → paths → proposals.
 //! - `medium.rs` (the atmosphere at one wavelength, [`Monochromatic`]), `sunlight.rs` (the
 //!   proposals' sunlight table), [`sampling`], [`wavelength`], [`rng`].
 
@@ -76,8 +78,6 @@ pub mod wavelength;
 #[cfg(test)]
 mod tests;
 
-pub use estimator::{
-    Estimate, Lighting, Reference, ReferenceOptions, XyzEstimate, RUSSIAN_ROULETTE_START,
-    XYZ_WAVELENGTH_RANGE_NM,
-};
+pub use estimator::{Estimate, Reference, ReferenceOptions, XyzEstimate, XYZ_WAVELENGTH_RANGE_NM};
 pub use medium::{Monochromatic, Profiles};
+pub use paths::{Lighting, RUSSIAN_ROULETTE_START};

@@ -2,24 +2,53 @@
 //! delta tracking, continuation by phase or cosine sampling, Russian roulette and the order
 //! cap, and next-event estimation at every vertex (see the module documentation of
 //! [`super`]). Where a path's next distance or direction is drawn from a proposal instead,
-//! [`super::proposals`] decides and weighs.
+//! [`super::proposals`] gives the proposal and its weights. This file does not depend on the
+//! estimator, which builds a [`Paths`] for each call.
 
-use super::estimator::{Lighting, Reference, RUSSIAN_ROULETTE_START};
-use super::medium::Monochromatic;
-use super::proposals::{Proposal, PROPOSAL_INTERVALS, SHADOW_PROPOSAL_ORDERS};
+use super::medium::{Monochromatic, Profiles};
+use super::proposals::{
+    sample_sunward_lobe, sees_sun_centre, sunward_lobe_factor, CameraSegment, Proposal, Proposals,
+    SHADOW_PROPOSAL_ORDERS,
+};
 use super::rng::Rng;
 use super::sampling::{
     self, sample_cone, sample_cornette_shanks_cosine, sample_cosine_hemisphere,
     sample_rayleigh_cosine,
 };
-use super::sunlight::SunDepths;
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase};
 use glam::DVec3;
 use std::f64::consts::PI;
 
+/// Order (vertex count) from which Russian roulette may stop a path.
+pub const RUSSIAN_ROULETTE_START: usize = 4;
+
+/// What lights the atmosphere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Lighting {
+    /// The sun: a uniform disc of the atmosphere's angular radius whose irradiance at normal
+    /// incidence is the atmosphere's solar spectrum, in the direction passed to each call.
+    Sun,
+    /// A uniform environment of the given radiance (W m⁻² sr⁻¹ nm⁻¹) in every direction
+    /// outside the atmosphere, at every wavelength (the white-furnace test).
+    UniformEnvironment { radiance: f64 },
+}
+
+/// What the paths of a reference renderer need: the medium, the proposals, the lighting, the
+/// order cap, whether a ground point the view ray hits counts, and the sun's angular radius.
+pub(super) struct Paths<'a> {
+    pub(super) profiles: &'a Profiles,
+    pub(super) proposals: &'a Proposals,
+    pub(super) lighting: Lighting,
+    /// Hard cap on the vertices of a path.
+    pub(super) max_orders: usize,
+    pub(super) include_ground_surface: bool,
+    /// The sun disc's angular radius α, rad.
+    pub(super) sun_angular_radius_rad: f64,
+}
+
 /// A scattering vertex of a path.
 #[derive(Clone, Copy)]
-pub(super) enum Vertex {
+enum Vertex {
     /// In the air, with the constituent densities there.
     Medium { densities: DVec3 },
     /// On the ground, with the outward normal.
@@ -27,104 +56,36 @@ pub(super) enum Vertex {
 }
 
 /// How a free flight ends.
-pub(super) enum Flight {
+enum Flight {
     Escape,
     Ground(DVec3),
     Collision(DVec3, DVec3),
 }
 
-/// The camera segment, wavelength-independent part: the entry point, the direction, where
-/// it leaves, the exact density integrals over the whole segment, and the densities on the
-/// proposal grid `t_i = i·d/PROPOSAL_INTERVALS`.
-pub(super) struct CameraSegment {
-    pub(super) origin: DVec3,
-    pub(super) direction: DVec3,
-    pub(super) length: f64,
-    pub(super) hits_ground: bool,
-    pub(super) total_density_integrals: DVec3,
-    pub(super) grid_densities: Vec<DVec3>,
-    /// At each grid point, the approximate density integrals towards the sun's centre
-    /// ([`SunDepths::at`]), `None` where the planet hides it; empty when the lighting is not
-    /// the sun (every point counts as lit).
-    pub(super) grid_sunlight: Vec<Option<DVec3>>,
-    /// `ν = view · sun`, the scattering angle's cosine of single scattering (the same at every
-    /// point of the segment).
-    pub(super) nu: f64,
-}
-
-impl CameraSegment {
-    /// The point of grid index `i`.
-    fn grid_point(&self, i: usize) -> DVec3 {
-        let n = self.grid_densities.len() - 1;
-        self.origin + self.direction * (self.length * i as f64 / n as f64)
-    }
-
-    /// Fills [`Self::grid_sunlight`] from `sun_depths` for the sun in direction `sun`.
-    fn mark_sunlight(&mut self, sun: DVec3, sun_depths: &SunDepths) {
-        self.nu = self.direction.dot(sun);
-        self.grid_sunlight = (0..self.grid_densities.len())
-            .map(|i| sun_depths.at(self.grid_point(i), sun))
-            .collect();
-    }
-
-    /// Whether grid point `i` sees the sun's centre (always with no sun).
-    pub(super) fn sunlit(&self, i: usize) -> bool {
-        self.grid_sunlight.get(i).is_none_or(Option::is_some)
-    }
-}
-
 /// A collision whose throughput factor is 0 (no scatterers there: pure absorption, or a
 /// sunlit sample above the scatterers) ends the path: its vertex would divide by σ_s in the
 /// phase mixture.
-pub(super) fn ends_without_scatterers(flight: Flight, weight: f64) -> (Flight, f64) {
+fn ends_without_scatterers(flight: Flight, weight: f64) -> (Flight, f64) {
     match flight {
         Flight::Collision(..) if weight <= 0.0 => (Flight::Escape, 0.0),
         _ => (flight, weight),
     }
 }
 
-impl Reference {
-    /// The camera ray inside the atmosphere, or `None` if it misses it; with the sun as
-    /// lighting, its grid points marked sunlit or not (for the proposal).
+impl Paths<'_> {
+    /// The camera ray inside the atmosphere ([`CameraSegment::new`]), or `None` if it misses
+    /// it; with the sun as lighting, its grid points marked sunlit or not (for the proposal).
     pub(super) fn camera_segment(
         &self,
         camera: DVec3,
         view: DVec3,
         sun: DVec3,
     ) -> Option<CameraSegment> {
-        let mut segment = self.camera_segment_geometry(camera, view)?;
-        if self.options.lighting == Lighting::Sun {
-            segment.mark_sunlight(sun, self.sun_depths());
+        let mut segment = CameraSegment::new(self.profiles, camera, view)?;
+        if self.lighting == Lighting::Sun {
+            segment.mark_sunlight(sun, self.proposals.sun_depths(self.profiles));
         }
         Some(segment)
-    }
-
-    /// The camera ray inside the atmosphere (geometry and densities), or `None`.
-    fn camera_segment_geometry(&self, camera: DVec3, view: DVec3) -> Option<CameraSegment> {
-        let p = &self.profiles;
-        // A camera inside the planet is moved up to the ground.
-        let bottom = p.bottom_radius_km();
-        let camera = if camera.length() < bottom {
-            camera.normalize_or(DVec3::Z) * bottom
-        } else {
-            camera
-        };
-        let origin = p.enter(camera, view)?;
-        let (length, hits_ground) = p.segment(origin, view);
-        let n = PROPOSAL_INTERVALS;
-        let grid_densities = (0..=n)
-            .map(|i| p.densities_at(origin + view * (length * i as f64 / n as f64)))
-            .collect();
-        Some(CameraSegment {
-            origin,
-            direction: view,
-            length,
-            hits_ground,
-            total_density_integrals: p.density_integrals(origin, view, length),
-            grid_densities,
-            grid_sunlight: Vec::new(),
-            nu: 0.0,
-        })
     }
 
     /// One sample of the camera ray's random part: the in-scattering along the segment (a
@@ -164,7 +125,7 @@ impl Reference {
             value += v;
             truncated += tr;
         }
-        if self.options.include_ground_surface && segment.hits_ground {
+        if self.include_ground_surface && segment.hits_ground {
             let transmittance = (-mono.optical_depth(segment.total_density_integrals)).exp();
             if transmittance > 0.0 {
                 let end = segment.origin + segment.direction * segment.length;
@@ -213,7 +174,7 @@ impl Reference {
             };
             value +=
                 throughput * self.next_event(mono, sun, x, direction, continuation, vertex, rng);
-            if order >= self.options.max_orders {
+            if order >= self.max_orders {
                 return (value, throughput);
             }
             direction = continuation;
@@ -252,8 +213,12 @@ impl Reference {
     /// The next vertex of a path leaving `x` along `direction`, and the factor of the path
     /// throughput it brings. Plain free flight ([`Self::free_flight`]): a collision at `y` has
     /// density `σ_t(y) T(x, y)` and factor `σ_s/σ_t`, the ground has probability `T(x, x_b)`
-    /// and factor 1. From a path's first vertices, with the sun, free flight is mixed with a
-    /// distance proposal ([`Self::distance_proposal`], [`Self::next_vertex_by_proposal`]).
+    /// and factor 1. From a path's first vertices, with the sun, free flight (probability
+    /// `1 − α`) is mixed with a distance proposal (probability `α`, [`Proposals::distance`])
+    /// by one-sample multiple importance sampling, whose factors the proposal gives
+    /// ([`super::proposals::DistanceProposal::proposed_collision_factor`],
+    /// [`super::proposals::DistanceProposal::free_flight_collision_factor`]; the ground,
+    /// reached only by free flight, brings `1/(1 − α)`).
     fn next_vertex(
         &self,
         mono: &Monochromatic,
@@ -262,23 +227,51 @@ impl Reference {
         order: usize,
         rng: &mut Rng,
     ) -> (Flight, f64) {
-        if let Some((alpha, proposal)) = self.distance_proposal(mono, (direction, sun), x, order) {
-            return self.next_vertex_by_proposal(mono, x, direction, (alpha, &proposal), rng);
+        let proposal = if self.lighting == Lighting::Sun {
+            let dirs = (direction, sun);
+            self.proposals.distance(self.profiles, mono, dirs, x, order)
+        } else {
+            None
+        };
+        let Some((alpha, proposal)) = proposal else {
+            let flight = self.free_flight(mono, x, direction, rng);
+            let weight = match &flight {
+                Flight::Collision(_, densities) => {
+                    let (s_r, s_m) = mono.scattering(*densities);
+                    (s_r + s_m) / mono.extinction(*densities)
+                }
+                _ => 1.0,
+            };
+            return ends_without_scatterers(flight, weight);
+        };
+        let profiles = self.profiles;
+        let exact_transmittance =
+            |t: f64| (-mono.optical_depth(profiles.density_integrals(x, direction, t))).exp();
+        if rng.uniform() < alpha {
+            let t = proposal.sample(rng);
+            let y = x + direction * t;
+            let densities = profiles.densities_at(y);
+            let transmittance = exact_transmittance(t);
+            let weight =
+                proposal.proposed_collision_factor(alpha, mono, (t, densities), transmittance);
+            return ends_without_scatterers(Flight::Collision(y, densities), weight);
         }
         let flight = self.free_flight(mono, x, direction, rng);
         let weight = match &flight {
-            Flight::Collision(_, densities) => {
-                let (s_r, s_m) = mono.scattering(*densities);
-                (s_r + s_m) / mono.extinction(*densities)
+            Flight::Collision(y, densities) => {
+                let t = (*y - x).dot(direction);
+                let collision = (t, *densities);
+                proposal.free_flight_collision_factor(alpha, mono, collision, exact_transmittance)
             }
-            _ => 1.0,
+            Flight::Ground(_) => 1.0 / (1.0 - alpha),
+            Flight::Escape => 0.0,
         };
         ends_without_scatterers(flight, weight)
     }
 
     /// Delta tracking from `x` along `direction`: tentative collisions at exponential steps of
     /// rate σ̄ ([`Monochromatic::majorant`]), each real with probability `σ_t(y)/σ̄`.
-    pub(super) fn free_flight(
+    fn free_flight(
         &self,
         mono: &Monochromatic,
         x: DVec3,
@@ -309,33 +302,44 @@ impl Reference {
         }
     }
 
-    /// A continuation direction drawn from the phase mixture at densities ρ:
-    /// Rayleigh with probability `β_R ρ_R / σ_s`, else Cornette–Shanks, about `direction`.
-    pub(super) fn sample_phase_mixture(
+    /// The direction a path goes on in from a medium vertex at `x`, and the factor of the
+    /// throughput it brings. From a sunlit `x` (or with no sun, or after the first
+    /// [`SHADOW_PROPOSAL_ORDERS`] vertices: `shadow_proposals` false), exactly the phase mixture
+    /// (factor 1). From `x` in the planet's shadow, with probability `β`
+    /// ([`Proposals::sunward_lobe_probability`]) the direction is drawn from the sunward lobe
+    /// instead ([`sample_sunward_lobe`]), with the factor [`sunward_lobe_factor`].
+    fn continuation_in_medium(
         &self,
         mono: &Monochromatic,
+        (direction, sun): (DVec3, DVec3),
+        x: DVec3,
         densities: DVec3,
-        direction: DVec3,
+        shadow_proposals: bool,
         rng: &mut Rng,
-    ) -> DVec3 {
-        let (s_r, s_m) = mono.scattering(densities);
-        let nu = if rng.uniform() * (s_r + s_m) < s_r {
-            sample_rayleigh_cosine(rng.uniform())
+    ) -> (DVec3, f64) {
+        let beta = self.proposals.sunward_lobe_probability;
+        if self.lighting != Lighting::Sun
+            || !shadow_proposals
+            || beta <= 0.0
+            || sees_sun_centre(x, sun, self.profiles.bottom_radius_km())
+        {
+            return (sample_phase_mixture(mono, densities, direction, rng), 1.0);
+        }
+        let continuation = if rng.uniform() < beta {
+            sample_sunward_lobe(sun, rng)
         } else {
-            sample_cornette_shanks_cosine(mono.mie_phase_g, rng)
+            sample_phase_mixture(mono, densities, direction, rng)
         };
-        sampling::direction_about(direction, nu, 2.0 * PI * rng.uniform())
-    }
-
-    /// The phase mixture `p(ν) = (β_R ρ_R P_R(ν) + β_M ρ_M P_M(g, ν)) / σ_s` (sr⁻¹).
-    pub(super) fn phase_mixture(&self, mono: &Monochromatic, densities: DVec3, nu: f64) -> f64 {
-        let (s_r, s_m) = mono.scattering(densities);
-        (s_r * rayleigh_phase(nu) + s_m * cornette_shanks_phase(mono.mie_phase_g, nu)) / (s_r + s_m)
+        let phase = phase_mixture(mono, densities, direction.dot(continuation));
+        (
+            continuation,
+            sunward_lobe_factor(beta, phase, sun, continuation),
+        )
     }
 
     /// Transmittance from `x` along `w` out of the atmosphere: `exp(−τ)` by adaptive
     /// quadrature, 0 if the ray meets the ground.
-    pub fn shadow_transmittance(&self, mono: &Monochromatic, x: DVec3, w: DVec3) -> f64 {
+    pub(super) fn shadow_transmittance(&self, mono: &Monochromatic, x: DVec3, w: DVec3) -> f64 {
         if self.profiles.distance_to_ground(x, w).is_some() {
             return 0.0;
         }
@@ -359,14 +363,14 @@ impl Reference {
         vertex: Vertex,
         rng: &mut Rng,
     ) -> f64 {
-        match self.options.lighting {
+        match self.lighting {
             Lighting::Sun => {
                 let one_minus_cos = self.sun_one_minus_cos();
                 let light = sample_cone(sun, one_minus_cos, rng);
                 let solid_angle = 2.0 * PI * one_minus_cos;
                 let f = match vertex {
                     Vertex::Medium { densities } => {
-                        self.phase_mixture(mono, densities, direction.dot(light))
+                        phase_mixture(mono, densities, direction.dot(light))
                     }
                     Vertex::Ground { normal } => {
                         mono.ground_albedo / PI * normal.dot(light).max(0.0)
@@ -388,4 +392,39 @@ impl Reference {
             }
         }
     }
+
+    /// Radiance of the uniform sun disc, `L_sun = E_sun / (π sin²α)` (W m⁻² sr⁻¹ nm⁻¹): the
+    /// irradiance `∫_disc L cosθ dω = L π sin²α` at normal incidence is `E_sun`.
+    pub(super) fn sun_radiance(&self, mono: &Monochromatic) -> f64 {
+        let sin_alpha = self.sun_angular_radius_rad.sin();
+        mono.solar_irradiance / (PI * sin_alpha * sin_alpha)
+    }
+
+    /// `1 − cos α = 2 sin²(α/2)` of the sun's angular radius α.
+    fn sun_one_minus_cos(&self) -> f64 {
+        2.0 * (0.5 * self.sun_angular_radius_rad).sin().powi(2)
+    }
+}
+
+/// A continuation direction drawn from the phase mixture at densities ρ:
+/// Rayleigh with probability `β_R ρ_R / σ_s`, else Cornette–Shanks, about `direction`.
+fn sample_phase_mixture(
+    mono: &Monochromatic,
+    densities: DVec3,
+    direction: DVec3,
+    rng: &mut Rng,
+) -> DVec3 {
+    let (s_r, s_m) = mono.scattering(densities);
+    let nu = if rng.uniform() * (s_r + s_m) < s_r {
+        sample_rayleigh_cosine(rng.uniform())
+    } else {
+        sample_cornette_shanks_cosine(mono.mie_phase_g, rng)
+    };
+    sampling::direction_about(direction, nu, 2.0 * PI * rng.uniform())
+}
+
+/// The phase mixture `p(ν) = (β_R ρ_R P_R(ν) + β_M ρ_M P_M(g, ν)) / σ_s` (sr⁻¹).
+fn phase_mixture(mono: &Monochromatic, densities: DVec3, nu: f64) -> f64 {
+    let (s_r, s_m) = mono.scattering(densities);
+    (s_r * rayleigh_phase(nu) + s_m * cornette_shanks_phase(mono.mie_phase_g, nu)) / (s_r + s_m)
 }

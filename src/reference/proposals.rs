@@ -7,29 +7,31 @@
 //!   ([`Proposal::camera`]).
 //! - From a vertex in the planet's shadow: an exponential in the ray's sunlit part (the lit
 //!   distance proposal, [`lit_interval`]) and a forward lobe about the sun for the direction
-//!   ([`Reference::continuation_in_medium`]).
+//!   ([`sample_sunward_lobe`], [`sunward_lobe_factor`]).
 //! - From a sunlit vertex: the single scattering of sunlight along the ray (the sunlit
 //!   distance proposal, [`Proposal::along_sunlit_ray`]).
 //!
 //! The distance proposals are mixed with free flight by one-sample multiple importance
-//! sampling ([`Reference::next_vertex_by_proposal`]).
+//! sampling, whose weights are [`DistanceProposal::proposed_collision_factor`] and
+//! [`DistanceProposal::free_flight_collision_factor`]. [`Proposals`] holds the probabilities
+//! and the sunlight table; the paths ([`super::paths`]) draw from them. This file depends on
+//! neither the paths nor the estimator.
 
-use super::estimator::{Lighting, Reference};
 use super::medium::{Monochromatic, Profiles};
-use super::paths::{ends_without_scatterers, CameraSegment, Flight};
 use super::rng::Rng;
 use super::sampling::{self, sample_cornette_shanks_cosine};
 use super::sunlight::SunDepths;
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase};
 use glam::DVec3;
 use std::f64::consts::PI;
+use std::sync::OnceLock;
 
 /// Intervals of the camera-segment proposal pdf.
-pub(super) const PROPOSAL_INTERVALS: usize = 512;
+const PROPOSAL_INTERVALS: usize = 512;
 
 /// Share of the camera segment's proposal that follows the single-scattering integrand
 /// `σ_s p(ν) T(x, y) T_sun(y)` (the rest follows `σ_s T(x, y)`, see [`Proposal::camera`]).
-pub(super) const SUNLIGHT_PROPOSAL_SHARE: f64 = 0.5;
+const SUNLIGHT_PROPOSAL_SHARE: f64 = 0.5;
 
 /// Weight of a grid point in the planet's shadow in the camera segment's proposal, relative
 /// to a sunlit one: in the shadow only multiple scattering arrives. At twilight the lit part
@@ -38,37 +40,36 @@ pub(super) const SUNLIGHT_PROPOSAL_SHARE: f64 = 0.5;
 const SHADOW_PROPOSAL_WEIGHT: f64 = 0.02;
 
 /// Probability of the lit distance proposal of a path's next vertex from a vertex in the
-/// planet's shadow (see [`Reference::distance_proposal`]).
-pub(super) const LIT_PROPOSAL_PROBABILITY: f64 = 0.5;
+/// planet's shadow (see [`Proposals::distance`]).
+const LIT_PROPOSAL_PROBABILITY: f64 = 0.5;
 
 /// Scale height (km) of the lit proposal's exponential fall-off along the ray (a proposal:
 /// any value keeps the estimate unbiased; that of Earth's Rayleigh profile).
 const LIT_PROPOSAL_SCALE_HEIGHT_KM: f64 = 8.0;
 
 /// Probability of the sunward lobe for a path's direction from a vertex in the planet's
-/// shadow (see [`Reference::continuation_in_medium`]).
-pub(super) const SUNWARD_LOBE_PROBABILITY: f64 = 0.5;
+/// shadow (see [`sample_sunward_lobe`]).
+const SUNWARD_LOBE_PROBABILITY: f64 = 0.5;
 
 /// Asymmetry of the sunward lobe (a proposal: any value in (−1, 1) keeps the estimate
 /// unbiased; about that of Earth's aerosols).
 const SUNWARD_LOBE_G: f64 = 0.7;
 
 /// The proposals from a vertex in the planet's shadow (the lit distance proposal of
-/// [`Reference::distance_proposal`], the sunward lobe of
-/// [`Reference::continuation_in_medium`]) are used from the first this many vertices of a
-/// path only: each multiplies the throughput of a path that stays in the shadow by up to 2
-/// (`1/(1 − α)`, `1/(1 − β)`), so their second moments grow with every shadowed bounce, and
-/// four still reach the paths that bounce low in the shadow before they find sunlit air
-/// (docs/ARCHITECTURE.md, § Reference path tracer).
+/// [`Proposals::distance`], the sunward lobe of [`sample_sunward_lobe`]) are used from the
+/// first this many vertices of a path only: each multiplies the throughput of a path that
+/// stays in the shadow by up to 2 (`1/(1 − α)`, `1/(1 − β)`), so their second moments grow
+/// with every shadowed bounce, and four still reach the paths that bounce low in the shadow
+/// before they find sunlit air (docs/ARCHITECTURE.md, § Reference path tracer).
 pub(super) const SHADOW_PROPOSAL_ORDERS: usize = 4;
 
 /// Probability of the sunlit distance proposal of a path's next vertex from a sunlit vertex
-/// (see [`Reference::distance_proposal`]).
-pub(super) const SUNLIT_VERTEX_PROPOSAL_PROBABILITY: f64 = 0.5;
+/// (see [`Proposals::distance`]).
+const SUNLIT_VERTEX_PROPOSAL_PROBABILITY: f64 = 0.5;
 
-/// The sunlit distance proposal of [`Reference::distance_proposal`] is used from the first
-/// this many vertices of a path only: the sunlight it follows is mostly found at orders 1
-/// and 2, and it costs a quadrature per vertex.
+/// The sunlit distance proposal of [`Proposals::distance`] is used from the first this many
+/// vertices of a path only: the sunlight it follows is mostly found at orders 1 and 2, and it
+/// costs a quadrature per vertex.
 const SUNLIT_PROPOSAL_ORDERS: usize = 2;
 
 /// Bins of the sunlit proposal along a path's ray ([`Proposal::along_sunlit_ray`]): coarse
@@ -120,6 +121,74 @@ pub(super) fn lit_interval(
     };
     let t_a = half_space_exit.min(cylinder_exit);
     (t_a < length).then_some((t_a, length))
+}
+
+/// The camera segment, wavelength-independent part, with the grid its proposal is built on: the entry point, the direction, where
+/// it leaves, the exact density integrals over the whole segment, and the densities on the
+/// proposal grid `t_i = i·d/PROPOSAL_INTERVALS`.
+pub(super) struct CameraSegment {
+    pub(super) origin: DVec3,
+    pub(super) direction: DVec3,
+    pub(super) length: f64,
+    pub(super) hits_ground: bool,
+    pub(super) total_density_integrals: DVec3,
+    pub(super) grid_densities: Vec<DVec3>,
+    /// At each grid point, the approximate density integrals towards the sun's centre
+    /// ([`SunDepths::at`]), `None` where the planet hides it; empty when the lighting is not
+    /// the sun (every point counts as lit).
+    pub(super) grid_sunlight: Vec<Option<DVec3>>,
+    /// `ν = view · sun`, the scattering angle's cosine of single scattering (the same at every
+    /// point of the segment).
+    pub(super) nu: f64,
+}
+
+impl CameraSegment {
+    /// The camera ray inside the atmosphere (geometry and densities on the grid; no sunlight
+    /// yet, see [`Self::mark_sunlight`]), or `None` if it misses the atmosphere. A camera
+    /// inside the planet is moved up to the ground.
+    pub(super) fn new(p: &Profiles, camera: DVec3, view: DVec3) -> Option<CameraSegment> {
+        let bottom = p.bottom_radius_km();
+        let camera = if camera.length() < bottom {
+            camera.normalize_or(DVec3::Z) * bottom
+        } else {
+            camera
+        };
+        let origin = p.enter(camera, view)?;
+        let (length, hits_ground) = p.segment(origin, view);
+        let n = PROPOSAL_INTERVALS;
+        let grid_densities = (0..=n)
+            .map(|i| p.densities_at(origin + view * (length * i as f64 / n as f64)))
+            .collect();
+        Some(CameraSegment {
+            origin,
+            direction: view,
+            length,
+            hits_ground,
+            total_density_integrals: p.density_integrals(origin, view, length),
+            grid_densities,
+            grid_sunlight: Vec::new(),
+            nu: 0.0,
+        })
+    }
+
+    /// The point of grid index `i`.
+    fn grid_point(&self, i: usize) -> DVec3 {
+        let n = self.grid_densities.len() - 1;
+        self.origin + self.direction * (self.length * i as f64 / n as f64)
+    }
+
+    /// Fills [`Self::grid_sunlight`] from `sun_depths` for the sun in direction `sun`.
+    pub(super) fn mark_sunlight(&mut self, sun: DVec3, sun_depths: &SunDepths) {
+        self.nu = self.direction.dot(sun);
+        self.grid_sunlight = (0..self.grid_densities.len())
+            .map(|i| sun_depths.at(self.grid_point(i), sun))
+            .collect();
+    }
+
+    /// Whether grid point `i` sees the sun's centre (always with no sun).
+    pub(super) fn sunlit(&self, i: usize) -> bool {
+        self.grid_sunlight.get(i).is_none_or(Option::is_some)
+    }
 }
 
 /// The exponential pdf `p(t) = k e^{−k(t − t_a)} / (1 − e^{−k(t_b − t_a)})` on `[t_a, t_b]`
@@ -374,7 +443,8 @@ impl Proposal {
 }
 
 /// The sunlit distance proposal along a ray ([`Proposal::along_sunlit_ray`]) with the bounds
-/// of transmittance with which [`Reference::next_vertex_by_proposal`] weighs it against free flight.
+/// of transmittance with which the MIS weights weigh it against free flight
+/// ([`DistanceProposal::free_flight_collision_factor`]).
 pub(super) struct SunlitRayProposal {
     proposal: Proposal,
     /// Lower bounds of the optical depth from the ray's start to each bin's start.
@@ -387,7 +457,7 @@ pub(super) struct SunlitRayProposal {
 impl SunlitRayProposal {
     /// An upper bound `T̂(t) ≥ T(t)` of the transmittance from the ray's start to distance
     /// `t`: `exp(−(τ_lo,i + (t − t_i) σ_lo,i))` in bin `i`, from the lower bounds of the
-    /// extinction of the bins. It keeps the weights of [`Reference::next_vertex_by_proposal`] below
+    /// extinction of the bins. It keeps the MIS weights of [`DistanceProposal`] below
     /// `σ_s/((1 − α) σ_t)` whatever the bins.
     pub(super) fn transmittance_bound(&self, t: f64) -> f64 {
         let bins = self.lower_optical_depths.len();
@@ -398,7 +468,7 @@ impl SunlitRayProposal {
 }
 
 /// A proposal of the next vertex's distance from a vertex, mixed with free flight by
-/// [`Reference::next_vertex_by_proposal`].
+/// one-sample multiple importance sampling ([`DistanceProposal::proposed_collision_factor`]).
 pub(super) enum DistanceProposal {
     /// From a vertex in the planet's shadow: an exponential in the ray's sunlit part.
     LeavingShadow(ExponentialInterval),
@@ -407,205 +477,226 @@ pub(super) enum DistanceProposal {
 }
 
 impl DistanceProposal {
-    fn sample(&self, rng: &mut Rng) -> f64 {
+    /// A distance drawn from the proposal (km).
+    pub(super) fn sample(&self, rng: &mut Rng) -> f64 {
         match self {
             DistanceProposal::LeavingShadow(e) => e.sample(rng.uniform()),
             DistanceProposal::Sunlit(p) => p.proposal.sample(rng).0,
         }
     }
 
+    /// The proposal's pdf at `t` (km⁻¹).
     fn pdf(&self, t: f64) -> f64 {
         match self {
             DistanceProposal::LeavingShadow(e) => e.pdf(t),
             DistanceProposal::Sunlit(p) => p.proposal.pdf(t),
         }
     }
-}
 
-impl Reference {
-    /// The camera segment's proposal at one wavelength ([`Proposal::camera`] with this
-    /// reference's sunlight share).
-    pub(super) fn camera_proposal(
-        &self,
-        segment: &CameraSegment,
-        mono: &Monochromatic,
-    ) -> Proposal {
-        Proposal::camera(segment, mono, self.sunlight_proposal_share)
+    /// The transmittance `T̂(t) ≥ T(t)` of the MIS weights: the exact one (from `exact`) for
+    /// the shadow proposal, [`SunlitRayProposal::transmittance_bound`] for the sunlit one
+    /// (which spares free flight a quadrature).
+    fn transmittance_for_weights(&self, t: f64, exact: impl FnOnce(f64) -> f64) -> f64 {
+        match self {
+            DistanceProposal::Sunlit(p) => p.transmittance_bound(t),
+            DistanceProposal::LeavingShadow(_) => exact(t),
+        }
     }
 
-    /// The distance proposal of a path's next vertex from `x` along `direction`, and the
-    /// probability `α` with which [`Self::next_vertex_by_proposal`] takes it; `None` for plain
-    /// free flight (no sun, a later vertex, or no light to propose). From a path's first
-    /// vertices (`order` counts them from 1), with the sun, free flight follows the air where
-    /// the light mostly is not:
+    /// The balance heuristic's denominator `D(t) = (1 − α) σ_t T̂ + α p(t)` at a point of
+    /// densities `densities`.
+    fn mis_denominator(
+        &self,
+        alpha: f64,
+        mono: &Monochromatic,
+        (t, densities): (f64, DVec3),
+        transmittance: f64,
+    ) -> f64 {
+        (1.0 - alpha) * mono.extinction(densities) * transmittance + alpha * self.pdf(t)
+    }
+
+    /// The throughput factor of a collision at distance `t` (densities `densities`) drawn from
+    /// this proposal, taken with probability `α` against free flight: `σ_s T / D(t)`, with
+    /// the exact transmittance `T = transmittance` (0 where `D = 0`).
+    ///
+    /// One-sample multiple importance sampling of the two strategies with the balance
+    /// heuristic, its weights taken with a transmittance `T̂ ≥ T`: a collision at `y` brings
+    /// `σ_s T̂ / D` from free flight (whose own `T` cancels) and `σ_s T / D` from the proposal.
+    /// The two MIS weights sum to 1 whatever `T̂` is, so the estimate is unbiased for any
+    /// `α < 1`, and with `T̂ ≥ T` both factors stay below `σ_s/((1 − α) σ_t)`.
+    pub(super) fn proposed_collision_factor(
+        &self,
+        alpha: f64,
+        mono: &Monochromatic,
+        (t, densities): (f64, DVec3),
+        transmittance: f64,
+    ) -> f64 {
+        let (s_r, s_m) = mono.scattering(densities);
+        let estimate = self.transmittance_for_weights(t, |_| transmittance);
+        let d = self.mis_denominator(alpha, mono, (t, densities), estimate);
+        if d > 0.0 {
+            (s_r + s_m) * transmittance / d
+        } else {
+            0.0
+        }
+    }
+
+    /// The throughput factor of a collision at distance `t` (densities `densities`) reached by
+    /// free flight, taken with probability `1 − α` against this proposal: `σ_s T̂ / D(t)`
+    /// ([`Self::proposed_collision_factor`]), `exact` giving `T` where `T̂` needs it; where
+    /// `p = 0`, `σ_s/((1 − α) σ_t)`. The ground, reached only by free flight, brings
+    /// `1/(1 − α)`.
+    pub(super) fn free_flight_collision_factor(
+        &self,
+        alpha: f64,
+        mono: &Monochromatic,
+        (t, densities): (f64, DVec3),
+        exact: impl FnOnce(f64) -> f64,
+    ) -> f64 {
+        let (s_r, s_m) = mono.scattering(densities);
+        if self.pdf(t) > 0.0 {
+            let estimate = self.transmittance_for_weights(t, exact);
+            (s_r + s_m) * estimate / self.mis_denominator(alpha, mono, (t, densities), estimate)
+        } else {
+            // Where p = 0 free flight's weight is 1 and T cancels.
+            (s_r + s_m) / ((1.0 - alpha) * mono.extinction(densities))
+        }
+    }
+}
+
+/// The proposals of a reference renderer: the probability (or share) with which each is
+/// taken, 0 turning it off (plain free flight and phase sampling, for the tests), and the
+/// sunlight table that shapes them, built on first use.
+pub(super) struct Proposals {
+    /// The lit distance proposal from a vertex in the planet's shadow
+    /// ([`LIT_PROPOSAL_PROBABILITY`]).
+    pub(super) lit_probability: f64,
+    /// The sunward lobe for the direction from a vertex in the shadow
+    /// ([`SUNWARD_LOBE_PROBABILITY`]).
+    pub(super) sunward_lobe_probability: f64,
+    /// The sunlit distance proposal from a sunlit vertex
+    /// ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`]).
+    pub(super) sunlit_probability: f64,
+    /// The share of the camera segment's proposal that follows the single-scattering
+    /// integrand ([`SUNLIGHT_PROPOSAL_SHARE`]).
+    pub(super) sunlight_share: f64,
+    /// The sunlight table, built on first use ([`Self::sun_depths`]).
+    pub(super) sun_depths: OnceLock<SunDepths>,
+}
+
+impl Default for Proposals {
+    fn default() -> Self {
+        Proposals {
+            lit_probability: LIT_PROPOSAL_PROBABILITY,
+            sunward_lobe_probability: SUNWARD_LOBE_PROBABILITY,
+            sunlit_probability: SUNLIT_VERTEX_PROPOSAL_PROBABILITY,
+            sunlight_share: SUNLIGHT_PROPOSAL_SHARE,
+            sun_depths: OnceLock::new(),
+        }
+    }
+}
+
+impl Proposals {
+    /// The sunlight table of the proposals ([`SunDepths`] of `profiles`, always the same
+    /// atmosphere's).
+    pub(super) fn sun_depths(&self, profiles: &Profiles) -> &SunDepths {
+        self.sun_depths.get_or_init(|| SunDepths::new(profiles))
+    }
+
+    /// The camera segment's proposal at one wavelength ([`Proposal::camera`] with this
+    /// sunlight share).
+    pub(super) fn camera(&self, segment: &CameraSegment, mono: &Monochromatic) -> Proposal {
+        Proposal::camera(segment, mono, self.sunlight_share)
+    }
+
+    /// With the sun, the distance proposal of a path's next vertex from `x` along
+    /// `direction`, and the probability `α` with which it is taken against free flight;
+    /// `None` for plain free flight (a later vertex, or no light to propose). From a path's
+    /// first vertices (`order` counts them from 1) free flight follows the air where the
+    /// light mostly is not:
     /// - from `x` in the planet's shadow, light reaches the path only where it leaves the
     ///   shadow, often high up where free flight rarely stops (at twilight nearly all the
     ///   sky's light is of this kind): the proposal `p` is an exponential in the ray's sunlit
     ///   part `[t_a, t_b]` ([`lit_interval`]), taken with probability `α`
-    ///   ([`LIT_PROPOSAL_PROBABILITY`]), from the first [`SHADOW_PROPOSAL_ORDERS`] vertices;
+    ///   ([`Self::lit_probability`]), from the first [`SHADOW_PROPOSAL_ORDERS`] vertices;
     /// - from a sunlit `x`, the next vertex's light is mostly the sun's, seen through
     ///   `T_sun`, which at sunset grows by orders of magnitude up the ray while `σ_t T` falls:
     ///   `p` follows the single scattering of sunlight along the ray
     ///   ([`Proposal::along_sunlit_ray`]), taken with probability `α`
-    ///   ([`SUNLIT_VERTEX_PROPOSAL_PROBABILITY`]), from the first [`SUNLIT_PROPOSAL_ORDERS`].
-    pub(super) fn distance_proposal(
+    ///   ([`Self::sunlit_probability`]), from the first [`SUNLIT_PROPOSAL_ORDERS`].
+    pub(super) fn distance(
         &self,
+        profiles: &Profiles,
         mono: &Monochromatic,
         (direction, sun): (DVec3, DVec3),
         x: DVec3,
         order: usize,
     ) -> Option<(f64, DistanceProposal)> {
-        let bottom = self.profiles.bottom_radius_km();
+        let bottom = profiles.bottom_radius_km();
         let shadowed = !sees_sun_centre(x, sun, bottom);
         let orders = if shadowed {
             SHADOW_PROPOSAL_ORDERS
         } else {
             SUNLIT_PROPOSAL_ORDERS
         };
-        if self.options.lighting == Lighting::Sun && order <= orders {
-            let (length, _) = self.profiles.segment(x, direction);
-            if shadowed {
-                let alpha = self.lit_proposal_probability;
-                (alpha > 0.0)
-                    .then(|| lit_interval(x, direction, sun, bottom, length))
-                    .flatten()
-                    .map(|(t_a, t_b)| {
-                        // The altitude's rate of change where the ray leaves the shadow sets
-                        // the exponential's rate (floored: a grazing or descending ray gets a
-                        // long tail).
-                        let y_a = x + direction * t_a;
-                        let climb = (y_a.dot(direction) / y_a.length()).max(0.05);
-                        let rate = climb / LIT_PROPOSAL_SCALE_HEIGHT_KM;
-                        let e = ExponentialInterval::new(t_a, t_b, rate);
-                        (alpha, DistanceProposal::LeavingShadow(e))
-                    })
-            } else {
-                let alpha = self.sunlit_vertex_proposal_probability;
-                (alpha > 0.0)
-                    .then(|| {
-                        Proposal::along_sunlit_ray(
-                            mono,
-                            &self.profiles,
-                            self.sun_depths(),
-                            (x, direction, sun),
-                            length,
-                        )
-                    })
-                    .flatten()
-                    .map(|p| (alpha, DistanceProposal::Sunlit(p)))
-            }
+        if order > orders {
+            return None;
+        }
+        let (length, _) = profiles.segment(x, direction);
+        if shadowed {
+            let alpha = self.lit_probability;
+            (alpha > 0.0)
+                .then(|| lit_interval(x, direction, sun, bottom, length))
+                .flatten()
+                .map(|(t_a, t_b)| {
+                    // The altitude's rate of change where the ray leaves the shadow sets the
+                    // exponential's rate (floored: a grazing or descending ray gets a long
+                    // tail).
+                    let y_a = x + direction * t_a;
+                    let climb = (y_a.dot(direction) / y_a.length()).max(0.05);
+                    let rate = climb / LIT_PROPOSAL_SCALE_HEIGHT_KM;
+                    let e = ExponentialInterval::new(t_a, t_b, rate);
+                    (alpha, DistanceProposal::LeavingShadow(e))
+                })
         } else {
-            None
+            let alpha = self.sunlit_probability;
+            (alpha > 0.0)
+                .then(|| {
+                    let sun_depths = self.sun_depths(profiles);
+                    Proposal::along_sunlit_ray(
+                        mono,
+                        profiles,
+                        sun_depths,
+                        (x, direction, sun),
+                        length,
+                    )
+                })
+                .flatten()
+                .map(|p| (alpha, DistanceProposal::Sunlit(p)))
         }
     }
+}
 
-    /// The next vertex of a path leaving `x` along `direction` by free flight (probability
-    /// `1 − α`) or the distance `proposal` (probability `α`), and the factor of the path
-    /// throughput it brings.
-    ///
-    /// The two strategies are combined by one-sample multiple importance sampling with the
-    /// balance heuristic, its weights taken with a transmittance `T̂ ≥ T`: with
-    /// `D(t) = (1 − α) σ_t T̂ + α p`, a collision at `y` brings `σ_s T̂ / D` from free flight
-    /// (whose own `T` cancels) and `σ_s T / D` from the proposal (`T` exact by quadrature).
-    /// The two MIS weights sum to 1 whatever `T̂` is, so the estimate is unbiased for any
-    /// `α < 1`, and with `T̂ ≥ T` both factors stay below `σ_s/((1 − α) σ_t)`. `T̂` is exact
-    /// for the shadow proposal; for the sunlit one it is a bound from the extinction at the
-    /// proposal's bin edges ([`SunlitRayProposal::transmittance_bound`]), which spares free
-    /// flight a quadrature. Where `p = 0` free flight brings `σ_s/((1 − α) σ_t)`, and the
-    /// ground, reached only by free flight, `1/(1 − α)`.
-    pub(super) fn next_vertex_by_proposal(
-        &self,
-        mono: &Monochromatic,
-        x: DVec3,
-        direction: DVec3,
-        (alpha, proposal): (f64, &DistanceProposal),
-        rng: &mut Rng,
-    ) -> (Flight, f64) {
-        // One-sample MIS of free flight and the proposal (see above): T̂ is exact for the
-        // shadow proposal, an upper bound for the sunlit one.
-        let exact_transmittance =
-            |t: f64| (-mono.optical_depth(self.profiles.density_integrals(x, direction, t))).exp();
-        let transmittance_for_weights = |t: f64| match proposal {
-            DistanceProposal::Sunlit(p) => p.transmittance_bound(t),
-            DistanceProposal::LeavingShadow(_) => exact_transmittance(t),
-        };
-        let denominator = |t: f64, densities: DVec3, transmittance: f64| {
-            (1.0 - alpha) * mono.extinction(densities) * transmittance + alpha * proposal.pdf(t)
-        };
-        if rng.uniform() < alpha {
-            let t = proposal.sample(rng);
-            let y = x + direction * t;
-            let densities = self.profiles.densities_at(y);
-            let (s_r, s_m) = mono.scattering(densities);
-            let transmittance = exact_transmittance(t);
-            let estimate = match proposal {
-                DistanceProposal::Sunlit(p) => p.transmittance_bound(t),
-                DistanceProposal::LeavingShadow(_) => transmittance,
-            };
-            let d = denominator(t, densities, estimate);
-            let weight = if d > 0.0 {
-                (s_r + s_m) * transmittance / d
-            } else {
-                0.0
-            };
-            return ends_without_scatterers(Flight::Collision(y, densities), weight);
-        }
-        let flight = self.free_flight(mono, x, direction, rng);
-        let weight = match &flight {
-            Flight::Collision(y, densities) => {
-                let t = (*y - x).dot(direction);
-                let (s_r, s_m) = mono.scattering(*densities);
-                if proposal.pdf(t) > 0.0 {
-                    let estimate = transmittance_for_weights(t);
-                    (s_r + s_m) * estimate / denominator(t, *densities, estimate)
-                } else {
-                    // Where p = 0 free flight's weight is 1 and T cancels.
-                    (s_r + s_m) / ((1.0 - alpha) * mono.extinction(*densities))
-                }
-            }
-            Flight::Ground(_) => 1.0 / (1.0 - alpha),
-            Flight::Escape => 0.0,
-        };
-        ends_without_scatterers(flight, weight)
-    }
+/// A direction drawn from the sunward lobe: a Cornette–Shanks lobe `p_lobe(s·ω)` of asymmetry
+/// [`SUNWARD_LOBE_G`] about the sun direction `sun`.
+///
+/// From a vertex in the planet's shadow, the light that reaches it was scattered once more
+/// where the path leaves the shadow, mostly forwards by the aerosols: a path going on towards
+/// the sun, at angle θ with it, sees that light through the Mie peak at cos θ.
+pub(super) fn sample_sunward_lobe(sun: DVec3, rng: &mut Rng) -> DVec3 {
+    let cos_theta = sample_cornette_shanks_cosine(SUNWARD_LOBE_G, rng);
+    sampling::direction_about(sun, cos_theta, 2.0 * PI * rng.uniform())
+}
 
-    /// The direction a path goes on in from a medium vertex at `x`, and the factor of the
-    /// throughput it brings. From a sunlit `x` (or with no sun), exactly the phase mixture
-    /// (factor 1). From `x` in the planet's shadow, the light that reaches it was scattered
-    /// once more where the path leaves the shadow, mostly forwards by the aerosols: a path
-    /// going on towards the sun, at angle θ with it, sees that light through the Mie peak at
-    /// cos θ. With probability `β` ([`SUNWARD_LOBE_PROBABILITY`]) the direction is drawn from
-    /// a Cornette–Shanks lobe `p_lobe(s·ω)` of asymmetry [`SUNWARD_LOBE_G`] about the sun
-    /// instead; the factor is `p(ω)/((1 − β) p(ω) + β p_lobe(ω))` (at most `1/(1 − β)`).
-    pub(super) fn continuation_in_medium(
-        &self,
-        mono: &Monochromatic,
-        (direction, sun): (DVec3, DVec3),
-        x: DVec3,
-        densities: DVec3,
-        shadow_proposals: bool,
-        rng: &mut Rng,
-    ) -> (DVec3, f64) {
-        let beta = self.sunward_lobe_probability;
-        if self.options.lighting != Lighting::Sun
-            || !shadow_proposals
-            || beta <= 0.0
-            || sees_sun_centre(x, sun, self.profiles.bottom_radius_km())
-        {
-            return (
-                self.sample_phase_mixture(mono, densities, direction, rng),
-                1.0,
-            );
-        }
-        let continuation = if rng.uniform() < beta {
-            let cos_theta = sample_cornette_shanks_cosine(SUNWARD_LOBE_G, rng);
-            sampling::direction_about(sun, cos_theta, 2.0 * PI * rng.uniform())
-        } else {
-            self.sample_phase_mixture(mono, densities, direction, rng)
-        };
-        let phase = self.phase_mixture(mono, densities, direction.dot(continuation));
-        let lobe = cornette_shanks_phase(SUNWARD_LOBE_G, sun.dot(continuation).clamp(-1.0, 1.0));
-        let q = (1.0 - beta) * phase + beta * lobe;
-        (continuation, if q > 0.0 { phase / q } else { 0.0 })
+/// The throughput factor of a `continuation` drawn from the phase mixture with probability
+/// `1 − β` and from the sunward lobe with probability `β`: `p(ω)/((1 − β) p(ω) + β p_lobe(ω))`
+/// with `phase = p(ω)` (at most `1/(1 − β)`; 0 where both vanish).
+pub(super) fn sunward_lobe_factor(beta: f64, phase: f64, sun: DVec3, continuation: DVec3) -> f64 {
+    let lobe = cornette_shanks_phase(SUNWARD_LOBE_G, sun.dot(continuation).clamp(-1.0, 1.0));
+    let q = (1.0 - beta) * phase + beta * lobe;
+    if q > 0.0 {
+        phase / q
+    } else {
+        0.0
     }
 }

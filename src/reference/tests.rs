@@ -1,7 +1,7 @@
 //! Validation of the reference path tracer: single scattering against the deterministic
 //! integrator, energy conservation in a white furnace, no NaN anywhere, determinism.
 
-use super::proposals::{lit_interval, sees_sun_centre, Proposal};
+use super::proposals::{lit_interval, sees_sun_centre, Proposal, Proposals};
 use super::rng::Rng;
 use super::*;
 use crate::atmosphere::{spectra, Atmosphere, RGB_WAVELENGTHS_NM};
@@ -435,8 +435,11 @@ fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
     let mut log_ratios = Vec::new();
     for seed in 0..seeds {
         let plain = Reference {
-            lit_proposal_probability: 0.0,
-            sunward_lobe_probability: 0.0,
+            proposals: Proposals {
+                lit_probability: 0.0,
+                sunward_lobe_probability: 0.0,
+                ..Proposals::default()
+            },
             ..Reference::new(&atmosphere, ReferenceOptions::sky_only(4000, seed))
         };
         let lit = Reference::new(&atmosphere, ReferenceOptions::sky_only(4000, seed));
@@ -488,8 +491,11 @@ fn sunlight_proposals_are_unbiased_and_lower_sunset_noise() {
         ..ReferenceOptions::sky_only(6000, 9)
     };
     let plain = Reference {
-        sunlit_vertex_proposal_probability: 0.0,
-        sunlight_proposal_share: 0.0,
+        proposals: Proposals {
+            sunlit_probability: 0.0,
+            sunlight_share: 0.0,
+            ..Proposals::default()
+        },
         ..Reference::new(&atmosphere, options)
     };
     let guided = Reference::new(&atmosphere, options);
@@ -560,7 +566,7 @@ fn sunlit_transmittance_bound_is_an_upper_bound() {
             let Some(p) = Proposal::along_sunlit_ray(
                 &mono,
                 profiles,
-                reference.sun_depths(),
+                reference.proposals.sun_depths(profiles),
                 (x, direction, DVec3::Z),
                 length,
             ) else {
