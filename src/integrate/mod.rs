@@ -35,9 +35,12 @@ pub use transmittance::{
     DirectTransmittance, TransmittanceLookup, TransmittanceSource,
 };
 
-/// Sample counts of Bruneton 2017's reference implementation, used by the precomputation.
+/// Sample counts of Bruneton 2017's reference implementation, used by the precomputation
+/// (all but [`bruneton_samples::TRANSMITTANCE`]).
 pub mod bruneton_samples {
-    /// Trapezoid samples of the optical length to the top boundary.
+    /// Trapezoid samples of Bruneton's optical length to the top boundary
+    /// ([`super::density_integrals_to_top_trapezoid`]); the precomputation integrates the
+    /// transmittance adaptively instead ([`super::density_integrals_direct`]).
     pub const TRANSMITTANCE: usize = 500;
     /// Trapezoid samples of the single-scattering integral along a view ray.
     pub const SINGLE_SCATTERING: usize = 50;

@@ -35,7 +35,13 @@ fn zenith_transmittance_matches_the_closed_form() {
     let shell = Shell::of(&atm);
     let trapezoid = transmittance_from_optical_depth(optical_depth_from_density_integrals(
         &atm,
-        density_integrals_to_top_trapezoid(&atm, &shell, atm.bottom_radius_km, 1.0, 500),
+        density_integrals_to_top_trapezoid(
+            &atm,
+            &shell,
+            atm.bottom_radius_km,
+            1.0,
+            bruneton_samples::TRANSMITTANCE,
+        ),
     ));
     for (g, w) in trapezoid.to_array().iter().zip(want.to_array()) {
         assert!(((g - w) / w).abs() < 1e-4, "{g} vs {w}");
