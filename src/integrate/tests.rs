@@ -1,7 +1,12 @@
 //! Tests of the integrators against closed forms and independent brute-force quadrature.
 
 use super::*;
-use crate::atmosphere::Atmosphere;
+use crate::atmosphere::{Atmosphere, BandAtmosphere};
+use crate::mapping::{
+    distance_to_nearest_atmosphere_boundary, distance_to_top_atmosphere_boundary,
+    ray_intersects_ground, Shell,
+};
+use glam::DVec3;
 
 fn earth() -> BandAtmosphere {
     Atmosphere::preset("earth").unwrap().rgb()
@@ -30,7 +35,13 @@ fn zenith_transmittance_matches_the_closed_form() {
     let shell = Shell::of(&atm);
     let trapezoid = transmittance_from_optical_depth(optical_depth_from_density_integrals(
         &atm,
-        density_integrals_to_top_trapezoid(&atm, &shell, atm.bottom_radius_km, 1.0, 500),
+        density_integrals_to_top_trapezoid(
+            &atm,
+            &shell,
+            atm.bottom_radius_km,
+            1.0,
+            bruneton_samples::TRANSMITTANCE,
+        ),
     ));
     for (g, w) in trapezoid.to_array().iter().zip(want.to_array()) {
         assert!(((g - w) / w).abs() < 1e-4, "{g} vs {w}");
