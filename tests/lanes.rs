@@ -9,19 +9,8 @@ use skyscatter::mapping::{self, ScatteringCoord};
 use skyscatter::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab};
 use skyscatter::simd::mapping::CutCoordX8;
 use skyscatter::tables::{Precision, TableSet};
-use skyscatter::testing::TablesFixture;
+use skyscatter::testing::{SplitMix64, TablesFixture};
 use wide::f32x8;
-
-/// xorshift64*, deterministic.
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// Earth tables at half the default sizes, 2 orders, f16 (computed once for this binary).
 fn tables() -> &'static TableSet {
@@ -48,7 +37,7 @@ fn assert_close(what: &str, got: glam::DVec3, want: glam::DVec3, max: f64) {
 fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
     let tables = tables();
     let sizes = tables.sizes;
-    let mut rng = Rng(0x5eed);
+    let mut rng = SplitMix64::new(0x5eed);
     // Scattering slabs at the ground (r texel 0, u_r = 0.5/n) and the top (u_r = 1 − 0.5/n).
     let n_r = sizes.scattering_r as f64;
     for (i_r, u_r) in [(0, 0.5 / n_r), (sizes.scattering_r - 1, 1.0 - 0.5 / n_r)] {
@@ -188,7 +177,7 @@ fn per_frame_row_mappings_equal_the_general_lane_mappings() {
     let tables = tables();
     let (shell, sizes) = (&tables.shell, &tables.sizes);
     let lanes = ShellX8::new(shell);
-    let mut rng = Rng(0xab1e);
+    let mut rng = SplitMix64::new(0xab1e);
     for altitude_km in [0.002, 1.0, 10.0, 59.9] {
         let r = shell.bottom_radius_km + altitude_km;
         let row = CameraRowX8::new(shell, sizes, r);

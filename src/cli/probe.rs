@@ -256,7 +256,10 @@ fn probe_row(atm: &BandAtmosphere, physics: Physics, ray: &Ray) -> String {
                 Physics::Tables(_, single, blend) => {
                     single.scattering_with(r_a, mu_a, mu_s_a, nu, ground, blend)
                 }
-                _ => integrate::single_scattering_direct(atm, r_a, mu_a, mu_s_a, nu, ground),
+                _ => integrate::single_scattering_direct(
+                    atm,
+                    mapping::ScatteringParams::new(r_a, mu_a, mu_s_a, nu, ground),
+                ),
             };
             let sky = match physics {
                 Physics::Direct(tables, blend) | Physics::Tables(tables, _, blend) => {

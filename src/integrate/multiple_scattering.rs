@@ -9,23 +9,17 @@ use super::ray_samples::RaySamples;
 use super::transmittance::{densities, transmittance_along_ray, TransmittanceSource};
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::mapping::{
-    self, clamp_cosine, distance_to_bottom_atmosphere_boundary, ray_intersects_ground, Shell,
+    self, clamp_cosine, distance_to_bottom_atmosphere_boundary, ray_intersects_ground,
+    ScatteringParams, Shell,
 };
 use glam::DVec3;
 use std::f64::consts::PI;
 
 /// Radiance arriving at a point of radius r from direction zenith-cosine `mu`, with the sun at
 /// zenith-cosine `mu_s` and view–sun cosine `nu`, after a given number of scattering events,
-/// phase functions applied. The last argument says whether the ray hits the ground.
+/// phase functions applied; `ground` says whether the ray hits the ground.
 pub trait RadianceSource {
-    fn radiance(
-        &self,
-        r: f64,
-        mu: f64,
-        mu_s: f64,
-        nu: f64,
-        ray_r_mu_intersects_ground: bool,
-    ) -> DVec3;
+    fn radiance(&self, r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> DVec3;
 }
 
 impl<F: Fn(f64, f64, f64, f64, bool) -> DVec3> RadianceSource for F {
@@ -77,23 +71,22 @@ impl GroundHit {
     }
 }
 
-/// Scattering density of order n at (r, mu, mu_s, nu) (Bruneton's `ComputeScatteringDensity`):
+/// Scattering density of order n at `p` (r, mu, mu_s, nu; Bruneton's `ComputeScatteringDensity`):
 /// `J = ∫_{4π} (β_R ρ_R P_R(ω·ω_i) + β_M ρ_M P_M(ω·ω_i)) L_i(ω_i) dω_i`, where
 /// `L_i = L_{n−1}(r, ω_i) + T(x, x_g) · (albedo/π) · E_{n−2}(x_g)` adds the light reflected by
 /// the ground point x_g that ω_i hits ([`GroundHit`]). Midpoint rule ([`SphereGrid`]) with
 /// `polar_samples` × 2·`polar_samples` directions in (θ, φ).
-#[allow(clippy::too_many_arguments)]
 pub fn scattering_density(
     source: &impl TransmittanceSource,
     atm: &BandAtmosphere,
-    r: f64,
-    mu: f64,
-    mu_s: f64,
-    nu: f64,
+    p: ScatteringParams,
     incoming: &impl RadianceSource,
     ground_irradiance: &impl Fn(f64) -> DVec3,
     polar_samples: usize,
 ) -> DVec3 {
+    let ScatteringParams {
+        r, mu, mu_s, nu, ..
+    } = p;
     let shell = Shell::of(atm);
     let (omega, omega_s) = view_and_sun_directions(mu, mu_s, nu);
     let grid = SphereGrid::new(polar_samples);
@@ -121,39 +114,27 @@ pub fn scattering_density(
     sum
 }
 
-/// Multiple scattering of order n along the view ray (Bruneton's `ComputeMultipleScattering`
-/// with [`RaySamples::density_weights`]): `L_n = ∫ T(x, y) J_n(y, ω, ω_s) dy` to the nearest
-/// boundary, `samples` intervals; at distance d, `r_d`, `mu_d = (r mu + d)/r_d`,
-/// `mu_s_d = (r mu_s + d nu)/r_d`.
-#[allow(clippy::too_many_arguments)]
+/// Multiple scattering of order n along the view ray of `p` (Bruneton's
+/// `ComputeMultipleScattering` with [`RaySamples::density_weights`]):
+/// `L_n = ∫ T(x, y) J_n(y, ω, ω_s) dy` to the nearest boundary, `samples` intervals; at
+/// distance d, `r_d`, `mu_d = (r mu + d)/r_d`, `mu_s_d = (r mu_s + d nu)/r_d`.
 pub fn multiple_scattering(
     source: &impl TransmittanceSource,
     atm: &BandAtmosphere,
-    r: f64,
-    mu: f64,
-    mu_s: f64,
-    nu: f64,
-    ray_r_mu_intersects_ground: bool,
+    p: ScatteringParams,
     density: &impl RadianceSource,
     samples: usize,
 ) -> DVec3 {
+    let (r, mu, mu_s, nu, ground) = (p.r, p.mu, p.mu_s, p.nu, p.ray_r_mu_intersects_ground);
     let shell = Shell::of(atm);
-    let ray = RaySamples::new(
-        source,
-        atm,
-        &shell,
-        r,
-        mu,
-        ray_r_mu_intersects_ground,
-        samples,
-    );
+    let ray = RaySamples::new(source, atm, &shell, r, mu, ground, samples);
     let mut sum = DVec3::ZERO;
     for (i, w) in ray.density_weights(atm).iter().enumerate() {
         let d_i = i as f64 * ray.dx;
         let r_i = mapping::clamp_radius(&shell, radius_along_ray(r, mu, d_i));
         let mu_i = clamp_cosine((r * mu + d_i) / r_i);
         let mu_s_i = sun_cosine_along_ray(r, mu_s, nu, d_i, r_i);
-        sum += density.radiance(r_i, mu_i, mu_s_i, nu, ray_r_mu_intersects_ground) * *w;
+        sum += density.radiance(r_i, mu_i, mu_s_i, nu, ground) * *w;
     }
     sum
 }

@@ -12,7 +12,7 @@ use super::transmittance::{
     vec_norm, DirectTransmittance, TransmittanceSource,
 };
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
-use crate::mapping::{self, distance_to_nearest_atmosphere_boundary, Shell};
+use crate::mapping::{self, distance_to_nearest_atmosphere_boundary, ScatteringParams, Shell};
 use glam::DVec3;
 
 /// The sun's part of the single-scattering integrand at distance `d` along the view ray
@@ -55,33 +55,21 @@ pub fn single_scattering_integrand(
     (t * rho.x, t * rho.y)
 }
 
-/// Single scattering along the view ray (r, mu) to the nearest boundary, phase not applied
+/// Single scattering along the view ray of `p` to the nearest boundary, phase not applied
 /// (Bruneton's `ComputeSingleScattering`, with [`super::log_linear_weights`] in place of the
 /// trapezoid, see [`RaySamples::single_scattering_weights`]), `samples` intervals:
 /// `(R, M) = E_sun · (β_R, β_M) · ∫ T(x, y) T_sun(y) (ρ_R, ρ_M)(y) dy`. The weights hold
 /// `T ρ`, so only the sun's part of the integrand ([`sunlight_along_ray`]) is evaluated per
 /// sample.
-#[allow(clippy::too_many_arguments)]
 pub fn single_scattering(
     source: &impl TransmittanceSource,
     atm: &BandAtmosphere,
-    r: f64,
-    mu: f64,
-    mu_s: f64,
-    nu: f64,
-    ray_r_mu_intersects_ground: bool,
+    p: ScatteringParams,
     samples: usize,
 ) -> (DVec3, DVec3) {
+    let (r, mu, mu_s, nu, ground) = (p.r, p.mu, p.mu_s, p.nu, p.ray_r_mu_intersects_ground);
     let shell = Shell::of(atm);
-    let ray = RaySamples::new(
-        source,
-        atm,
-        &shell,
-        r,
-        mu,
-        ray_r_mu_intersects_ground,
-        samples,
-    );
+    let ray = RaySamples::new(source, atm, &shell, r, mu, ground, samples);
     let mut rayleigh = DVec3::ZERO;
     let mut mie = DVec3::ZERO;
     for (i, (w_r, w_m)) in ray.single_scattering_weights().iter().enumerate() {
@@ -96,21 +84,16 @@ pub fn single_scattering(
     )
 }
 
-/// Single scattering with no tables: the same integral as [`single_scattering`], the
-/// integrand [`single_scattering_integrand`] with the transmittances by adaptive quadrature
-/// ([`optical_depth_direct`]) and the outer integral by adaptive Gauss–Legendre converged to
-/// 1e-7 relative, split at the closest approach to the planet centre.
-pub fn single_scattering_direct(
-    atm: &BandAtmosphere,
-    r: f64,
-    mu: f64,
-    mu_s: f64,
-    nu: f64,
-    ray_r_mu_intersects_ground: bool,
-) -> (DVec3, DVec3) {
+/// Single scattering along the view ray of `p` with no tables: the same integral as
+/// [`single_scattering`], the integrand [`single_scattering_integrand`] with the
+/// transmittances by adaptive quadrature ([`optical_depth_direct`]) and the outer integral by
+/// adaptive Gauss–Legendre converged to 1e-7 relative, split at the closest approach to the
+/// planet centre.
+pub fn single_scattering_direct(atm: &BandAtmosphere, p: ScatteringParams) -> (DVec3, DVec3) {
+    let (r, mu, mu_s, nu, ground) = (p.r, p.mu, p.mu_s, p.nu, p.ray_r_mu_intersects_ground);
     let shell = Shell::of(atm);
     let direct = DirectTransmittance::new(atm);
-    let d_max = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ray_r_mu_intersects_ground);
+    let d_max = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ground);
     // (Rayleigh, Mie) packed in one 6-vector as two DVec3 for the quadrature.
     #[derive(Clone, Copy)]
     struct Pair(DVec3, DVec3);

@@ -4,7 +4,7 @@ use super::*;
 use crate::atmosphere::{Atmosphere, BandAtmosphere};
 use crate::mapping::{
     distance_to_nearest_atmosphere_boundary, distance_to_top_atmosphere_boundary,
-    ray_intersects_ground, Shell,
+    ray_intersects_ground, ScatteringParams, Shell,
 };
 use glam::DVec3;
 
@@ -164,7 +164,10 @@ fn direct_single_scattering_converges_to_1e_4() {
         let mu = view.z;
         let shell = Shell::of(&atm);
         let ground = ray_intersects_ground(&shell, r, mu);
-        let (ray_d, mie_d) = single_scattering_direct(&atm, r, mu, sun.z, view.dot(sun), ground);
+        let (ray_d, mie_d) = single_scattering_direct(
+            &atm,
+            ScatteringParams::new(r, mu, sun.z, view.dot(sun), ground),
+        );
         let (ray_b, mie_b) = brute_single_scattering(&atm, camera, view, sun, 8000);
         let (er, em) = (rel_err(ray_d, ray_b), rel_err(mie_d, mie_b));
         assert!(
@@ -199,7 +202,12 @@ fn single_scattering_vanishes_in_the_shadow_of_the_planet() {
     let direct = DirectTransmittance::new(&atm);
     // Sun 30° below the horizon, looking down: every point of the ray is in the shadow.
     let mu_s = -0.5;
-    let (ray, mie) = single_scattering(&direct, &atm, 6360.0, -0.0, mu_s, 0.0, false, 50);
+    let (ray, mie) = single_scattering(
+        &direct,
+        &atm,
+        ScatteringParams::new(6360.0, -0.0, mu_s, 0.0, false),
+        50,
+    );
     assert!(
         ray.max_element() < 1e-12 && mie.max_element() < 1e-12,
         "{ray} {mie}"

@@ -293,7 +293,8 @@ pub struct ScatteringCoord {
     pub u_nu: f64,
 }
 
-/// The physical parameters of a scattering sample.
+/// The physical parameters of a scattering sample: radius (km), the view, sun and view–sun
+/// cosines, and whether the view ray (r, mu) hits the ground.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScatteringParams {
     pub r: f64,
@@ -301,6 +302,18 @@ pub struct ScatteringParams {
     pub mu_s: f64,
     pub nu: f64,
     pub ray_r_mu_intersects_ground: bool,
+}
+
+impl ScatteringParams {
+    pub const fn new(r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool) -> ScatteringParams {
+        ScatteringParams {
+            r,
+            mu,
+            mu_s,
+            nu,
+            ray_r_mu_intersects_ground: ground,
+        }
+    }
 }
 
 /// The `u_mu_s` coordinate of the scattering table alone (see [`scattering_coord`]).

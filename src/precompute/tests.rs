@@ -106,16 +106,8 @@ fn single_scattering_table_equals_the_plain_integrator() {
     let lut = s.lut();
     for (i_r, i_mu, i_mu_s, i_nu) in sample_texels(&s.sizes) {
         let p = mapping::scattering_texel_params(&shell, &s.sizes, i_r, i_mu, i_mu_s, i_nu);
-        let (want_r, want_m) = single_scattering(
-            &lut,
-            &s.atm,
-            p.r,
-            p.mu,
-            p.mu_s,
-            p.nu,
-            p.ray_r_mu_intersects_ground,
-            bruneton_samples::SINGLE_SCATTERING,
-        );
+        let (want_r, want_m) =
+            single_scattering(&lut, &s.atm, p, bruneton_samples::SINGLE_SCATTERING);
         let k = s.rayleigh.index(i_r, i_mu, i_mu_s, i_nu);
         let (got_r, got_m) = (s.rayleigh.texel_at(k), s.mie.texel_at(k));
         assert!(
@@ -153,10 +145,7 @@ fn gathered_scattering_density_matches_the_plain_integral() {
         let want = scattering_density(
             &lut,
             &s.atm,
-            p.r,
-            p.mu,
-            p.mu_s,
-            p.nu,
+            p,
             &incoming,
             &ground_irradiance,
             bruneton_samples::SCATTERING_DENSITY,
@@ -192,11 +181,7 @@ fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
         let want = multiple_scattering(
             &lut,
             &s.atm,
-            p.r,
-            p.mu,
-            p.mu_s,
-            p.nu,
-            p.ray_r_mu_intersects_ground,
+            p,
             &density_lookup,
             bruneton_samples::MULTIPLE_SCATTERING,
         );

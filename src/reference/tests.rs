@@ -8,7 +8,7 @@ use crate::atmosphere::{spectra, Atmosphere, RGB_WAVELENGTHS_NM};
 use crate::integrate::{
     single_scattering_direct, single_scattering_radiance, view_and_sun_directions,
 };
-use crate::mapping::{ray_intersects_ground, Shell};
+use crate::mapping::{ray_intersects_ground, ScatteringParams, Shell};
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -78,7 +78,8 @@ fn one_order_matches_the_direct_single_scattering_integrator() {
     ];
     for (r, mu, mu_s, nu) in rays {
         let ground = ray_intersects_ground(&shell, r, mu);
-        let (rayleigh, mie) = single_scattering_direct(&bands, r, mu, mu_s, nu, ground);
+        let (rayleigh, mie) =
+            single_scattering_direct(&bands, ScatteringParams::new(r, mu, mu_s, nu, ground));
         let want = single_scattering_radiance(&bands, rayleigh, mie, nu);
         let (camera, view, sun) = ray(r, mu, mu_s, nu);
         let got = reference.radiance(camera, view, sun, &RGB_WAVELENGTHS_NM);

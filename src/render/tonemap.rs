@@ -537,22 +537,19 @@ mod tests {
         assert_eq!(got, want);
     }
 
-    /// xorshift64* — deterministic, dependency-free.
-    struct Rng(u64);
+    /// The shared test generator, with the draws these tests need.
+    struct Rng(crate::testing::SplitMix64);
     impl Rng {
-        fn next_u64(&mut self) -> u64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        fn new(seed: u64) -> Rng {
+            Rng(crate::testing::SplitMix64::new(seed))
         }
         fn unit(&mut self) -> f32 {
-            (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+            self.0.unit_f32()
         }
         /// Log-uniform magnitude in [1e-6, 1e3], occasionally negative.
         fn radiance(&mut self) -> f32 {
             let m = 10f32.powf(-6.0 + 9.0 * self.unit());
-            if self.next_u64() % 16 == 0 {
+            if self.0.below(16) == 0 {
                 -m
             } else {
                 m
@@ -658,7 +655,7 @@ mod tests {
 
     #[test]
     fn fast_path_matches_oracle_random_and_edges() {
-        let mut rng = Rng(0x1234_5678_9abc_def1);
+        let mut rng = Rng::new(0x1234_5678_9abc_def1);
         let edges = EDGE_VALUES;
         let n = 200_003; // not a multiple of 8: exercises the tail
         let mut rgb: Vec<f32> = (0..3 * n).map(|_| rng.radiance()).collect();
@@ -703,7 +700,7 @@ mod tests {
         // `DisplayEncoder::encode_x8` on SoA lanes against `encode_rgb_to_u32` on the same
         // pixels interleaved, bit for bit: random radiance and every edge value in every
         // channel and lane.
-        let mut rng = Rng(0x5eed);
+        let mut rng = Rng::new(0x5eed);
         let edges = EDGE_VALUES;
         for tm in tone_mappings() {
             let enc = DisplayEncoder::new(&tm);
@@ -772,7 +769,7 @@ mod tests {
 
     #[test]
     fn position_independent_and_tail_lengths() {
-        let mut rng = Rng(99);
+        let mut rng = Rng::new(99);
         for n in 0..=33 {
             let rgb: Vec<f32> = (0..3 * n).map(|_| rng.radiance() * 0.1).collect();
             let mut out = vec![0xdead_beef; n];
@@ -873,7 +870,7 @@ mod tests {
     fn timing_1280x720() {
         let (w, h) = (1280usize, 720usize);
         let n = w * h;
-        let mut rng = Rng(7);
+        let mut rng = Rng::new(7);
         let rgb: Vec<f32> = (0..3 * n).map(|_| rng.unit() * 0.3).collect();
         let mut out = vec![0u32; n];
         let best = |f: &mut dyn FnMut()| {

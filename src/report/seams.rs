@@ -6,7 +6,7 @@
 //! combination, which is all a monotonicity or smoothness check needs).
 
 use crate::integrate::{single_scattering_direct, single_scattering_radiance};
-use crate::mapping::{ray_intersects_ground, Shell};
+use crate::mapping::{ray_intersects_ground, ScatteringParams, Shell};
 use crate::render::shade::Scene;
 use glam::DVec3;
 use std::fmt::Write as _;
@@ -143,7 +143,10 @@ pub fn horizon_check(scene: &Scene) -> SeamCheck {
                     if table == DVec3::ZERO {
                         return None;
                     }
-                    let (ray, mie) = single_scattering_direct(atm, r, mu, mu_s, nu, ground);
+                    let (ray, mie) = single_scattering_direct(
+                        atm,
+                        ScatteringParams::new(r, mu, mu_s, nu, ground),
+                    );
                     let single = single_scattering_radiance(atm, ray, mie, nu);
                     Some((table / single, ground))
                 })

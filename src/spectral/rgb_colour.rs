@@ -527,8 +527,10 @@ mod tests {
             let (lo, hi) = nu_range(mu, mu_s);
             let nu = f64::clamp(nu, lo, hi);
             let ground = ray_intersects_ground(&shell, r, mu);
-            let (rr, mm) =
-                crate::integrate::single_scattering_direct(&atm, r, mu, mu_s, nu, ground);
+            let (rr, mm) = crate::integrate::single_scattering_direct(
+                &atm,
+                crate::mapping::ScatteringParams::new(r, mu, mu_s, nu, ground),
+            );
             let direct = crate::integrate::single_scattering_radiance(&atm, rr, mm, nu);
             let ours = RayNodes::new(&atm, &shell, r, mu, mu_s, nu).radiance(&atm, nu);
             let rel = ((ours - direct) / direct).abs().max_element();

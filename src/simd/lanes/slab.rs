@@ -225,31 +225,8 @@ impl ScatteringSlab {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::atmosphere::Atmosphere;
-    use crate::mapping::TableSizes;
-    use crate::precompute::{precompute, Orders, PrecomputeOptions};
     use crate::tables::Precision;
-
-    /// xorshift64*, deterministic.
-    struct Rng(u64);
-    impl Rng {
-        fn unit(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
-
-    fn tables() -> TableSet {
-        let atm = Atmosphere::preset("earth").unwrap().rgb();
-        let options = PrecomputeOptions {
-            sizes: TableSizes::default().scaled(0.5),
-            orders: Orders::Fixed(2),
-            precision: Precision::F16,
-        };
-        precompute(&atm, &options, &|_| {}).unwrap().0
-    }
+    use crate::testing::{SplitMix64, TablesFixture};
 
     /// The slab lookup's shortcut for texel pairs that blend linearly (`linear_pairs`: lerp the
     /// texels instead of evaluating the stored power-mean coefficients) changes no bit: lookups at
@@ -258,11 +235,11 @@ mod tests {
     /// pair occur.
     #[test]
     fn linear_pair_shortcut_changes_no_bit() {
-        let tables = tables();
+        let (_, tables) = TablesFixture::earth(0.5, 2, Precision::F16).shared();
         let sizes = tables.sizes;
-        let mut rng = Rng(0x11ea);
+        let mut rng = SplitMix64::new(0x11ea);
         for i_r in [0, sizes.scattering_r - 1] {
-            let slab = ScatteringSlab::at_radius_texel(&tables, i_r);
+            let slab = ScatteringSlab::at_radius_texel(tables, i_r);
             let linear = slab.linear_pairs.iter().filter(|l| **l).count();
             let rows = slab.n_mu * slab.n_nu;
             // Every pair but the last of each mu_s row has a neighbour; both kinds occur.
@@ -272,7 +249,7 @@ mod tests {
             );
             let mut never = slab.clone();
             never.linear_pairs.fill(false);
-            let node = |rng: &mut Rng, n: usize| {
+            let node = |rng: &mut SplitMix64, n: usize| {
                 let i = (rng.unit() * n as f64) as usize;
                 ((i as f64 + 0.5) / n as f64) as f32
             };
