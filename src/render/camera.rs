@@ -135,10 +135,37 @@ impl Camera {
 pub enum Projection {
     /// Pinhole camera along the view direction.
     Perspective,
-    /// Latitude–longitude environment map around the camera position: column x is the
-    /// azimuth `φ = 2π (x + 0.5)/W − π` (0 = +x), row y the elevation
-    /// `θ = π/2 − π (y + 0.5)/H`; direction `(cos θ cos φ, cos θ sin φ, sin θ)`.
+    /// Latitude–longitude environment map around the camera position ([`equirect_direction`]):
+    /// the image centre looks along azimuth 0 (+x), the azimuth grows to the left, the top row
+    /// is the zenith (+z). This is the convention of Blender's Environment Texture (whose world
+    /// is z-up like this one) and of OpenEXR's and Mitsuba's lat-long maps (which are y-up).
     Equirect,
+}
+
+/// Direction of the point (`u`, `v`) of a `width` × `height` latitude–longitude map, in pixel
+/// units from the top-left corner (pixel (x, y) spans [x, x + 1) × [y, y + 1)): azimuth
+/// `φ = π − 2π u/W`, elevation `θ = π/2 − π v/H`, direction `(cos θ cos φ, cos θ sin φ, sin θ)`.
+/// So the centre column looks along +x, a quarter of the width left of it along +y, and the
+/// azimuth grows to the left as in the perspective frames (whose "right" is `forward × z`).
+pub fn equirect_direction(width: usize, height: usize, u: f64, v: f64) -> DVec3 {
+    let phi = std::f64::consts::PI - std::f64::consts::TAU * u / width as f64;
+    let theta = std::f64::consts::FRAC_PI_2 - std::f64::consts::PI * v / height as f64;
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = phi.sin_cos();
+    DVec3::new(ct * cp, ct * sp, st)
+}
+
+/// The point (`u`, `v`) of a `width` × `height` latitude–longitude map (pixel units, as in
+/// [`equirect_direction`], `u` in [0, W), `v` in [0, H]) that direction `d` (any length > 0)
+/// falls on: `u = W (π − atan2(d_y, d_x)) / 2π`, `v = H (π/2 − asin(d_z/|d|)) / π`.
+pub fn equirect_point(width: usize, height: usize, d: DVec3) -> (f64, f64) {
+    let phi = d.y.atan2(d.x);
+    let elevation = (d.z / d.length()).clamp(-1.0, 1.0).asin();
+    let w = width as f64;
+    // atan2 lies in [−π, π], so u in [0, W]; W itself (φ = −π) is the left edge again.
+    let u = w * (std::f64::consts::PI - phi) / std::f64::consts::TAU;
+    let v = height as f64 * (std::f64::consts::FRAC_PI_2 - elevation) / std::f64::consts::PI;
+    (if u >= w { u - w } else { u }, v)
 }
 
 impl Camera {
@@ -148,13 +175,7 @@ impl Camera {
         match projection {
             Projection::Perspective => self.ray(x, y),
             Projection::Equirect => {
-                let phi = std::f64::consts::TAU * (x as f64 + 0.5) / self.width as f64
-                    - std::f64::consts::PI;
-                let theta = std::f64::consts::FRAC_PI_2
-                    - std::f64::consts::PI * (y as f64 + 0.5) / self.height as f64;
-                let (st, ct) = theta.sin_cos();
-                let (sp, cp) = phi.sin_cos();
-                DVec3::new(ct * cp, ct * sp, st)
+                equirect_direction(self.width, self.height, x as f64 + 0.5, y as f64 + 0.5)
             }
         }
     }
