@@ -1,6 +1,7 @@
 //! Image files: a linear RGB frame ([`LinearImage`]) written as PNG (8-bit sRGB through the
 //! tone mapping, identical to what the viewer shows), Radiance HDR (RGBE) or OpenEXR (f32),
-//! the latter two holding the linear radiance itself.
+//! the latter two holding the linear values themselves, with what they mean
+//! ([`ImageMetadata`]: primaries, white, units, lat-long mapping) in the file's header.
 //!
 //! Files are written to a temporary file in the destination directory and renamed into place,
 //! so a failed write never leaves a partial file under the requested name.
@@ -11,7 +12,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use image::codecs::hdr::HdrEncoder;
-use image::codecs::openexr::OpenExrEncoder;
 use image::codecs::png::PngEncoder;
 use image::{ImageError, Rgb32FImage, RgbImage};
 
@@ -83,6 +83,31 @@ impl LinearImage {
         self.rgb[i..i + 3].copy_from_slice(&rgb);
     }
 }
+
+/// What the linear values of an HDR or EXR file mean, written into its header so that
+/// colour-managed readers interpret them (PNG files ignore it: they are display sRGB).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ImageMetadata {
+    /// The values are absolute linear Rec. 709 (sRGB primaries, D65 white) whose
+    /// `Y = 0.2126 R + 0.7152 G + 0.0722 B` is the luminance in cd m⁻². EXR: the
+    /// `chromaticities` attribute and `whiteLuminance` 1 (the cd m⁻² of RGB (1, 1, 1)).
+    /// Radiance HDR: `PRIMARIES=` and `EXPOSURE=179`, since Radiance's own unit is
+    /// W sr⁻¹ m⁻² at 179 lm/W (the file holds 179× that).
+    pub rec709_cd_per_m2: bool,
+    /// The image is a latitude–longitude environment map (EXR `envmap` = latlong).
+    pub lat_long: bool,
+    /// Free ASCII text: the EXR `comments` attribute, `#` lines in the HDR header (characters
+    /// outside ASCII are replaced by `?`).
+    pub comments: Option<String>,
+}
+
+/// Rec. 709 / sRGB primaries and D65 white, CIE 1931 xy: red, green, blue, white.
+pub const REC709_CHROMATICITIES: [[f32; 2]; 4] =
+    [[0.64, 0.33], [0.30, 0.60], [0.15, 0.06], [0.3127, 0.3290]];
+
+/// The luminous efficacy Radiance's unit assumes: its luminance is 179 lm/W times the
+/// RGB's Y (Radiance's `WHTEFFICACY`).
+pub const RADIANCE_EFFICACY_LM_PER_W: f32 = 179.0;
 
 /// The output file formats, chosen by file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -198,17 +223,29 @@ fn plain_io_message(e: &io::Error) -> String {
     }
 }
 
+/// Writes `image` to `path` in the format given by the extension (see [`ImageFormat`]), with
+/// no [`ImageMetadata`]: [`write_image_with`] with the default.
+///
+/// # Errors
+/// As [`write_image_with`].
+pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result<(), OutputError> {
+    write_image_with(path, image, tm, &ImageMetadata::default())
+}
+
 /// Writes `image` to `path` in the format given by the extension (see [`ImageFormat`]):
 ///
 /// - **PNG**: 8-bit sRGB, `code = round(255 · srgb_oetf(curve(L · exposure · white_balance)))`
-///   computed by [`encode_rgb_to_u32`], so the file is bit-identical to the viewer's frame.
+///   computed by [`encode_rgb_to_u32`], so the file is bit-identical to the viewer's frame;
+///   `metadata` is ignored.
 /// - **HDR** (Radiance RGBE): the linear values `L` themselves; `tm` is ignored (neither the
 ///   exposure nor the white balance nor the curve is applied). RGBE cannot store negatives, so
 ///   negative and non-finite values are written as 0; values above 10³⁸ are clamped to it and a
 ///   pixel whose largest channel is below 2⁻¹²⁶ is written black. Precision: 8-bit mantissa
-///   shared by the three channels (≤ 1/128 of the largest channel).
-/// - **EXR**: the linear values `L` as 32-bit floats, `tm` ignored; non-finite values are
-///   written as 0 (negatives are kept).
+///   shared by the three channels (≤ 1/128 of the largest channel). `metadata` goes into
+///   header lines.
+/// - **EXR**: the linear values `L` as 32-bit floats in scan lines (no compression), `tm`
+///   ignored; non-finite values are written as 0 (negatives are kept); `metadata` goes into
+///   standard attributes.
 ///
 /// The data go to a temporary file in the destination directory which is flushed, synced and
 /// then renamed over `path`; on any failure the temporary file is removed and `path` is left
@@ -217,7 +254,12 @@ fn plain_io_message(e: &io::Error) -> String {
 /// # Errors
 /// [`OutputError::UnknownFormat`], [`OutputError::BadSize`], [`OutputError::Io`] (naming
 /// `path`), [`OutputError::Encode`].
-pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result<(), OutputError> {
+pub fn write_image_with(
+    path: &Path,
+    image: &LinearImage,
+    tm: &ToneMapping,
+    metadata: &ImageMetadata,
+) -> Result<(), OutputError> {
     let format = ImageFormat::from_path(path)?;
     check_size(path, image)?;
 
@@ -229,11 +271,11 @@ pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result
     let result = (|| {
         let file = File::create_new(&tmp).map_err(io_err)?;
         let mut writer = BufWriter::new(file);
-        encode(&mut writer, format, image, tm).map_err(|e| match e {
-            ImageError::IoError(source) => io_err(source),
-            other => OutputError::Encode {
+        encode(&mut writer, format, image, tm, metadata).map_err(|e| match e {
+            EncodeError::Io(source) => io_err(source),
+            EncodeError::Other(message) => OutputError::Encode {
                 path: path.to_path_buf(),
-                message: other.to_string(),
+                message,
             },
         })?;
         writer.flush().map_err(io_err)?;
@@ -246,6 +288,30 @@ pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// Why an encoder failed: I/O (reported with the path) or anything else.
+enum EncodeError {
+    Io(io::Error),
+    Other(String),
+}
+
+impl From<ImageError> for EncodeError {
+    fn from(e: ImageError) -> Self {
+        match e {
+            ImageError::IoError(source) => EncodeError::Io(source),
+            other => EncodeError::Other(other.to_string()),
+        }
+    }
+}
+
+impl From<exr::error::Error> for EncodeError {
+    fn from(e: exr::error::Error) -> Self {
+        match e {
+            exr::error::Error::Io(source) => EncodeError::Io(source),
+            other => EncodeError::Other(other.to_string()),
+        }
+    }
 }
 
 fn check_size(path: &Path, image: &LinearImage) -> Result<(), OutputError> {
@@ -288,14 +354,11 @@ fn encode(
     format: ImageFormat,
     image: &LinearImage,
     tm: &ToneMapping,
-) -> Result<(), ImageError> {
+    metadata: &ImageMetadata,
+) -> Result<(), EncodeError> {
     // Sizes were checked: both sides ≤ 32768 fit u32.
     let (w, h) = (image.width as u32, image.height as u32);
-    let size_error = || {
-        ImageError::Parameter(image::error::ParameterError::from_kind(
-            image::error::ParameterErrorKind::DimensionMismatch,
-        ))
-    };
+    let size_error = || EncodeError::Other(format!("buffer does not hold {w}×{h} pixels"));
     match format {
         ImageFormat::Png => {
             let mut packed = vec![0u32; image.width * image.height];
@@ -305,7 +368,7 @@ fn encode(
                 .flat_map(|&p| [(p >> 16) as u8, (p >> 8) as u8, p as u8])
                 .collect();
             let buffer = RgbImage::from_raw(w, h, bytes).ok_or_else(size_error)?;
-            buffer.write_with_encoder(PngEncoder::new(writer))
+            Ok(buffer.write_with_encoder(PngEncoder::new(writer))?)
         }
         ImageFormat::Hdr => {
             let data: Vec<f32> = image
@@ -314,18 +377,109 @@ fn encode(
                 .flat_map(|px| hdr_pixel([px[0], px[1], px[2]]))
                 .collect();
             let buffer = Rgb32FImage::from_raw(w, h, data).ok_or_else(size_error)?;
-            buffer.write_with_encoder(HdrEncoder::new(writer))
+            let mut bytes = Vec::new();
+            buffer.write_with_encoder(HdrEncoder::new(&mut bytes))?;
+            let body = bytes
+                .strip_prefix(HDR_SIGNATURE_LINE)
+                .ok_or_else(|| EncodeError::Other("unexpected Radiance header".into()))?;
+            writer
+                .write_all(HDR_SIGNATURE_LINE)
+                .map_err(EncodeError::Io)?;
+            writer
+                .write_all(hdr_header_lines(metadata).as_bytes())
+                .map_err(EncodeError::Io)?;
+            writer.write_all(body).map_err(EncodeError::Io)
         }
-        ImageFormat::Exr => {
-            let data: Vec<f32> = image
-                .rgb
-                .iter()
-                .map(|&v| if v.is_finite() { v } else { 0.0 })
-                .collect();
-            let buffer = Rgb32FImage::from_raw(w, h, data).ok_or_else(size_error)?;
-            buffer.write_with_encoder(OpenExrEncoder::new(writer))
-        }
+        ImageFormat::Exr => write_exr(writer, image, metadata),
     }
+}
+
+/// The first line of every Radiance file.
+const HDR_SIGNATURE_LINE: &[u8] = b"#?RADIANCE\n";
+
+/// The header lines [`ImageMetadata`] adds to a Radiance file (each ends in a newline; none
+/// is empty, which would end the header).
+fn hdr_header_lines(metadata: &ImageMetadata) -> String {
+    let mut lines = String::new();
+    for line in metadata.comments.iter().flat_map(|c| c.lines()) {
+        lines += &format!("# {}\n", ascii(line));
+    }
+    if metadata.rec709_cd_per_m2 {
+        let xy: Vec<String> = REC709_CHROMATICITIES
+            .iter()
+            .flatten()
+            .map(|v| format!("{v:.4}"))
+            .collect();
+        lines += &format!("PRIMARIES= {}\n", xy.join(" "));
+        lines += &format!("EXPOSURE= {RADIANCE_EFFICACY_LM_PER_W}\n");
+    }
+    lines
+}
+
+/// `s` with every character outside printable ASCII (and newlines) replaced by `?`.
+fn ascii(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c == ' ' || c == '\n' || c.is_ascii_graphic() {
+                c
+            } else {
+                '?'
+            }
+        })
+        .collect()
+}
+
+/// One RGB layer of 32-bit floats in uncompressed scan lines (the `image` crate's encoder
+/// writes no attributes, so the `exr` crate is used directly).
+fn write_exr(
+    writer: &mut BufWriter<File>,
+    image: &LinearImage,
+    metadata: &ImageMetadata,
+) -> Result<(), EncodeError> {
+    use exr::image::write::WritableImage;
+    use exr::image::{Encoding, Image, Layer, SpecificChannels};
+    use exr::math::Vec2;
+    use exr::meta::attribute::{Chromaticities, EnvironmentMap, Text};
+    use exr::meta::header::LayerAttributes;
+    let width = image.width;
+    let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
+    let pixels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let i = 3 * (p.y() * width + p.x());
+        let px = &image.rgb[i..i + 3];
+        (finite(px[0]), finite(px[1]), finite(px[2]))
+    });
+    let mut attributes = LayerAttributes {
+        software_name: Text::new_or_none("skyscatter"),
+        comments: metadata
+            .comments
+            .as_deref()
+            .and_then(|c| Text::new_or_none(ascii(c))),
+        ..LayerAttributes::default()
+    };
+    if metadata.rec709_cd_per_m2 {
+        attributes.white_luminance = Some(1.0);
+    }
+    if metadata.lat_long {
+        attributes.environment_map = Some(EnvironmentMap::LatitudeLongitude);
+    }
+    let layer = Layer::new(
+        (image.width, image.height),
+        attributes,
+        Encoding::UNCOMPRESSED,
+        pixels,
+    );
+    let mut exr_image = Image::from_layer(layer);
+    if metadata.rec709_cd_per_m2 {
+        let [r, g, b, white] = REC709_CHROMATICITIES.map(|[x, y]| Vec2(x, y));
+        exr_image.attributes.chromaticities = Some(Chromaticities {
+            red: r,
+            green: g,
+            blue: b,
+            white,
+        });
+    }
+    exr_image.write().non_parallel().to_buffered(writer)?;
+    Ok(())
 }
 
 /// Makes a pixel representable in RGBE: non-finite and negative channels → 0, channels
