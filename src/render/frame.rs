@@ -49,8 +49,8 @@ impl TileClass {
 /// a rectangle of the image plane all lie in that cone (the cone meets the plane in a convex
 /// region that holds the four corners, so the rectangle). A sphere of radius R seen from the
 /// camera at distance D subtends `asin(R/D)`; some ray of the cone (half-angle α, axis a) can
-/// meet it iff `angle(a, centre) ≤ α + asin(R/D)` — tested with a 1e-4 rad margin. Any other
-/// projection is not classified.
+/// meet it iff `angle(a, centre) ≤ α + asin(R/D)` — tested with a 1e-4 rad margin. Tiles of
+/// an environment map go by their rows ([`super::environment::classify_equirect_rows`]).
 pub fn classify_tile(
     scene: &Scene,
     camera: &Camera,
@@ -58,8 +58,8 @@ pub fn classify_tile(
     projection: Projection,
     (x0, y0, x1, y1): (usize, usize, usize, usize),
 ) -> TileClass {
-    if projection != Projection::Perspective {
-        return TileClass::ALL;
+    if projection == Projection::Equirect {
+        return super::environment::classify_equirect_rows(scene, camera, sun, (y0, y1));
     }
     let corners = [
         camera.ray(x0, y0),

@@ -7,6 +7,7 @@
 //! the SIMD renderer to come.
 
 pub mod camera;
+pub mod environment;
 pub mod frame;
 pub mod output;
 pub mod packet;

@@ -229,7 +229,25 @@ fn plain_io_message(e: &io::Error) -> String {
 /// # Errors
 /// As [`write_image_with`].
 pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result<(), OutputError> {
-    write_image_with(path, image, tm, &ImageMetadata::default())
+    write_image_with(
+        path,
+        image,
+        tm,
+        &ImageMetadata::default(),
+        Durability::Synced,
+    )
+}
+
+/// Whether [`write_image_with`] waits for the file's data to reach the disk before renaming it
+/// into place. Either way the file appears under its name only once it is whole; `Synced`
+/// also keeps it whole across a crash of the machine right after.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Durability {
+    /// `sync_all` before the rename.
+    Synced,
+    /// The data are left to the page cache (many files in a row: the sync of a 1.5 MB file
+    /// costs as much as rendering it).
+    Buffered,
 }
 
 /// Writes `image` to `path` in the format given by the extension (see [`ImageFormat`]):
@@ -247,9 +265,9 @@ pub fn write_image(path: &Path, image: &LinearImage, tm: &ToneMapping) -> Result
 ///   ignored; non-finite values are written as 0 (negatives are kept); `metadata` goes into
 ///   standard attributes.
 ///
-/// The data go to a temporary file in the destination directory which is flushed, synced and
-/// then renamed over `path`; on any failure the temporary file is removed and `path` is left
-/// untouched.
+/// The data go to a temporary file in the destination directory which is flushed, synced if
+/// `durability` says so and then renamed over `path`; on any failure the temporary file is
+/// removed and `path` is left untouched.
 ///
 /// # Errors
 /// [`OutputError::UnknownFormat`], [`OutputError::BadSize`], [`OutputError::Io`] (naming
@@ -259,6 +277,7 @@ pub fn write_image_with(
     image: &LinearImage,
     tm: &ToneMapping,
     metadata: &ImageMetadata,
+    durability: Durability,
 ) -> Result<(), OutputError> {
     let format = ImageFormat::from_path(path)?;
     check_size(path, image)?;
@@ -270,7 +289,8 @@ pub fn write_image_with(
     let tmp = temporary_path(path);
     let result = (|| {
         let file = File::create_new(&tmp).map_err(io_err)?;
-        let mut writer = BufWriter::new(file);
+        // 1 MiB: a 512×256 EXR in two write calls rather than two hundred.
+        let mut writer = BufWriter::with_capacity(1 << 20, file);
         encode(&mut writer, format, image, tm, metadata).map_err(|e| match e {
             EncodeError::Io(source) => io_err(source),
             EncodeError::Other(message) => OutputError::Encode {
@@ -280,7 +300,9 @@ pub fn write_image_with(
         })?;
         writer.flush().map_err(io_err)?;
         let file = writer.into_inner().map_err(|e| io_err(e.into_error()))?;
-        file.sync_all().map_err(io_err)?;
+        if durability == Durability::Synced {
+            file.sync_all().map_err(io_err)?;
+        }
         drop(file);
         fs::rename(&tmp, path).map_err(io_err)
     })();
