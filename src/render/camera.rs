@@ -174,11 +174,51 @@ impl Camera {
     pub fn ray_in(&self, projection: Projection, x: usize, y: usize) -> DVec3 {
         match projection {
             Projection::Perspective => self.ray(x, y),
-            Projection::Equirect => {
-                equirect_direction(self.width, self.height, x as f64 + 0.5, y as f64 + 0.5)
-            }
+            Projection::Equirect => equirect_pixel_direction(self.width, self.height, x, y),
         }
     }
+}
+
+/// The sines and cosines of the azimuths of a map's columns and the elevations of its rows
+/// (pixel centres), as [`equirect_direction`] computes them.
+struct EquirectAngles {
+    size: (usize, usize),
+    columns: Vec<(f64, f64)>,
+    rows: Vec<(f64, f64)>,
+}
+
+thread_local! {
+    /// The angles of the last map size a thread shaded (a frame asks for every pixel once).
+    static EQUIRECT_ANGLES: std::cell::RefCell<Option<EquirectAngles>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// [`equirect_direction`] at the centre of pixel (x, y), the same values from sines and
+/// cosines computed once per column and row.
+fn equirect_pixel_direction(width: usize, height: usize, x: usize, y: usize) -> DVec3 {
+    if x >= width || y >= height {
+        return equirect_direction(width, height, x as f64 + 0.5, y as f64 + 0.5);
+    }
+    EQUIRECT_ANGLES.with(|cell| {
+        let mut angles = cell.borrow_mut();
+        if angles.as_ref().is_none_or(|a| a.size != (width, height)) {
+            let phi = |x: usize| {
+                std::f64::consts::PI - std::f64::consts::TAU * (x as f64 + 0.5) / width as f64
+            };
+            let theta = |y: usize| {
+                std::f64::consts::FRAC_PI_2
+                    - std::f64::consts::PI * (y as f64 + 0.5) / height as f64
+            };
+            *angles = Some(EquirectAngles {
+                size: (width, height),
+                columns: (0..width).map(|x| phi(x).sin_cos()).collect(),
+                rows: (0..height).map(|y| theta(y).sin_cos()).collect(),
+            });
+        }
+        let a = angles.as_ref().expect("just filled");
+        let ((sp, cp), (st, ct)) = (a.columns[x], a.rows[y]);
+        DVec3::new(ct * cp, ct * sp, st)
+    })
 }
 
 /// The sun direction of a view.
