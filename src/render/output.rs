@@ -452,24 +452,28 @@ fn ascii(s: &str) -> String {
 }
 
 /// One RGB layer of 32-bit floats in uncompressed scan lines (the `image` crate's encoder
-/// writes no attributes, so the `exr` crate is used directly).
+/// writes no attributes, so the `exr` crate is used directly). The channels go in as planes,
+/// which the crate copies line by line (a closure per pixel took twice as long).
 fn write_exr(
     writer: &mut BufWriter<File>,
     image: &LinearImage,
     metadata: &ImageMetadata,
 ) -> Result<(), EncodeError> {
     use exr::image::write::WritableImage;
-    use exr::image::{Encoding, Image, Layer, SpecificChannels};
+    use exr::image::{AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer};
     use exr::math::Vec2;
     use exr::meta::attribute::{Chromaticities, EnvironmentMap, Text};
     use exr::meta::header::LayerAttributes;
-    let width = image.width;
-    let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
-    let pixels = SpecificChannels::rgb(|p: Vec2<usize>| {
-        let i = 3 * (p.y() * width + p.x());
-        let px = &image.rgb[i..i + 3];
-        (finite(px[0]), finite(px[1]), finite(px[2]))
-    });
+    use exr::prelude::SmallVec;
+    let plane = |c: usize| {
+        let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
+        FlatSamples::F32(image.rgb.chunks_exact(3).map(|px| finite(px[c])).collect())
+    };
+    let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+        AnyChannel::new("R", plane(0)),
+        AnyChannel::new("G", plane(1)),
+        AnyChannel::new("B", plane(2)),
+    ]));
     let mut attributes = LayerAttributes {
         software_name: Text::new_or_none("skyscatter"),
         comments: metadata
@@ -488,7 +492,7 @@ fn write_exr(
         (image.width, image.height),
         attributes,
         Encoding::UNCOMPRESSED,
-        pixels,
+        channels,
     );
     let mut exr_image = Image::from_layer(layer);
     if metadata.rec709_cd_per_m2 {
