@@ -144,6 +144,9 @@ fn the_mapping_is_blenders() {
     assert!((equirect_direction(w, h, 5.0, 0.0) - DVec3::Z).length() < 1e-12);
 }
 
+/// The sun's brightest pixel is the one Blender's formula gives for the sun's direction, and
+/// the light-weighted centre of the pixels around it, read back through Blender's inverse
+/// formula, is within 0.1° of the sun (Blender reads the map bilinearly).
 #[test]
 fn the_sun_is_where_blender_puts_it() {
     let scene = rgb_scene();
@@ -160,11 +163,40 @@ fn the_sun_is_where_blender_puts_it() {
         let (x, y) = brightest_pixel(&map);
         let (u, v) = blender_pixel(w, h, direction(zenith, azimuth));
         // Columns wrap around (azimuth 180° is the left and right edge).
-        let du = (u - (x as f64 + 0.5) + w as f64 / 2.0).rem_euclid(w as f64) - w as f64 / 2.0;
+        let wrapped = |du: f64| (du + w as f64 / 2.0).rem_euclid(w as f64) - w as f64 / 2.0;
         assert!(
-            du.abs() <= 1.0 && (v - (y as f64 + 0.5)).abs() <= 1.0,
+            wrapped(u - (x as f64 + 0.5)).abs() <= 1.0 && (v - (y as f64 + 0.5)).abs() <= 1.0,
             "sun at zenith {zenith}, azimuth {azimuth}: brightest pixel ({x}, {y}), Blender's \
              formula ({u:.2}, {v:.2})"
+        );
+        let (mut weight, mut du, mut dv) = (0.0, 0.0, 0.0);
+        for dy in -3i64..=3 {
+            for dx in -3i64..=3 {
+                let (px, py) = (
+                    (x as i64 + dx).rem_euclid(w as i64) as usize,
+                    (y as i64 + dy).clamp(0, h as i64 - 1) as usize,
+                );
+                let l = luminance(map.get(px, py));
+                weight += l;
+                du += l * dx as f64;
+                dv += l * (py as f64 - y as f64);
+            }
+        }
+        let centre = blender_direction(
+            w,
+            h,
+            x as f64 + 0.5 + du / weight,
+            y as f64 + 0.5 + dv / weight,
+        );
+        let off = centre
+            .dot(direction(zenith, azimuth))
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        eprintln!("sun {zenith}/{azimuth}: pixel ({x}, {y}), Blender ({u:.2}, {v:.2}), centre {off:.4} deg off");
+        assert!(
+            off < 0.1,
+            "sun at zenith {zenith}, azimuth {azimuth}: Blender would centre it {off:.3}° away"
         );
     }
 }
