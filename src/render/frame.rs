@@ -17,6 +17,7 @@ use super::tonemap::{encode_rgb_to_u32, DisplayEncoder, ToneMapping};
 use crate::simd::Vec3x8;
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
+use std::f64::consts::{FRAC_PI_2, PI};
 use wide::f32x8;
 
 /// Tile width in pixels (8 packets of 8 lanes: a tile row is shaded as one batch of
@@ -50,8 +51,8 @@ impl TileClass {
 /// a rectangle of the image plane all lie in that cone (the cone meets the plane in a convex
 /// region that holds the four corners, so the rectangle). A sphere of radius R seen from the
 /// camera at distance D subtends `asin(R/D)`; some ray of the cone (half-angle α, axis a) can
-/// meet it iff `angle(a, centre) ≤ α + asin(R/D)` — tested with a 1e-4 rad margin. Any other
-/// projection is not classified.
+/// meet it iff `angle(a, centre) ≤ α + asin(R/D)` — tested with a 1e-4 rad margin. Tiles of
+/// an environment map go by their rows ([`classify_equirect_rows`]).
 pub fn classify_tile(
     scene: &Scene,
     camera: &Camera,
@@ -59,8 +60,8 @@ pub fn classify_tile(
     projection: Projection,
     (x0, y0, x1, y1): (usize, usize, usize, usize),
 ) -> TileClass {
-    if projection != Projection::Perspective {
-        return TileClass::ALL;
+    if projection == Projection::Equirect {
+        return classify_equirect_rows(scene, camera, sun, (y0, y1));
     }
     let corners = [
         camera.ray(x0, y0),
@@ -87,6 +88,34 @@ pub fn classify_tile(
         ground: may_meet(shell.bottom_radius_km),
         sun: axis.dot(sun).clamp(-1.0, 1.0).acos()
             <= half_angle + scene.atmosphere.sun_angular_radius_rad + MARGIN_RAD,
+    }
+}
+
+/// What the tiles of rows `y0..=y1` of `camera`'s latitude–longitude map need to shade
+/// ([`classify_tile`]): every row's centre lies at one elevation, so the tile
+/// may meet the ground only if its lowest row looks below the geometric horizon
+/// (`sin(elevation) ≤ −√(1 − R²/r²)`, `ray_intersects_ground`) and may hold the sun only if
+/// its rows come within the sun's radius of the sun's elevation, each with a 1e-4 margin.
+/// Every tile may meet the atmosphere.
+pub fn classify_equirect_rows(
+    scene: &Scene,
+    camera: &Camera,
+    sun: DVec3,
+    (y0, y1): (usize, usize),
+) -> TileClass {
+    const MARGIN: f64 = 1e-4;
+    let height = camera.height as f64;
+    let elevation = |y: usize| FRAC_PI_2 - PI * (y as f64 + 0.5) / height;
+    let (highest, lowest) = (elevation(y0), elevation(y1));
+    let r = scene.clamp_camera(camera.position).length();
+    let bottom = scene.tables.shell.bottom_radius_km;
+    let horizon_mu = -(1.0 - (bottom / r).powi(2)).max(0.0).sqrt();
+    let sun_elevation = sun.z.clamp(-1.0, 1.0).asin();
+    let reach = scene.atmosphere.sun_angular_radius_rad + MARGIN;
+    TileClass {
+        atmosphere: true,
+        ground: lowest.sin() <= horizon_mu + MARGIN,
+        sun: sun_elevation >= lowest - reach && sun_elevation <= highest + reach,
     }
 }
 

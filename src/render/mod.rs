@@ -13,6 +13,7 @@
 //! * [`output`]: frames as tone-mapped PNG or linear HDR/EXR files.
 
 pub mod camera;
+pub mod environment;
 pub mod frame;
 pub mod output;
 pub mod packet;
