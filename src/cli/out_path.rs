@@ -1,8 +1,9 @@
-//! Output paths are checked before the work that fills them (precomputing tables, rendering,
-//! opening a window), so that a mistyped directory costs nothing and is named plainly.
+//! Output paths: checked before the work that fills them (precomputing tables, rendering,
+//! opening a window), so that a mistyped directory costs nothing and is named plainly; and the
+//! names of the several files one `--out` stands for ([`with_stem_suffix`]).
 
 use super::Failure;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Fails with "cannot write PATH: reason" (exit code 1) unless a file could be written at
 /// `path`: it is not a directory, and its directory exists and accepts a new file. The only
@@ -43,4 +44,18 @@ pub fn check_writable(path: &Path) -> Result<(), Failure> {
         }
         Err(e) => Err(fail(e.to_string())),
     }
+}
+
+/// `path` with `suffix` appended to its file stem, before the extension
+/// (`/x/sky.exr` + `_0007` → `/x/sky_0007.exr`; `sky` + `.t1` → `sky.t1`).
+pub fn with_stem_suffix(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}{suffix}.{}", ext.to_string_lossy()),
+        None => format!("{stem}{suffix}"),
+    };
+    path.with_file_name(name)
 }

@@ -172,15 +172,7 @@ fn parse_lower_hemisphere(text: &str) -> Result<LowerHemisphere, Failure> {
 /// `OUT` with `_NNNN` (`digits` wide) before its extension: the file of image `index` of a
 /// sequence.
 fn sequence_path(out: &Path, index: usize, digits: usize) -> PathBuf {
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = match out.extension() {
-        Some(ext) => format!("{stem}_{index:0digits$}.{}", ext.to_string_lossy()),
-        None => format!("{stem}_{index:0digits$}"),
-    };
-    out.with_file_name(name)
+    super::out_path::with_stem_suffix(out, &format!("_{index:0digits$}"))
 }
 
 /// One image to write: the view (with its sun) and the file.

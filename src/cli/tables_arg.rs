@@ -291,15 +291,7 @@ fn precompute_luminance_command(args: &TableArgs, bands: usize, out: &Path) -> R
 
 /// `OUT` with `.t{k}` before its extension: the file of triplet k.
 fn triplet_path(out: &Path, k: usize) -> PathBuf {
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = match out.extension() {
-        Some(ext) => format!("{stem}.t{k}.{}", ext.to_string_lossy()),
-        None => format!("{stem}.t{k}"),
-    };
-    out.with_file_name(name)
+    super::out_path::with_stem_suffix(out, &format!(".t{k}"))
 }
 
 fn precompute_bands_command(args: &TableArgs, out: &Path) -> Result<(), Failure> {

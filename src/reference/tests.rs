@@ -156,6 +156,17 @@ fn white_furnace_holds_in_dense_haze() {
     }
 }
 
+/// A reference of `atmosphere` with `samples` paths that adds the sun disc (the default
+/// options otherwise).
+fn with_sun_disc(atmosphere: &Atmosphere, samples: usize) -> Reference {
+    let options = ReferenceOptions {
+        samples,
+        include_sun_disc: true,
+        ..Default::default()
+    };
+    Reference::new(atmosphere, options)
+}
+
 /// Every preset, grazing and degenerate geometry (camera on the ground looking along it, on
 /// the top boundary, a view tangent to the top, far outside, inside the planet), the sun
 /// above and below the horizon, with the sun disc and the ground: finite, non-negative
@@ -164,12 +175,7 @@ fn white_furnace_holds_in_dense_haze() {
 fn no_nan_in_awkward_geometry() {
     for name in ["earth", "mars", "dense-haze"] {
         let atmosphere = Atmosphere::preset(name).unwrap();
-        let options = ReferenceOptions {
-            samples: 24,
-            include_sun_disc: true,
-            ..Default::default()
-        };
-        let reference = Reference::new(&atmosphere, options);
+        let reference = with_sun_disc(&atmosphere, 24);
         let bottom = atmosphere.bottom_radius_km;
         let top = atmosphere.top_radius_km;
         let cameras = [
@@ -217,12 +223,7 @@ fn no_nan_in_awkward_geometry() {
 #[test]
 fn sun_disc_from_space_delivers_the_solar_irradiance() {
     let atmosphere = Atmosphere::preset("earth").unwrap();
-    let options = ReferenceOptions {
-        samples: 4,
-        include_sun_disc: true,
-        ..Default::default()
-    };
-    let reference = Reference::new(&atmosphere, options);
+    let reference = with_sun_disc(&atmosphere, 4);
     let alpha = atmosphere.sun_angular_radius_rad;
     let e = reference.radiance(DVec3::new(0.0, 0.0, 1e5), DVec3::Z, DVec3::Z, &[550.0]);
     let want = 1.8504 / (PI * alpha.sin().powi(2)); // E_sun(550 nm) quoted in atmosphere::tests
