@@ -534,13 +534,8 @@ impl RowRays<'_> {
     /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of the row.
     #[inline]
     pub fn directions(&self, x: usize, x_last: usize) -> Vec3x8 {
-        let c = self.rays.camera;
         if self.rays.projection != Projection::Perspective {
-            let rays = std::array::from_fn(|lane| {
-                c.ray_in(self.rays.projection, (x + lane).min(x_last), self.y)
-                    .as_vec3()
-            });
-            return Vec3x8::from_lanes(rays);
+            return self.projected_directions(x, x_last);
         }
         const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
@@ -548,6 +543,17 @@ impl RowRays<'_> {
         Vec3x8::splat_lanes(sx)
             .mul_add(self.right, self.row)
             .normalize()
+    }
+
+    /// [`Self::directions`] in a projection other than the pinhole, by [`Camera::ray_in`] per
+    /// lane (kept out of line, so that the pinhole's lanes stay inlined into the frame loop).
+    #[inline(never)]
+    fn projected_directions(&self, x: usize, x_last: usize) -> Vec3x8 {
+        let c = self.rays.camera;
+        Vec3x8::from_lanes(std::array::from_fn(|lane| {
+            c.ray_in(self.rays.projection, (x + lane).min(x_last), self.y)
+                .as_vec3()
+        }))
     }
 }
 
