@@ -353,12 +353,11 @@ fn luminance_tables() -> &'static LuminanceTables {
 }
 
 /// The RGB mode's map converted as `render` writes .exr/.hdr files (the viewer's colour,
-/// `report::rgb_mode_display_factors`) agrees in chromaticity with the `--luminance` map at
-/// the zenith and 45° towards and away from the sun within 0.05 in r/g and b/g. At 1° above
-/// the horizon it does not (about 0.06 in r/g, the RGB mode too red): there the long paths
-/// through the ozone layer absorb around 600 nm, between the 550 and 680 nm samples, which
-/// the colour matrices (fitted to single scattering) correct only in the mean; the bound
-/// there is 0.08.
+/// `report::rgb_mode_display_factors`) agrees in chromaticity with the `--luminance` map
+/// within 0.05 in r/g and b/g at the zenith, 45° towards and away from the sun and 1° above
+/// the horizon (issue 14). The horizon is the hard case: its long paths through the air are
+/// the reddest sky spectra, and the colour matrices hold there because each sun-elevation
+/// node is fitted to the sunlight of its own sun elevations (`spectral::rgb_colour`).
 #[test]
 fn rgb_and_luminance_maps_agree_in_chromaticity() {
     let factors = skyscatter::report::rgb_mode_display_factors(&earth()).as_vec3();
@@ -372,17 +371,12 @@ fn rgb_and_luminance_maps_agree_in_chromaticity() {
         scale_channels(&mut rgb, factors.to_array());
         let (_, lum) = bake(&lum_scene, &view, w, h);
         let away = sun_azimuth + 180.0;
-        for (what, zenith, azimuth, limit) in [
-            ("zenith", 0.5, 0.0, 0.05),
-            ("45° towards the sun", 45.0, sun_azimuth, 0.05),
-            ("45° away from the sun", 45.0, away, 0.05),
-            (
-                "1° above the horizon towards the sun",
-                89.0,
-                sun_azimuth,
-                0.08,
-            ),
-            ("1° above the horizon away from the sun", 89.0, away, 0.08),
+        for (what, zenith, azimuth) in [
+            ("zenith", 0.5, 0.0),
+            ("45° towards the sun", 45.0, sun_azimuth),
+            ("45° away from the sun", 45.0, away),
+            ("1° above the horizon towards the sun", 89.0, sun_azimuth),
+            ("1° above the horizon away from the sun", 89.0, away),
         ] {
             let (u, v) = blender_pixel(w, h, direction(zenith, azimuth));
             let (x, y) = (u as usize, v as usize);
@@ -394,7 +388,7 @@ fn rgb_and_luminance_maps_agree_in_chromaticity() {
                 a.0, a.1, b.0, b.1
             );
             assert!(
-                (a.0 - b.0).abs() < limit && (a.1 - b.1).abs() < limit,
+                (a.0 - b.0).abs() < 0.05 && (a.1 - b.1).abs() < 0.05,
                 "sun {sun_zenith}/{sun_azimuth}, {what}: RGB {a:?} vs luminance {b:?}"
             );
             let (ya, yb) = (luminance(rgb.get(x, y)), luminance(lum.get(x, y)));

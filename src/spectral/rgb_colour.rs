@@ -34,10 +34,13 @@
 //! than stored with the tables.
 //!
 //! Frames use [`ColourMatrices`]: besides that global fit, one fit per node of sun elevation
-//! (−10° to 90°, [`SUN_NODES_DEG`]) over the rays lit from between its neighbours, so that a
-//! frame seen from near the ground under one sun takes the matrix of that sun (interpolated
-//! between nodes), moving to the global one as the camera rises to the top
-//! ([`ColourMatrices::for_camera`]).
+//! (−10° to 90°, [`SUN_NODES_DEG`]) over the rays lit from between its neighbours and, if
+//! those sun elevations reach above the horizon, the sunlight of those same elevations, so
+//! that a frame seen from near the ground under one sun takes the matrix of that sun
+//! (interpolated between nodes), moving to the global one as the camera rises to the top
+//! ([`ColourMatrices::for_camera`]). A node takes only its own sunlight because the far
+//! redder sunlight of lower suns pulls a high sun's matrix to read the long paths near the
+//! horizon too red; a node wholly below the horizon keeps the global fit's sun paths.
 
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, Atmosphere, BandAtmosphere};
 use crate::integrate::{densities, optical_depth_from_density_integrals, radius_along_ray};
@@ -233,12 +236,14 @@ impl Uniform {
 }
 
 /// The spectra of a fit (module doc), from the stream seeded with `seed`: `rays` view rays
-/// with the sun's zenith cosine uniform in `sun_mu_s` (and the [`FIT_SUN_PATHS`] sun paths).
+/// with the sun's zenith cosine uniform in `sun_mu_s`, then [`FIT_SUN_PATHS`] sun paths with
+/// it uniform in `sun_path_mu_s` (those the planet hides left out).
 fn fit_samples(
     spectra: &FitSpectra,
     seed: u64,
     sun_mu_s: (f64, f64),
     rays: usize,
+    sun_path_mu_s: (f64, f64),
 ) -> Vec<SpectralSample> {
     let shell = Shell::of(&spectra.rgb);
     let thickness = shell.top_radius_km - shell.bottom_radius_km;
@@ -257,7 +262,7 @@ fn fit_samples(
     }
     for _ in 0..FIT_SUN_PATHS {
         let r = shell.bottom_radius_km + thickness * u.next() * u.next();
-        let mu_s = u.next();
+        let mu_s = sun_path_mu_s.0 + (sun_path_mu_s.1 - sun_path_mu_s.0) * u.next();
         if let Some(integrals) = sun_path_integrals(&spectra.rgb, &shell, r, mu_s) {
             samples.push(spectra.sample(|atm| {
                 let tau = optical_depth_from_density_integrals(atm, integrals);
@@ -289,8 +294,12 @@ pub fn fit_rgb_colour(atmosphere: &Atmosphere) -> RgbColourFit {
         FIT_SEED,
         (LOWEST_SUN_MU_S, 1.0),
         FIT_RAYS,
+        GLOBAL_SUN_PATH_MU_S,
     )
 }
+
+/// The sun's zenith cosines of the global fit's sun paths: every sun above the horizon.
+const GLOBAL_SUN_PATH_MU_S: (f64, f64) = (0.0, 1.0);
 
 const FIT_SEED: u64 = 0x5eed_c0105;
 
@@ -304,10 +313,10 @@ pub const SUN_NODES_DEG: [f64; 14] = [
 pub const NODE_FIT_RAYS: usize = 256;
 
 /// The RGB mode's colour matrices of one atmosphere: the fit over every sun elevation
-/// ([`fit_rgb_colour`]) and, at each of [`SUN_NODES_DEG`], a fit over the rays whose sun
-/// elevation lies between the neighbouring nodes. The spectrum of skylight changes with the
-/// sun's elevation (the long, ozone-filtered paths of twilight), so one matrix for all of
-/// them is a compromise, worst at twilight
+/// ([`fit_rgb_colour`]) and, at each of [`SUN_NODES_DEG`], a fit over the rays (and, above
+/// the horizon, the sun paths) whose sun elevation lies between the neighbouring nodes. The
+/// spectrum of skylight changes with the sun's elevation (the long, ozone-filtered paths of
+/// twilight), so one matrix for all of them is a compromise, worst at twilight
 /// (`the_matrix_of_the_sun_elevation_fits_twilight_better`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ColourMatrices {
@@ -371,23 +380,41 @@ impl ColourMatrices {
 }
 
 /// The colour matrices of `atmosphere` ([`ColourMatrices`]): [`fit_rgb_colour`] and one fit
-/// of [`NODE_FIT_RAYS`] rays per node of [`SUN_NODES_DEG`], in parallel; a node whose fit
-/// fails (the identity) takes the global matrix.
+/// of [`NODE_FIT_RAYS`] rays and [`FIT_SUN_PATHS`] sun paths per node of [`SUN_NODES_DEG`],
+/// both with the sun's elevation uniform between the node's neighbours (sun paths the planet
+/// hides left out), in parallel. A node whose neighbours are both below the horizon takes
+/// the global fit's sun paths instead; a node whose fit fails (the identity) takes the
+/// global matrix.
 pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
     use rayon::prelude::*;
     let spectra = FitSpectra::new(atmosphere);
-    let global = fit_spectra(&spectra, FIT_SEED, (LOWEST_SUN_MU_S, 1.0), FIT_RAYS).matrix;
+    let global = fit_spectra(
+        &spectra,
+        FIT_SEED,
+        (LOWEST_SUN_MU_S, 1.0),
+        FIT_RAYS,
+        GLOBAL_SUN_PATH_MU_S,
+    )
+    .matrix;
     let nodes = (0..SUN_NODES_DEG.len())
         .into_par_iter()
         .map(|i| {
             let lo = SUN_NODES_DEG[i.saturating_sub(1)];
             let hi = SUN_NODES_DEG[(i + 1).min(SUN_NODES_DEG.len() - 1)];
             let mu_s = |deg: f64| deg.to_radians().sin();
+            let sun_range = (mu_s(lo), mu_s(hi));
+            // Below the horizon a node's frames show neither the sun nor sunlit ground.
+            let sun_paths = if sun_range.1 > 0.0 {
+                sun_range
+            } else {
+                GLOBAL_SUN_PATH_MU_S
+            };
             let fit = fit_spectra(
                 &spectra,
                 FIT_SEED ^ (i as u64 + 1),
-                (mu_s(lo), mu_s(hi)),
+                sun_range,
                 NODE_FIT_RAYS,
+                sun_paths,
             );
             let k = if fit.matrix == DMat3::IDENTITY {
                 global
@@ -400,10 +427,17 @@ pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
     ColourMatrices { global, nodes }
 }
 
-/// The fit of `rays` view rays with the sun's zenith cosine in `sun_mu_s` (and the sun
-/// paths), drawn from the stream seeded with `seed`, to the spectra of `spectra`.
-fn fit_spectra(spectra: &FitSpectra, seed: u64, sun_mu_s: (f64, f64), rays: usize) -> RgbColourFit {
-    let pairs: Vec<(DVec3, DVec3)> = fit_samples(spectra, seed, sun_mu_s, rays)
+/// The fit of `rays` view rays with the sun's zenith cosine in `sun_mu_s` and of the sun
+/// paths with it in `sun_path_mu_s`, drawn from the stream seeded with `seed`
+/// ([`fit_samples`]), to the spectra of `spectra`.
+fn fit_spectra(
+    spectra: &FitSpectra,
+    seed: u64,
+    sun_mu_s: (f64, f64),
+    rays: usize,
+    sun_path_mu_s: (f64, f64),
+) -> RgbColourFit {
+    let pairs: Vec<(DVec3, DVec3)> = fit_samples(spectra, seed, sun_mu_s, rays, sun_path_mu_s)
         .iter()
         .map(|s| (s.rgb, spectra.target(s)))
         .filter(|(l, t)| l.is_finite() && t.is_finite())
@@ -495,12 +529,17 @@ mod tests {
         let atm = earth();
         let fit = fit_rgb_colour(&atm);
         let spectra = FitSpectra::new(&atm);
-        let held_out: Vec<(DVec3, DVec3)> =
-            fit_samples(&spectra, 987_654_321, (LOWEST_SUN_MU_S, 1.0), FIT_RAYS)
-                .iter()
-                .map(|s| (s.rgb, spectra.target(s)))
-                .filter(|(l, _)| l.min_element() > 0.0)
-                .collect();
+        let held_out: Vec<(DVec3, DVec3)> = fit_samples(
+            &spectra,
+            987_654_321,
+            (LOWEST_SUN_MU_S, 1.0),
+            FIT_RAYS,
+            GLOBAL_SUN_PATH_MU_S,
+        )
+        .iter()
+        .map(|s| (s.rgb, spectra.target(s)))
+        .filter(|(l, _)| l.min_element() > 0.0)
+        .collect();
         let before = mean_rel_err(&spectra, &held_out, DMat3::IDENTITY);
         let after = mean_rel_err(&spectra, &held_out, fit.matrix);
         eprintln!(
@@ -571,13 +610,18 @@ mod tests {
         let matrices = fit_rgb_colours(&atm);
         let spectra = FitSpectra::new(&atm);
         let mu_s = |deg: f64| deg.to_radians().sin();
-        let held_out: Vec<(DVec3, DVec3)> =
-            fit_samples(&spectra, 123_456_789, (mu_s(-7.0), mu_s(-5.0)), 384)
-                .iter()
-                .take(384)
-                .map(|s| (s.rgb, spectra.target(s)))
-                .filter(|(l, t)| l.min_element() > 0.0 && t.is_finite())
-                .collect();
+        let held_out: Vec<(DVec3, DVec3)> = fit_samples(
+            &spectra,
+            123_456_789,
+            (mu_s(-7.0), mu_s(-5.0)),
+            384,
+            (mu_s(-7.0), mu_s(-5.0)),
+        )
+        .iter()
+        .take(384)
+        .map(|s| (s.rgb, spectra.target(s)))
+        .filter(|(l, t)| l.min_element() > 0.0 && t.is_finite())
+        .collect();
         assert!(held_out.len() > 100, "{} twilight spectra", held_out.len());
         let global = mean_rel_err(&spectra, &held_out, matrices.global);
         let local = mean_rel_err(&spectra, &held_out, matrices.at_sun(mu_s(-6.0)));
