@@ -235,16 +235,34 @@ impl Uniform {
     }
 }
 
-/// The spectra of a fit (module doc), from the stream seeded with `seed`: `rays` view rays
-/// with the sun's zenith cosine uniform in `sun_mu_s`, then [`FIT_SUN_PATHS`] sun paths with
-/// it uniform in `sun_path_mu_s` (those the planet hides left out).
-fn fit_samples(
-    spectra: &FitSpectra,
+/// What a fit draws (module doc): `rays` view rays with the sun's zenith cosine uniform in
+/// `sun_mu_s`, then [`FIT_SUN_PATHS`] sun paths with it uniform in `sun_path_mu_s` (those the
+/// planet hides left out), from the stream seeded with `seed`.
+#[derive(Clone, Copy, Debug)]
+struct FitDraw {
     seed: u64,
     sun_mu_s: (f64, f64),
     rays: usize,
     sun_path_mu_s: (f64, f64),
-) -> Vec<SpectralSample> {
+}
+
+/// The global fit's draw: every sun elevation from −10° to 90°, sun paths of every sun
+/// above the horizon.
+const GLOBAL_DRAW: FitDraw = FitDraw {
+    seed: FIT_SEED,
+    sun_mu_s: (LOWEST_SUN_MU_S, 1.0),
+    rays: FIT_RAYS,
+    sun_path_mu_s: (0.0, 1.0),
+};
+
+/// The spectra `draw` describes ([`FitDraw`]).
+fn fit_samples(spectra: &FitSpectra, draw: FitDraw) -> Vec<SpectralSample> {
+    let FitDraw {
+        seed,
+        sun_mu_s,
+        rays,
+        sun_path_mu_s,
+    } = draw;
     let shell = Shell::of(&spectra.rgb);
     let thickness = shell.top_radius_km - shell.bottom_radius_km;
     let mut u = Uniform(seed | 1);
@@ -289,17 +307,8 @@ fn mean_rel_err(spectra: &FitSpectra, samples: &[(DVec3, DVec3)], k: DMat3) -> f
 /// from −10° to 90°. An atmosphere whose sky holds too little light to fit (no scattering
 /// constituent, or a singular system) gets the identity: the diagonal reading alone.
 pub fn fit_rgb_colour(atmosphere: &Atmosphere) -> RgbColourFit {
-    fit_spectra(
-        &FitSpectra::new(atmosphere),
-        FIT_SEED,
-        (LOWEST_SUN_MU_S, 1.0),
-        FIT_RAYS,
-        GLOBAL_SUN_PATH_MU_S,
-    )
+    fit_spectra(&FitSpectra::new(atmosphere), GLOBAL_DRAW)
 }
-
-/// The sun's zenith cosines of the global fit's sun paths: every sun above the horizon.
-const GLOBAL_SUN_PATH_MU_S: (f64, f64) = (0.0, 1.0);
 
 const FIT_SEED: u64 = 0x5eed_c0105;
 
@@ -388,14 +397,7 @@ impl ColourMatrices {
 pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
     use rayon::prelude::*;
     let spectra = FitSpectra::new(atmosphere);
-    let global = fit_spectra(
-        &spectra,
-        FIT_SEED,
-        (LOWEST_SUN_MU_S, 1.0),
-        FIT_RAYS,
-        GLOBAL_SUN_PATH_MU_S,
-    )
-    .matrix;
+    let global = fit_spectra(&spectra, GLOBAL_DRAW).matrix;
     let nodes = (0..SUN_NODES_DEG.len())
         .into_par_iter()
         .map(|i| {
@@ -404,18 +406,18 @@ pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
             let mu_s = |deg: f64| deg.to_radians().sin();
             let sun_range = (mu_s(lo), mu_s(hi));
             // Below the horizon a node's frames show neither the sun nor sunlit ground.
-            let sun_paths = if sun_range.1 > 0.0 {
+            let sun_path_mu_s = if sun_range.1 > 0.0 {
                 sun_range
             } else {
-                GLOBAL_SUN_PATH_MU_S
+                GLOBAL_DRAW.sun_path_mu_s
             };
-            let fit = fit_spectra(
-                &spectra,
-                FIT_SEED ^ (i as u64 + 1),
-                sun_range,
-                NODE_FIT_RAYS,
-                sun_paths,
-            );
+            let draw = FitDraw {
+                seed: FIT_SEED ^ (i as u64 + 1),
+                sun_mu_s: sun_range,
+                rays: NODE_FIT_RAYS,
+                sun_path_mu_s,
+            };
+            let fit = fit_spectra(&spectra, draw);
             let k = if fit.matrix == DMat3::IDENTITY {
                 global
             } else {
@@ -427,17 +429,9 @@ pub fn fit_rgb_colours(atmosphere: &Atmosphere) -> ColourMatrices {
     ColourMatrices { global, nodes }
 }
 
-/// The fit of `rays` view rays with the sun's zenith cosine in `sun_mu_s` and of the sun
-/// paths with it in `sun_path_mu_s`, drawn from the stream seeded with `seed`
-/// ([`fit_samples`]), to the spectra of `spectra`.
-fn fit_spectra(
-    spectra: &FitSpectra,
-    seed: u64,
-    sun_mu_s: (f64, f64),
-    rays: usize,
-    sun_path_mu_s: (f64, f64),
-) -> RgbColourFit {
-    let pairs: Vec<(DVec3, DVec3)> = fit_samples(spectra, seed, sun_mu_s, rays, sun_path_mu_s)
+/// The fit of the spectra `draw` describes ([`fit_samples`]) to those of `spectra`.
+fn fit_spectra(spectra: &FitSpectra, draw: FitDraw) -> RgbColourFit {
+    let pairs: Vec<(DVec3, DVec3)> = fit_samples(spectra, draw)
         .iter()
         .map(|s| (s.rgb, spectra.target(s)))
         .filter(|(l, t)| l.is_finite() && t.is_finite())
@@ -469,7 +463,7 @@ fn fit_spectra(
         a += outer(l, l) * w;
         b += outer(target, l) * w;
     }
-    if pairs.len() < 3 * rays / 8
+    if pairs.len() < 3 * draw.rays / 8
         || a.determinant().abs()
             < 1e-12
                 * a.to_cols_array()
@@ -529,17 +523,15 @@ mod tests {
         let atm = earth();
         let fit = fit_rgb_colour(&atm);
         let spectra = FitSpectra::new(&atm);
-        let held_out: Vec<(DVec3, DVec3)> = fit_samples(
-            &spectra,
-            987_654_321,
-            (LOWEST_SUN_MU_S, 1.0),
-            FIT_RAYS,
-            GLOBAL_SUN_PATH_MU_S,
-        )
-        .iter()
-        .map(|s| (s.rgb, spectra.target(s)))
-        .filter(|(l, _)| l.min_element() > 0.0)
-        .collect();
+        let draw = FitDraw {
+            seed: 987_654_321,
+            ..GLOBAL_DRAW
+        };
+        let held_out: Vec<(DVec3, DVec3)> = fit_samples(&spectra, draw)
+            .iter()
+            .map(|s| (s.rgb, spectra.target(s)))
+            .filter(|(l, _)| l.min_element() > 0.0)
+            .collect();
         let before = mean_rel_err(&spectra, &held_out, DMat3::IDENTITY);
         let after = mean_rel_err(&spectra, &held_out, fit.matrix);
         eprintln!(
@@ -610,18 +602,19 @@ mod tests {
         let matrices = fit_rgb_colours(&atm);
         let spectra = FitSpectra::new(&atm);
         let mu_s = |deg: f64| deg.to_radians().sin();
-        let held_out: Vec<(DVec3, DVec3)> = fit_samples(
-            &spectra,
-            123_456_789,
-            (mu_s(-7.0), mu_s(-5.0)),
-            384,
-            (mu_s(-7.0), mu_s(-5.0)),
-        )
-        .iter()
-        .take(384)
-        .map(|s| (s.rgb, spectra.target(s)))
-        .filter(|(l, t)| l.min_element() > 0.0 && t.is_finite())
-        .collect();
+        let twilight = (mu_s(-7.0), mu_s(-5.0));
+        let draw = FitDraw {
+            seed: 123_456_789,
+            sun_mu_s: twilight,
+            rays: 384,
+            sun_path_mu_s: twilight,
+        };
+        let held_out: Vec<(DVec3, DVec3)> = fit_samples(&spectra, draw)
+            .iter()
+            .take(384)
+            .map(|s| (s.rgb, spectra.target(s)))
+            .filter(|(l, t)| l.min_element() > 0.0 && t.is_finite())
+            .collect();
         assert!(held_out.len() > 100, "{} twilight spectra", held_out.len());
         let global = mean_rel_err(&spectra, &held_out, matrices.global);
         let local = mean_rel_err(&spectra, &held_out, matrices.at_sun(mu_s(-6.0)));
