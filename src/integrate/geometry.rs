@@ -64,3 +64,131 @@ impl SphereGrid {
         (omega, self.step * self.step * sin_theta)
     }
 }
+
+/// One polar row of a [`SphereDirections`]: `(sin θ, cos θ)` and its weight in `cos θ`
+/// (the row's share of `∫ d(cos θ)`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolarRow {
+    pub sin_theta: f64,
+    pub cos_theta: f64,
+    pub weight: f64,
+}
+
+/// The rule of the scattering-density sphere integral
+/// `∫_{4π} f dω = ∫_{−1}^{1} ∫_0^{2π} f dφ d(cos θ)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DensityQuadrature {
+    /// [`SphereGrid`]: midpoint rows in θ, `2n` midpoint azimuths (Bruneton's 16 × 32).
+    Midpoint { polar: usize },
+    /// Gauss–Legendre in `cos θ` on each side of the local horizon `mu_h = −sqrt(1 − (R/r)²)`
+    /// (`ground` rows on `[−1, mu_h]`, `sky` rows on `[mu_h, 1]`), so that the rows crowd
+    /// towards the horizon from both sides, and `azimuths` midpoint azimuths.
+    HorizonSplit {
+        ground: usize,
+        sky: usize,
+        azimuths: usize,
+    },
+}
+
+impl DensityQuadrature {
+    /// The directions of the rule at radius `r` (km) above the ground of radius
+    /// `bottom_radius_km`.
+    pub fn directions(&self, bottom_radius_km: f64, r: f64) -> SphereDirections {
+        match *self {
+            DensityQuadrature::Midpoint { polar } => {
+                let grid = SphereGrid::new(polar);
+                let rows = (0..polar)
+                    .map(|l| {
+                        let (sin_theta, cos_theta) = grid.row(l);
+                        PolarRow {
+                            sin_theta,
+                            cos_theta,
+                            weight: grid.step * sin_theta,
+                        }
+                    })
+                    .collect();
+                SphereDirections::new(rows, 2 * polar)
+            }
+            DensityQuadrature::HorizonSplit {
+                ground,
+                sky,
+                azimuths,
+            } => {
+                let ratio = (bottom_radius_km / r.max(bottom_radius_km)).min(1.0);
+                let mu_h = -safe_sqrt(1.0 - ratio * ratio);
+                let mut rows = Vec::with_capacity(ground + sky);
+                for (n, lo, hi) in [(ground, -1.0, mu_h), (sky, mu_h, 1.0)] {
+                    let (x, w) = super::quadrature::gauss_legendre(n);
+                    let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                    for (x, w) in x.iter().zip(&w) {
+                        let cos_theta = clamp_cosine(mid + half * x);
+                        rows.push(PolarRow {
+                            sin_theta: safe_sqrt(1.0 - cos_theta * cos_theta),
+                            cos_theta,
+                            weight: half * w,
+                        });
+                    }
+                }
+                rows.sort_by(|a, b| b.cos_theta.total_cmp(&a.cos_theta));
+                SphereDirections::new(rows, azimuths)
+            }
+        }
+    }
+
+    /// Directions per sphere.
+    pub fn len(&self) -> usize {
+        match *self {
+            DensityQuadrature::Midpoint { polar } => 2 * polar * polar,
+            DensityQuadrature::HorizonSplit {
+                ground,
+                sky,
+                azimuths,
+            } => (ground + sky) * azimuths,
+        }
+    }
+
+    /// Whether the rule has no direction.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A product rule over the sphere: polar rows times midpoint azimuths `φ_m = (m + ½)·2π/M`,
+/// direction `ω = (cos φ sin θ, sin φ sin θ, cos θ)` of solid angle `w_row · 2π/M` (sr).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SphereDirections {
+    pub rows: Vec<PolarRow>,
+    /// `(cos φ_m, sin φ_m)`.
+    pub azimuths: Vec<(f64, f64)>,
+    /// `2π/M`, rad.
+    pub azimuth_step: f64,
+}
+
+impl SphereDirections {
+    fn new(rows: Vec<PolarRow>, azimuths: usize) -> SphereDirections {
+        let azimuth_step = 2.0 * PI / azimuths as f64;
+        let azimuths = (0..azimuths)
+            .map(|m| {
+                let (s, c) = ((m as f64 + 0.5) * azimuth_step).sin_cos();
+                (c, s)
+            })
+            .collect();
+        SphereDirections {
+            rows,
+            azimuths,
+            azimuth_step,
+        }
+    }
+
+    /// The direction of azimuth `m` in `row`, and its solid angle (sr).
+    #[inline]
+    pub fn direction(&self, row: &PolarRow, m: usize) -> (DVec3, f64) {
+        let (cos_phi, sin_phi) = self.azimuths[m];
+        let omega = DVec3::new(
+            cos_phi * row.sin_theta,
+            sin_phi * row.sin_theta,
+            row.cos_theta,
+        );
+        (omega, row.weight * self.azimuth_step)
+    }
+}

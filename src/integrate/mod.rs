@@ -20,7 +20,10 @@ pub mod ray_samples;
 pub mod single_scattering;
 pub mod transmittance;
 
-pub use geometry::{radius_along_ray, sun_cosine_along_ray, view_and_sun_directions, SphereGrid};
+pub use geometry::{
+    radius_along_ray, sun_cosine_along_ray, view_and_sun_directions, DensityQuadrature, PolarRow,
+    SphereDirections, SphereGrid,
+};
 pub use irradiance::{direct_irradiance, indirect_irradiance};
 pub use multiple_scattering::{multiple_scattering, scattering_density, GroundHit, RadianceSource};
 pub use ray_samples::{log_linear_weights, RaySamples};
@@ -44,13 +47,19 @@ pub mod bruneton_samples {
     pub const TRANSMITTANCE: usize = 500;
     /// Trapezoid samples of the single-scattering integral along a view ray.
     pub const SINGLE_SCATTERING: usize = 50;
-    /// Polar samples of the scattering-density sphere (2× as many in azimuth).
+    /// Polar samples of Bruneton's scattering-density sphere (2× as many in azimuth); the
+    /// precomputation uses [`super::DENSITY_QUADRATURE`] instead.
     pub const SCATTERING_DENSITY: usize = 16;
     /// Polar samples over the whole sphere for indirect irradiance (half are used).
     pub const INDIRECT_IRRADIANCE: usize = 32;
     /// Trapezoid samples of the multiple-scattering integral along a view ray.
     pub const MULTIPLE_SCATTERING: usize = 50;
 }
+
+/// The scattering-density rule of the precomputation (docs/ARCHITECTURE.md, § Integrators).
+pub const DENSITY_QUADRATURE: DensityQuadrature = DensityQuadrature::Midpoint {
+    polar: bruneton_samples::SCATTERING_DENSITY,
+};
 
 #[cfg(test)]
 mod tests;

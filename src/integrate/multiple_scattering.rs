@@ -3,7 +3,7 @@
 //! integral along a view ray.
 
 use super::geometry::{
-    radius_along_ray, sun_cosine_along_ray, view_and_sun_directions, SphereGrid,
+    radius_along_ray, sun_cosine_along_ray, view_and_sun_directions, DensityQuadrature,
 };
 use super::ray_samples::RaySamples;
 use super::transmittance::{densities, transmittance_along_ray, TransmittanceSource};
@@ -74,31 +74,30 @@ impl GroundHit {
 /// Scattering density of order n at `p` (r, mu, mu_s, nu; Bruneton's `ComputeScatteringDensity`):
 /// `J = ∫_{4π} (β_R ρ_R P_R(ω·ω_i) + β_M ρ_M P_M(ω·ω_i)) L_i(ω_i) dω_i`, where
 /// `L_i = L_{n−1}(r, ω_i) + T(x, x_g) · (albedo/π) · E_{n−2}(x_g)` adds the light reflected by
-/// the ground point x_g that ω_i hits ([`GroundHit`]). Midpoint rule ([`SphereGrid`]) with
-/// `polar_samples` × 2·`polar_samples` directions in (θ, φ).
+/// the ground point x_g that ω_i hits ([`GroundHit`]), by the product rule `quadrature`
+/// (its azimuth 0 is the view's).
 pub fn scattering_density(
     source: &impl TransmittanceSource,
     atm: &BandAtmosphere,
     p: ScatteringParams,
     incoming: &impl RadianceSource,
     ground_irradiance: &impl Fn(f64) -> DVec3,
-    polar_samples: usize,
+    quadrature: DensityQuadrature,
 ) -> DVec3 {
     let ScatteringParams {
         r, mu, mu_s, nu, ..
     } = p;
     let shell = Shell::of(atm);
     let (omega, omega_s) = view_and_sun_directions(mu, mu_s, nu);
-    let grid = SphereGrid::new(polar_samples);
+    let directions = quadrature.directions(shell.bottom_radius_km, r);
     let rho = densities(atm, r - atm.bottom_radius_km);
     let beta_r = atm.rayleigh_scattering_per_km * rho.x;
     let beta_m = atm.mie_scattering_per_km * rho.y;
     let mut sum = DVec3::ZERO;
-    for l in 0..polar_samples {
-        let row = grid.row(l);
-        let ground = GroundHit::along(source, &shell, r, row.1);
-        for m in 0..2 * polar_samples {
-            let (omega_i, domega) = grid.direction(row, m);
+    for row in &directions.rows {
+        let ground = GroundHit::along(source, &shell, r, row.cos_theta);
+        for m in 0..directions.azimuths.len() {
+            let (omega_i, domega) = directions.direction(row, m);
             let nu1 = omega_s.dot(omega_i);
             let mut radiance = incoming.radiance(r, omega_i.z, mu_s, nu1, ground.is_some());
             if let Some(hit) = &ground {

@@ -3,7 +3,7 @@
 //! radiance arriving from every direction of the quadrature sphere is gathered once; every
 //! (mu, nu) texel of that slice is then a phase-weighted sum over the same samples,
 //! `J_j = β_R Σ_k P_R(v_j·ω_k) L_k dω_k + β_M Σ_k P_M(v_j·ω_k) L_k dω_k`, evaluated eight
-//! directions at a time in f32x8 lanes. This replaces one 4D look-up per (texel, direction)
+//! directions at a time in f32x8 lanes (the Rayleigh sums from the sphere's moments). This replaces one 4D look-up per (texel, direction)
 //! with one per (r, mu_s, direction).
 
 use std::f32::consts::PI as PI32;
@@ -52,17 +52,84 @@ impl SphereSamples {
     }
 }
 
-/// Phase-weighted sums for one view direction `v`:
-/// returns `(Σ_k P_R(v·ω_k) L_k dω_k, Σ_k P_M(v·ω_k) L_k dω_k)` per band, where
+/// The phase-weighted sums of one gathered sphere for any view direction `v`:
+/// `(Σ_k P_R(v·ω_k) L_k dω_k, Σ_k P_M(v·ω_k) L_k dω_k)` per band, where
 /// `P_R(c) = 3/(16π)(1 + c²)` and `P_M(c) = 3/(8π)(1 − g²)/(2 + g²)(1 + c²)/(1 + g² − 2gc)^{3/2}`.
-/// `with_rayleigh`/`with_mie` skip a constituent the atmosphere does not have.
-pub fn phase_weighted_sums(
-    samples: &SphereSamples,
-    v: [f64; 3],
-    g: f64,
-    with_rayleigh: bool,
+///
+/// `P_R` is a quadratic in `c = v·ω`, so its sum is exactly `3/(16π)(S + vᵀ M v)` with the
+/// moments `S = Σ L_k dω_k` and `M = Σ L_k dω_k ω_k ω_kᵀ`, taken once per sphere; the Mie sum
+/// runs over the samples, eight at a time in f32 lanes.
+pub struct PhaseSums {
+    /// Per band: `S, M_xx, M_yy, M_zz, M_xy, M_xz, M_yz`.
+    rayleigh_moments: Option<[[f64; 7]; 3]>,
+    mie_phase_g: f64,
     with_mie: bool,
-) -> ([f64; 3], [f64; 3]) {
+}
+
+impl PhaseSums {
+    /// The sums of `samples` (padded, [`SphereSamples::pad`]) for a Mie phase of asymmetry
+    /// `g`; `with_rayleigh`/`with_mie` skip a constituent the atmosphere does not have.
+    pub fn new(samples: &SphereSamples, g: f64, with_rayleigh: bool, with_mie: bool) -> PhaseSums {
+        let rayleigh_moments = with_rayleigh.then(|| {
+            let mut m = [[0.0f64; 7]; 3];
+            for k in 0..samples.x.len() {
+                let (x, y, z) = (
+                    samples.x[k] as f64,
+                    samples.y[k] as f64,
+                    samples.z[k] as f64,
+                );
+                let terms = [1.0, x * x, y * y, z * z, x * y, x * z, y * z];
+                for (band, l) in [&samples.l_r, &samples.l_g, &samples.l_b]
+                    .iter()
+                    .enumerate()
+                {
+                    let l = l[k] as f64;
+                    for (acc, t) in m[band].iter_mut().zip(terms) {
+                        *acc += l * t;
+                    }
+                }
+            }
+            m
+        });
+        PhaseSums {
+            rayleigh_moments,
+            mie_phase_g: g,
+            with_mie,
+        }
+    }
+
+    /// The (Rayleigh, Mie) sums for view direction `v` (unit vector) over `samples`, the
+    /// sphere [`PhaseSums::new`] was given.
+    pub fn at(&self, samples: &SphereSamples, v: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+        let ray = self.rayleigh_moments.map_or([0.0; 3], |m| {
+            let [x, y, z] = v;
+            let quadric = |m: &[f64; 7]| {
+                m[0] + x * x * m[1]
+                    + y * y * m[2]
+                    + z * z * m[3]
+                    + 2.0 * (x * y * m[4] + x * z * m[5] + y * z * m[6])
+            };
+            let k = 3.0 / (16.0 * std::f64::consts::PI);
+            [k * quadric(&m[0]), k * quadric(&m[1]), k * quadric(&m[2])]
+        });
+        let mie = if self.with_mie {
+            mie_weighted_sum(samples, v, self.mie_phase_g)
+        } else {
+            [0.0; 3]
+        };
+        (ray, mie)
+    }
+}
+
+/// The 8-lane groups of a padded sample array.
+fn chunks(s: &[f32]) -> impl Iterator<Item = f32x8> + '_ {
+    s.chunks_exact(8)
+        .map(|c| f32x8::from(<[f32; 8]>::try_from(c).expect("8 lanes")))
+}
+
+/// `Σ_k P_M(v·ω_k) L_k dω_k` per band over the padded samples, in f32 lanes (correctly
+/// rounded square root and division, so that the tables do not depend on the CPU).
+fn mie_weighted_sum(samples: &SphereSamples, v: [f64; 3], g: f64) -> [f64; 3] {
     debug_assert_eq!(samples.x.len() % 8, 0);
     let vx = f32x8::splat(v[0] as f32);
     let vy = f32x8::splat(v[1] as f32);
@@ -70,46 +137,26 @@ pub fn phase_weighted_sums(
     let g = g as f32;
     let one = f32x8::splat(1.0);
     let mie_k = f32x8::splat(3.0 / (8.0 * PI32) * (1.0 - g * g) / (2.0 + g * g));
-    let ray_k = f32x8::splat(3.0 / (16.0 * PI32));
     let g_sq1 = f32x8::splat(1.0 + g * g);
     let minus_2g = f32x8::splat(-2.0 * g);
     let tiny = f32x8::splat(1e-20);
-    let mut ray = [f32x8::ZERO; 3];
     let mut mie = [f32x8::ZERO; 3];
-    let lanes = |s: &[f32], i: usize| -> f32x8 {
-        let a: [f32; 8] = s[i..i + 8].try_into().expect("8 lanes");
-        f32x8::from(a)
-    };
-    for i in (0..samples.x.len()).step_by(8) {
-        let c = lanes(&samples.x, i).mul_add(
-            vx,
-            lanes(&samples.y, i).mul_add(vy, lanes(&samples.z, i) * vz),
-        );
-        let one_plus_c2 = c.mul_add(c, one);
-        let l = [
-            lanes(&samples.l_r, i),
-            lanes(&samples.l_g, i),
-            lanes(&samples.l_b, i),
-        ];
-        if with_rayleigh {
-            let p = ray_k * one_plus_c2;
-            for b in 0..3 {
-                ray[b] = p.mul_add(l[b], ray[b]);
-            }
-        }
-        if with_mie {
-            let denom = minus_2g.mul_add(c, g_sq1).max(tiny);
-            let p = mie_k * one_plus_c2 / (denom * denom.sqrt());
-            for b in 0..3 {
-                mie[b] = p.mul_add(l[b], mie[b]);
-            }
-        }
+    for (((((x, y), z), l_r), l_g), l_b) in chunks(&samples.x)
+        .zip(chunks(&samples.y))
+        .zip(chunks(&samples.z))
+        .zip(chunks(&samples.l_r))
+        .zip(chunks(&samples.l_g))
+        .zip(chunks(&samples.l_b))
+    {
+        let c = x.mul_add(vx, y.mul_add(vy, z * vz));
+        let denom = minus_2g.mul_add(c, g_sq1).max(tiny);
+        let p = mie_k * c.mul_add(c, one) / (denom * denom.sqrt());
+        mie[0] = p.mul_add(l_r, mie[0]);
+        mie[1] = p.mul_add(l_g, mie[1]);
+        mie[2] = p.mul_add(l_b, mie[2]);
     }
     let sum = |x: f32x8| x.to_array().iter().map(|v| *v as f64).sum::<f64>();
-    (
-        [sum(ray[0]), sum(ray[1]), sum(ray[2])],
-        [sum(mie[0]), sum(mie[1]), sum(mie[2])],
-    )
+    [sum(mie[0]), sum(mie[1]), sum(mie[2])]
 }
 
 #[cfg(test)]
@@ -142,7 +189,7 @@ mod tests {
             }
         }
         s.pad();
-        let (r, m) = phase_weighted_sums(&s, v, g, true, true);
+        let (r, m) = PhaseSums::new(&s, g, true, true).at(&s, v);
         for b in 0..3 {
             assert!((r[b] - expect_r[b]).abs() < 1e-5 * expect_r[b].abs().max(1.0));
             assert!((m[b] - expect_m[b]).abs() < 1e-5 * expect_m[b].abs().max(1.0));

@@ -6,19 +6,21 @@
 //! (order n). The scattering density uses the gather-once restructuring of [`density`].
 
 pub mod density;
+mod gather;
 pub mod ray_integrals;
 mod ray_simd;
 
-pub use ray_integrals::{compute_multiple_scattering, compute_single_scattering};
-
-use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
-use crate::hash::Fnv64;
-use crate::integrate::{
-    self, bruneton_samples, densities, GroundHit, SphereGrid, TransmittanceLookup,
+pub use ray_integrals::{
+    compute_multiple_scattering, compute_multiple_scattering_with, compute_single_scattering,
+    DensityWeights,
 };
+
+use crate::atmosphere::{rayleigh_phase, BandAtmosphere};
+use crate::hash::Fnv64;
+use crate::integrate::{self, bruneton_samples, densities, GroundHit, TransmittanceLookup};
 use crate::mapping::{self, Shell, TableSizes};
-use crate::tables::{Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
-use density::{phase_weighted_sums, SphereSamples};
+use crate::tables::{AxisTaps, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use density::{PhaseSums, SphereSamples};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -26,7 +28,7 @@ use std::time::Instant;
 
 /// Bumped whenever the numbers the precomputation produces change, so cached tables made by
 /// an older version are not reused.
-pub const INTEGRATOR_VERSION: u64 = 5;
+pub const INTEGRATOR_VERSION: u64 = 6;
 
 /// Default tolerance of `--orders auto`: stop once an order adds less than this fraction of
 /// the radiance of all lower orders (summed over the table, per band).
@@ -258,6 +260,7 @@ pub fn precompute(
     let mut growing_orders = 0;
     let mut delta_multiple: Table4<f32> = Table4::zeros(&sizes);
     let mut orders_done = 1;
+    let mut density_weights: Option<DensityWeights> = None;
     for order in 2..=max_orders {
         let done = run("scattering density", order);
         let density = compute_scattering_density(
@@ -286,7 +289,8 @@ pub fn precompute(
         done(&mut report);
 
         let done = run("multiple scattering", order);
-        delta_multiple = compute_multiple_scattering(atm, &lut, &density);
+        let weights = density_weights.get_or_insert_with(|| DensityWeights::new(atm, &lut));
+        delta_multiple = compute_multiple_scattering_with(atm, &lut, &density, weights);
         accumulate_multiple(&mut scattering, &delta_multiple, &texel_nu);
         done(&mut report);
         orders_done = order;
@@ -427,9 +431,11 @@ impl<'a> DeltaTables<'a> {
         }
     }
 
-    /// Radiance of scattering order `order` at (r, mu, mu_s, nu), phase functions applied:
+    /// Radiance of scattering order `order` at (r, mu, mu_s, nu), phase functions applied (the
+    /// tests' oracle of [`gather::OrderRow`]):
     /// order 1 is `R·P_R(ν) + M·P_M(ν)` from the single-scattering tables; higher orders are
     /// the multiple-scattering table as stored.
+    #[cfg(test)]
     fn order_radiance(
         &self,
         order: u32,
@@ -439,13 +445,15 @@ impl<'a> DeltaTables<'a> {
         let c = mapping::scattering_coord(&self.shell, &self.sizes, r, mu, mu_s, nu, ground);
         if order == 1 {
             self.rayleigh.sample(c) * rayleigh_phase(nu)
-                + self.mie.sample(c) * cornette_shanks_phase(self.atm.mie_phase_g, nu)
+                + self.mie.sample(c)
+                    * crate::atmosphere::cornette_shanks_phase(self.atm.mie_phase_g, nu)
         } else {
             self.multiple.sample(c)
         }
     }
 
     /// [`Self::order_radiance`] of `order` as a [`integrate::RadianceSource`].
+    #[cfg(test)]
     fn of_order(&self, order: u32) -> impl integrate::RadianceSource + '_ {
         move |r: f64, mu: f64, mu_s: f64, nu: f64, ground: bool| {
             self.order_radiance(order, (r, mu, mu_s, nu), ground)
@@ -454,10 +462,11 @@ impl<'a> DeltaTables<'a> {
 }
 
 /// Scattering density of order `order` at every texel (Bruneton's
-/// `ComputeScatteringDensityTexture`, 16 × 32 directions), by the gather-once method: for each
-/// (r, mu_s), the incoming radiance of order − 1 (plus the ground-reflected light of the
-/// order − 2 ground irradiance) is gathered over the sphere in the sun's frame, then every
-/// (mu, nu) texel is a phase-weighted sum over it ([`density::phase_weighted_sums`]).
+/// `ComputeScatteringDensityTexture` with [`integrate::DENSITY_QUADRATURE`]), by the
+/// gather-once method: for each r, the incoming radiance of order − 1 (plus the
+/// ground-reflected light of the order − 2 ground irradiance) is gathered over the sphere in
+/// the sun's frame of every mu_s, one polar row at a time ([`gather::OrderRow`]), then every
+/// (mu, nu) texel is a phase-weighted sum over it ([`density::PhaseSums`]).
 pub fn compute_scattering_density(
     atm: &BandAtmosphere,
     lut: &TransmittanceLookup,
@@ -471,8 +480,6 @@ pub fn compute_scattering_density(
     let shell = lut.shell;
     let mut density: Table4<f32> = Table4::zeros(&sizes);
     let slab = sizes.scattering_mu * row_len(&sizes);
-    let polar = bruneton_samples::SCATTERING_DENSITY;
-    let grid = SphereGrid::new(polar);
     let delta = DeltaTables::new(atm, lut, delta_rayleigh, delta_mie, delta_multiple);
     let with_rayleigh = atm.has_rayleigh();
     let with_mie = atm.has_mie_scattering();
@@ -485,47 +492,50 @@ pub fn compute_scattering_density(
         .par_chunks_mut(slab)
         .enumerate()
         .for_each(|(i_r, out)| {
-            let mut samples = SphereSamples::default();
-            for i_mu_s in 0..sizes.scattering_mu_s {
-                let p0 = mapping::scattering_texel_params(&shell, &sizes, i_r, 0, i_mu_s, 0);
-                let (r, mu_s) = (p0.r, p0.mu_s);
-                let sin_s = mapping::safe_sqrt(1.0 - mu_s * mu_s);
-                let omega_s = DVec3::new(sin_s, 0.0, mu_s);
-                // Gather the incoming radiance over the sphere, in the sun's frame.
-                samples.clear();
-                for l in 0..polar {
-                    let row = grid.row(l);
-                    let ground = GroundHit::along(lut, &shell, r, row.1);
-                    for m in 0..2 * polar {
-                        let (omega_i, domega) = grid.direction(row, m);
-                        let nu1 = omega_s.dot(omega_i);
-                        let ray = (r, omega_i.z, mu_s, nu1);
-                        let mut radiance = delta.order_radiance(order - 1, ray, ground.is_some());
+            let r = mapping::scattering_texel_params(&shell, &sizes, i_r, 0, 0, 0).r;
+            let directions = integrate::DENSITY_QUADRATURE.directions(shell.bottom_radius_km, r);
+            // Per mu_s texel: mu_s, the sun direction and the mu_s taps of the look-ups.
+            let suns: Vec<(f64, DVec3, AxisTaps)> = (0..sizes.scattering_mu_s)
+                .map(|i_mu_s| {
+                    let mu_s =
+                        mapping::scattering_texel_params(&shell, &sizes, i_r, 0, i_mu_s, 0).mu_s;
+                    let sin_s = mapping::safe_sqrt(1.0 - mu_s * mu_s);
+                    let taps = gather::mu_s_taps(&delta, mu_s);
+                    (mu_s, DVec3::new(sin_s, 0.0, mu_s), taps)
+                })
+                .collect();
+            let mut samples: Vec<SphereSamples> =
+                suns.iter().map(|_| SphereSamples::default()).collect();
+            let mut row = gather::OrderRow::default();
+            // Gather the incoming radiance over the sphere, in each sun's frame.
+            for polar in &directions.rows {
+                let ground = GroundHit::along(lut, &shell, r, polar.cos_theta);
+                row.fill(&delta, order - 1, r, polar.cos_theta, ground.is_some());
+                for (&(_, omega_s, taps), samples) in suns.iter().zip(&mut samples) {
+                    for m in 0..directions.azimuths.len() {
+                        let (omega_i, domega) = directions.direction(polar, m);
+                        let mut radiance = row.radiance(taps, omega_s.dot(omega_i));
                         if let Some(hit) = &ground {
-                            let directions = (omega_i, omega_s);
-                            radiance +=
-                                hit.reflected_radiance(atm, r, directions, &ground_irradiance);
+                            let pair = (omega_i, omega_s);
+                            radiance += hit.reflected_radiance(atm, r, pair, &ground_irradiance);
                         }
                         samples.push(omega_i.to_array(), (radiance * domega).to_array());
                     }
                 }
+            }
+            let rho = densities(atm, r - atm.bottom_radius_km);
+            let beta_r = atm.rayleigh_scattering_per_km * rho.x;
+            let beta_m = atm.mie_scattering_per_km * rho.y;
+            for (i_mu_s, (samples, &(mu_s, _, _))) in samples.iter_mut().zip(&suns).enumerate() {
                 samples.pad();
-                let rho = densities(atm, r - atm.bottom_radius_km);
-                let beta_r = atm.rayleigh_scattering_per_km * rho.x;
-                let beta_m = atm.mie_scattering_per_km * rho.y;
+                let sums = PhaseSums::new(samples, atm.mie_phase_g, with_rayleigh, with_mie);
                 for i_mu in 0..sizes.scattering_mu {
                     for i_nu in 0..sizes.scattering_nu {
                         let p = mapping::scattering_texel_params(
                             &shell, &sizes, i_r, i_mu, i_mu_s, i_nu,
                         );
                         let v = view_in_sun_frame(p.mu, mu_s, p.nu);
-                        let (sum_r, sum_m) = phase_weighted_sums(
-                            &samples,
-                            v,
-                            atm.mie_phase_g,
-                            with_rayleigh,
-                            with_mie,
-                        );
+                        let (sum_r, sum_m) = sums.at(samples, v);
                         let j =
                             beta_r * DVec3::from_array(sum_r) + beta_m * DVec3::from_array(sum_m);
                         let k = i_mu * row_len(&sizes)
@@ -554,7 +564,10 @@ pub fn view_in_sun_frame(mu: f64, mu_s: f64, nu: f64) -> [f64; 3] {
 }
 
 /// Indirect ground irradiance from the sky of order `order` (Bruneton's
-/// `ComputeIndirectIrradianceTexture`, 16 × 64 directions over the upper hemisphere).
+/// `ComputeIndirectIrradianceTexture`: [`integrate::indirect_irradiance`]'s midpoint rule,
+/// 16 × 64 directions over the upper hemisphere): per r and polar row, the order's radiance
+/// is blended once into a row over (nu, mu_s) ([`gather::OrderRow`]) that every mu_s texel
+/// and azimuth interpolates; the azimuths φ and 2π − φ share their nu.
 pub fn compute_indirect_irradiance(
     atm: &BandAtmosphere,
     lut: &TransmittanceLookup,
@@ -566,11 +579,49 @@ pub fn compute_indirect_irradiance(
     let sizes = lut.sizes;
     let shell = lut.shell;
     let delta = DeltaTables::new(atm, lut, delta_rayleigh, delta_mie, delta_multiple);
-    let sky = delta.of_order(order);
-    Table2::from_fn_par(sizes.irradiance_mu_s, sizes.irradiance_r, |x, y| {
-        let (r, mu_s) = irradiance_texel_params(&shell, &sizes, x, y);
-        integrate::indirect_irradiance(r, mu_s, &sky, bruneton_samples::INDIRECT_IRRADIANCE)
-    })
+    // The upper half of the midpoint rule's rows, and its azimuths in (0, π) (each also
+    // stands for its mirror image 2π − φ, which has the same nu).
+    let polar = bruneton_samples::INDIRECT_IRRADIANCE;
+    let directions = integrate::DensityQuadrature::Midpoint { polar }.directions(1.0, 1.0);
+    let (width, height) = (sizes.irradiance_mu_s, sizes.irradiance_r);
+    let columns: Vec<Vec<DVec3>> = (0..height)
+        .into_par_iter()
+        .map(|y| {
+            let r = irradiance_texel_params(&shell, &sizes, 0, y).0;
+            let suns: Vec<(DVec3, AxisTaps)> = (0..width)
+                .map(|x| {
+                    let mu_s = irradiance_texel_params(&shell, &sizes, x, y).1;
+                    let sin_s = mapping::safe_sqrt(1.0 - mu_s * mu_s);
+                    (
+                        DVec3::new(sin_s, 0.0, mu_s),
+                        gather::mu_s_taps(&delta, mu_s),
+                    )
+                })
+                .collect();
+            let mut sums = vec![DVec3::ZERO; width];
+            let mut row = gather::OrderRow::default();
+            let mut half_circle = Vec::with_capacity(polar);
+            for polar_row in &directions.rows[..polar / 2] {
+                row.fill(&delta, order, r, polar_row.cos_theta, false);
+                half_circle.clear();
+                half_circle.extend((0..polar).map(|m| directions.direction(polar_row, m)));
+                for (sum, &(omega_s, taps)) in sums.iter_mut().zip(&suns) {
+                    for &(omega, domega) in &half_circle {
+                        let radiance = row.radiance(taps, omega.dot(omega_s));
+                        *sum += radiance * (2.0 * omega.z * domega);
+                    }
+                }
+            }
+            sums
+        })
+        .collect();
+    let mut table = Table2::zeros(width, height);
+    for (y, column) in columns.iter().enumerate() {
+        for (x, value) in column.iter().enumerate() {
+            table.set(x, y, *value);
+        }
+    }
+    table
 }
 
 /// `scattering += delta_multiple / P_R(nu)` (Bruneton's convention: the combined table is

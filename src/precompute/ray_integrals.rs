@@ -347,10 +347,44 @@ pub fn compute_multiple_scattering(
     lut: &TransmittanceLookup,
     density: &Table4<f32>,
 ) -> Table4<f32> {
+    compute_multiple_scattering_with(atm, lut, density, &DensityWeights::new(atm, lut))
+}
+
+/// The view-ray weights `(Δ, W_i)` of the multiple-scattering integral of every (r, mu) row
+/// ([`integrate::RaySamples::density_weights`], [`bruneton_samples::MULTIPLE_SCATTERING`]
+/// intervals): the same for every order, so computed once.
+pub struct DensityWeights {
+    rows: Vec<(f64, Vec<DVec3>)>,
+}
+
+impl DensityWeights {
+    pub fn new(atm: &BandAtmosphere, lut: &TransmittanceLookup) -> DensityWeights {
+        let (shell, sizes) = (lut.shell, lut.sizes);
+        let rows = (0..sizes.scattering_r * sizes.scattering_mu)
+            .into_par_iter()
+            .map(|row| {
+                let (i_r, i_mu) = (row / sizes.scattering_mu, row % sizes.scattering_mu);
+                let p = mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, 0, 0);
+                let ground = p.ray_r_mu_intersects_ground;
+                let samples = bruneton_samples::MULTIPLE_SCATTERING;
+                let ray = integrate::RaySamples::new(lut, atm, &shell, p.r, p.mu, ground, samples);
+                (ray.dx, ray.density_weights(atm))
+            })
+            .collect();
+        DensityWeights { rows }
+    }
+}
+
+/// [`compute_multiple_scattering`] with the view-ray weights computed beforehand.
+pub fn compute_multiple_scattering_with(
+    atm: &BandAtmosphere,
+    lut: &TransmittanceLookup,
+    density: &Table4<f32>,
+    weights: &DensityWeights,
+) -> Table4<f32> {
     let sizes = lut.sizes;
     let shell = lut.shell;
     let mut out: Table4<f32> = Table4::zeros(&sizes);
-    let samples = bruneton_samples::MULTIPLE_SCATTERING;
     if !atm.has_rayleigh() && !atm.has_mie_scattering() {
         return out; // nothing scatters: every order is zero
     }
@@ -386,8 +420,7 @@ pub fn compute_multiple_scattering(
             } = scratch;
             texels.fill(&shell, &sizes, i_r, i_mu, true);
             let (r, mu, ground) = (texels.r, texels.mu, texels.ground);
-            let ray = texels.ray_samples(atm, lut, samples);
-            let (dx, weights) = (ray.dx, ray.density_weights(atm));
+            let (dx, weights) = (weights.rows[row].0, &weights.rows[row].1);
             let (lanes_n, single) = (texels.lanes(), texels.single);
             zeroed(&mut [sums], lanes_n);
             zeroed(&mut [lane_e0, lane_e1, lane_f], lanes_n);

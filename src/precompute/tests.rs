@@ -120,7 +120,8 @@ fn single_scattering_table_equals_the_plain_integrator() {
 }
 
 /// The gather-once scattering density equals Bruneton's per-texel integral
-/// ([`scattering_density`] with table look-ups). The two use the same 16 × 32 (θ, φ) grid, but
+/// ([`scattering_density`] with table look-ups). The two use the same rule
+/// ([`integrate::DENSITY_QUADRATURE`]), but
 /// the gather's φ = 0 is the sun's azimuth while the plain integral's is the view's, so they
 /// differ by the quadrature error of the sharp Mie lobe: within 3 % for order 2 (where the
 /// incoming light has the sun's single-scattering aureole), 1 % in the mean.
@@ -148,7 +149,7 @@ fn gathered_scattering_density_matches_the_plain_integral() {
             p,
             &incoming,
             &ground_irradiance,
-            bruneton_samples::SCATTERING_DENSITY,
+            integrate::DENSITY_QUADRATURE,
         );
         let got = density.texel_at(density.index(i_r, i_mu, i_mu_s, i_nu));
         let e = rel(got, want);
