@@ -530,17 +530,26 @@ pub fn compute_scattering_density(
                 samples.pad();
                 let sums = PhaseSums::new(samples, atm.mie_phase_g, with_rayleigh, with_mie);
                 for i_mu in 0..sizes.scattering_mu {
+                    // Where the nu range has collapsed, several nu clamp to the same value.
+                    let mut previous: Option<(f64, [f32; 3])> = None;
                     for i_nu in 0..sizes.scattering_nu {
                         let p = mapping::scattering_texel_params(
                             &shell, &sizes, i_r, i_mu, i_mu_s, i_nu,
                         );
-                        let v = view_in_sun_frame(p.mu, mu_s, p.nu);
-                        let (sum_r, sum_m) = sums.at(samples, v);
-                        let j =
-                            beta_r * DVec3::from_array(sum_r) + beta_m * DVec3::from_array(sum_m);
+                        let j = match previous {
+                            Some((nu, j)) if nu == p.nu => j,
+                            _ => {
+                                let v = view_in_sun_frame(p.mu, mu_s, p.nu);
+                                let (sum_r, sum_m) = sums.at(samples, v);
+                                let j = beta_r * DVec3::from_array(sum_r)
+                                    + beta_m * DVec3::from_array(sum_m);
+                                j.as_vec3().to_array()
+                            }
+                        };
+                        previous = Some((p.nu, j));
                         let k = i_mu * row_len(&sizes)
                             + (i_nu * sizes.scattering_mu_s + i_mu_s) * CHANNELS;
-                        out[k..k + 3].copy_from_slice(&j.as_vec3().to_array());
+                        out[k..k + 3].copy_from_slice(&j);
                     }
                 }
             }

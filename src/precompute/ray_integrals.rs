@@ -44,6 +44,10 @@ struct RowTexels {
     w_nu: Vec<[f32; 2]>,
     texel: Vec<usize>,
     single: usize,
+    /// `(texel, source)`: texels whose mu_s, nu and nu taps equal those of the texel `source`
+    /// of the previous nu (where the nu range has collapsed and both nu are clamped to the
+    /// same bound): they get no lane and take the source's value.
+    copies: Vec<(usize, usize)>,
 }
 
 impl RowTexels {
@@ -71,8 +75,11 @@ impl RowTexels {
         }
         self.w_nu.clear();
         self.texel.clear();
+        self.copies.clear();
         for two_slices in [false, true] {
             let start = self.nu.len();
+            // Per i_mu_s, the nu and taps of the previous nu.
+            let mut previous: Vec<Option<(f64, AxisTaps)>> = vec![None; n_mu_s];
             for i_nu in 0..n_nu {
                 let node_nu = -1.0 + 2.0 * i_nu as f64 / (n_nu - 1) as f64;
                 // As `scattering_texel_params`: u_nu = i_nu/(n_nu − 1), nu = 2 u_nu − 1.
@@ -93,7 +100,15 @@ impl RowTexels {
                     } else {
                         nu_axis((nu + 1.0) * 0.5, n_nu)
                     };
+                    let same = previous[i_mu_s].replace((nu, taps)).is_some_and(|(n, t)| {
+                        n == nu && (!nu_taps || (t.i0, t.i1, t.f) == (taps.i0, taps.i1, taps.f))
+                    });
                     if (taps.f != 0.0) != two_slices {
+                        continue;
+                    }
+                    let texel = i_nu * n_mu_s + i_mu_s;
+                    if same {
+                        self.copies.push((texel, texel - n_mu_s));
                         continue;
                     }
                     self.r_mu_s.push(self.r * mu_s);
@@ -101,7 +116,7 @@ impl RowTexels {
                     self.slice0.push((taps.i0 * n_mu_s) as f64);
                     self.slice1.push((taps.i1 * n_mu_s) as f64);
                     self.w_nu.push([(1.0 - taps.f) as f32, taps.f as f32]);
-                    self.texel.push(i_nu * n_mu_s + i_mu_s);
+                    self.texel.push(texel);
                 }
             }
             while (self.nu.len() - start) % 4 != 0 {
@@ -121,6 +136,14 @@ impl RowTexels {
 
     fn lanes(&self) -> usize {
         self.nu.len()
+    }
+
+    /// Gives every texel of `copies` its source's value in the row `out`, in nu order (a
+    /// source may itself be a copy).
+    fn copy_duplicates(&self, out: &mut [f32]) {
+        for &(texel, source) in &self.copies {
+            out.copy_within(source * CHANNELS..source * CHANNELS + 3, texel * CHANNELS);
+        }
     }
 
     /// `mu_s_d = clamp((r·mu_s + d·nu)/r_d, −1, 1)` of lanes j..j+4.
@@ -293,6 +316,8 @@ pub fn compute_single_scattering(
                     out_m[o].copy_from_slice(&v.as_vec3().to_array());
                 }
             }
+            texels.copy_duplicates(out_r);
+            texels.copy_duplicates(out_m);
         });
     (rayleigh, mie)
 }
@@ -514,6 +539,7 @@ pub fn compute_multiple_scattering_with(
                     s[2] + s[6],
                 ]);
             }
+            texels.copy_duplicates(out_row);
         });
     out
 }
