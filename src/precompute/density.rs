@@ -101,23 +101,49 @@ impl PhaseSums {
     /// The (Rayleigh, Mie) sums for view direction `v` (unit vector) over `samples`, the
     /// sphere [`PhaseSums::new`] was given.
     pub fn at(&self, samples: &SphereSamples, v: [f64; 3]) -> ([f64; 3], [f64; 3]) {
-        let ray = self.rayleigh_moments.map_or([0.0; 3], |m| {
-            let [x, y, z] = v;
-            let quadric = |m: &[f64; 7]| {
-                m[0] + x * x * m[1]
-                    + y * y * m[2]
-                    + z * z * m[3]
-                    + 2.0 * (x * y * m[4] + x * z * m[5] + y * z * m[6])
-            };
-            let k = 3.0 / (16.0 * std::f64::consts::PI);
-            [k * quadric(&m[0]), k * quadric(&m[1]), k * quadric(&m[2])]
-        });
-        let mie = if self.with_mie {
-            mie_weighted_sum(samples, v, self.mie_phase_g)
-        } else {
-            [0.0; 3]
-        };
-        (ray, mie)
+        let mut out = Vec::with_capacity(1);
+        self.at_each(samples, &[v], &mut out);
+        out[0]
+    }
+
+    /// [`PhaseSums::at`] of every view direction of `views`, into `out` (cleared first); the
+    /// Mie sums run two views per pass over the samples, each with the operations of one.
+    pub fn at_each(
+        &self,
+        samples: &SphereSamples,
+        views: &[[f64; 3]],
+        out: &mut Vec<([f64; 3], [f64; 3])>,
+    ) {
+        out.clear();
+        for v in views {
+            let ray = self.rayleigh_moments.map_or([0.0; 3], |m| {
+                let [x, y, z] = *v;
+                let quadric = |m: &[f64; 7]| {
+                    m[0] + x * x * m[1]
+                        + y * y * m[2]
+                        + z * z * m[3]
+                        + 2.0 * (x * y * m[4] + x * z * m[5] + y * z * m[6])
+                };
+                let k = 3.0 / (16.0 * std::f64::consts::PI);
+                [k * quadric(&m[0]), k * quadric(&m[1]), k * quadric(&m[2])]
+            });
+            out.push((ray, [0.0; 3]));
+        }
+        if !self.with_mie {
+            return;
+        }
+        let g = self.mie_phase_g;
+        let mut pairs = views.chunks_exact(2);
+        let mut k = 0;
+        for pair in &mut pairs {
+            let mie = mie_weighted_sums(samples, [pair[0], pair[1]], g);
+            out[k].1 = mie[0];
+            out[k + 1].1 = mie[1];
+            k += 2;
+        }
+        if let [v] = pairs.remainder() {
+            out[k].1 = mie_weighted_sums(samples, [*v], g)[0];
+        }
     }
 }
 
@@ -127,20 +153,26 @@ fn chunks(s: &[f32]) -> impl Iterator<Item = f32x8> + '_ {
         .map(|c| f32x8::from(<[f32; 8]>::try_from(c).expect("8 lanes")))
 }
 
-/// `Σ_k P_M(v·ω_k) L_k dω_k` per band over the padded samples, in f32 lanes (correctly
-/// rounded square root and division, so that the tables do not depend on the CPU).
-fn mie_weighted_sum(samples: &SphereSamples, v: [f64; 3], g: f64) -> [f64; 3] {
+/// `Σ_k P_M(v·ω_k) L_k dω_k` per band over the padded samples for each of `N` view
+/// directions, in f32 lanes (correctly rounded square root and division, so that the tables
+/// do not depend on the CPU); the samples are loaded once for all `N`.
+#[inline(always)]
+fn mie_weighted_sums<const N: usize>(
+    samples: &SphereSamples,
+    views: [[f64; 3]; N],
+    g: f64,
+) -> [[f64; 3]; N] {
     debug_assert_eq!(samples.x.len() % 8, 0);
-    let vx = f32x8::splat(v[0] as f32);
-    let vy = f32x8::splat(v[1] as f32);
-    let vz = f32x8::splat(v[2] as f32);
+    let vx = views.map(|v| f32x8::splat(v[0] as f32));
+    let vy = views.map(|v| f32x8::splat(v[1] as f32));
+    let vz = views.map(|v| f32x8::splat(v[2] as f32));
     let g = g as f32;
     let one = f32x8::splat(1.0);
     let mie_k = f32x8::splat(3.0 / (8.0 * PI32) * (1.0 - g * g) / (2.0 + g * g));
     let g_sq1 = f32x8::splat(1.0 + g * g);
     let minus_2g = f32x8::splat(-2.0 * g);
     let tiny = f32x8::splat(1e-20);
-    let mut mie = [f32x8::ZERO; 3];
+    let mut mie = [[f32x8::ZERO; 3]; N];
     for (((((x, y), z), l_r), l_g), l_b) in chunks(&samples.x)
         .zip(chunks(&samples.y))
         .zip(chunks(&samples.z))
@@ -148,15 +180,17 @@ fn mie_weighted_sum(samples: &SphereSamples, v: [f64; 3], g: f64) -> [f64; 3] {
         .zip(chunks(&samples.l_g))
         .zip(chunks(&samples.l_b))
     {
-        let c = x.mul_add(vx, y.mul_add(vy, z * vz));
-        let denom = minus_2g.mul_add(c, g_sq1).max(tiny);
-        let p = mie_k * c.mul_add(c, one) / (denom * denom.sqrt());
-        mie[0] = p.mul_add(l_r, mie[0]);
-        mie[1] = p.mul_add(l_g, mie[1]);
-        mie[2] = p.mul_add(l_b, mie[2]);
+        for n in 0..N {
+            let c = x.mul_add(vx[n], y.mul_add(vy[n], z * vz[n]));
+            let denom = minus_2g.mul_add(c, g_sq1).max(tiny);
+            let p = mie_k * c.mul_add(c, one) / (denom * denom.sqrt());
+            mie[n][0] = p.mul_add(l_r, mie[n][0]);
+            mie[n][1] = p.mul_add(l_g, mie[n][1]);
+            mie[n][2] = p.mul_add(l_b, mie[n][2]);
+        }
     }
     let sum = |x: f32x8| x.to_array().iter().map(|v| *v as f64).sum::<f64>();
-    [sum(mie[0]), sum(mie[1]), sum(mie[2])]
+    mie.map(|m| m.map(sum))
 }
 
 #[cfg(test)]

@@ -487,6 +487,10 @@ pub fn compute_scattering_density(
         let (u, v) = mapping::irradiance_uv(&shell, &sizes, atm.bottom_radius_km, mu_s);
         delta_irradiance.bilinear(u, v)
     };
+    let n_nu = sizes.scattering_nu;
+    let nu_nodes: Vec<f64> = (0..n_nu)
+        .map(|i_nu| mapping::clamp_cosine(i_nu as f64 / (n_nu - 1) as f64 * 2.0 - 1.0))
+        .collect();
     density
         .data
         .par_chunks_mut(slab)
@@ -526,30 +530,43 @@ pub fn compute_scattering_density(
             let rho = densities(atm, r - atm.bottom_radius_km);
             let beta_r = atm.rayleigh_scattering_per_km * rho.x;
             let beta_m = atm.mie_scattering_per_km * rho.y;
+            let (mut views, mut view_of_nu, mut view_sums) = (Vec::new(), Vec::new(), Vec::new());
+            let mus: Vec<f64> = (0..sizes.scattering_mu)
+                .map(|i_mu| mapping::scattering_texel_params(&shell, &sizes, i_r, i_mu, 0, 0).mu)
+                .collect();
             for (i_mu_s, (samples, &(mu_s, _, _))) in samples.iter_mut().zip(&suns).enumerate() {
                 samples.pad();
                 let sums = PhaseSums::new(samples, atm.mie_phase_g, with_rayleigh, with_mie);
-                for i_mu in 0..sizes.scattering_mu {
-                    // Where the nu range has collapsed, several nu clamp to the same value.
-                    let mut previous: Option<(f64, [f32; 3])> = None;
-                    for i_nu in 0..sizes.scattering_nu {
-                        let p = mapping::scattering_texel_params(
-                            &shell, &sizes, i_r, i_mu, i_mu_s, i_nu,
-                        );
-                        let j = match previous {
-                            Some((nu, j)) if nu == p.nu => j,
-                            _ => {
-                                let v = view_in_sun_frame(p.mu, mu_s, p.nu);
-                                let (sum_r, sum_m) = sums.at(samples, v);
-                                let j = beta_r * DVec3::from_array(sum_r)
-                                    + beta_m * DVec3::from_array(sum_m);
-                                j.as_vec3().to_array()
-                            }
-                        };
-                        previous = Some((p.nu, j));
+                for (i_mu, &mu) in mus.iter().enumerate() {
+                    // Where the nu range has collapsed, several nu clamp to the same value and
+                    // share one view direction.
+                    views.clear();
+                    view_of_nu.clear();
+                    let mut last_nu = None;
+                    let (lo, hi) = mapping::nu_range(mu, mu_s);
+                    for (i_nu, node) in nu_nodes.iter().enumerate() {
+                        // As `scattering_texel_params`: the node's nu clamped to the range.
+                        let nu = node.clamp(lo, hi);
+                        debug_assert_eq!((mu, nu), {
+                            let p = mapping::scattering_texel_params(
+                                &shell, &sizes, i_r, i_mu, i_mu_s, i_nu,
+                            );
+                            (p.mu, p.nu)
+                        });
+                        if last_nu != Some(nu) {
+                            views.push(view_in_sun_frame(mu, mu_s, nu));
+                            last_nu = Some(nu);
+                        }
+                        view_of_nu.push(views.len() - 1);
+                    }
+                    sums.at_each(samples, &views, &mut view_sums);
+                    for (i_nu, &view) in view_of_nu.iter().enumerate() {
+                        let (sum_r, sum_m) = view_sums[view];
+                        let j =
+                            beta_r * DVec3::from_array(sum_r) + beta_m * DVec3::from_array(sum_m);
                         let k = i_mu * row_len(&sizes)
                             + (i_nu * sizes.scattering_mu_s + i_mu_s) * CHANNELS;
-                        out[k..k + 3].copy_from_slice(&j);
+                        out[k..k + 3].copy_from_slice(&j.as_vec3().to_array());
                     }
                 }
             }
