@@ -1,0 +1,62 @@
+//! Single scattering of the default tables in the band just above the horizon (0.1°–3° of
+//! elevation, the sun 2°–30° up, from 2 m and 1 km) against the direct integrator: the
+//! interpolation in mu_s and nu there must stay within 1 % of the luminance.
+
+use glam::DVec3;
+use skyscatter::atmosphere::{cornette_shanks_phase, rayleigh_phase, Atmosphere};
+use skyscatter::integrate::single_scattering_direct;
+use skyscatter::mapping::{self, ScatteringParams, Shell};
+use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+
+#[test]
+fn single_scattering_just_above_the_horizon_matches_the_direct_integrator() {
+    let atm = Atmosphere::preset("earth").unwrap().rgb();
+    let shell = Shell::of(&atm);
+    let options = PrecomputeOptions {
+        orders: Orders::Fixed(1),
+        ..Default::default()
+    };
+    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let luminance = |v: DVec3| 0.2 * v.x + 0.7 * v.y + 0.1 * v.z;
+    // Phase functions applied: `R·P_R(nu) + M·P_M(nu)`.
+    let radiance = |(rayleigh, mie): (DVec3, DVec3), nu: f64| {
+        luminance(rayleigh * rayleigh_phase(nu) + mie * cornette_shanks_phase(atm.mie_phase_g, nu))
+    };
+    let mut failures = Vec::new();
+    for altitude_km in [0.002, 1.0] {
+        let r = shell.bottom_radius_km + altitude_km;
+        for sun_deg in [2.0f64, 4.0, 10.0, 30.0] {
+            let mu_s = sun_deg.to_radians().sin();
+            let mut errors = Vec::new();
+            for elevation_deg in [0.1f64, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0] {
+                let mu = elevation_deg.to_radians().sin();
+                for azimuth_deg in [0.0f64, 30.0, 60.0, 90.0, 135.0, 180.0] {
+                    let sin_product = ((1.0 - mu * mu) * (1.0 - mu_s * mu_s)).sqrt();
+                    let nu = mu * mu_s + sin_product * azimuth_deg.to_radians().cos();
+                    let ground = mapping::ray_intersects_ground(&shell, r, mu);
+                    let p = ScatteringParams {
+                        r,
+                        mu,
+                        mu_s,
+                        nu,
+                        ray_r_mu_intersects_ground: ground,
+                    };
+                    let want = radiance(single_scattering_direct(&atm, p), nu);
+                    let got = radiance(tables.scattering(r, mu, mu_s, nu, ground), nu);
+                    errors.push(got / want - 1.0);
+                }
+            }
+            let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+            let worst = errors.iter().fold(0.0f64, |w, e| w.max(e.abs()));
+            println!(
+                "{altitude_km} km, sun {sun_deg}°: mean {:+.2} %, worst |error| {:.2} %",
+                100.0 * mean,
+                100.0 * worst
+            );
+            if worst > 0.01 {
+                failures.push(format!("{altitude_km} km, sun {sun_deg}°: {worst:.4}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "band errors above 1 %: {failures:?}");
+}
