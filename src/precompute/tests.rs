@@ -120,7 +120,8 @@ fn single_scattering_table_equals_the_plain_integrator() {
 }
 
 /// The gather-once scattering density equals Bruneton's per-texel integral
-/// ([`scattering_density`] with table look-ups). The two use the same 16 × 32 (θ, φ) grid, but
+/// ([`scattering_density`] with table look-ups). The two use the same rule
+/// ([`integrate::DENSITY_QUADRATURE`]), but
 /// the gather's φ = 0 is the sun's azimuth while the plain integral's is the view's, so they
 /// differ by the quadrature error of the sharp Mie lobe: within 3 % for order 2 (where the
 /// incoming light has the sun's single-scattering aureole), 1 % in the mean.
@@ -148,7 +149,7 @@ fn gathered_scattering_density_matches_the_plain_integral() {
             p,
             &incoming,
             &ground_irradiance,
-            bruneton_samples::SCATTERING_DENSITY,
+            integrate::DENSITY_QUADRATURE,
         );
         let got = density.texel_at(density.index(i_r, i_mu, i_mu_s, i_nu));
         let e = rel(got, want);
@@ -205,12 +206,15 @@ fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
 }
 
 /// Every preset precomputes with `auto` orders to finite tables; order contributions fall.
+/// At half the default sizes: at a quarter (2 nu and 8 mu_s texels) the density rule's nodes
+/// next to the horizon read dense haze's coarse horizon texels, and its orders stop falling
+/// at about 1 % per order.
 #[test]
 fn presets_precompute_to_finite_tables_with_auto_orders() {
     for name in crate::atmosphere::presets::PRESET_NAMES {
         let atm = Atmosphere::preset(name).unwrap().rgb();
         let options = PrecomputeOptions {
-            sizes: TableSizes::default().scaled(0.25),
+            sizes: TableSizes::default().scaled(0.5),
             orders: Orders::Auto {
                 tolerance: 1e-2,
                 max: 64,
