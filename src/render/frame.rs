@@ -9,6 +9,7 @@
 //! planet skips the ground and aerial perspective; a tile without the sun skips the disc.
 
 use super::camera::{Camera, ImagePlane, Projection};
+use super::direction_table::DirectionTable;
 use super::output::LinearImage;
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
 use super::reads::{Cuts, DirectReads, Read, RecordedReads, TableReads};
@@ -92,7 +93,7 @@ pub fn classify_tile(
 
 /// Radiance of one pixel ray in a tile of class `class` (equal to [`Scene::radiance`] for
 /// every ray the class admits; the scalar twin of a packet's shading in
-/// `FrameShader::shade_row_in_packets`).
+/// `Frame::shade_row_in_packets`).
 #[inline]
 pub fn shade_in_tile(
     scene: &Scene,
@@ -159,13 +160,7 @@ pub fn render_linear_with(
     image: &mut LinearImage,
     options: FrameOptions,
 ) {
-    let frame = FrameShader::new(scene, camera, sun, projection, options);
-    debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
-    image
-        .rgb
-        .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
-        .enumerate()
-        .for_each(|(band, rows)| frame.shade_band(band, rows, &mut DirectReads));
+    Frame::new(scene, camera, sun, projection, options).render_linear(image);
 }
 
 /// Renders a frame like [`render_linear`] (packet path) and returns, per band of tile rows,
@@ -178,7 +173,7 @@ pub fn record_table_reads(
     projection: Projection,
 ) -> (Vec<RecordedReads>, PacketCamera) {
     let options = FrameOptions::default();
-    let frame = FrameShader::new(scene, camera, sun, projection, options);
+    let frame = Frame::new(scene, camera, sun, projection, options);
     let mut image = LinearImage::new(camera.width, camera.height);
     let bands = image
         .rgb
@@ -193,8 +188,11 @@ pub fn record_table_reads(
     (bands, frame.packet_camera)
 }
 
-/// Everything a band of tile rows needs to be shaded.
-struct FrameShader<'a> {
+/// One frame being rendered: everything a band of tile rows needs to be shaded (the packet
+/// scene and camera, the ray directions, the colour matrix, where pixels get their radiance),
+/// then rendered by [`Frame::render_linear`], [`Frame::render_display`] or
+/// [`Frame::render_display_only`] with bands of tile rows shared by rayon.
+pub struct Frame<'a> {
     scene: &'a Scene<'a>,
     camera: &'a Camera,
     sun: DVec3,
@@ -206,6 +204,20 @@ struct FrameShader<'a> {
     /// The frame's colour matrix ([`Scene::frame_colour_matrix`]) as it is (for the scalar
     /// path) and in lanes (`None`: frames as shaded).
     colour: Option<(DMat3, ColourMatrixX8)>,
+    /// Where the pixels that see the atmosphere get their radiance.
+    source: PixelSource<'a>,
+}
+
+/// Where the pixels of a frame get their radiance.
+#[derive(Clone, Copy, Debug, Default)]
+pub enum PixelSource<'t> {
+    /// Every pixel through the per-pixel path ([`PacketScene::radiance_packets`], or the
+    /// scalar [`shade_in_tile`]).
+    #[default]
+    PerPixel,
+    /// Every pixel read from the direction table of the frame's camera position and sun
+    /// ([`DirectionTable::radiance_x8`], or the scalar [`DirectionTable::radiance`]).
+    Table(&'t DirectionTable),
 }
 
 /// A 3×3 colour matrix `K` splatted into lanes: `apply` is `K · L` for 8 pixels (9 FMAs).
@@ -226,15 +238,16 @@ impl ColourMatrixX8 {
     }
 }
 
-impl<'a> FrameShader<'a> {
-    fn new(
+impl<'a> Frame<'a> {
+    /// The frame of `camera` with the sun along `sun` over `scene`, shaded per pixel.
+    pub fn new(
         scene: &'a Scene<'a>,
         camera: &'a Camera,
         sun: DVec3,
         projection: Projection,
         options: FrameOptions,
-    ) -> FrameShader<'a> {
-        FrameShader {
+    ) -> Frame<'a> {
+        Frame {
             scene,
             camera,
             sun,
@@ -246,7 +259,80 @@ impl<'a> FrameShader<'a> {
             colour: scene
                 .frame_colour_matrix(camera.position, sun)
                 .map(|k| (k, ColourMatrixX8::new(k))),
+            source: PixelSource::PerPixel,
         }
+    }
+
+    /// This shader reading its pixels from `source`; a direction table must be the one of
+    /// the frame's camera position and sun.
+    pub fn with_source(mut self, source: PixelSource<'a>) -> Frame<'a> {
+        if let PixelSource::Table(table) = source {
+            debug_assert_eq!(
+                (table.position(), table.sun()),
+                (self.scene.clamp_camera(self.camera.position), self.sun),
+                "a direction table of another camera position or sun"
+            );
+        }
+        self.source = source;
+        self
+    }
+
+    /// The frame's packet scene and packet camera (what a direction table of this frame is
+    /// shaded with).
+    pub fn packets(&self) -> (&PacketScene<'a>, &PacketCamera) {
+        (&self.packets, &self.packet_camera)
+    }
+
+    /// Renders linear radiance into `image` (the camera's size).
+    pub fn render_linear(&self, image: &mut LinearImage) {
+        let camera = self.camera;
+        debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
+        image
+            .rgb
+            .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
+            .enumerate()
+            .for_each(|(band, rows)| self.shade_band(band, rows, &mut DirectReads));
+    }
+
+    /// Renders linear radiance into `scratch` and tone-mapped 0x00RRGGBB pixels into `out`
+    /// (see [`render_display`]).
+    pub fn render_display(&self, tone: &ToneMapping, scratch: &mut LinearImage, out: &mut [u32]) {
+        let camera = self.camera;
+        self.check_display_buffer(out);
+        debug_assert_eq!(
+            (camera.width, camera.height),
+            (scratch.width, scratch.height)
+        );
+        let width = scratch.width;
+        let display = Display::new(tone);
+        scratch
+            .rgb
+            .par_chunks_mut(width * 3 * TILE_HEIGHT)
+            .zip(out.par_chunks_mut(width * TILE_HEIGHT))
+            .enumerate()
+            .for_each(|(band, (linear, pixels))| {
+                let out = BandOut {
+                    linear: Some(linear),
+                    display: Some((pixels, &display)),
+                };
+                self.shade_band_into(band, out, &mut DirectReads);
+            });
+    }
+
+    /// Renders tone-mapped pixels into `out` without a linear frame (see
+    /// [`render_display_only`]).
+    pub fn render_display_only(&self, tone: &ToneMapping, out: &mut [u32]) {
+        self.check_display_buffer(out);
+        let display = Display::new(tone);
+        out.par_chunks_mut(self.camera.width * TILE_HEIGHT)
+            .enumerate()
+            .for_each(|(band, pixels)| {
+                let out = BandOut {
+                    linear: None,
+                    display: Some((pixels, &display)),
+                };
+                self.shade_band_into(band, out, &mut DirectReads);
+            });
     }
 
     /// Panics unless `out` holds one pixel per pixel of the camera.
@@ -313,7 +399,12 @@ impl<'a> FrameShader<'a> {
                     };
                     for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                         let ray = camera.ray_in(self.projection, x, y);
-                        let mut l = shade_in_tile(scene, class, camera.position, ray, sun);
+                        let mut l = match self.source {
+                            PixelSource::Table(table) if class.atmosphere => {
+                                table.radiance(scene, ray, class.sun)
+                            }
+                            _ => shade_in_tile(scene, class, camera.position, ray, sun),
+                        };
                         if let Some((k, _)) = self.colour {
                             l = k * l;
                         }
@@ -348,10 +439,15 @@ impl<'a> FrameShader<'a> {
         let camera = &self.packet_camera;
         let RowBuffers { batch, dirs, l } = buffers;
         let rays = self.rays.row(y);
-        for (i, dir) in dirs[..packets].iter_mut().enumerate() {
-            *dir = rays.directions(x0 + i * 8, x1);
-        }
-        if class.atmosphere {
+        if let (PixelSource::Table(table), true) = (self.source, class.atmosphere) {
+            for (i, l) in l[..packets].iter_mut().enumerate() {
+                let dir = rays.directions_fast(x0 + i * 8, x1);
+                *l = table.radiance_x8(&self.packets, camera, &dir, class.sun, reads);
+            }
+        } else if class.atmosphere {
+            for (i, dir) in dirs[..packets].iter_mut().enumerate() {
+                *dir = rays.directions(x0 + i * 8, x1);
+            }
             self.packets.radiance_packets(
                 batch,
                 camera,
@@ -362,8 +458,9 @@ impl<'a> FrameShader<'a> {
                 &mut l[..packets],
             );
         } else {
-            for (l, dir) in l.iter_mut().zip(&dirs[..packets]) {
-                *l = self.packets.space_radiance(camera, *dir);
+            for (i, l) in l[..packets].iter_mut().enumerate() {
+                let dir = rays.directions(x0 + i * 8, x1);
+                *l = self.packets.space_radiance(camera, dir);
             }
         }
         if let Some((_, k)) = &self.colour {
@@ -393,7 +490,7 @@ impl<'a> FrameShader<'a> {
     }
 }
 
-/// Working memory of [`FrameShader::shade_row_in_packets`], reused from tile row to tile row:
+/// Working memory of [`Frame::shade_row_in_packets`], reused from tile row to tile row:
 /// the packets' stages, directions and radiance.
 struct RowBuffers {
     batch: PacketBatch,
@@ -513,12 +610,26 @@ impl RowRays<'_> {
             });
             return Vec3x8::from_lanes(rays);
         }
+        self.unnormalized(x, x_last).normalize()
+    }
+
+    /// [`Self::directions`] normalised by [`Vec3x8::normalize_fast`] (within ~2e-7 of unit
+    /// length, no division or square root; the direction-table frame's rays).
+    #[inline]
+    pub fn directions_fast(&self, x: usize, x_last: usize) -> Vec3x8 {
+        if self.rays.projection != Projection::Perspective {
+            return self.directions(x, x_last);
+        }
+        self.unnormalized(x, x_last).normalize_fast()
+    }
+
+    /// `F + R·sx + U·sy` of pixels `x + lane` (each at most `x_last`) of the row (perspective).
+    #[inline(always)]
+    fn unnormalized(&self, x: usize, x_last: usize) -> Vec3x8 {
         const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
         let sx = (column + f32x8::splat(0.5)).mul_add(self.kx, self.minus_ax);
-        Vec3x8::splat_lanes(sx)
-            .mul_add(self.right, self.row)
-            .normalize()
+        Vec3x8::splat_lanes(sx).mul_add(self.right, self.row)
     }
 }
 
@@ -537,26 +648,7 @@ pub fn render_display(
     scratch: &mut LinearImage,
     out: &mut [u32],
 ) {
-    let frame = FrameShader::new(scene, camera, sun, projection, options);
-    frame.check_display_buffer(out);
-    debug_assert_eq!(
-        (camera.width, camera.height),
-        (scratch.width, scratch.height)
-    );
-    let width = scratch.width;
-    let display = Display::new(tone);
-    scratch
-        .rgb
-        .par_chunks_mut(width * 3 * TILE_HEIGHT)
-        .zip(out.par_chunks_mut(width * TILE_HEIGHT))
-        .enumerate()
-        .for_each(|(band, (linear, pixels))| {
-            let out = BandOut {
-                linear: Some(linear),
-                display: Some((pixels, &display)),
-            };
-            frame.shade_band_into(band, out, &mut DirectReads);
-        });
+    Frame::new(scene, camera, sun, projection, options).render_display(tone, scratch, out);
 }
 
 /// Renders a display frame like [`render_display`] (the same pixels in `out`, `width ×
@@ -571,18 +663,29 @@ pub fn render_display_only(
     options: FrameOptions,
     out: &mut [u32],
 ) {
-    let frame = FrameShader::new(scene, camera, sun, projection, options);
-    frame.check_display_buffer(out);
-    let display = Display::new(tone);
-    out.par_chunks_mut(camera.width * TILE_HEIGHT)
-        .enumerate()
-        .for_each(|(band, pixels)| {
-            let out = BandOut {
-                linear: None,
-                display: Some((pixels, &display)),
-            };
-            frame.shade_band_into(band, out, &mut DirectReads);
-        });
+    Frame::new(scene, camera, sun, projection, options).render_display_only(tone, out);
+}
+
+/// Writes `pixel` into every pixel of `out` (`width × height`) through the frames' bands of
+/// tile rows shared by rayon and their tiles, row by row as a frame writes its display pixels:
+/// the memory floor of a frame (`bench --paths fill`).
+///
+/// Panics unless `out` holds `width × height` pixels.
+pub fn render_fill(width: usize, height: usize, pixel: u32, out: &mut [u32]) {
+    assert_eq!(
+        out.len(),
+        width * height,
+        "display buffer size for {width}x{height}"
+    );
+    out.par_chunks_mut(width * TILE_HEIGHT).for_each(|band| {
+        let rows = band.len() / width;
+        for x0 in (0..width).step_by(TILE_WIDTH) {
+            let x1 = (x0 + TILE_WIDTH).min(width);
+            for row in band.chunks_exact_mut(width).take(rows) {
+                row[x0..x1].fill(pixel);
+            }
+        }
+    });
 }
 
 /// Replays recorded reads (one list per band of the frame, bands shared by rayon as in the

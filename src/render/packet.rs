@@ -314,6 +314,12 @@ impl<'a> PacketScene<'a> {
         )
     }
 
+    /// The Cornette–Shanks phase function at nu (the Mie half of [`Self::phases`]).
+    #[inline(always)]
+    pub fn mie_phase(&self, nu: f32x8) -> f32x8 {
+        self.phases(nu).1
+    }
+
     /// Limb darkening of the sun disc for rays at cosine nu from its centre, 0 outside it
     /// (twin of [`Scene::limb_darkening`]): `1 − u(1 − sqrt(1 − θ²/α²))` with
     /// `θ² ≈ 2(1 − nu)` (relative error θ²/12 < 2e-6 inside the disc).
@@ -426,6 +432,50 @@ impl<'a> PacketScene<'a> {
         reads: &mut impl TableReads,
         out: &mut [Vec3x8],
     ) {
+        let sees = (may_see_ground, may_see_sun);
+        self.shade_packets::<false>(batch, camera, dirs, sees, reads, out, &mut []);
+    }
+
+    /// [`Self::radiance_packets`] without the sun disc and with the Mie phase function left
+    /// out: `out[i]` gets the radiance with `P_M` taken as 0 and `mie_out[i]` the single Mie
+    /// scattering it multiplies (0 in lanes that miss the atmosphere), so that the radiance
+    /// is `out + mie_out·P_M(nu)` — the same stages, reads and arithmetic otherwise. The
+    /// direction table ([`super::direction_table`]) stores this split and applies the phase
+    /// at each pixel's own nu.
+    ///
+    /// Panics if `dirs`, `out` and `mie_out` differ in length or hold more than
+    /// [`MAX_PACKETS`].
+    #[allow(clippy::too_many_arguments)] // the packets, what they may see, reads and buffers
+    pub fn radiance_packets_without_mie_phase(
+        &self,
+        batch: &mut PacketBatch,
+        camera: &PacketCamera,
+        dirs: &[Vec3x8],
+        may_see_ground: bool,
+        reads: &mut impl TableReads,
+        out: &mut [Vec3x8],
+        mie_out: &mut [Vec3x8],
+    ) {
+        assert_eq!(mie_out.len(), dirs.len(), "Mie outputs");
+        let sees = (may_see_ground, false);
+        self.shade_packets::<true>(batch, camera, dirs, sees, reads, out, mie_out);
+    }
+
+    /// The stages of [`Self::radiance_packets`]; with `SPLIT` the Mie phase is taken as 0 and
+    /// the Mie scattering it would multiply goes to `mie_out`
+    /// ([`Self::radiance_packets_without_mie_phase`]), else `mie_out` is not touched.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // the packets, what they may see, reads and buffers
+    fn shade_packets<const SPLIT: bool>(
+        &self,
+        batch: &mut PacketBatch,
+        camera: &PacketCamera,
+        dirs: &[Vec3x8],
+        (may_see_ground, may_see_sun): (bool, bool),
+        reads: &mut impl TableReads,
+        out: &mut [Vec3x8],
+        mie_out: &mut [Vec3x8],
+    ) {
         let n = dirs.len();
         assert!(
             n <= MAX_PACKETS && out.len() == n,
@@ -439,8 +489,13 @@ impl<'a> PacketScene<'a> {
         let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
         let sky = &mut batch.sky[..n];
         for ((sky, start), out) in sky.iter_mut().zip(starts.iter()).zip(out.iter_mut()) {
-            *sky = self.sky_radiance(camera, &cuts, start, may_see_sun, reads);
+            *sky = self.sky_radiance::<SPLIT>(camera, &cuts, start, may_see_sun, reads);
             *out = sky.radiance;
+        }
+        if SPLIT {
+            for ((mie, sky), start) in mie_out.iter_mut().zip(sky.iter()).zip(starts.iter()) {
+                *mie = Vec3x8::select(start.inside, sky.mie, Vec3x8::ZERO);
+            }
         }
         if may_see_ground {
             // The Mie fade at the start point's sun angle: one value per frame from inside the
@@ -456,21 +511,97 @@ impl<'a> PacketScene<'a> {
             }
             let coords = &batch.ground[..n];
             let packets = starts.iter().zip(sky.iter()).zip(coords);
-            for (((start, sky), coords), out) in packets.zip(out.iter_mut()) {
+            for (i, (((start, sky), coords), out)) in packets.zip(out.iter_mut()).enumerate() {
                 if start.ground.any() {
                     let ground = (start, sky, coords);
-                    let ground = self.ground_radiance(reads, &cuts, ground, mie_fade);
+                    let (ground, mie) = self.ground_radiance(reads, &cuts, ground, mie_fade);
                     *out = Vec3x8::select(start.ground, ground, *out);
+                    if SPLIT {
+                        mie_out[i] = Vec3x8::select(start.ground, mie, mie_out[i]);
+                    }
                 }
             }
         }
+    }
+
+    /// Which of the rays `dir` (unit, SoA) from `camera` meet the atmosphere and which meet the
+    /// ground (a subset): the masks `inside` and `ground` of [`Self::radiance`]'s ray start,
+    /// by the same tests (the rest of the ray start is not computed).
+    #[inline(always)]
+    pub fn ray_sides(&self, camera: &PacketCamera, dir: &Vec3x8) -> (f32x8, f32x8) {
+        match &camera.origin {
+            Origin::Inside(row) => {
+                let mu = dir.dot(Vec3x8::splat(camera.zenith));
+                let all = f32x8::ZERO.cmp_eq(f32x8::ZERO);
+                (all, row.meets_ground(clamp_cosine(mu)))
+            }
+            Origin::Above { entry, top_row } => {
+                let (entry, _) = entry.enter(dir);
+                (entry.hit, top_row.meets_ground(entry.mu) & entry.hit)
+            }
+        }
+    }
+
+    /// [`Self::mie_phase`] with `(1 + g² − 2g·nu)^{−3/2}` from [`crate::simd::rsqrt_x8`]
+    /// (within ~1e-6 relative; no division or square root).
+    #[inline(always)]
+    pub fn mie_phase_fast(&self, nu: f32x8) -> f32x8 {
+        let one_plus_nu2 = nu.mul_add(nu, f32x8::ONE);
+        let denom = self
+            .mie_m2g
+            .mul_add(nu, self.mie_1g2)
+            .max(f32x8::splat(1e-20));
+        let r = crate::simd::rsqrt_x8(denom);
+        self.mie_k * one_plus_nu2 * (r * r * r)
+    }
+
+    /// The sun disc seen along the rays `dir` (unit, SoA) from `camera`: its radiance times
+    /// the transmittance to the top of the atmosphere, 0 in lanes that meet the ground,
+    /// unattenuated in lanes that miss the atmosphere (the disc term of [`Self::radiance`]).
+    #[inline]
+    pub fn sun_disc_seen(
+        &self,
+        camera: &PacketCamera,
+        dir: &Vec3x8,
+        reads: &mut impl TableReads,
+    ) -> Vec3x8 {
+        let start = self.ray_start(camera, dir);
+        let disc = self.limb_darkening(start.nu);
+        if !disc.cmp_gt(f32x8::ZERO).any() {
+            return Vec3x8::ZERO;
+        }
+        let unattenuated = self.sun_radiance * disc;
+        if !start.inside.any() {
+            return unattenuated;
+        }
+        let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
+        let seen = self.disc_transmittance(camera, &cuts, &start, reads) * unattenuated;
+        if camera.is_inside() {
+            seen
+        } else {
+            Vec3x8::select(start.inside, seen, unattenuated)
+        }
+    }
+
+    /// The transmittance to the top of the atmosphere along the rays of `start`, 0 in lanes
+    /// that meet the ground: what the sun disc is seen through.
+    #[inline(always)]
+    fn disc_transmittance(
+        &self,
+        camera: &PacketCamera,
+        cuts: &Cuts,
+        start: &RayStart,
+        reads: &mut impl TableReads,
+    ) -> Vec3x8 {
+        let t_top = reads.transmittance(cuts, Row::Start, camera.start_u.u(start.mu));
+        Vec3x8::select(start.ground, Vec3x8::ZERO, t_top)
     }
 
     /// The sky part of [`Self::radiance`] for the rays of `start`: the scattering at the start
     /// point with the phase functions applied, plus the sun disc (`may_see_sun`) seen through
     /// the air; lanes that miss the atmosphere see the disc unattenuated.
     #[inline(always)]
-    fn sky_radiance(
+    fn sky_radiance<const SPLIT: bool>(
         &self,
         camera: &PacketCamera,
         cuts: &Cuts,
@@ -509,12 +640,12 @@ impl<'a> PacketScene<'a> {
         };
         let (scattering, mie) = reads.scattering(cuts, start_cut, &coord);
         let (p_r, p_m) = self.phases(start.nu);
+        let p_m = if SPLIT { f32x8::ZERO } else { p_m };
         // Sky lanes: S·P_R + M·P_M + T(r, mu)·L_disc.
         let sun_in_packet = may_see_sun && disc.cmp_gt(f32x8::ZERO).any();
         let sky = scattering.mul_add(Vec3x8::splat_lanes(p_r), mie * p_m);
         let with_disc = if sun_in_packet {
-            let t_top = reads.transmittance(cuts, Row::Start, camera.start_u.u(start.mu));
-            let t = Vec3x8::select(start.ground, Vec3x8::ZERO, t_top);
+            let t = self.disc_transmittance(camera, cuts, start, reads);
             (t * self.sun_radiance).mul_add(Vec3x8::splat_lanes(disc), sky)
         } else {
             sky
@@ -560,7 +691,8 @@ impl<'a> PacketScene<'a> {
     /// distance d (radius `bottom`, `mu_p = (r·mu + d)/bottom`, `mu_s_p = (r·mu_s +
     /// d·nu)/bottom`), `T(x, p) = T(bottom, −mu_p)/T(r, −mu)`,
     /// `E_sun = E_0·T(bottom, mu_s_p)·smoothstep(−α, α, mu_s_p)·max(mu_s_p, 0)` and
-    /// `E_sky = E_indirect(bottom, mu_s_p)` (a horizontal surface: `(1 + n·z)/2 = 1`).
+    /// `E_sky = E_indirect(bottom, mu_s_p)` (a horizontal surface: `(1 + n·z)/2 = 1`). Also
+    /// returns the single Mie term that `P_M` multiplies, `(M(x) − T(x, p)·M(p))·fade`.
     #[inline(always)]
     fn ground_radiance(
         &self,
@@ -568,7 +700,7 @@ impl<'a> PacketScene<'a> {
         cuts: &Cuts,
         (start, sky, coords): (&RayStart, &Sky, &GroundCoords),
         mie_fade: Option<f32x8>,
-    ) -> Vec3x8 {
+    ) -> (Vec3x8, Vec3x8) {
         let (s0, m0, p_r, p_m) = (&sky.scattering, &sky.mie, sky.p_r, sky.p_m);
         let tables = self.scene.tables;
         let sizes = &tables.sizes;
@@ -611,6 +743,6 @@ impl<'a> PacketScene<'a> {
         let in_scatter = scattering
             .map(max_zero)
             .mul_add(Vec3x8::splat_lanes(p_r), mie * p_m);
-        reflected.mul_add(t_view, in_scatter)
+        (reflected.mul_add(t_view, in_scatter), mie)
     }
 }

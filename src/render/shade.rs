@@ -203,6 +203,33 @@ impl<'a> Scene<'a> {
         })
     }
 
+    /// Which side of the ray from `camera` (km) along `view` (unit) is seen: `None` if it misses
+    /// the atmosphere, else whether it meets the ground (twin of the packet path's
+    /// `PacketScene::ray_sides`, the test [`Self::radiance`] makes).
+    pub fn ray_sides(&self, camera: DVec3, view: DVec3) -> Option<bool> {
+        let camera = self.clamp_camera(camera);
+        // The sun does not move where the ray starts or whether it meets the ground.
+        self.ray_start(camera, view, DVec3::Z)
+            .map(|start| start.ground)
+    }
+
+    /// The sun disc seen along the ray from `camera` (km) along `view` (unit): its radiance
+    /// ([`Self::sun_disc_radiance`]) times the transmittance to the top of the atmosphere, 0 if
+    /// the ray meets the ground, unattenuated if it misses the atmosphere (the disc term of
+    /// [`Self::radiance`]; twin of the packet path's `PacketScene::sun_disc_seen`).
+    pub fn sun_disc_seen(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
+        let disc = self.sun_disc_radiance(view.dot(sun));
+        if disc == DVec3::ZERO {
+            return disc;
+        }
+        let camera = self.clamp_camera(camera);
+        match self.ray_start(camera, view, sun) {
+            None => disc,
+            Some(start) if start.ground => DVec3::ZERO,
+            Some(start) => self.tables.transmittance_to_top(start.r, start.mu) * disc,
+        }
+    }
+
     /// Sky radiance along an infinite ray from `camera` (km) in direction `view` (unit), and
     /// the transmittance to the top boundary (0 if the ray hits the ground). A camera above
     /// the atmosphere is moved to where the ray enters it; a ray that misses it gives 0 and 1.

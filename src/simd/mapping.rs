@@ -448,9 +448,7 @@ impl CameraRowX8 {
     #[inline(always)]
     pub fn view(&self, mu: f32x8) -> CameraRayX8 {
         let mu = clamp_cosine(mu);
-        let (s, s_lo) = radius_times_cosine(self.r, mu);
-        let disc = ground_discriminant(s, s_lo, self.p, self.p_lo);
-        let ground = mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO);
+        let (s, disc, ground) = self.ground_terms(mu);
         let d_ground = max_zero(ground_distance(s, disc, self.p + self.p_lo));
         let x_ground = clamp_unit((d_ground - self.dr) * self.inv_ground_range);
         let d_sky = safe_sqrt(s.mul_add(s, self.d_min_sky * self.top_plus_r)) - s;
@@ -464,6 +462,23 @@ impl CameraRowX8 {
             d_ground,
             mu_ground: -(safe_sqrt(disc) * self.inv_bottom).fast_min(f32x8::ONE),
         }
+    }
+
+    /// The ground test of [`Self::view`] alone: the lanes of the 8 view cosines (clamped to
+    /// [−1, 1]) whose ray meets the ground.
+    #[inline(always)]
+    pub fn meets_ground(&self, mu: f32x8) -> f32x8 {
+        self.ground_terms(clamp_cosine(mu)).2
+    }
+
+    /// `s = r·mu`, the compensated ground discriminant and the ground mask of clamped view
+    /// cosines `mu`.
+    #[inline(always)]
+    fn ground_terms(&self, mu: f32x8) -> (f32x8, f32x8, f32x8) {
+        let (s, s_lo) = radius_times_cosine(self.r, mu);
+        let disc = ground_discriminant(s, s_lo, self.p, self.p_lo);
+        let ground = mu.cmp_lt(f32x8::ZERO) & disc.cmp_ge(f32x8::ZERO);
+        (s, disc, ground)
     }
 }
 

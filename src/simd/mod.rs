@@ -81,6 +81,16 @@ pub fn safe_sqrt(x: f32x8) -> f32x8 {
     max_zero(x).sqrt()
 }
 
+/// `1/√x` to within ~2e-7 relative (a few f32 ulps): the hardware estimate (`vrsqrtps`,
+/// 12 bits) refined by one Newton step, `y·(3 − x·y²)/2`; on the multiply–add units instead of
+/// the divider, which a `sqrt` and a division share. For x > 0 and finite; `x = 0` gives NaN.
+#[inline(always)]
+pub fn rsqrt_x8(x: f32x8) -> f32x8 {
+    let y = x.recip_sqrt();
+    let half_y = f32x8::splat(0.5) * y;
+    half_y * (x * y).mul_neg_add(y, f32x8::splat(3.0))
+}
+
 /// Clamps a cosine into [−1, 1], NaN → −1 (twin of [`crate::mapping::clamp_cosine`]).
 #[inline(always)]
 pub fn clamp_cosine(mu: f32x8) -> f32x8 {

@@ -104,6 +104,13 @@ impl Vec3x8 {
         self * (f32x8::ONE / self.length())
     }
 
+    /// `self / |self|` by [`super::rsqrt_x8`] (within ~2e-7 of unit length; NaN for a zero
+    /// vector): no division or square root.
+    #[inline(always)]
+    pub fn normalize_fast(self) -> Vec3x8 {
+        self * super::rsqrt_x8(self.dot(self))
+    }
+
     /// `self·m + a` component-wise, one FMA per component.
     #[inline(always)]
     pub fn mul_add(self, m: Vec3x8, a: Vec3x8) -> Vec3x8 {

@@ -24,10 +24,12 @@
 //! [`full`] holds the lane twins of the full-table lookups, which the renderer does not use.
 
 pub mod full;
+mod grid;
 mod row;
 mod slab;
 mod slice;
 
+pub use grid::LaneGrid;
 pub use row::LaneRow;
 pub use slab::ScatteringSlab;
 pub use slice::CameraSlice;

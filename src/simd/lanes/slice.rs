@@ -1,22 +1,21 @@
 //! [`CameraSlice`]: the scattering tables at the camera's radius and sun angle.
 
-use super::{axis_x8, check_shape, nu_axis_x8, texel_lanes, texels_to_soa, Pair, ShapeError};
+use super::{texel_lanes, LaneGrid, ShapeError};
 use crate::mapping;
-use crate::simd::blend::{eighth_root_x8, lerp_splat, mu_s_blend_x8};
-use crate::simd::gather::read_unchecked;
+use crate::simd::blend::{eighth_root_x8, mu_s_blend_x8};
 use crate::simd::mapping::CutCoordX8;
 use crate::simd::vec3::Vec3x8;
-use crate::tables::{axis, nu_axis, MuSBlend, TableSet};
+use crate::tables::{axis, MuSBlend, TableSet};
 use glam::DVec3;
 use wide::{f32x8, CmpLe};
 
 /// The 2D (mu, nu) slice of the scattering tables at one radius and one sun zenith cosine
-/// (the camera's); texel (i_mu, i_nu) at `i_mu·n_nu + i_nu`.
+/// (the camera's); texel (i_mu, i_nu) at `i_mu·n_nu + i_nu`: a [`LaneGrid`] of mu rows and nu
+/// columns, read at texel centres on the mu axis (`u·n − 0.5`) and at nodes on the nu axis
+/// (`u·(n − 1)`, [`crate::tables::nu_axis`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraSlice {
-    n_mu: usize,
-    n_nu: usize,
-    texels: Vec<f32x8>,
+    grid: LaneGrid,
 }
 
 impl CameraSlice {
@@ -75,30 +74,31 @@ impl CameraSlice {
 
     /// The slice of sizes `[n_mu, n_nu]` holding `texels` (the layout of [`CameraSlice`]); an
     /// error if the sizes do not describe the texels.
-    pub fn from_texels([n_mu, n_nu]: [usize; 2], texels: Vec<f32x8>) -> Result<Self, ShapeError> {
-        check_shape("camera slice", &[n_mu, n_nu], texels.len())?;
-        Ok(CameraSlice { n_mu, n_nu, texels })
+    pub fn from_texels(sizes: [usize; 2], texels: Vec<f32x8>) -> Result<Self, ShapeError> {
+        LaneGrid::from_texels(sizes, texels)
+            .map(|grid| CameraSlice { grid })
+            .map_err(|e| ShapeError {
+                what: "camera slice",
+                ..e
+            })
     }
 
     /// Sizes `[n_mu, n_nu]`.
     pub fn sizes(&self) -> [usize; 2] {
-        [self.n_mu, self.n_nu]
+        self.grid.sizes()
     }
 
     /// The texels, in the layout of [`CameraSlice`].
     pub fn texels(&self) -> &[f32x8] {
-        &self.texels
+        self.grid.texels()
     }
 
     /// Bilinear lookup at (u_mu, u_nu), blended in mu then nu: (combined, single Mie). The
     /// scalar twin of [`Self::sample_x8`].
     pub fn sample(&self, u_mu: f64, u_nu: f64) -> (DVec3, DVec3) {
-        let mu = axis(u_mu, self.n_mu);
-        let nu = nu_axis(u_nu, self.n_nu);
-        let t = |i_mu: usize, i_nu: usize| Pair::of(self.texels[i_mu * self.n_nu + i_nu]);
-        let n0 = t(mu.i0, nu.i0).lerp(t(mu.i1, nu.i0), mu.f);
-        let n1 = t(mu.i0, nu.i1).lerp(t(mu.i1, nu.i1), mu.f);
-        n0.lerp(n1, nu.f).split()
+        let [n_mu, n_nu] = self.grid.sizes();
+        self.grid
+            .sample(u_mu * n_mu as f64 - 0.5, u_nu * (n_nu - 1) as f64)
     }
 
     /// Bilinear lookup of 8 samples at (u_mu, u_nu): per lane 4 texels blended in mu then nu,
@@ -106,22 +106,11 @@ impl CameraSlice {
     /// [`Self::sample`]; `u_mu_s` is not read (the slice is at one sun angle).
     #[inline(always)]
     pub fn sample_x8(&self, c: &CutCoordX8) -> (Vec3x8, Vec3x8) {
-        let (n_mu, n_nu) = (self.n_mu, self.n_nu);
-        let mu = axis_x8(c.u_mu, n_mu);
-        let nu = nu_axis_x8(c.u_nu, n_nu);
-        let base = (mu.i0 * n_nu as i32 + nu.i0).to_array();
-        let (f_mu, f_nu) = (mu.f.to_array(), nu.f.to_array());
-        let t = &self.texels;
-        let mut per_lane = [f32x8::ZERO; 8];
-        for (l, out) in per_lane.iter_mut().enumerate() {
-            let b = base[l] as usize;
-            // SAFETY: with both first taps at most n − 2, `b + n_nu + 1` is at most the last
-            // texel (`from_texels` checked `texels.len() == n_mu·n_nu`).
-            let texel = |i: usize| unsafe { read_unchecked(t, i) };
-            let nu0 = lerp_splat(texel(b), texel(b + n_nu), f_mu[l]);
-            let nu1 = lerp_splat(texel(b + 1), texel(b + n_nu + 1), f_mu[l]);
-            *out = lerp_splat(nu0, nu1, f_nu[l]);
-        }
-        texels_to_soa(per_lane)
+        let [n_mu, n_nu] = self.grid.sizes();
+        let mu = c
+            .u_mu
+            .mul_add(f32x8::splat(n_mu as f32), f32x8::splat(-0.5));
+        let nu = c.u_nu * f32x8::splat((n_nu - 1) as f32);
+        self.grid.sample_x8(mu, nu)
     }
 }
