@@ -69,7 +69,7 @@ fn frames(view: &View, table: DirectionTableSize, (w, h): (usize, usize)) -> [Li
     let options = FrameOptions::default();
     render_linear_with(&scene, &camera, sun, p, &mut per_pixel, options);
     let mut from_table = LinearImage::new(w, h);
-    let mut renderer = Renderer::new(&scene, FrameMethod::DirectionTable(table));
+    let mut renderer = Renderer::new(&scene, FrameMethod::table(table));
     renderer
         .frame(&camera, sun, p, options)
         .render_linear(&mut from_table);
@@ -246,7 +246,7 @@ fn lane_and_scalar_table_reads_agree() {
     for (name, view) in NAMED_VIEWS {
         let camera = Camera::new(view, atm.bottom_radius_km, w, h);
         let sun = sun_direction(view);
-        let method = FrameMethod::DirectionTable(size(128, 64));
+        let method = FrameMethod::table(size(128, 64));
         let mut renderer = Renderer::new(&scene, method);
         let p = Projection::Perspective;
         let mut lanes = LinearImage::new(w, h);
@@ -287,7 +287,7 @@ fn turning_does_not_rebuild_the_table() {
     let view = NAMED_VIEWS[0].1;
     let sun = sun_direction(&view);
     let (w, h) = (96, 54);
-    let method = FrameMethod::DirectionTable(size(64, 32));
+    let method = FrameMethod::table(size(64, 32));
     let mut renderer = Renderer::new(&scene, method);
     let p = Projection::Perspective;
     let options = FrameOptions::default();

@@ -9,6 +9,7 @@
 //! planet skips the ground and aerial perspective; a tile without the sun skips the disc.
 
 use super::camera::{Camera, ImagePlane, Projection};
+use super::coarse::{CoarseTile, ShadingRate};
 use super::direction_table::DirectionTable;
 use super::output::LinearImage;
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
@@ -35,6 +36,10 @@ pub struct TileClass {
     pub ground: bool,
     /// Some ray of the tile may point at the sun disc.
     pub sun: bool,
+    /// Some ray of the tile may point at the sun disc or cross an edge: the horizon (the
+    /// planet's edge) or, from above the atmosphere, the atmosphere's edge. A reduced
+    /// shading rate shades such a tile at every pixel.
+    pub edge: bool,
 }
 
 impl TileClass {
@@ -43,6 +48,7 @@ impl TileClass {
         atmosphere: true,
         ground: true,
         sun: true,
+        edge: true,
     };
 }
 
@@ -51,8 +57,9 @@ impl TileClass {
 /// a rectangle of the image plane all lie in that cone (the cone meets the plane in a convex
 /// region that holds the four corners, so the rectangle). A sphere of radius R seen from the
 /// camera at distance D subtends `asin(R/D)`; some ray of the cone (half-angle α, axis a) can
-/// meet it iff `angle(a, centre) ≤ α + asin(R/D)` — tested with a 1e-4 rad margin. Any other
-/// projection is not classified.
+/// meet it iff `angle(a, centre) ≤ α + asin(R/D)`, and some ray of it may cross its edge iff
+/// `|angle(a, centre) − asin(R/D)| ≤ α` — tested with a 1e-4 rad margin. Any other projection
+/// is not classified.
 pub fn classify_tile(
     scene: &Scene,
     camera: &Camera,
@@ -82,12 +89,18 @@ pub fn classify_tile(
         radius >= distance
             || angle_to_centre <= half_angle + (radius / distance).asin() + MARGIN_RAD
     };
+    let may_cross = |radius: f64| {
+        radius < distance
+            && (angle_to_centre - (radius / distance).asin()).abs() <= half_angle + MARGIN_RAD
+    };
     let shell = &scene.tables.shell;
+    let sun = axis.dot(sun).clamp(-1.0, 1.0).acos()
+        <= half_angle + scene.atmosphere.sun_angular_radius_rad + MARGIN_RAD;
     TileClass {
         atmosphere: may_meet(shell.top_radius_km),
         ground: may_meet(shell.bottom_radius_km),
-        sun: axis.dot(sun).clamp(-1.0, 1.0).acos()
-            <= half_angle + scene.atmosphere.sun_angular_radius_rad + MARGIN_RAD,
+        sun,
+        edge: sun || may_cross(shell.bottom_radius_km) || may_cross(shell.top_radius_km),
     }
 }
 
@@ -206,6 +219,8 @@ pub struct Frame<'a> {
     colour: Option<(DMat3, ColourMatrixX8)>,
     /// Where the pixels that see the atmosphere get their radiance.
     source: PixelSource<'a>,
+    /// How densely tiles without an edge are shaded ([`super::coarse`]).
+    rate: ShadingRate,
 }
 
 /// Where the pixels of a frame get their radiance.
@@ -260,7 +275,15 @@ impl<'a> Frame<'a> {
                 .frame_colour_matrix(camera.position, sun)
                 .map(|k| (k, ColourMatrixX8::new(k))),
             source: PixelSource::PerPixel,
+            rate: ShadingRate::Full,
         }
+    }
+
+    /// This shader with tiles without an edge shaded at `rate` (perspective frames with
+    /// classification on; any other frame is shaded at every pixel).
+    pub fn with_rate(mut self, rate: ShadingRate) -> Frame<'a> {
+        self.rate = rate;
+        self
     }
 
     /// This shader reading its pixels from `source`; a direction table must be the one of
@@ -361,8 +384,23 @@ impl<'a> Frame<'a> {
         // Scalar shading of a tile row without a linear output goes through this buffer.
         let mut row_buffer = [0.0f32; TILE_WIDTH * 3];
         let mut buffers = RowBuffers::new();
+        let step = self.rate.step();
+        let coarse_tiles =
+            step > 1 && self.options.classify && self.projection == Projection::Perspective;
         for x0 in (0..width).step_by(TILE_WIDTH) {
             let x1 = (x0 + TILE_WIDTH).min(width) - 1;
+            if coarse_tiles {
+                let coarse = &mut buffers.coarse;
+                let rows = (y0, y0 + band_height - 1);
+                coarse.set_tile((x0, x1), rows, (width, camera.height), step);
+                let (x_end, y_end) = coarse.reach();
+                let reach = (x0, y0, x_end, y_end);
+                let class = classify_tile(scene, camera, sun, self.projection, reach);
+                if class.atmosphere && !class.edge {
+                    self.shade_tile_coarse(class, (x0, x1), &mut out, &mut buffers, reads);
+                    continue;
+                }
+            }
             let class = if self.options.classify {
                 let rect = (x0, y0, x1, y0 + band_height - 1);
                 classify_tile(scene, camera, sun, self.projection, rect)
@@ -428,8 +466,8 @@ impl<'a> Frame<'a> {
         y: usize,
         x0: usize,
         x1: usize,
-        mut linear: Option<&mut [f32]>,
-        mut display: Option<(&mut [u32], &Display)>,
+        linear: Option<&mut [f32]>,
+        display: Option<(&mut [u32], &Display)>,
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
     ) {
@@ -437,7 +475,7 @@ impl<'a> Frame<'a> {
         let packets = n.div_ceil(8);
         debug_assert!(packets <= MAX_PACKETS);
         let camera = &self.packet_camera;
-        let RowBuffers { batch, dirs, l } = buffers;
+        let RowBuffers { batch, dirs, l, .. } = buffers;
         let rays = self.rays.row(y);
         if let (PixelSource::Table(table), true) = (self.source, class.atmosphere) {
             for (i, l) in l[..packets].iter_mut().enumerate() {
@@ -468,34 +506,166 @@ impl<'a> Frame<'a> {
                 *l = k.apply(*l);
             }
         }
-        for (i, l) in l[..packets].iter().enumerate() {
-            let used = (n - i * 8).min(8);
-            if let Some(pixels) = linear.as_deref_mut() {
-                let lanes = l.to_array().map(|c| c.to_array());
-                let chunk = &mut pixels[i * 24..i * 24 + used * 3];
-                for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
-                    px.copy_from_slice(&[lanes[0][lane], lanes[1][lane], lanes[2][lane]]);
+        write_packets(&l[..packets], n, linear, display);
+    }
+
+    /// Shades the tile of columns `x0..=x1` of band `out` at the frame's reduced rate: its
+    /// shading points (`class` is that of the rectangle they span), then every pixel
+    /// interpolated from them ([`CoarseTile`]).
+    fn shade_tile_coarse(
+        &self,
+        class: TileClass,
+        (x0, x1): (usize, usize),
+        out: &mut BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        let width = self.camera.width;
+        let n = x1 + 1 - x0;
+        let RowBuffers {
+            batch,
+            dirs,
+            l,
+            coarse,
+        } = buffers;
+        let mut rows = [0usize; TILE_HEIGHT + 1];
+        let n_rows = coarse.point_rows().len();
+        rows[..n_rows].copy_from_slice(coarse.point_rows());
+        let mut columns = [0usize; TILE_WIDTH + 1];
+        let n_points = coarse.point_columns().len();
+        columns[..n_points].copy_from_slice(coarse.point_columns());
+        let packets = n_points.div_ceil(8);
+        let lane_columns: [[usize; 8]; MAX_PACKETS] = std::array::from_fn(|p| {
+            std::array::from_fn(|lane| columns[(8 * p + lane).min(n_points - 1)])
+        });
+        let lane_columns = &lane_columns[..packets];
+        let camera = &self.packet_camera;
+        for (j, &y) in rows[..n_rows].iter().enumerate() {
+            if !self.options.simd {
+                for (i, &x) in columns[..n_points].iter().enumerate() {
+                    let ray = self.camera.ray_in(self.projection, x, y);
+                    let mut rgb = match self.source {
+                        PixelSource::Table(table) => table.radiance(self.scene, ray, false),
+                        PixelSource::PerPixel => {
+                            shade_in_tile(self.scene, class, self.camera.position, ray, self.sun)
+                        }
+                    };
+                    if let Some((k, _)) = self.colour {
+                        rgb = k * rgb;
+                    }
+                    let rgb = rgb.as_vec3().to_array();
+                    coarse.set_point(j, i, rgb);
+                    if let Some((_, enc)) = &out.display {
+                        let mut code = [0u32];
+                        encode_rgb_to_u32(&rgb, &mut code, enc.tone);
+                        coarse.set_codes(j, i, &code);
+                    }
+                }
+                continue;
+            }
+            let rays = self.rays.row(y);
+            match self.source {
+                PixelSource::Table(table) => {
+                    for (l, cols) in l.iter_mut().zip(lane_columns) {
+                        let dir = rays.directions_at_fast(*cols);
+                        *l = table.radiance_x8(&self.packets, camera, &dir, false, reads);
+                    }
+                }
+                PixelSource::PerPixel => {
+                    for (dir, cols) in dirs.iter_mut().zip(lane_columns) {
+                        *dir = rays.directions_at(*cols);
+                    }
+                    let (dirs, l) = (&dirs[..packets], &mut l[..packets]);
+                    let ground = class.ground;
+                    self.packets
+                        .radiance_packets(batch, camera, dirs, ground, false, reads, l);
                 }
             }
-            if let Some((pixels, enc)) = display.as_mut() {
-                let encoded = enc.encoder.encode_x8(l);
-                if used == 8 {
-                    // A fixed-size copy: one vector store rather than a call to memcpy.
-                    pixels[i * 8..i * 8 + 8].copy_from_slice(&encoded);
+            for (p, l) in l[..packets].iter_mut().enumerate() {
+                if let Some((_, k)) = &self.colour {
+                    *l = k.apply(*l);
+                }
+                coarse.set_points_x8(j, 8 * p, l);
+                if let Some((_, enc)) = &out.display {
+                    coarse.set_codes(j, 8 * p, &enc.encoder.encode_x8(l));
+                }
+            }
+        }
+        let (linear, display) = (out.linear.is_some(), out.display.is_some());
+        coarse.interpolate_across(n, linear, display);
+        let band_height = out.height(width);
+        let packets = n.div_ceil(8);
+        for dy in 0..band_height {
+            let row = dy * width;
+            let linear = out
+                .linear
+                .as_deref_mut()
+                .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
+            if let Some(pixels) = linear {
+                for (dx, px) in pixels.chunks_exact_mut(3).enumerate() {
+                    px.copy_from_slice(&coarse.pixel(dx, dy));
+                }
+            }
+            if let Some((pixels, _)) = out.display.as_mut() {
+                let pixels = &mut pixels[row + x0..=row + x1];
+                if self.options.simd {
+                    for p in 0..packets {
+                        let codes = coarse.display_x8(dy, p);
+                        let used = (n - 8 * p).min(8);
+                        if used == 8 {
+                            // A fixed-size copy: one vector store rather than a call to memcpy.
+                            pixels[8 * p..8 * p + 8].copy_from_slice(&codes);
+                        } else {
+                            pixels[8 * p..8 * p + used].copy_from_slice(&codes[..used]);
+                        }
+                    }
                 } else {
-                    pixels[i * 8..i * 8 + used].copy_from_slice(&encoded[..used]);
+                    for (dx, px) in pixels.iter_mut().enumerate() {
+                        *px = coarse.display(dx, dy);
+                    }
                 }
             }
         }
     }
 }
 
-/// Working memory of [`Frame::shade_row_in_packets`], reused from tile row to tile row:
-/// the packets' stages, directions and radiance.
+/// Writes the radiance `l` of `n` pixels (8 per packet; the last packet's unused lanes are not
+/// written) into `linear` (RGB) and/or `display` (tone-mapped from the lanes).
+fn write_packets(
+    l: &[Vec3x8],
+    n: usize,
+    mut linear: Option<&mut [f32]>,
+    mut display: Option<(&mut [u32], &Display)>,
+) {
+    for (i, l) in l.iter().enumerate() {
+        let used = (n - i * 8).min(8);
+        if let Some(pixels) = linear.as_deref_mut() {
+            let lanes = l.to_array().map(|c| c.to_array());
+            let chunk = &mut pixels[i * 24..i * 24 + used * 3];
+            for (lane, px) in chunk.chunks_exact_mut(3).enumerate() {
+                px.copy_from_slice(&[lanes[0][lane], lanes[1][lane], lanes[2][lane]]);
+            }
+        }
+        if let Some((pixels, enc)) = display.as_mut() {
+            let encoded = enc.encoder.encode_x8(l);
+            if used == 8 {
+                // A fixed-size copy: one vector store rather than a call to memcpy.
+                pixels[i * 8..i * 8 + 8].copy_from_slice(&encoded);
+            } else {
+                pixels[i * 8..i * 8 + used].copy_from_slice(&encoded[..used]);
+            }
+        }
+    }
+}
+
+/// Working memory of [`Frame::shade_row_in_packets`] and [`Frame::shade_tile_coarse`],
+/// reused from tile row to tile row: the packets' stages, directions and radiance, and the
+/// shading points of a tile at a reduced rate.
 struct RowBuffers {
     batch: PacketBatch,
     dirs: [Vec3x8; MAX_PACKETS],
     l: [Vec3x8; MAX_PACKETS],
+    coarse: Box<CoarseTile>,
 }
 
 impl RowBuffers {
@@ -504,6 +674,7 @@ impl RowBuffers {
             batch: PacketBatch::new(),
             dirs: [Vec3x8::ZERO; MAX_PACKETS],
             l: [Vec3x8::ZERO; MAX_PACKETS],
+            coarse: Box::default(),
         }
     }
 }
@@ -602,13 +773,8 @@ impl RowRays<'_> {
     /// Unit directions of pixels `x + lane` (lane 0..8, each at most `x_last`) of the row.
     #[inline]
     pub fn directions(&self, x: usize, x_last: usize) -> Vec3x8 {
-        let c = self.rays.camera;
         if self.rays.projection != Projection::Perspective {
-            let rays = std::array::from_fn(|lane| {
-                c.ray_in(self.rays.projection, (x + lane).min(x_last), self.y)
-                    .as_vec3()
-            });
-            return Vec3x8::from_lanes(rays);
+            return self.directions_in_projection(std::array::from_fn(|l| (x + l).min(x_last)));
         }
         self.unnormalized(x, x_last).normalize()
     }
@@ -623,11 +789,51 @@ impl RowRays<'_> {
         self.unnormalized(x, x_last).normalize_fast()
     }
 
+    /// Unit directions of the pixels in columns `columns` (one per lane) of the row.
+    #[inline]
+    pub fn directions_at(&self, columns: [usize; 8]) -> Vec3x8 {
+        self.directions_at_with(columns, Vec3x8::normalize)
+    }
+
+    /// [`Self::directions_at`] normalised by [`Vec3x8::normalize_fast`].
+    #[inline]
+    pub fn directions_at_fast(&self, columns: [usize; 8]) -> Vec3x8 {
+        self.directions_at_with(columns, Vec3x8::normalize_fast)
+    }
+
+    /// The directions of the pixels in columns `columns` of the row, a pinhole camera's
+    /// normalised by `normalize`.
+    #[inline(always)]
+    fn directions_at_with(
+        &self,
+        columns: [usize; 8],
+        normalize: impl Fn(Vec3x8) -> Vec3x8,
+    ) -> Vec3x8 {
+        if self.rays.projection != Projection::Perspective {
+            return self.directions_in_projection(columns);
+        }
+        normalize(self.unnormalized_at(f32x8::from(columns.map(|x| x as f32))))
+    }
+
+    /// [`Camera::ray_in`] of the pixels in columns `columns` of the row, lane by lane.
+    fn directions_in_projection(&self, columns: [usize; 8]) -> Vec3x8 {
+        let c = self.rays.camera;
+        let p = self.rays.projection;
+        Vec3x8::from_lanes(columns.map(|x| c.ray_in(p, x, self.y).as_vec3()))
+    }
+
     /// `F + R·sx + U·sy` of pixels `x + lane` (each at most `x_last`) of the row (perspective).
     #[inline(always)]
     fn unnormalized(&self, x: usize, x_last: usize) -> Vec3x8 {
         const LANE: f32x8 = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let column = (f32x8::splat(x as f32) + LANE).fast_min(f32x8::splat(x_last as f32));
+        self.unnormalized_at(column)
+    }
+
+    /// `F + R·sx + U·sy` of the pixels in columns `column` (lanes, exact whole numbers) of the
+    /// row (perspective).
+    #[inline(always)]
+    fn unnormalized_at(&self, column: f32x8) -> Vec3x8 {
         let sx = (column + f32x8::splat(0.5)).mul_add(self.kx, self.minus_ax);
         Vec3x8::splat_lanes(sx).mul_add(self.right, self.row)
     }

@@ -1,34 +1,57 @@
-//! How a setting renders its frames ([`FrameMethod`]: per pixel, or from a direction table),
-//! and the [`Renderer`] that keeps what a method carries from frame to frame: the direction
-//! table of the last camera position and sun, rebuilt only when either changes (a camera that
-//! only turns reuses it).
+//! How a setting renders its frames ([`FrameMethod`]: per pixel or from a direction table, at
+//! every pixel or at a reduced rate), and the [`Renderer`] that keeps what a method carries
+//! from frame to frame: the direction table of the last camera position and sun, rebuilt only
+//! when either changes (a camera that only turns reuses it).
 
 use super::camera::{Camera, Projection};
+use super::coarse::ShadingRate;
 use super::direction_table::{DirectionTable, DirectionTableSize};
 use super::frame::{Frame, FrameOptions, PixelSource};
 use super::shade::Scene;
 use glam::DVec3;
 use std::fmt;
 
-/// How the pixels of a frame are shaded.
+/// How the pixels of a frame are shaded: where their radiance comes from and how densely
+/// tiles without an edge are shaded.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum FrameMethod {
-    /// Every pixel through the per-pixel path (the frame of `render::frame`'s free functions).
-    #[default]
-    PerPixel,
-    /// Every pixel read from a direction table of this size, shaded per camera position and
-    /// sun ([`DirectionTable`]).
-    DirectionTable(DirectionTableSize),
+pub struct FrameMethod {
+    /// `None`: the per-pixel path (the frame of `render::frame`'s free functions); else a
+    /// direction table of this size, shaded per camera position and sun ([`DirectionTable`]).
+    pub table: Option<DirectionTableSize>,
+    pub rate: ShadingRate,
+}
+
+impl FrameMethod {
+    /// The per-pixel path at every pixel: the frame of `render::frame`'s free functions.
+    pub const PER_PIXEL: FrameMethod = FrameMethod {
+        table: None,
+        rate: ShadingRate::Full,
+    };
+
+    /// A direction table of `size` read at every pixel.
+    pub fn table(size: DirectionTableSize) -> FrameMethod {
+        FrameMethod {
+            table: Some(size),
+            rate: ShadingRate::Full,
+        }
+    }
+
+    /// The per-pixel path at `rate`.
+    pub fn rate(rate: ShadingRate) -> FrameMethod {
+        FrameMethod { table: None, rate }
+    }
 }
 
 impl fmt::Display for FrameMethod {
-    /// `per-pixel frame`, `direction table 256×128`.
+    /// `per-pixel frame`, `direction table 256×128`, `per-pixel frame at ½ rate`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            FrameMethod::PerPixel => write!(f, "per-pixel frame"),
-            FrameMethod::DirectionTable(size) => {
-                write!(f, "direction table {}×{}", size.width, size.height)
-            }
+        match self.table {
+            None => write!(f, "per-pixel frame")?,
+            Some(size) => write!(f, "direction table {}×{}", size.width, size.height)?,
+        }
+        match self.rate {
+            ShadingRate::Full => Ok(()),
+            rate => write!(f, " at {rate}"),
         }
     }
 }
@@ -81,28 +104,23 @@ impl<'s> Renderer<'s> {
         projection: Projection,
         options: FrameOptions,
     ) -> Frame<'f> {
-        let frame = Frame::new(self.scene, camera, sun, projection, options);
-        match self.method {
-            FrameMethod::PerPixel => frame,
-            FrameMethod::DirectionTable(size) => {
-                let position = self.scene.clamp_camera(camera.position);
-                let current = self.table.as_ref().is_some_and(|t| {
-                    t.size() == size && t.position() == position && t.sun() == sun
-                });
-                if !current {
-                    let (packets, packet_camera) = frame.packets();
-                    self.table = Some(DirectionTable::build(
-                        packets,
-                        packet_camera,
-                        position,
-                        sun,
-                        size,
-                    ));
-                    self.table_builds += 1;
-                }
-                let table = self.table.as_ref().expect("built above");
-                frame.with_source(PixelSource::Table(table))
-            }
+        let frame =
+            Frame::new(self.scene, camera, sun, projection, options).with_rate(self.method.rate);
+        let Some(size) = self.method.table else {
+            return frame;
+        };
+        let position = self.scene.clamp_camera(camera.position);
+        let current = self
+            .table
+            .as_ref()
+            .is_some_and(|t| t.size() == size && t.position() == position && t.sun() == sun);
+        if !current {
+            let (packets, packet_camera) = frame.packets();
+            let table = DirectionTable::build(packets, packet_camera, position, sun, size);
+            self.table = Some(table);
+            self.table_builds += 1;
         }
+        let table = self.table.as_ref().expect("built above");
+        frame.with_source(PixelSource::Table(table))
     }
 }

@@ -6,6 +6,8 @@
 //! * [`packet`]: the same shading for 8 rays at once in `f32x8` lanes, stage for stage.
 //! * [`reads`]: the packet path's table reads behind a trait, so that they can be recorded
 //!   and replayed alone (the `bench` roofline).
+//! * [`coarse`]: reduced shading rate: tiles without an edge shaded at every second or fourth
+//!   pixel and interpolated.
 //! * [`direction_table`]: a table of view directions around the camera, shaded once per
 //!   camera position and sun, from which a frame reads each pixel.
 //! * [`frame`]: whole frames in tiles shared by rayon, classified so that a tile pays only
@@ -17,6 +19,7 @@
 //! * [`output`]: frames as tone-mapped PNG or linear HDR/EXR files.
 
 pub mod camera;
+pub mod coarse;
 pub mod direction_table;
 pub mod frame;
 pub mod method;

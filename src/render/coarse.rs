@@ -1,0 +1,395 @@
+//! Reduced shading rate: a tile shaded at every `k`-th pixel in both directions (its
+//! shading points) and filled by bilinear interpolation between them. The frame shades only
+//! tiles without an edge this way ([`super::frame::TileClass::edge`]: the horizon, the
+//! planet's or the atmosphere's edge, the sun disc), so those stay sharp; the points include
+//! the first column and row past the tile, so that its last pixels interpolate towards their
+//! true neighbours.
+//!
+//! The linear frame interpolates the points' radiance; the display frame interpolates the
+//! points' display codes (each channel's 8-bit code, rounded to the nearest), so that only the
+//! points go through the tone mapping. Between two points the two differ by the curvature of
+//! the display transform over the step: within one code value where the radiance is smooth
+//! (`tests/shading_rate.rs` measures it).
+
+use super::frame::{TILE_HEIGHT, TILE_WIDTH};
+use crate::simd::Vec3x8;
+use std::fmt;
+use wide::f32x8;
+
+/// How densely a frame is shaded: every pixel, or every second or fourth pixel in both
+/// directions where no edge is near.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ShadingRate {
+    #[default]
+    Full,
+    Half,
+    Quarter,
+}
+
+impl ShadingRate {
+    /// Pixels from one shading point to the next: 1, 2 or 4.
+    pub fn step(self) -> usize {
+        match self {
+            ShadingRate::Full => 1,
+            ShadingRate::Half => 2,
+            ShadingRate::Quarter => 4,
+        }
+    }
+}
+
+impl fmt::Display for ShadingRate {
+    /// `full rate`, `½ rate`, `¼ rate`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            ShadingRate::Full => "full rate",
+            ShadingRate::Half => "½ rate",
+            ShadingRate::Quarter => "¼ rate",
+        })
+    }
+}
+
+/// Most shading points along a tile row (at step 2, and the one past the tile).
+const MAX_POINT_COLUMNS: usize = TILE_WIDTH / 2 + 1;
+/// Most shading points along a tile column.
+const MAX_POINT_ROWS: usize = TILE_HEIGHT / 2 + 1;
+/// Packets of 8 pixels along a tile row.
+const TILE_PACKETS: usize = TILE_WIDTH / 8;
+
+/// A row of a tile's pixels, one channel, 8 pixels per lane vector.
+type TileRow = [f32x8; TILE_PACKETS];
+
+/// The first shading point of a cell and the weight of the next point, per pixel.
+#[derive(Clone, Copy, Debug, Default)]
+struct Cell {
+    first: usize,
+    weight: f32,
+}
+
+/// The shading points of one tile and the interpolation between them (working memory a
+/// band of tiles reuses).
+#[derive(Clone, Debug)]
+pub struct CoarseTile {
+    /// Pixel columns and rows of the shading points: the tile's first, every `step`-th
+    /// after it and the first past the tile, clamped into the image.
+    columns: [usize; MAX_POINT_COLUMNS],
+    n_columns: usize,
+    rows: [usize; MAX_POINT_ROWS],
+    n_rows: usize,
+    /// The cell of each pixel column and row of the tile.
+    column_cells: [Cell; TILE_WIDTH],
+    row_cells: [Cell; TILE_HEIGHT],
+    /// Radiance at the points, `[point row][channel][point column]`.
+    points: [[[f32; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+    /// Each point row interpolated to every pixel column, `[point row][channel]`.
+    across: [[TileRow; 3]; MAX_POINT_ROWS],
+    /// The display codes (0 to 255) of the points and of each point row across the tile, as
+    /// `points` and `across`.
+    codes: [[[f32; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+    codes_across: [[TileRow; 3]; MAX_POINT_ROWS],
+    /// Whether the points are `x0 + i·step` up to one past a whole tile (none clamped), so
+    /// that [`Self::interpolate_across`] may use the step's fixed lane pattern.
+    regular: bool,
+    step: usize,
+}
+
+impl Default for CoarseTile {
+    fn default() -> CoarseTile {
+        CoarseTile {
+            columns: [0; MAX_POINT_COLUMNS],
+            n_columns: 0,
+            rows: [0; MAX_POINT_ROWS],
+            n_rows: 0,
+            column_cells: [Cell::default(); TILE_WIDTH],
+            row_cells: [Cell::default(); TILE_HEIGHT],
+            points: [[[0.0; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+            across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
+            codes: [[[0.0; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+            codes_across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
+            regular: false,
+            step: 2,
+        }
+    }
+}
+
+/// The shading points of pixels `first..=last` along one axis at `step` (at most
+/// `points.len()`), and each pixel's cell: points `first + j·step` up to the first at or past
+/// `last + 1`, clamped to `limit` (the image's last pixel); a pixel between points `a` and `b`
+/// weighs `b` by `(x − a)/(b − a)` (0 where the clamp made `a = b`).
+fn axis_points(
+    (first, last, limit): (usize, usize, usize),
+    step: usize,
+    points: &mut [usize],
+    cells: &mut [Cell],
+) -> usize {
+    let cells_needed = (last + 1 - first).div_ceil(step);
+    let n = (cells_needed + 1).min(points.len());
+    for (j, p) in points[..n].iter_mut().enumerate() {
+        *p = (first + j * step).min(limit);
+    }
+    let per_pixel = 1.0 / step as f32;
+    let shift = step.trailing_zeros();
+    for (x, cell) in (first..=last).zip(cells.iter_mut()) {
+        let j = ((x - first) >> shift).min(n - 2);
+        let (a, b) = (points[j], points[j + 1]);
+        let weight = match b - a {
+            0 => 0.0,
+            // 1/2 and 1/4 are exact: the same weight as the division.
+            d if d == step => (x - a) as f32 * per_pixel,
+            d => (x - a) as f32 / d as f32,
+        };
+        *cell = Cell { first: j, weight };
+    }
+    n
+}
+
+impl CoarseTile {
+    /// Sets the shading points of the tile of pixels `x0..=x1` × `y0..=y1` in an image of
+    /// `width × height` at `step` (2 or 4).
+    ///
+    /// Panics if the tile is larger than [`TILE_WIDTH`] × [`TILE_HEIGHT`] or `step` is not 2
+    /// or 4.
+    pub fn set_tile(
+        &mut self,
+        (x0, x1): (usize, usize),
+        (y0, y1): (usize, usize),
+        (width, height): (usize, usize),
+        step: usize,
+    ) {
+        assert!(step == 2 || step == 4, "a shading step of {step}");
+        assert!(x1 + 1 - x0 <= TILE_WIDTH && y1 + 1 - y0 <= TILE_HEIGHT);
+        let regular = x1 + 1 - x0 == TILE_WIDTH && x0 + TILE_WIDTH < width;
+        if !(regular && self.regular && self.step == step) {
+            let columns = (x0, x1, width - 1);
+            self.n_columns = axis_points(columns, step, &mut self.columns, &mut self.column_cells);
+        } else {
+            // The same cells as the last regular tile, moved to this one.
+            for (i, c) in self.columns[..self.n_columns].iter_mut().enumerate() {
+                *c = x0 + i * step;
+            }
+        }
+        (self.regular, self.step) = (regular, step);
+        let rows = (y0, y1, height - 1);
+        self.n_rows = axis_points(rows, step, &mut self.rows, &mut self.row_cells);
+    }
+
+    /// The pixel columns of the shading points.
+    pub fn point_columns(&self) -> &[usize] {
+        &self.columns[..self.n_columns]
+    }
+
+    /// The pixel rows of the shading points.
+    pub fn point_rows(&self) -> &[usize] {
+        &self.rows[..self.n_rows]
+    }
+
+    /// The last pixel column and row the points reach (the rectangle a tile's classification
+    /// must cover).
+    pub fn reach(&self) -> (usize, usize) {
+        (self.columns[self.n_columns - 1], self.rows[self.n_rows - 1])
+    }
+
+    /// Sets the radiance of points `i0..` of point row `j` from the lanes of `l` (as many as
+    /// remain in the row, at most 8).
+    pub fn set_points_x8(&mut self, j: usize, i0: usize, l: &Vec3x8) {
+        let used = (self.n_columns - i0).min(8);
+        for (c, lanes) in l.to_array().iter().enumerate() {
+            let lanes = lanes.to_array();
+            self.points[j][c][i0..i0 + used].copy_from_slice(&lanes[..used]);
+        }
+    }
+
+    /// Sets the radiance of point `i` of point row `j`.
+    pub fn set_point(&mut self, j: usize, i: usize, rgb: [f32; 3]) {
+        for (c, v) in rgb.into_iter().enumerate() {
+            self.points[j][c][i] = v;
+        }
+    }
+
+    /// Sets the display codes of points `i0..` of point row `j` from 0x00RRGGBB pixels (as
+    /// many as remain in the row, at most 8).
+    pub fn set_codes(&mut self, j: usize, i0: usize, pixels: &[u32]) {
+        let used = (self.n_columns - i0).min(pixels.len());
+        for (k, px) in pixels[..used].iter().enumerate() {
+            for (c, shift) in [16, 8, 0].into_iter().enumerate() {
+                self.codes[j][c][i0 + k] = ((px >> shift) & 0xff) as f32;
+            }
+        }
+    }
+
+    /// Interpolates every point row to the tile's first `columns` pixel columns:
+    /// `a + (b − a)·w` of the two points around each column, for the radiance if `linear`
+    /// and for the display codes if `display`.
+    pub fn interpolate_across(&mut self, columns: usize, linear: bool, display: bool) {
+        let rows = self.n_rows;
+        let jobs = [
+            (linear, &self.points, &mut self.across),
+            (display, &self.codes, &mut self.codes_across),
+        ];
+        for (wanted, points, out) in jobs {
+            if !wanted {
+                continue;
+            }
+            for (points, out) in points[..rows].iter().zip(&mut out[..rows]) {
+                for (p, o) in points.iter().zip(out.iter_mut()) {
+                    if self.regular {
+                        across_regular(p, o, self.step);
+                    } else {
+                        across_cells(p, o, &self.column_cells[..columns]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The interpolated radiance of pixels `8·packet..8·packet + 8` of pixel row `dy` of the
+    /// tile (after [`Self::interpolate_across`]; lanes past the tile's columns hold values
+    /// of no pixel): `a + (b − a)·w` of the two point rows around it.
+    #[inline]
+    pub fn pixels_x8(&self, dy: usize, packet: usize) -> Vec3x8 {
+        let cell = self.row_cells[dy];
+        let w = f32x8::splat(cell.weight);
+        let (upper, lower) = (&self.across[cell.first], &self.across[cell.first + 1]);
+        let channel = |c: usize| {
+            let (a, b) = (upper[c][packet], lower[c][packet]);
+            (b - a).mul_add(w, a)
+        };
+        Vec3x8::new(channel(0), channel(1), channel(2))
+    }
+
+    /// The interpolated display codes of pixels `8·packet..8·packet + 8` of pixel row `dy`,
+    /// each channel rounded to the nearest code and packed as 0x00RRGGBB.
+    #[inline]
+    pub fn display_x8(&self, dy: usize, packet: usize) -> [u32; 8] {
+        let cell = self.row_cells[dy];
+        let w = f32x8::splat(cell.weight);
+        let (upper, lower) = (
+            &self.codes_across[cell.first],
+            &self.codes_across[cell.first + 1],
+        );
+        let channel = |c: usize| {
+            let (a, b) = (upper[c][packet], lower[c][packet]);
+            (b - a).mul_add(w, a).round_int()
+        };
+        let px: wide::i32x8 = (channel(0) << 16) | (channel(1) << 8) | channel(2);
+        px.to_array().map(|p| p as u32)
+    }
+
+    /// The interpolated display code of pixel `(dx, dy)` (the scalar twin of
+    /// [`Self::display_x8`]).
+    pub fn display(&self, dx: usize, dy: usize) -> u32 {
+        let cell = self.row_cells[dy];
+        let (upper, lower) = (
+            &self.codes_across[cell.first],
+            &self.codes_across[cell.first + 1],
+        );
+        let code = |c: usize| {
+            let (a, b) = (lane(&upper[c], dx), lane(&lower[c], dx));
+            (b - a).mul_add(cell.weight, a).round_ties_even() as u32
+        };
+        (code(0) << 16) | (code(1) << 8) | code(2)
+    }
+
+    /// The interpolated radiance of pixel `(dx, dy)` of the tile (the scalar twin of
+    /// [`Self::pixels_x8`]).
+    pub fn pixel(&self, dx: usize, dy: usize) -> [f32; 3] {
+        let cell = self.row_cells[dy];
+        let (upper, lower) = (&self.across[cell.first], &self.across[cell.first + 1]);
+        std::array::from_fn(|c| {
+            let (a, b) = (lane(&upper[c], dx), lane(&lower[c], dx));
+            (b - a).mul_add(cell.weight, a)
+        })
+    }
+}
+
+/// Pixel `x` of a tile row.
+#[inline]
+fn lane(row: &TileRow, x: usize) -> f32 {
+    row[x / 8].as_array_ref()[x % 8]
+}
+
+/// One point row `p` interpolated across a tile by each column's cell.
+fn across_cells(p: &[f32; MAX_POINT_COLUMNS], out: &mut TileRow, cells: &[Cell]) {
+    for (chunk, lanes) in cells.chunks(8).zip(out.iter_mut()) {
+        let lanes = lanes.as_array_mut();
+        for (cell, o) in chunk.iter().zip(lanes.iter_mut()) {
+            let (v0, v1) = (p[cell.first], p[cell.first + 1]);
+            *o = (v1 - v0).mul_add(cell.weight, v0);
+        }
+    }
+}
+
+/// One point row `p` interpolated across a whole tile whose points are every `step` pixels
+/// (the cells of [`axis_points`] without clamping): pixel `8·k + l` lies in cell
+/// `(8·k + l)/step` at weight `((8·k + l) mod step)/step`, the same arithmetic in lanes.
+fn across_regular(p: &[f32; MAX_POINT_COLUMNS], out: &mut TileRow, step: usize) {
+    let per_packet = 8 / step;
+    let w = f32x8::from(std::array::from_fn(|l| (l % step) as f32 / step as f32));
+    for (k, o) in out.iter_mut().enumerate() {
+        let first = k * per_packet;
+        let v0 = f32x8::from(std::array::from_fn(|l| p[first + l / step]));
+        let v1 = f32x8::from(std::array::from_fn(|l| p[first + l / step + 1]));
+        *o = (v1 - v0).mul_add(w, v0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points at the tile's first pixel, every step and one past its end (clamped to the
+    /// image), and a linear ramp interpolated exactly, in lanes as in the scalar twin.
+    #[test]
+    fn points_span_the_tile_and_interpolate_linear_ramps_exactly() {
+        let mut tile = CoarseTile::default();
+        tile.set_tile((64, 127), (16, 31), (200, 100), 4);
+        assert_eq!(tile.point_columns().len(), 17);
+        assert_eq!(tile.point_columns()[16], 128);
+        assert_eq!(tile.point_rows(), &[16, 20, 24, 28, 32]);
+        // The last tile of a 150-pixel row (pixels 128..=149) clamps its last point to 149.
+        let mut edge = CoarseTile::default();
+        edge.set_tile((128, 149), (96, 99), (150, 100), 4);
+        assert_eq!(edge.point_columns(), &[128, 132, 136, 140, 144, 148, 149]);
+        assert_eq!(edge.point_rows(), &[96, 99]);
+        assert_eq!(edge.reach(), (149, 99));
+        // A ramp a + b·x + c·y is reproduced at every pixel of each tile.
+        let ramp = |x: usize, y: usize| 0.5 + 0.25 * x as f32 + 0.125 * y as f32;
+        let tiles = [
+            (&mut tile, (64, 127), (16, 31)),
+            (&mut edge, (128, 149), (96, 99)),
+        ];
+        for (t, (x0, x1), (y0, y1)) in tiles {
+            let (cols, rows) = (t.point_columns().to_vec(), t.point_rows().to_vec());
+            for (j, &y) in rows.iter().enumerate() {
+                for (i, &x) in cols.iter().enumerate() {
+                    t.set_point(j, i, [ramp(x, y), 2.0 * ramp(x, y), 0.0]);
+                    let code = (ramp(x, y) * 2.0).round() as u32;
+                    t.set_codes(j, i, &[code << 16 | 7]);
+                }
+            }
+            t.interpolate_across(x1 + 1 - x0, true, true);
+            for dy in 0..=y1 - y0 {
+                for dx in 0..=x1 - x0 {
+                    let want = ramp(x0 + dx, y0 + dy);
+                    let got = t.pixel(dx, dy);
+                    assert!(
+                        (got[0] - want).abs() < 1e-4,
+                        "({dx}, {dy}): {got:?} vs {want}"
+                    );
+                    assert!((got[1] - 2.0 * want).abs() < 2e-4);
+                    let lanes = t.pixels_x8(dy, dx / 8).lane(dx % 8);
+                    assert_eq!(lanes.to_array(), got, "({dx}, {dy})");
+                    // Codes: the ramp's rounded values at the points, interpolated and
+                    // rounded again (within one code of the ramp itself).
+                    let code = t.display(dx, dy);
+                    assert_eq!(code & 0xffff, 7);
+                    let red = (code >> 16) as f32;
+                    assert!(
+                        (red - 2.0 * want).abs() <= 1.0,
+                        "({dx}, {dy}): {red} vs {want}"
+                    );
+                    assert_eq!(t.display_x8(dy, dx / 8)[dx % 8], code, "({dx}, {dy})");
+                }
+            }
+        }
+    }
+}
