@@ -150,3 +150,103 @@ fn xvfb_script_tours_every_named_view() {
     assert_eq!(img.dimensions(), (96, 54));
     assert!(img.pixels().any(|p| p.0 != [0, 0, 0]), "frame is all black");
 }
+
+/// Tab through settings whose frames differ (`orders-1` → `orders-2`, whose tables load in
+/// the background while `orders-1` stays on screen, → `orders-auto`): every frame shown is the
+/// frame of the setting the viewer says it shows (stderr: "setting NAME from frame N"),
+/// within 2 code values of `render --setting NAME` of the same view (a reduced-rate frame's
+/// display codes are interpolated), and none is blank.
+#[test]
+fn xvfb_switching_settings_never_shows_a_blank_or_stale_frame() {
+    let Some(xvfb) = xvfb_run() else { return };
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = cache_dir().join("settings");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (size, frames) = ("96x54", 600u64);
+    // A screenshot every 10 frames.
+    let shots: Vec<(u64, PathBuf)> = (1..frames / 10)
+        .map(|k| (10 * k, dir.join(format!("frame-{}.png", 10 * k))))
+        .collect();
+    let mut args: Vec<String> = ["view", "--setting", "orders-1", "--size", size]
+        .map(String::from)
+        .to_vec();
+    args.extend(["--cycle-settings", "2", "--frames", &frames.to_string()].map(String::from));
+    for (n, file) in &shots {
+        args.extend(["--screenshot-after".to_string(), n.to_string()]);
+        args.push(file.to_str().unwrap().to_string());
+    }
+    let out = cli()
+        .wrapped(&xvfb, &["-a", "-s", "-screen 0 1280x720x24"])
+        .run(&args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr: {err}");
+    // "setting NAME from frame N", in order.
+    let switches: Vec<(String, u64)> = err
+        .lines()
+        .filter_map(|l| l.strip_prefix("skyscatter: setting "))
+        .filter_map(|l| {
+            let (name, frame) = l.split_once(" from frame ")?;
+            Some((name.to_string(), frame.trim().parse().ok()?))
+        })
+        .collect();
+    assert!(
+        switches.len() >= 2 && switches[0] == ("orders-1".to_string(), 1),
+        "stderr: {err}"
+    );
+    let shown_at = |frame: u64| {
+        switches
+            .iter()
+            .rev()
+            .find(|(_, from)| *from <= frame)
+            .map(|(name, _)| name.clone())
+            .unwrap()
+    };
+    let mut references = std::collections::BTreeMap::new();
+    for (name, _) in &switches {
+        let file = dir.join(format!("render-{name}.png"));
+        let o = cli().run([
+            "render",
+            "--setting",
+            name,
+            "--view",
+            "ground-noon",
+            "--size",
+            size,
+            "--out",
+            file.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "render {name}: {}", text(&o.stderr));
+        references.insert(name.clone(), image::open(&file).unwrap().to_rgb8());
+    }
+    let (orders_1, orders_2) = (&references["orders-1"], &references["orders-2"]);
+    let distance = |a: &image::RgbImage, b: &image::RgbImage| {
+        a.as_raw()
+            .iter()
+            .zip(b.as_raw())
+            .map(|(x, y)| (i32::from(*x) - i32::from(*y)).abs())
+            .max()
+            .unwrap()
+    };
+    assert!(
+        distance(orders_1, orders_2) > 10,
+        "the two settings look alike"
+    );
+    for (n, file) in &shots {
+        let shot = image::open(file)
+            .unwrap_or_else(|e| panic!("{}: {e}; stderr: {err}", file.display()))
+            .to_rgb8();
+        assert!(
+            shot.pixels().any(|p| p.0 != [0, 0, 0]),
+            "frame {n} is blank"
+        );
+        let name = shown_at(*n);
+        let d = distance(&shot, &references[&name]);
+        assert!(
+            d <= 2,
+            "frame {n} is not {name}'s ({d} codes away); stderr: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

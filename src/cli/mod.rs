@@ -6,6 +6,7 @@ mod out_path;
 mod probe;
 mod render;
 mod report;
+mod setting_arg;
 mod tables_arg;
 mod view_arg;
 mod viewer;

@@ -2,10 +2,12 @@
 //! Uses the scalar shading path (the oracle of the coming SIMD renderer); `--bands N > 3`
 //! shades every pixel with each triplet's tables and writes absolute linear sRGB.
 
+use super::setting_arg::{self, SettingArgs};
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use skyscatter::render::camera::{sun_direction, Camera, Projection, View};
-use skyscatter::render::frame::render_linear;
+use skyscatter::render::frame::FrameOptions;
+use skyscatter::render::method::Renderer;
 use skyscatter::render::output::{write_image, ImageFormat, LinearImage};
 use skyscatter::spectral::shade::render_linear_spectral;
 use skyscatter::spectral::{luminance_atmosphere, SpectralMode, SpectralScene};
@@ -15,6 +17,8 @@ use std::path::PathBuf;
 pub struct RenderArgs {
     #[command(flatten)]
     pub tables: TableArgs,
+    #[command(flatten)]
+    pub setting: SettingArgs,
     #[command(flatten)]
     pub view_size: ViewSizeArgs,
     /// Output file: .png (8-bit sRGB, tone-mapped), .hdr or .exr (linear radiance).
@@ -89,20 +93,23 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
     let (width, height) = args.view_size.size()?;
     ImageFormat::from_path(&args.out).map_err(Failure::input)?;
     super::out_path::check_writable(&args.out)?;
-    let mode = tables_arg::mode(&args.tables)?;
+    let (targs, setting) = setting_arg::resolve(&args.tables, &args.setting.setting)?;
+    let mode = tables_arg::mode(&targs)?;
     if let SpectralMode::Bands(_) = mode {
         return render_spectral(args, &view, (width, height), mode);
     }
-    let atm = tables_arg::shading_atmosphere(&args.tables)?;
+    let atm = tables_arg::shading_atmosphere(&targs)?;
     let tone = args
         .tone
         .tone_mapping(&atm, mode, args.view_size.view_exposure())?;
-    let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
+    let tables = tables_arg::load(&targs, &atm)?;
+    let scene = setting_arg::setting_scene(&targs, &tables, &atm, &setting)?;
     let camera = Camera::new(&view, atm.bottom_radius_km, width, height);
     let sun = sun_direction(&view);
     let mut image = LinearImage::new(width, height);
-    render_linear(&scene, &camera, sun, args.projection, &mut image);
+    Renderer::new(&scene, setting.frame)
+        .frame(&camera, sun, args.projection, FrameOptions::default())
+        .render_linear(&mut image);
     write_image(&args.out, &image, &tone).map_err(Failure::other)
 }
 

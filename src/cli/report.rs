@@ -3,7 +3,7 @@
 //! (from the cache, computed the first time), frames timed and compared; writes
 //! `DIR/report.md`, `DIR/report.csv` and `DIR/error_vs_time.png`.
 
-use super::{tables_arg, Failure, TableArgs};
+use super::{setting_arg, tables_arg, Failure};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::render::shade::Scene;
@@ -11,8 +11,8 @@ use skyscatter::report::reference_image::{render_reference_image, ReferenceImage
 use skyscatter::report::write::{self, ReferenceRun, Report, SettingRun};
 use skyscatter::report::{
     display_srgb8, error_map_srgb8, interleaved_frame_times, metrics, plot, render_view,
-    settings_grid, view_camera, view_display, view_errors, ReportConfig, RgbColour, Row, Setting,
-    REPORT_VIEWS, TIMING_ROUNDS,
+    settings_grid, view_camera, view_display, view_errors, ReportConfig, Row, REPORT_VIEWS,
+    TIMING_ROUNDS,
 };
 use skyscatter::spectral::SpectralMode;
 use skyscatter::tables::Precision;
@@ -115,24 +115,6 @@ fn bar(multi: &MultiProgress, len: u64, template: &str) -> ProgressBar {
             .progress_chars("=> "),
     );
     bar
-}
-
-/// The table arguments of `setting` (f32 tables: f16 ones are converted from them, as the
-/// precomputation itself does).
-fn table_args(atmosphere: &str, setting: &Setting) -> TableArgs {
-    let luminance = matches!(setting.mode, SpectralMode::Luminance(_));
-    TableArgs {
-        atmosphere: atmosphere.to_string(),
-        orders: setting.orders,
-        precision: Precision::F32,
-        size_scale: setting.size_scale,
-        tables: None,
-        bands: match setting.mode {
-            SpectralMode::Luminance(n) | SpectralMode::Bands(n) => Some(n),
-            SpectralMode::Rgb => None,
-        },
-        luminance,
-    }
 }
 
 /// Writes `rgb` (8-bit, the report's size) as PNG `name` in `dir`, creating it.
@@ -266,7 +248,8 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let mut loaded = Vec::new();
     for setting in &settings {
         loading.set_message(setting.name.clone());
-        let targs = table_args(&args.atmosphere, setting);
+        // f32 tables: f16 ones are converted from them, as the precomputation itself does.
+        let targs = setting_arg::table_args(&args.atmosphere, setting, Precision::F32);
         let tables_start = Instant::now();
         let shading = tables_arg::shading_atmosphere(&targs)?;
         let tables = tables_arg::load(&targs, &shading)?;
@@ -289,18 +272,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         .iter()
         .zip(&settings)
         .map(|((tables, shading, targs), setting)| {
-            let mut scene = tables_arg::display_scene(targs, tables, shading)?;
-            match setting.rgb_colour {
-                RgbColour::PerSunElevation => {}
-                RgbColour::Global => {
-                    // The global fit the per-sun-elevation matrices already hold.
-                    if let Some(global) = scene.colour_matrices.as_ref().map(|m| m.global) {
-                        scene = scene.with_colour_matrix(global);
-                    }
-                }
-                RgbColour::Diagonal => scene.colour_matrices = None,
-            }
-            Ok(scene)
+            setting_arg::setting_scene(targs, tables, shading, setting)
         })
         .collect::<Result<Vec<Scene>, Failure>>()?;
 

@@ -68,14 +68,30 @@ pub fn display_scene<'a>(
     tables: &'a TableSet,
     atm: &'a BandAtmosphere,
 ) -> Result<Scene<'a>, Failure> {
-    let mode = mode(args)?;
-    let scene = Scene::with_mu_s_blend(tables, atm, mu_s_blend(mode));
-    Ok(match mode {
-        SpectralMode::Rgb => {
-            scene.with_colour_matrices(rgb_colour::fit_rgb_colours(&atmosphere(args)?))
-        }
-        _ => scene,
+    let colours = display_colours(args)?;
+    Ok(scene_with_colours(tables, atm, mode(args)?, colours))
+}
+
+/// The colour matrices of [`display_scene`]: fitted in the RGB mode, none otherwise.
+pub fn display_colours(args: &TableArgs) -> Result<Option<rgb_colour::ColourMatrices>, Failure> {
+    Ok(match mode(args)? {
+        SpectralMode::Rgb => Some(rgb_colour::fit_rgb_colours(&atmosphere(args)?)),
+        _ => None,
     })
+}
+
+/// The scene of [`display_scene`] from its colour matrices ([`display_colours`]).
+pub fn scene_with_colours<'a>(
+    tables: &'a TableSet,
+    atm: &'a BandAtmosphere,
+    mode: SpectralMode,
+    colours: Option<rgb_colour::ColourMatrices>,
+) -> Scene<'a> {
+    let scene = Scene::with_mu_s_blend(tables, atm, mu_s_blend(mode));
+    match colours {
+        Some(colours) => scene.with_colour_matrices(colours),
+        None => scene,
+    }
 }
 
 /// The atmosphere a three-channel table set is shaded with: the RGB mode's, or for

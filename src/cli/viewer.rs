@@ -11,21 +11,37 @@
 //! keeps showing the last frame. The frame loop allocates nothing after the first frame
 //! (buffers are reallocated only on resize).
 //!
+//! Tab cycles the settings of the report's quick grid ([`skyscatter::report::settings_grid`]),
+//! Shift+Tab backwards. A setting with other tables is loaded in the background while the
+//! current one goes on being shown; the title names the setting of the frame on screen, and
+//! changes with the first frame of the next one (stderr says from which frame).
+//!
 //! Test helpers: `--frames N` exits after N presented frames, `--script` tours all named views,
-//! `--screenshot-after N FILE` writes the window's pixels to a PNG after N presented frames.
+//! `--cycle-settings N` presses Tab every N presented frames, `--screenshot-after N FILE`
+//! (repeatable) writes the window's pixels to a PNG after N presented frames.
 
+use super::setting_arg::{self, SettingArgs};
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use glam::{DQuat, DVec3};
 use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
+use skyscatter::atmosphere::BandAtmosphere;
 use skyscatter::render::camera::{
     direction, named_view_exposure, sun_direction, Camera, Projection, View, NAMED_VIEWS,
 };
-use skyscatter::render::frame::{render_display_only, render_linear, FrameOptions};
+use skyscatter::render::frame::FrameOptions;
+use skyscatter::render::method::Renderer;
 use skyscatter::render::output::{write_image, LinearImage};
+use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
+use skyscatter::report::{settings_grid, Setting};
+use skyscatter::spectral::rgb_colour::ColourMatrices;
+use skyscatter::spectral::SpectralMode;
+use skyscatter::tables::TableSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Lowest altitude the controls reach, km (1 m).
@@ -42,6 +58,8 @@ pub struct ViewArgs {
     #[command(flatten)]
     pub tables: TableArgs,
     #[command(flatten)]
+    pub setting: SettingArgs,
+    #[command(flatten)]
     pub view_size: ViewSizeArgs,
     #[command(flatten)]
     pub tone: super::ToneArgs,
@@ -52,9 +70,13 @@ pub struct ViewArgs {
     /// so that each frame is rendered.
     #[arg(long)]
     pub script: bool,
-    /// After N presented frames, write the window's pixels to FILE (PNG).
-    #[arg(long, num_args = 2, value_names = ["N", "FILE"])]
+    /// After N presented frames, write the window's pixels to FILE (PNG); may be given more
+    /// than once.
+    #[arg(long, num_args = 2, value_names = ["N", "FILE"], action = clap::ArgAction::Append)]
     pub screenshot_after: Option<Vec<String>>,
+    /// Press Tab (the next setting) every N presented frames (for tests).
+    #[arg(long, value_name = "N")]
+    pub cycle_settings: Option<u64>,
     /// Print the process's peak and current resident memory (VmHWM and VmRSS from
     /// /proc/self/status) on stderr after 1 000 presented frames and every 10 000 (for soak
     /// runs: memory must stay flat).
@@ -84,38 +106,44 @@ skyscatter viewer controls
   PageUp / PageDown     altitude x / / 1.25 (also: mouse wheel up / down)
   + / -                 exposure x / / 1.25 (keypad too)
   1 .. 7                ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space
+  Tab / Shift+Tab       next / previous setting (the report's quick grid; the title names it)
   F1                    this help
   F12                   save the frame as skyscatter-<unix-time>.png
   Escape                quit
 Moving is done by rotating the world under the camera: travelling far over the ground changes
 the local sun elevation as on a real planet.";
 
-fn parse_screenshot(v: &Option<Vec<String>>) -> Result<Option<(u64, PathBuf)>, Failure> {
-    let Some(v) = v else { return Ok(None) };
-    let (n, file) = match v.as_slice() {
-        [n, file] => (n, file),
-        _ => return Err(Failure::input("--screenshot-after takes N and FILE")),
-    };
-    let n: u64 = n.parse().map_err(|_| {
-        Failure::input(format!(
-            "--screenshot-after: N must be a frame count, got '{n}'"
-        ))
-    })?;
-    if n == 0 {
-        return Err(Failure::input("--screenshot-after: N must be at least 1"));
+/// The `(N, FILE)` pairs of `--screenshot-after`, checked.
+fn parse_screenshots(v: &Option<Vec<String>>) -> Result<Vec<(u64, PathBuf)>, Failure> {
+    let Some(v) = v else { return Ok(Vec::new()) };
+    if v.len() % 2 != 0 {
+        return Err(Failure::input("--screenshot-after takes N and FILE"));
     }
-    let file = PathBuf::from(file);
-    if !file
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-    {
-        return Err(Failure::input(format!(
-            "--screenshot-after: FILE must end in .png, got '{}'",
-            file.display()
-        )));
-    }
-    super::out_path::check_writable(&file)?;
-    Ok(Some((n, file)))
+    v.chunks_exact(2)
+        .map(|pair| {
+            let (n, file) = (&pair[0], &pair[1]);
+            let n: u64 = n.parse().map_err(|_| {
+                Failure::input(format!(
+                    "--screenshot-after: N must be a frame count, got '{n}'"
+                ))
+            })?;
+            if n == 0 {
+                return Err(Failure::input("--screenshot-after: N must be at least 1"));
+            }
+            let file = PathBuf::from(file);
+            if !file
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+            {
+                return Err(Failure::input(format!(
+                    "--screenshot-after: FILE must end in .png, got '{}'",
+                    file.display()
+                )));
+            }
+            super::out_path::check_writable(&file)?;
+            Ok((n, file))
+        })
+        .collect()
 }
 
 /// Message for a machine without a display.
@@ -219,6 +247,109 @@ fn save_pixels(path: &Path, pixels: &[u32], width: usize, height: usize) -> Resu
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// A setting ready to be shown: its tables (shared by the settings that have the same) and
+/// the colour matrices fitted for them.
+struct Loaded {
+    setting: Setting,
+    targs: TableArgs,
+    atm: Arc<BandAtmosphere>,
+    tables: Arc<TableSet>,
+    colours: Option<ColourMatrices>,
+    mode: SpectralMode,
+}
+
+impl Loaded {
+    /// Loads (or computes) the tables of `setting` and fits their colour matrices.
+    fn load(targs: TableArgs, setting: Setting) -> Result<Loaded, Failure> {
+        let atm = tables_arg::shading_atmosphere(&targs)?;
+        let tables = tables_arg::load(&targs, &atm)?;
+        Loaded::with_tables(targs, setting, Arc::new(atm), Arc::new(tables))
+    }
+
+    /// `setting` with tables already loaded.
+    fn with_tables(
+        targs: TableArgs,
+        setting: Setting,
+        atm: Arc<BandAtmosphere>,
+        tables: Arc<TableSet>,
+    ) -> Result<Loaded, Failure> {
+        Ok(Loaded {
+            colours: tables_arg::display_colours(&targs)?,
+            mode: tables_arg::mode(&targs)?,
+            setting,
+            targs,
+            atm,
+            tables,
+        })
+    }
+
+    /// The next setting to show: at once from these tables if it has the same, else loaded
+    /// in the background.
+    fn next(&self, setting: Setting, args: &ViewArgs) -> Result<Pending, Failure> {
+        let targs = setting_arg::table_args(&args.tables.atmosphere, &setting, setting.precision);
+        if setting_arg::same_tables(&setting, &self.setting) {
+            let (atm, tables) = (Arc::clone(&self.atm), Arc::clone(&self.tables));
+            let colours = self.colours.clone();
+            let mode = self.mode;
+            return Ok(Pending::Ready(Box::new(Loaded {
+                setting,
+                targs: self.targs.clone(),
+                atm,
+                tables,
+                colours,
+                mode,
+            })));
+        }
+        let name = setting.name.clone();
+        Ok(Pending::Loading(
+            name,
+            std::thread::spawn(move || Loaded::load(targs, setting)),
+        ))
+    }
+
+    /// The scene of this setting.
+    fn scene(&self) -> Scene<'_> {
+        let scene = tables_arg::scene_with_colours(
+            &self.tables,
+            &self.atm,
+            self.mode,
+            self.colours.clone(),
+        );
+        setting_arg::with_setting_colour(scene, &self.setting)
+    }
+}
+
+/// The next setting: ready, or its tables loading in the background.
+enum Pending {
+    Ready(Box<Loaded>),
+    Loading(String, JoinHandle<Result<Loaded, Failure>>),
+}
+
+/// What the frame loop of one setting ended with.
+enum Next {
+    Quit,
+    Show(Box<Loaded>),
+}
+
+/// The viewer's state that outlives a setting: the window, the pose, the frame buffer and
+/// the loop's bookkeeping.
+struct Ui {
+    window: Window,
+    state: State,
+    width: usize,
+    height: usize,
+    pixels: Vec<u32>,
+    title: String,
+    last_mouse: Option<(f32, f32)>,
+    last_tick: Instant,
+    frame_ms: f64,
+    presented: u64,
+    script_index: usize,
+    screenshots: Vec<(u64, PathBuf)>,
+    /// The setting the last presented frame showed.
+    shown: Option<String>,
+}
+
 pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     // Check every input before touching the display or the tables.
     let start = args.view_size.named_view()?;
@@ -226,20 +357,24 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         .iter()
         .find(|(n, _)| *n == args.view_size.view)
         .map(|(n, _)| *n);
-    let (mut width, mut height) = args.view_size.size()?;
-    let screenshot = parse_screenshot(&args.screenshot_after)?;
-    let mode = tables_arg::mode(&args.tables)?;
-    let atm = tables_arg::shading_atmosphere(&args.tables)?;
-    let base_tone = args
-        .tone
-        .tone_mapping(&atm, mode, args.view_size.view_exposure())?;
-    let exposure_scale = mode.exposure_scale() as f32;
-    tables_arg::options(&args.tables)?;
+    let (width, height) = args.view_size.size()?;
+    let screenshots = parse_screenshots(&args.screenshot_after)?;
+    if args.cycle_settings == Some(0) {
+        return Err(Failure::input("--cycle-settings: N must be at least 1"));
+    }
+    let (targs, setting) = setting_arg::resolve(&args.tables, &args.setting.setting)?;
+    let atm = tables_arg::shading_atmosphere(&targs)?;
+    args.tone.tone_mapping(
+        &atm,
+        tables_arg::mode(&targs)?,
+        args.view_size.view_exposure(),
+    )?;
+    tables_arg::options(&targs)?;
     // A table file given with --tables is read now, so that a missing, corrupt or mismatched
     // one is reported as such (exit 2) and not after a window opened; computing tables (or
     // reading the cache) runs in the background below.
-    let preloaded = match &args.tables.tables {
-        Some(_) => Some(tables_arg::load(&args.tables, &atm)?),
+    let preloaded = match &targs.tables {
+        Some(_) => Some(tables_arg::load(&targs, &atm)?),
         None => None,
     };
 
@@ -260,155 +395,244 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     window.set_target_fps(60);
 
     // Load (or compute) the tables in the background so the window stays responsive.
-    let loader = {
-        let table_args = args.tables.clone();
-        let atm = atm.clone();
-        std::thread::spawn(move || match preloaded {
-            Some(tables) => Ok(tables),
-            None => tables_arg::load(&table_args, &atm),
-        })
+    let loader = std::thread::spawn(move || match preloaded {
+        Some(tables) => Loaded::with_tables(targs, setting, Arc::new(atm), Arc::new(tables)),
+        None => Loaded::load(targs, setting),
+    });
+    let mut ui = Ui {
+        window,
+        state: State {
+            view: start,
+            name: start_name,
+            exposure: args.tone.exposure_or(args.view_size.view_exposure())?,
+        },
+        width,
+        height,
+        pixels: vec![0u32; width * height],
+        title: String::with_capacity(256),
+        last_mouse: None,
+        last_tick: Instant::now(),
+        frame_ms: 0.0,
+        presented: 0,
+        script_index: NAMED_VIEWS
+            .iter()
+            .position(|(n, _)| Some(*n) == start_name)
+            .unwrap_or(0),
+        screenshots,
+        shown: None,
     };
-    let mut pixels = vec![0u32; width * height];
     while !loader.is_finished() {
-        if !window.is_open() || window.is_key_down(Key::Escape) {
+        if !ui.window.is_open() || ui.window.is_key_down(Key::Escape) {
             return Ok(());
         }
-        let (w, h) = window.get_size();
-        if w > 0 && h > 0 && (w, h) != (width, height) {
-            (width, height) = (w, h);
-            pixels = vec![0u32; width * height];
-        }
-        window
-            .update_with_buffer(&pixels, width, height)
+        ui.resize();
+        ui.window
+            .update_with_buffer(&ui.pixels, ui.width, ui.height)
             .map_err(|e| Failure::other(format!("window update failed: {e}")))?;
     }
-    let tables = loader
+    let mut loaded = loader
         .join()
         .map_err(|_| Failure::other("loading the tables failed"))??;
-    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
-    let bottom = atm.bottom_radius_km;
-
-    let mut state = State {
-        view: start,
-        name: start_name,
-        exposure: args.tone.exposure_or(args.view_size.view_exposure())?,
-    };
-    let mut rendered: Option<(State, usize, usize)> = None;
-    let mut title = String::with_capacity(256);
-    let mut last_mouse: Option<(f32, f32)> = None;
-    let mut last_tick = Instant::now();
-    let mut frame_ms = 0.0f64;
-    let mut presented: u64 = 0;
-    let mut script_index = NAMED_VIEWS
-        .iter()
-        .position(|(n, _)| Some(*n) == start_name)
-        .unwrap_or(0);
     if args.script {
-        state.jump(script_index);
+        ui.state.jump(ui.script_index);
     }
+    loop {
+        match show(&mut ui, &loaded, args)? {
+            Next::Quit => return Ok(()),
+            Next::Show(next) => loaded = *next,
+        }
+    }
+}
 
-    while window.is_open() && !window.is_key_down(Key::Escape) {
+impl Ui {
+    /// Follows the window's size (the frame buffer reallocated when it changes).
+    fn resize(&mut self) {
+        let (w, h) = self.window.get_size();
+        if w > 0 && h > 0 && (w, h) != (self.width, self.height) {
+            (self.width, self.height) = (w, h);
+            self.pixels = vec![0u32; w * h];
+        }
+    }
+}
+
+/// The frame loop of one setting: until Escape (or `--frames`), or until the next setting is
+/// ready to be shown (Tab).
+fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> {
+    let scene = loaded.scene();
+    let mut renderer = Renderer::new(&scene, loaded.setting.frame);
+    let bottom = loaded.atm.bottom_radius_km;
+    let base_tone =
+        args.tone
+            .tone_mapping(&loaded.atm, loaded.mode, args.view_size.view_exposure())?;
+    let exposure_scale = loaded.mode.exposure_scale() as f32;
+    let cycle = settings_grid(true);
+    let position = cycle.iter().position(|s| s.name == loaded.setting.name);
+    let mut pending: Option<Pending> = None;
+    let mut rendered: Option<(State, usize, usize)> = None;
+
+    while ui.window.is_open() && !ui.window.is_key_down(Key::Escape) {
         let now = Instant::now();
         let dt = now
-            .duration_since(last_tick)
+            .duration_since(ui.last_tick)
             .min(Duration::from_millis(250));
         let dt = dt.as_secs_f64();
-        last_tick = now;
-        let before = state;
+        ui.last_tick = now;
+        let before = ui.state;
 
-        handle_input(&window, &mut state, &mut last_mouse, dt, bottom, height);
-        if window.is_key_pressed(Key::F1, KeyRepeat::No) {
+        handle_input(
+            &ui.window,
+            &mut ui.state,
+            &mut ui.last_mouse,
+            dt,
+            bottom,
+            ui.height,
+        );
+        if ui.window.is_key_pressed(Key::F1, KeyRepeat::No) {
             println!("{HELP}");
         }
-        if args.script && presented > 0 {
-            if presented % SCRIPT_FRAMES_PER_VIEW == 0 {
-                script_index = (script_index + 1) % NAMED_VIEWS.len();
-                state.jump(script_index);
+        if args.script && ui.presented > 0 {
+            if ui.presented % SCRIPT_FRAMES_PER_VIEW == 0 {
+                ui.script_index = (ui.script_index + 1) % NAMED_VIEWS.len();
+                ui.state.jump(ui.script_index);
             } else {
-                state.view.view_azimuth_deg = wrap_degrees(state.view.view_azimuth_deg + 1.0);
+                let v = &mut ui.state.view;
+                v.view_azimuth_deg = wrap_degrees(v.view_azimuth_deg + 1.0);
             }
         }
-        if state.view != before.view {
+        if ui.state.view != before.view {
             // A pose that differs from every named view is "free".
-            state.name = NAMED_VIEWS
+            ui.state.name = NAMED_VIEWS
                 .iter()
-                .find(|(_, v)| *v == state.view)
+                .find(|(_, v)| *v == ui.state.view)
                 .map(|(n, _)| *n);
         }
 
-        let (w, h) = window.get_size();
-        if w > 0 && h > 0 && (w, h) != (width, height) {
-            (width, height) = (w, h);
-            pixels = vec![0u32; width * height];
+        // Tab: the next setting (one at a time).
+        let shift = ui.window.is_key_down(Key::LeftShift) || ui.window.is_key_down(Key::RightShift);
+        let tab = ui.window.is_key_pressed(Key::Tab, KeyRepeat::No);
+        let cycled = args
+            .cycle_settings
+            .is_some_and(|n| ui.presented > 0 && ui.presented % n == 0 && rendered.is_some());
+        if pending.is_none() && (tab || cycled) {
+            let step = if tab && shift { cycle.len() - 1 } else { 1 };
+            let next = position.map_or(0, |i| (i + step) % cycle.len());
+            pending = Some(loaded.next(cycle[next].clone(), args)?);
+        }
+        match pending.take() {
+            Some(Pending::Ready(next)) => return Ok(Next::Show(next)),
+            Some(Pending::Loading(name, handle)) if handle.is_finished() => {
+                let next = handle.join().map_err(|_| {
+                    Failure::other(format!("loading the tables of {name} failed"))
+                })??;
+                return Ok(Next::Show(Box::new(next)));
+            }
+            other => pending = other,
         }
 
+        ui.resize();
+        let (width, height) = (ui.width, ui.height);
         let tone = ToneMapping {
-            exposure: state.exposure * exposure_scale,
+            exposure: ui.state.exposure * exposure_scale,
             ..base_tone
         };
-        if rendered != Some((state, width, height)) {
+        let loading = match &pending {
+            Some(Pending::Loading(name, _)) => Some(name.as_str()),
+            _ => None,
+        };
+        if rendered != Some((ui.state, width, height)) {
             let t0 = Instant::now();
-            let camera = Camera::new(&state.view, bottom, width, height);
-            render_display_only(
-                &scene,
-                &camera,
-                sun_direction(&state.view),
-                Projection::Perspective,
-                &tone,
-                FrameOptions::default(),
-                &mut pixels,
-            );
-            frame_ms = t0.elapsed().as_secs_f64() * 1e3;
-            rendered = Some((state, width, height));
-            title.clear();
-            let _ = write!(title, "skyscatter - {frame_ms:.1} ms | altitude ");
-            write_altitude(&mut title, state.view.altitude_km);
-            let _ = write!(
-                title,
-                " | sun elevation {:.1} deg | {} | {width}x{height} | exposure {:.2} | F1 help",
-                90.0 - state.view.sun_zenith_deg,
-                state.name.unwrap_or("free"),
-                state.exposure
-            );
-            window.set_title(&title);
-            window
-                .update_with_buffer(&pixels, width, height)
+            let camera = Camera::new(&ui.state.view, bottom, width, height);
+            renderer
+                .frame(
+                    &camera,
+                    sun_direction(&ui.state.view),
+                    Projection::Perspective,
+                    FrameOptions::default(),
+                )
+                .render_display_only(&tone, &mut ui.pixels);
+            ui.frame_ms = t0.elapsed().as_secs_f64() * 1e3;
+            rendered = Some((ui.state, width, height));
+            write_title(ui, &loaded.setting.name, loading);
+            ui.window
+                .update_with_buffer(&ui.pixels, width, height)
                 .map_err(|e| Failure::other(format!("window update failed: {e}")))?;
         } else {
-            window.update();
+            if loading.is_some() && !ui.title.contains("loading") {
+                write_title(ui, &loaded.setting.name, loading);
+            }
+            ui.window.update();
         }
-        presented += 1;
-        if args.report_memory && (presented == 1000 || presented % 10_000 == 0) {
-            report_memory(presented);
+        ui.presented += 1;
+        if ui.shown.as_deref() != Some(loaded.setting.name.as_str()) {
+            eprintln!(
+                "skyscatter: setting {} from frame {}",
+                loaded.setting.name, ui.presented
+            );
+            ui.shown = Some(loaded.setting.name.clone());
+        }
+        if args.report_memory && (ui.presented == 1000 || ui.presented % 10_000 == 0) {
+            report_memory(ui.presented);
         }
 
-        if window.is_key_pressed(Key::F12, KeyRepeat::No) {
+        if ui.window.is_key_pressed(Key::F12, KeyRepeat::No) {
             let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
             // The frame's linear radiance, rendered again (the frame itself keeps none): the
-            // same state as the pixels on screen.
-            let camera = Camera::new(&state.view, bottom, width, height);
+            // same state and setting as the pixels on screen.
+            let camera = Camera::new(&ui.state.view, bottom, width, height);
             let mut linear = LinearImage::new(width, height);
-            let sun = sun_direction(&state.view);
-            render_linear(&scene, &camera, sun, Projection::Perspective, &mut linear);
+            let sun = sun_direction(&ui.state.view);
+            renderer
+                .frame(
+                    &camera,
+                    sun,
+                    Projection::Perspective,
+                    FrameOptions::default(),
+                )
+                .render_linear(&mut linear);
             match write_image(&path, &linear, &tone) {
                 Ok(()) => println!("saved {}", path.display()),
                 Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
             }
         }
-        if let Some((n, file)) = &screenshot {
-            if presented == *n {
-                save_pixels(file, &pixels, width, height).map_err(Failure::other)?;
+        for (n, file) in &ui.screenshots {
+            if ui.presented == *n {
+                save_pixels(file, &ui.pixels, width, height).map_err(Failure::other)?;
                 eprintln!(
-                    "skyscatter: wrote {} (last frame {frame_ms:.1} ms)",
-                    file.display()
+                    "skyscatter: wrote {} (last frame {:.1} ms)",
+                    file.display(),
+                    ui.frame_ms
                 );
             }
         }
-        if args.frames.is_some_and(|n| presented >= n) {
-            break;
+        if args.frames.is_some_and(|n| ui.presented >= n) {
+            return Ok(Next::Quit);
         }
     }
-    Ok(())
+    Ok(Next::Quit)
+}
+
+/// The window's title: frame time, pose, the setting on screen (and the one loading).
+fn write_title(ui: &mut Ui, setting: &str, loading: Option<&str>) {
+    let state = ui.state;
+    let title = &mut ui.title;
+    title.clear();
+    let _ = write!(title, "skyscatter - {:.1} ms | altitude ", ui.frame_ms);
+    write_altitude(title, state.view.altitude_km);
+    let _ = write!(
+        title,
+        " | sun elevation {:.1} deg | {} | setting {setting}",
+        90.0 - state.view.sun_zenith_deg,
+        state.name.unwrap_or("free"),
+    );
+    if let Some(next) = loading {
+        let _ = write!(title, " (loading {next})");
+    }
+    let _ = write!(
+        title,
+        " | {}x{} | exposure {:.2} | F1 help",
+        ui.width, ui.height, state.exposure
+    );
+    ui.window.set_title(title);
 }
 
 /// `(VmHWM, VmRSS)` of this process in kB, from `/proc/self/status` (Linux); `None` elsewhere.
@@ -612,12 +836,14 @@ mod tests {
 
     #[test]
     fn screenshot_args_parse() {
-        let ok = Some(vec!["3".to_string(), "a.png".to_string()]);
+        let ok = Some(["3", "a.png", "5", "b.png"].map(String::from).to_vec());
+        let shots = parse_screenshots(&ok).ok().unwrap_or_default();
         assert_eq!(
-            parse_screenshot(&ok).ok().flatten(),
-            Some((3, PathBuf::from("a.png")))
+            shots,
+            [(3, PathBuf::from("a.png")), (5, PathBuf::from("b.png"))]
         );
         let bad = Some(vec!["3".to_string(), "a.jpg".to_string()]);
-        assert!(parse_screenshot(&bad).is_err());
+        assert!(parse_screenshots(&bad).is_err());
+        assert!(parse_screenshots(&Some(vec!["3".to_string()])).is_err());
     }
 }

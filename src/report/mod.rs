@@ -21,7 +21,10 @@ pub mod write;
 use crate::atmosphere::Atmosphere;
 use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
+use crate::render::coarse::ShadingRate;
+use crate::render::direction_table::DirectionTableSize;
 use crate::render::frame::{render_display, render_display_only, FrameOptions};
+use crate::render::method::FrameMethod;
 use crate::render::output::LinearImage;
 use crate::render::shade::Scene;
 use crate::render::tonemap::ToneMapping;
@@ -59,7 +62,7 @@ pub const TIMING_ROUNDS: usize = 5;
 /// Name of the viewer's default setting in the report.
 pub const DEFAULT_SETTING: &str = "default";
 
-/// One real-time setting: how the tables are made.
+/// One real-time setting: how the tables are made and how frames are shaded from them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Setting {
     pub name: String,
@@ -71,6 +74,8 @@ pub struct Setting {
     pub mode: SpectralMode,
     /// In the RGB mode, how frames turn the three samples into colour.
     pub rgb_colour: RgbColour,
+    /// Per pixel or from a direction table, at every pixel or at a reduced rate.
+    pub frame: FrameMethod,
 }
 
 impl Setting {
@@ -83,13 +88,15 @@ impl Setting {
             orders: Orders::Fixed(4),
             mode: SpectralMode::Rgb,
             rgb_colour: RgbColour::PerSunElevation,
+            frame: FrameMethod::PER_PIXEL,
         }
     }
 
-    /// `scale 1 · f16 · 4 orders · RGB`.
+    /// `scale 1 · f16 · 4 orders · RGB`, and ` · direction table 256×128 at ¼ rate` for a
+    /// frame that is not per pixel at every pixel.
     pub fn describe(&self) -> String {
         format!(
-            "scale {} · {} · {} · {}{}",
+            "scale {} · {} · {} · {}{}{}",
             self.size_scale,
             self.precision,
             orders_label(self.orders),
@@ -98,6 +105,11 @@ impl Setting {
                 (SpectralMode::Rgb, RgbColour::Diagonal) => " without colour matrix",
                 (SpectralMode::Rgb, RgbColour::Global) => " with one colour matrix",
                 _ => "",
+            },
+            if self.frame == FrameMethod::PER_PIXEL {
+                String::new()
+            } else {
+                format!(" · {}", self.frame)
             }
         )
     }
@@ -128,11 +140,59 @@ pub fn mode_label(mode: SpectralMode) -> String {
     }
 }
 
+/// The frame methods of the report on the default tables, by setting name: direction tables
+/// of 512×256 to 64×32 texels read at every pixel (`table-512` … `table-64`), the per-pixel
+/// path at ½ and ¼ rate (`half-rate`, `quarter-rate`), and tables at ¼ rate
+/// (`table-256-quarter-rate` …).
+pub fn frame_methods() -> Vec<(String, FrameMethod)> {
+    let table = |width: usize| DirectionTableSize::new(width, width / 2).expect("a table size");
+    let mut methods = Vec::new();
+    for width in [512, 256, 128, 64] {
+        methods.push((format!("table-{width}"), FrameMethod::table(table(width))));
+    }
+    methods.push((
+        "half-rate".to_string(),
+        FrameMethod::rate(ShadingRate::Half),
+    ));
+    methods.push((
+        "quarter-rate".to_string(),
+        FrameMethod::rate(ShadingRate::Quarter),
+    ));
+    for width in [256, 128, 64] {
+        let method = FrameMethod {
+            table: Some(table(width)),
+            rate: ShadingRate::Quarter,
+        };
+        methods.push((format!("table-{width}-quarter-rate"), method));
+    }
+    methods
+}
+
+/// The setting called `name` in either grid of the report ([`settings_grid`]).
+pub fn setting_named(name: &str) -> Option<Setting> {
+    [true, false]
+        .into_iter()
+        .flat_map(settings_grid)
+        .find(|s| s.name == name)
+}
+
+/// The names of every setting of both grids, the quick grid's first.
+pub fn setting_names() -> Vec<String> {
+    let mut names: Vec<String> = settings_grid(true).into_iter().map(|s| s.name).collect();
+    for s in settings_grid(false) {
+        if !names.contains(&s.name) {
+            names.push(s.name);
+        }
+    }
+    names
+}
+
 /// The settings of the report. Quick: the default and each factor varied alone (scale ½ and
 /// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands, the RGB mode with one
-/// colour matrix for every sun elevation and without any). Full: every combination
-/// (3 × 2 × 4 × 2 = 48, the default's row named [`DEFAULT_SETTING`]), [`RGB_GLOBAL_SETTING`]
-/// and [`RGB_SAMPLES_SETTING`].
+/// colour matrix for every sun elevation and without any), then the default tables shaded
+/// by each of [`frame_methods`]. Full: every combination of the tables (3 × 2 × 4 × 2 = 48,
+/// the default's row named [`DEFAULT_SETTING`]), [`RGB_GLOBAL_SETTING`],
+/// [`RGB_SAMPLES_SETTING`] and the frame methods.
 pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let default = Setting::viewer_default();
     let auto: Orders = "auto".parse().expect("auto orders");
@@ -143,7 +203,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             f(&mut s);
             s
         };
-        return vec![
+        let mut grid = vec![
             default.clone(),
             vary("f32", &|s| s.precision = Precision::F32),
             vary("scale-0.5", &|s| s.size_scale = 0.5),
@@ -155,6 +215,10 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary(RGB_GLOBAL_SETTING, &|s| s.rgb_colour = RgbColour::Global),
             vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour = RgbColour::Diagonal),
         ];
+        for (name, method) in frame_methods() {
+            grid.push(vary(&name, &|s| s.frame = method));
+        }
+        return grid;
     }
     let mut grid = Vec::new();
     for mode in [SpectralMode::Rgb, luminance] {
@@ -168,6 +232,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
                         orders,
                         mode,
                         rgb_colour: RgbColour::PerSunElevation,
+                        frame: FrameMethod::PER_PIXEL,
                     };
                     let name = if s == Setting::viewer_default().with_name(String::new()) {
                         DEFAULT_SETTING.to_string()
@@ -192,9 +257,14 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let mut global = default.clone().with_name(RGB_GLOBAL_SETTING.to_string());
     global.rgb_colour = RgbColour::Global;
     grid.push(global);
-    let mut samples = default.with_name(RGB_SAMPLES_SETTING.to_string());
+    let mut samples = default.clone().with_name(RGB_SAMPLES_SETTING.to_string());
     samples.rgb_colour = RgbColour::Diagonal;
     grid.push(samples);
+    for (name, method) in frame_methods() {
+        let mut s = default.clone().with_name(name);
+        s.frame = method;
+        grid.push(s);
+    }
     grid
 }
 
