@@ -15,11 +15,12 @@ fn report(args: &[&str], cache: &Path) -> Output {
     Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache).run(args)
 }
 
-/// Two settings on one view at 24×12: `default` (4 orders) and `orders-1` (single scattering
-/// only, which misses ~25 % of the noon sky). Pass: exit 0; report.csv has the issue's header
-/// and one finite row per (setting, view); orders-1 is measurably worse (PSNR lower by > 3 dB,
-/// mean relative error higher); report.md has the summary, the bars and the seam checks; the
-/// plot is a PNG of the plot's size; --maps wrote the reference, each frame and error maps.
+/// Two settings on one view at 24×12 frames (every pixel sampled): `default` (4 orders) and
+/// `orders-1` (single scattering only, which misses ~25 % of the noon sky). Pass: exit 0;
+/// report.csv has the issue's header (frame times at 1280×720, moving and turning) and one
+/// finite row per (setting, view); orders-1 is measurably worse (PSNR lower by > 3 dB, mean
+/// relative error higher); report.md has the summary, the bars and the seam checks; the plot
+/// is a PNG of the plot's size; --maps wrote the reference, each frame and error maps.
 #[test]
 fn quick_report_end_to_end() {
     let out_dir = temp("out");
@@ -46,7 +47,8 @@ fn quick_report_end_to_end() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,p95_rel_err,max_rel_err,mean_de2000"
+        "setting,view,width,height,frame_ms_1280x720,frame_ms_turn_1280x720,psnr_db,mean_rel_err,\
+         p95_rel_err,max_rel_err,mean_de2000"
     );
     let rows: Vec<Vec<String>> = lines
         .map(|l| l.split(',').map(String::from).collect())
@@ -56,11 +58,12 @@ fn quick_report_end_to_end() {
     for row in &rows {
         assert_eq!(row[1], "ground-noon");
         assert_eq!((row[2].as_str(), row[3].as_str()), ("24", "12"));
-        for i in 4..10 {
+        for i in 4..11 {
             let v = number(row, i);
             assert!(v.is_finite() && v >= 0.0, "{row:?}");
         }
         assert!(number(row, 4) > 0.0, "frame time measured: {row:?}");
+        assert!(number(row, 5) > 0.0, "turning frame time measured: {row:?}");
     }
     let (default, single) = (&rows[0], &rows[1]);
     assert_eq!(
@@ -68,12 +71,12 @@ fn quick_report_end_to_end() {
         ("default", "orders-1")
     );
     assert!(
-        number(default, 5) > number(single, 5) + 3.0,
+        number(default, 6) > number(single, 6) + 3.0,
         "PSNR: default {} dB, orders-1 {} dB",
-        default[5],
-        single[5]
+        default[6],
+        single[6]
     );
-    assert!(number(single, 6) > number(default, 6), "{csv}");
+    assert!(number(single, 7) > number(default, 7), "{csv}");
     let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     for section in [
         "## Reference images",

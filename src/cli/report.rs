@@ -7,22 +7,23 @@ use super::{setting_arg, tables_arg, Failure};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use skyscatter::atmosphere::Atmosphere;
 use skyscatter::render::shade::Scene;
-use skyscatter::report::reference_image::{render_reference_image, ReferenceImage};
+use skyscatter::report::reference_image::{render_reference_sample, ReferenceImage};
+use skyscatter::report::sample::PixelSample;
 use skyscatter::report::write::{self, ReferenceRun, Report, SettingRun};
 use skyscatter::report::{
     display_srgb8, error_map_srgb8, interleaved_frame_times, metrics, plot, render_view,
     settings_grid, view_camera, view_display, view_errors, ReportConfig, Row, REPORT_VIEWS,
     TIMING_ROUNDS,
 };
-use skyscatter::spectral::SpectralMode;
 use skyscatter::tables::Precision;
 use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct ReportArgs {
-    /// Lower resolution (96×54), a looser reference (1.5 % standard error) and the settings
-    /// varied one at a time: about 10 minutes on 2 cores with the tables cached.
+    /// A smaller sample of each frame's pixels (a 96×54 grid and up to 1 024 edge pixels), a
+    /// looser reference (1.5 % standard error) and the settings varied one at a time: about 15
+    /// minutes on 2 cores with the tables cached.
     #[arg(long)]
     pub quick: bool,
     /// Output directory (created if missing).
@@ -39,7 +40,8 @@ pub struct ReportArgs {
     /// the viewer's).
     #[arg(long, value_delimiter = ',')]
     pub settings: Option<Vec<String>>,
-    /// Image size WIDTHxHEIGHT (default 96x54 with --quick, else 256x144).
+    /// Frame size WIDTHxHEIGHT the errors are measured on (default 1280x720, the viewer's;
+    /// frame times are always at 1280x720).
     #[arg(long)]
     pub size: Option<String>,
     /// Relative standard error of luminance each reference pixel is converged to (default
@@ -55,8 +57,9 @@ pub struct ReportArgs {
     /// --quick, else 0.002; 0 turns it off).
     #[arg(long)]
     pub reference_peak_stderr: Option<f64>,
-    /// Also write DIR/maps/: each view's reference and each frame as PNG, and a false-colour
-    /// map of each frame's relative luminance error (±10 % full scale).
+    /// Also write DIR/maps/: each frame as PNG, each view's reference at its sample pixels
+    /// (black elsewhere), and a false-colour map of each frame's relative luminance error at
+    /// those pixels (±10 % full scale).
     #[arg(long)]
     pub maps: bool,
 }
@@ -70,9 +73,9 @@ fn config(args: &ReportArgs) -> Result<ReportConfig, Failure> {
     };
     if let Some(size) = &args.size {
         let (w, h) = super::view_arg::parse_size(size)?;
-        if w * h > 1 << 20 {
+        if w * h > 1 << 24 {
             return Err(Failure::input(format!(
-                "--size {w}x{h}: the reference would take days; at most 2^20 pixels"
+                "--size {w}x{h}: at most 2^24 pixels"
             )));
         }
         (config.width, config.height) = (w, h);
@@ -115,6 +118,17 @@ fn bar(multi: &MultiProgress, len: u64, template: &str) -> ProgressBar {
             .progress_chars("=> "),
     );
     bar
+}
+
+/// A frame of the report's size, black but at the pixels of `sample`, which get `rgb` (8-bit
+/// RGB per sample pixel, in the sample's order).
+fn paint(sample: &PixelSample, rgb: &[u8]) -> Vec<u8> {
+    let mut frame = vec![0u8; sample.width * sample.height * 3];
+    for (&(x, y), px) in sample.pixels.iter().zip(rgb.chunks_exact(3)) {
+        let i = 3 * (y * sample.width + x);
+        frame[i..i + 3].copy_from_slice(px);
+    }
+    frame
 }
 
 /// Writes `rgb` (8-bit, the report's size) as PNG `name` in `dir`, creating it.
@@ -180,10 +194,11 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     }
 
     let multi = MultiProgress::new();
-    // Reference images, one bar per view.
-    let mut references: Vec<(String, ReferenceImage)> = Vec::new();
+    // Reference images at each view's pixel sample, one bar per view.
+    let mut references: Vec<(String, PixelSample, ReferenceImage)> = Vec::new();
     for view in &views {
         let (camera, sun) = view_camera(view, &atm, &config).expect("checked above");
+        let sample = config.sample(&atm, &camera, sun);
         let bar = bar(
             &multi,
             1,
@@ -191,29 +206,32 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 "{{spinner}} reference {view:<14} [{{bar:30}}] {{percent:>3}}% ({{elapsed}}, eta {{eta}})"
             ),
         );
-        let image =
-            render_reference_image(&atm, &camera, sun, &config.reference, &|done, total| {
+        let image = render_reference_sample(
+            &atm,
+            &camera,
+            &sample,
+            sun,
+            &config.reference,
+            &|done, total| {
                 bar.set_length(total.max(1));
                 bar.set_position(done.min(total));
-            });
+            },
+        );
         bar.finish();
-        references.push((view.clone(), image));
+        references.push((view.clone(), sample, image));
     }
+    let maps = args.out.join("maps");
     if args.maps {
-        for (view, image) in &references {
+        for (view, sample, image) in &references {
             let display = view_display(view, &atm);
-            let maps = args.out.join("maps");
-            save_png(
-                &maps,
-                &format!("{view}-reference.png"),
-                &display_srgb8(&image.xyz, &display),
-                &config,
-            )?;
+            let rgb = display_srgb8(&image.xyz, &display);
+            let painted = paint(sample, &rgb);
+            save_png(&maps, &format!("{view}-reference.png"), &painted, &config)?;
         }
     }
     let reference_runs: Vec<ReferenceRun> = references
         .iter()
-        .map(|(view, image)| {
+        .map(|(view, sample, image)| {
             let stderr = image.sky_relative_stderr();
             let samples: Vec<f64> = image
                 .samples
@@ -234,6 +252,10 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 p95_rel_stderr: metrics::quantile(&stderr, 0.95),
                 noise_floor_psnr_db: image.noise_floor_psnr_db(),
                 truncated_throughput: image.truncated_throughput,
+                edge_samples: sample.edge_samples,
+                edge_pixels: sample.edge_pixels,
+                interior_samples: sample.len() - sample.edge_samples,
+                interior_pixels: sample.interior_pixels,
             }
         })
         .collect();
@@ -284,7 +306,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let checks = skyscatter::report::seams::all_checks(&scenes[seams_index]);
     let seams_markdown = skyscatter::report::seams::markdown(&checks, &settings[seams_index].name);
 
-    // Errors: each (setting, view) frame against the reference.
+    // Errors: each (setting, view) frame against the reference at its sample pixels.
     let comparing = bar(
         &multi,
         (settings.len() * views.len()) as u64,
@@ -292,78 +314,58 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     );
     let mut errors = Vec::new();
     for (setting, scene) in settings.iter().zip(&scenes) {
-        for (view, reference) in &references {
+        for (view, sample, reference) in &references {
             comparing.set_message(format!("{}: {view}", setting.name));
-            let xyz =
-                render_view(view, scene, setting.mode, &atm, &config).expect("views checked above");
+            let how = (setting.mode, setting.frame);
+            let frame =
+                render_view(view, scene, how, &atm, &config, None).expect("views checked above");
+            let xyz = sample.pick(&frame);
             errors.push(view_errors(view, &xyz, reference, &atm));
             if args.maps {
                 let display = view_display(view, &atm);
-                let maps = args.out.join("maps");
-                save_png(
-                    &maps,
-                    &format!("{view}-{}.png", setting.name),
-                    &display_srgb8(&xyz, &display),
-                    &config,
-                )?;
-                save_png(
-                    &maps,
-                    &format!("{view}-{}-error.png", setting.name),
-                    &error_map_srgb8(&xyz, reference, 0.1),
-                    &config,
-                )?;
+                let name = &setting.name;
+                let shown = display_srgb8(&frame, &display);
+                save_png(&maps, &format!("{view}-{name}.png"), &shown, &config)?;
+                let error = paint(sample, &error_map_srgb8(&xyz, reference, 0.1));
+                save_png(&maps, &format!("{view}-{name}-error.png"), &error, &config)?;
             }
             comparing.inc(1);
         }
     }
     comparing.finish_and_clear();
 
-    // Frame times, interleaved over the settings.
+    // Frame times at 1280×720, interleaved over the settings, moving and turning.
     let timing = bar(
         &multi,
-        (2 * TIMING_ROUNDS * settings.len()) as u64,
+        (TIMING_ROUNDS * settings.len()) as u64,
         "{spinner} timing   [{bar:30}] {pos}/{len} ({elapsed})",
     );
-    let pairs: Vec<(&Scene, SpectralMode)> = scenes
+    let triples: Vec<_> = scenes
         .iter()
         .zip(&settings)
-        .map(|(s, st)| (s, st.mode))
+        .map(|(s, st)| (s, st.mode, st.frame))
         .collect();
     let view_names: Vec<&str> = views.iter().map(String::as_str).collect();
     let times = interleaved_frame_times(
-        &pairs,
+        &triples,
         &view_names,
         &atm,
-        &config,
         TIMING_ROUNDS,
         config.frames.div_ceil(TIMING_ROUNDS),
-        &|| timing.inc(1),
-    );
-    let realtime = ReportConfig {
-        width: skyscatter::report::REALTIME_SIZE.0,
-        height: skyscatter::report::REALTIME_SIZE.1,
-        ..config
-    };
-    let realtime_times = interleaved_frame_times(
-        &pairs,
-        &view_names,
-        &atm,
-        &realtime,
-        TIMING_ROUNDS,
-        skyscatter::report::REALTIME_FRAMES.div_ceil(TIMING_ROUNDS),
         &|| timing.inc(1),
     );
     timing.finish_and_clear();
     let mut rows = Vec::new();
     for (k, setting) in settings.iter().enumerate() {
         for (v, view) in views.iter().enumerate() {
+            let (moving, turning) = times[k][v];
             rows.push(Row {
                 setting: setting.name.clone(),
                 view: view.clone(),
                 width: config.width,
                 height: config.height,
-                frame_ms: times[k][v],
-                frame_ms_realtime: realtime_times[k][v],
+                frame_ms_realtime: moving,
+                frame_ms_turn_realtime: turning,
                 errors: errors[k * views.len() + v],
             });
         }
@@ -395,7 +397,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     plot::write_png(
         &write::summaries(&report.rows),
         &format!(
-            "skyscatter: error ({}×{} against the path tracer) vs frame time (1280×720, {} threads)",
+            "error of {}×{} frames vs the path tracer, against frame time (1280×720, moving, {} threads)",
             report.config.width, report.config.height, threads
         ),
         &args.out.join("error_vs_time.png"),

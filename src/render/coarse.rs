@@ -50,6 +50,8 @@ impl fmt::Display for ShadingRate {
 
 /// Most shading points along a tile row (at step 2, and the one past the tile).
 const MAX_POINT_COLUMNS: usize = TILE_WIDTH / 2 + 1;
+/// [`MAX_POINT_COLUMNS`] rounded up to whole packets: room for 8 lanes at any packet's start.
+const POINT_SLOTS: usize = MAX_POINT_COLUMNS.div_ceil(8) * 8;
 /// Most shading points along a tile column.
 const MAX_POINT_ROWS: usize = TILE_HEIGHT / 2 + 1;
 /// Packets of 8 pixels along a tile row.
@@ -78,13 +80,14 @@ pub struct CoarseTile {
     /// The cell of each pixel column and row of the tile.
     column_cells: [Cell; TILE_WIDTH],
     row_cells: [Cell; TILE_HEIGHT],
-    /// Radiance at the points, `[point row][channel][point column]`.
-    points: [[[f32; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+    /// Radiance at the points, `[point row][channel][point column]` (slots past the row's
+    /// points hold values of no point).
+    points: [[[f32; POINT_SLOTS]; 3]; MAX_POINT_ROWS],
     /// Each point row interpolated to every pixel column, `[point row][channel]`.
     across: [[TileRow; 3]; MAX_POINT_ROWS],
     /// The display codes (0 to 255) of the points and of each point row across the tile, as
     /// `points` and `across`.
-    codes: [[[f32; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+    codes: [[[f32; POINT_SLOTS]; 3]; MAX_POINT_ROWS],
     codes_across: [[TileRow; 3]; MAX_POINT_ROWS],
     /// Whether the points are `x0 + i·step` up to one past a whole tile (none clamped), so
     /// that [`Self::interpolate_across`] may use the step's fixed lane pattern.
@@ -101,9 +104,9 @@ impl Default for CoarseTile {
             n_rows: 0,
             column_cells: [Cell::default(); TILE_WIDTH],
             row_cells: [Cell::default(); TILE_HEIGHT],
-            points: [[[0.0; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+            points: [[[0.0; POINT_SLOTS]; 3]; MAX_POINT_ROWS],
             across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
-            codes: [[[0.0; MAX_POINT_COLUMNS]; 3]; MAX_POINT_ROWS],
+            codes: [[[0.0; POINT_SLOTS]; 3]; MAX_POINT_ROWS],
             codes_across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
             regular: false,
             step: 2,
@@ -188,13 +191,24 @@ impl CoarseTile {
         (self.columns[self.n_columns - 1], self.rows[self.n_rows - 1])
     }
 
-    /// Sets the radiance of points `i0..` of point row `j` from the lanes of `l` (as many as
-    /// remain in the row, at most 8).
-    pub fn set_points_x8(&mut self, j: usize, i0: usize, l: &Vec3x8) {
-        let used = (self.n_columns - i0).min(8);
+    /// Sets the radiance of points `8·packet..` of point row `j` from the lanes of `l` (lanes
+    /// past the row's points land in spare slots).
+    pub fn set_points_x8(&mut self, j: usize, packet: usize, l: &Vec3x8) {
+        let i0 = 8 * packet;
         for (c, lanes) in l.to_array().iter().enumerate() {
-            let lanes = lanes.to_array();
-            self.points[j][c][i0..i0 + used].copy_from_slice(&lanes[..used]);
+            self.points[j][c][i0..i0 + 8].copy_from_slice(&lanes.to_array());
+        }
+    }
+
+    /// Sets the display codes of points `8·packet..` of point row `j` from the 0x00RRGGBB
+    /// pixels of 8 lanes (lanes past the row's points land in spare slots).
+    pub fn set_codes_x8(&mut self, j: usize, packet: usize, pixels: [u32; 8]) {
+        let i0 = 8 * packet;
+        let px = wide::i32x8::from(pixels.map(|p| p as i32));
+        let mask = wide::i32x8::splat(0xff);
+        for (c, shift) in [16, 8, 0].into_iter().enumerate() {
+            let code = f32x8::from_i32x8((px >> shift) & mask);
+            self.codes[j][c][i0..i0 + 8].copy_from_slice(&code.to_array());
         }
     }
 
@@ -205,14 +219,10 @@ impl CoarseTile {
         }
     }
 
-    /// Sets the display codes of points `i0..` of point row `j` from 0x00RRGGBB pixels (as
-    /// many as remain in the row, at most 8).
-    pub fn set_codes(&mut self, j: usize, i0: usize, pixels: &[u32]) {
-        let used = (self.n_columns - i0).min(pixels.len());
-        for (k, px) in pixels[..used].iter().enumerate() {
-            for (c, shift) in [16, 8, 0].into_iter().enumerate() {
-                self.codes[j][c][i0 + k] = ((px >> shift) & 0xff) as f32;
-            }
+    /// Sets the display code of point `i` of point row `j` from a 0x00RRGGBB pixel.
+    pub fn set_code(&mut self, j: usize, i: usize, pixel: u32) {
+        for (c, shift) in [16, 8, 0].into_iter().enumerate() {
+            self.codes[j][c][i] = ((pixel >> shift) & 0xff) as f32;
         }
     }
 
@@ -308,7 +318,7 @@ fn lane(row: &TileRow, x: usize) -> f32 {
 }
 
 /// One point row `p` interpolated across a tile by each column's cell.
-fn across_cells(p: &[f32; MAX_POINT_COLUMNS], out: &mut TileRow, cells: &[Cell]) {
+fn across_cells(p: &[f32; POINT_SLOTS], out: &mut TileRow, cells: &[Cell]) {
     for (chunk, lanes) in cells.chunks(8).zip(out.iter_mut()) {
         let lanes = lanes.as_array_mut();
         for (cell, o) in chunk.iter().zip(lanes.iter_mut()) {
@@ -320,14 +330,25 @@ fn across_cells(p: &[f32; MAX_POINT_COLUMNS], out: &mut TileRow, cells: &[Cell])
 
 /// One point row `p` interpolated across a whole tile whose points are every `step` pixels
 /// (the cells of [`axis_points`] without clamping): pixel `8·k + l` lies in cell
-/// `(8·k + l)/step` at weight `((8·k + l) mod step)/step`, the same arithmetic in lanes.
-fn across_regular(p: &[f32; MAX_POINT_COLUMNS], out: &mut TileRow, step: usize) {
-    let per_packet = 8 / step;
+/// `(8·k + l)/step` at weight `((8·k + l) mod step)/step` — the arithmetic of
+/// [`across_cells`], with each packet's two sets of points broadcast and blended into lanes.
+fn across_regular(p: &[f32; POINT_SLOTS], out: &mut TileRow, step: usize) {
     let w = f32x8::from(std::array::from_fn(|l| (l % step) as f32 / step as f32));
+    let from_lane =
+        |first: usize| crate::simd::mask_from_bools(std::array::from_fn(|l| l >= first));
+    // Lanes `l` take point `l / step` of the packet's first: a blend per step of lanes.
+    let masks: [f32x8; 3] = [from_lane(step), from_lane(2 * step), from_lane(3 * step)];
+    let per_packet = 8 / step;
+    let spread = |first: usize| {
+        let mut v = f32x8::splat(p[first]);
+        for (i, mask) in masks[..per_packet - 1].iter().enumerate() {
+            v = mask.blend(f32x8::splat(p[first + i + 1]), v);
+        }
+        v
+    };
     for (k, o) in out.iter_mut().enumerate() {
         let first = k * per_packet;
-        let v0 = f32x8::from(std::array::from_fn(|l| p[first + l / step]));
-        let v1 = f32x8::from(std::array::from_fn(|l| p[first + l / step + 1]));
+        let (v0, v1) = (spread(first), spread(first + 1));
         *o = (v1 - v0).mul_add(w, v0);
     }
 }
@@ -363,7 +384,7 @@ mod tests {
                 for (i, &x) in cols.iter().enumerate() {
                     t.set_point(j, i, [ramp(x, y), 2.0 * ramp(x, y), 0.0]);
                     let code = (ramp(x, y) * 2.0).round() as u32;
-                    t.set_codes(j, i, &[code << 16 | 7]);
+                    t.set_code(j, i, code << 16 | 7);
                 }
             }
             t.interpolate_across(x1 + 1 - x0, true, true);

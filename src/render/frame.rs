@@ -192,9 +192,9 @@ pub fn record_table_reads(
         .rgb
         .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
         .enumerate()
-        .map(|(band, rows)| {
+        .map_init(RowBuffers::new, |buffers, (band, rows)| {
             let mut reads = RecordedReads::default();
-            frame.shade_band(band, rows, &mut reads);
+            frame.shade_band(band, rows, buffers, &mut reads);
             reads
         })
         .collect();
@@ -314,7 +314,9 @@ impl<'a> Frame<'a> {
             .rgb
             .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
             .enumerate()
-            .for_each(|(band, rows)| self.shade_band(band, rows, &mut DirectReads));
+            .for_each_init(RowBuffers::new, |buffers, (band, rows)| {
+                self.shade_band(band, rows, buffers, &mut DirectReads)
+            });
     }
 
     /// Renders linear radiance into `scratch` and tone-mapped 0x00RRGGBB pixels into `out`
@@ -333,12 +335,12 @@ impl<'a> Frame<'a> {
             .par_chunks_mut(width * 3 * TILE_HEIGHT)
             .zip(out.par_chunks_mut(width * TILE_HEIGHT))
             .enumerate()
-            .for_each(|(band, (linear, pixels))| {
+            .for_each_init(RowBuffers::new, |buffers, (band, (linear, pixels))| {
                 let out = BandOut {
                     linear: Some(linear),
                     display: Some((pixels, &display)),
                 };
-                self.shade_band_into(band, out, &mut DirectReads);
+                self.shade_band_into(band, out, buffers, &mut DirectReads);
             });
     }
 
@@ -349,12 +351,12 @@ impl<'a> Frame<'a> {
         let display = Display::new(tone);
         out.par_chunks_mut(self.camera.width * TILE_HEIGHT)
             .enumerate()
-            .for_each(|(band, pixels)| {
+            .for_each_init(RowBuffers::new, |buffers, (band, pixels)| {
                 let out = BandOut {
                     linear: None,
                     display: Some((pixels, &display)),
                 };
-                self.shade_band_into(band, out, &mut DirectReads);
+                self.shade_band_into(band, out, buffers, &mut DirectReads);
             });
     }
 
@@ -365,25 +367,36 @@ impl<'a> Frame<'a> {
     }
 
     /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
-    fn shade_band(&self, band: usize, rows: &mut [f32], reads: &mut impl TableReads) {
+    fn shade_band(
+        &self,
+        band: usize,
+        rows: &mut [f32],
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
         let out = BandOut {
             linear: Some(rows),
             display: None,
         };
-        self.shade_band_into(band, out, reads)
+        self.shade_band_into(band, out, buffers, reads)
     }
 
     /// Shades band `band` of tile rows into `out`, tile by tile: linear RGB and/or tone-mapped
     /// pixels, each tile row written as soon as it is shaded (in packets, the display pixels
     /// straight from the packet's lanes); empty tiles get black without either.
-    fn shade_band_into(&self, band: usize, mut out: BandOut, reads: &mut impl TableReads) {
+    fn shade_band_into(
+        &self,
+        band: usize,
+        mut out: BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
         let (scene, camera, sun) = (self.scene, self.camera, self.sun);
         let width = camera.width;
         let y0 = band * TILE_HEIGHT;
         let band_height = out.height(width);
         // Scalar shading of a tile row without a linear output goes through this buffer.
         let mut row_buffer = [0.0f32; TILE_WIDTH * 3];
-        let mut buffers = RowBuffers::new();
         let step = self.rate.step();
         let coarse_tiles =
             step > 1 && self.options.classify && self.projection == Projection::Perspective;
@@ -397,7 +410,7 @@ impl<'a> Frame<'a> {
                 let reach = (x0, y0, x_end, y_end);
                 let class = classify_tile(scene, camera, sun, self.projection, reach);
                 if class.atmosphere && !class.edge {
-                    self.shade_tile_coarse(class, (x0, x1), &mut out, &mut buffers, reads);
+                    self.shade_tile_coarse(class, (x0, x1), &mut out, buffers, reads);
                     continue;
                 }
             }
@@ -428,7 +441,6 @@ impl<'a> Frame<'a> {
                         pixels.fill(enc.black);
                     }
                 } else if self.options.simd {
-                    let buffers = &mut buffers;
                     self.shade_row_in_packets(class, y, x0, x1, linear, display, buffers, reads);
                 } else {
                     let pixels = match linear {
@@ -558,7 +570,7 @@ impl<'a> Frame<'a> {
                     if let Some((_, enc)) = &out.display {
                         let mut code = [0u32];
                         encode_rgb_to_u32(&rgb, &mut code, enc.tone);
-                        coarse.set_codes(j, i, &code);
+                        coarse.set_code(j, i, code[0]);
                     }
                 }
                 continue;
@@ -585,9 +597,9 @@ impl<'a> Frame<'a> {
                 if let Some((_, k)) = &self.colour {
                     *l = k.apply(*l);
                 }
-                coarse.set_points_x8(j, 8 * p, l);
+                coarse.set_points_x8(j, p, l);
                 if let Some((_, enc)) = &out.display {
-                    coarse.set_codes(j, 8 * p, &enc.encoder.encode_x8(l));
+                    coarse.set_codes_x8(j, p, enc.encoder.encode_x8(l));
                 }
             }
         }

@@ -12,6 +12,10 @@
 //!   would swamp the mean): mean, 95th percentile (nearest rank), max;
 //! - mean CIEDE2000 over the compared pixels, both images shown the same way
 //!   ([`DisplayTransform`]): the difference a viewer of the two pictures would see.
+//!
+//! Over a sample of a frame's pixels ([`super::sample::PixelSample`]) each pixel weighs the
+//! frame pixels it stands for: the MSE, the means and the 95th percentile are weighted, so
+//! that they estimate those of the whole frame; the maximum is over the sample.
 
 use glam::DVec3;
 
@@ -69,6 +73,23 @@ pub struct ImageErrors {
     /// Pixels compared, and sky pixels among them.
     pub compared_pixels: usize,
     pub sky_pixels: usize,
+}
+
+/// The weighted `p`-quantile (0..=1) of `values`: the smallest value whose cumulative
+/// weight (in increasing order) reaches `p` of the total; 0 if empty.
+pub fn weighted_quantile(values: &[(f64, f64)], p: f64) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = sorted.iter().map(|(_, w)| w).sum();
+    let target = p.clamp(0.0, 1.0) * total;
+    let mut sum = 0.0;
+    for (v, w) in &sorted {
+        sum += w;
+        if sum >= target {
+            return *v;
+        }
+    }
+    sorted.last().map_or(0.0, |(v, _)| *v)
 }
 
 /// `p`-quantile (0..=1) of `values` by nearest rank on the sorted values; 0 if empty.
@@ -241,57 +262,67 @@ pub fn ciede2000(lab1: DVec3, lab2: DVec3) -> f64 {
         .sqrt()
 }
 
-/// The errors of `test` against `reference` (absolute XYZ per pixel, row-major, same
-/// length as `classes`), shown with `display` for CIEDE2000; `reference_stderr_y` (the
-/// standard error of each reference pixel's Y, if known) for the denoised RMS.
+/// The errors of `test` against `reference` (absolute XYZ per pixel, in the same order,
+/// same length as `classes`), shown with `display` for CIEDE2000; `reference_stderr_y` (the
+/// standard error of each reference pixel's Y, if known) for the denoised RMS; `weights` (the
+/// frame pixels each pixel stands for, if a sample; else 1 each).
 pub fn image_errors(
     test: &[DVec3],
     reference: &[DVec3],
     classes: &[PixelClass],
     display: &DisplayTransform,
     reference_stderr_y: Option<&[f64]>,
+    weights: Option<&[f64]>,
 ) -> ImageErrors {
     debug_assert!(test.len() == reference.len() && test.len() == classes.len());
-    let mut y_test = Vec::new();
-    let mut y_ref = Vec::new();
+    let weight = |i: usize| weights.map_or(1.0, |w| w[i]);
     let mut relative = Vec::new();
-    let mut excess_square_sum = 0.0;
-    let mut de_sum = 0.0;
+    let (mut excess_square_sum, mut sky_weight) = (0.0, 0.0);
+    let (mut squares, mut de_sum, mut compared_weight) = (0.0, 0.0, 0.0);
+    let mut compared = 0;
     let peak = compared_peak_y(reference, classes);
     for (i, ((t, r), class)) in test.iter().zip(reference).zip(classes).enumerate() {
         if !class.compared() {
             continue;
         }
-        y_test.push(t.y);
-        y_ref.push(r.y);
+        let w = weight(i);
+        compared += 1;
+        compared_weight += w;
+        squares += w * (t.y - r.y) * (t.y - r.y);
         if *class == PixelClass::Sky && r.y > 0.0 && r.y > SKY_MIN_OF_PEAK * peak {
             let e = (t.y - r.y) / r.y;
             let s = reference_stderr_y.map_or(0.0, |s| s[i] / r.y);
-            relative.push(e.abs());
-            excess_square_sum += e * e - s * s;
+            relative.push((e.abs(), w));
+            excess_square_sum += w * (e * e - s * s);
+            sky_weight += w;
         }
-        de_sum += ciede2000(display.lab(*r), display.lab(*t));
+        de_sum += w * ciede2000(display.lab(*r), display.lab(*t));
     }
-    let compared = y_ref.len();
-    ImageErrors {
-        psnr_db: psnr_db(&y_test, &y_ref),
-        mean_rel_err: if relative.is_empty() {
+    let psnr_db = if compared == 0 || squares == 0.0 {
+        f64::INFINITY
+    } else if peak == 0.0 {
+        0.0
+    } else {
+        10.0 * (peak * peak / (squares / compared_weight)).log10()
+    };
+    let sky_mean = |sum: f64| {
+        if relative.is_empty() {
             0.0
         } else {
-            relative.iter().sum::<f64>() / relative.len() as f64
-        },
-        p95_rel_err: quantile(&relative, 0.95),
-        max_rel_err: relative.iter().copied().fold(0.0, f64::max),
+            sum / sky_weight
+        }
+    };
+    ImageErrors {
+        psnr_db,
+        mean_rel_err: sky_mean(relative.iter().map(|(e, w)| e * w).sum()),
+        p95_rel_err: weighted_quantile(&relative, 0.95),
+        max_rel_err: relative.iter().map(|(e, _)| *e).fold(0.0, f64::max),
         mean_de2000: if compared == 0 {
             0.0
         } else {
-            de_sum / compared as f64
+            de_sum / compared_weight
         },
-        rms_rel_err_denoised: if relative.is_empty() {
-            0.0
-        } else {
-            (excess_square_sum / relative.len() as f64).max(0.0).sqrt()
-        },
+        rms_rel_err_denoised: sky_mean(excess_square_sum).max(0.0).sqrt(),
         compared_pixels: compared,
         sky_pixels: relative.len(),
     }
@@ -352,10 +383,10 @@ mod tests {
             PixelClass::Space,
         ];
         let display = DisplayTransform::new(DVec3::ONE, 1.0);
-        let e = image_errors(&test, &reference, &classes, &display, None);
+        let e = image_errors(&test, &reference, &classes, &display, None, None);
         assert!((e.rms_rel_err_denoised - 0.1).abs() < 1e-12);
         let noisy = [0.05, 0.05, 0.0, 0.0].map(|s| s * white.y);
-        let d = image_errors(&test, &reference, &classes, &display, Some(&noisy));
+        let d = image_errors(&test, &reference, &classes, &display, Some(&noisy), None);
         assert!((d.rms_rel_err_denoised - (0.01f64 - 0.0025).sqrt()).abs() < 1e-12);
         assert_eq!((e.compared_pixels, e.sky_pixels), (3, 2));
         assert!((e.mean_rel_err - 0.1).abs() < 1e-12);
@@ -367,11 +398,36 @@ mod tests {
         // A sky pixel a million times dimmer than the peak is left out of the relative errors.
         let mut dim = reference.clone();
         dim[1] = white * 1e-7;
-        let d = image_errors(&test, &dim, &classes, &display, None);
+        let d = image_errors(&test, &dim, &classes, &display, None, None);
         assert_eq!(d.sky_pixels, 1);
         assert!((d.mean_rel_err - 0.1).abs() < 1e-12);
-        let same = image_errors(&reference, &reference, &classes, &display, None);
+        let same = image_errors(&reference, &reference, &classes, &display, None, None);
         assert_eq!(same.mean_de2000, 0.0);
         assert_eq!(same.psnr_db, f64::INFINITY);
+        // Weights as repeated pixels: the first sky pixel standing for three.
+        let weights = [3.0, 1.0, 1.0, 1.0];
+        let w = image_errors(&test, &reference, &classes, &display, None, Some(&weights));
+        let repeated = image_errors(
+            &[test[0], test[0], test[0], test[1], test[2], test[3]],
+            &[
+                reference[0],
+                reference[0],
+                reference[0],
+                reference[1],
+                reference[2],
+                reference[3],
+            ],
+            &[
+                classes[0], classes[0], classes[0], classes[1], classes[2], classes[3],
+            ],
+            &display,
+            None,
+            None,
+        );
+        assert!((w.psnr_db - repeated.psnr_db).abs() < 1e-9);
+        assert!((w.mean_rel_err - repeated.mean_rel_err).abs() < 1e-12);
+        assert!((w.mean_de2000 - repeated.mean_de2000).abs() < 1e-12);
+        assert_eq!(weighted_quantile(&[(1.0, 1.0), (2.0, 3.0)], 0.5), 2.0);
+        assert_eq!(weighted_quantile(&[(1.0, 3.0), (2.0, 1.0)], 0.5), 1.0);
     }
 }

@@ -1,20 +1,23 @@
 //! The error-against-run-time report (`skyscatter report`): every real-time setting of a grid
-//! (table size scale, 4D table precision, scattering orders, spectral mode) renders the named
-//! views, and each frame is timed and compared with a converged path-traced reference
-//! ([`reference_image`]) by the metrics of [`metrics`]; the twilight and seam checks of
+//! (table size scale, 4D table precision, scattering orders, spectral mode, frame method)
+//! renders the named views at the viewer's 1280×720, and each frame is timed and compared with
+//! a converged path-traced reference ([`reference_image`]) at a stratified sample of the
+//! frame's pixels ([`sample`]) by the metrics of [`metrics`]; the twilight and seam checks of
 //! [`seams`] run on the default setting's tables. [`write`] and [`plot`] turn the results
 //! into `report.md`, `report.csv` and `error_vs_time.png`.
 //!
-//! The real-time frame is the viewer's: [`render_display_only`] (packets, tiles, tone mapping)
-//! is timed, and [`render_display`]'s linear output is converted to absolute CIE XYZ — the RGB
-//! mode's radiance at 680, 550 and 440 nm (through the frame's colour matrix,
-//! [`crate::spectral::rgb_colour`], as the viewer's frames are) read as the viewer shows it
-//! ([`rgb_mode_display_factors`]), precomputed luminance from linear sRGB
-//! ([`linear_srgb_to_xyz`]).
+//! The real-time frame is the viewer's: [`Renderer`] by the setting's frame method,
+//! `render_display_only` (packets, tiles, tone mapping) timed with the camera moving every
+//! frame (so that a direction table is shaded in every timed frame) and only turning, and
+//! `render_display`'s linear output converted to absolute CIE XYZ — the RGB mode's radiance at
+//! 680, 550 and 440 nm (through the frame's colour matrix, [`crate::spectral::rgb_colour`], as
+//! the viewer's frames are) read as the viewer shows it ([`rgb_mode_display_factors`]),
+//! precomputed luminance from linear sRGB ([`linear_srgb_to_xyz`]).
 
 pub mod metrics;
 pub mod plot;
 pub mod reference_image;
+pub mod sample;
 pub mod seams;
 pub mod write;
 
@@ -23,8 +26,8 @@ use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
 use crate::render::coarse::ShadingRate;
 use crate::render::direction_table::DirectionTableSize;
-use crate::render::frame::{render_display, render_display_only, FrameOptions};
-use crate::render::method::FrameMethod;
+use crate::render::frame::FrameOptions;
+use crate::render::method::{FrameMethod, Renderer};
 use crate::render::output::LinearImage;
 use crate::render::shade::Scene;
 use crate::render::tonemap::ToneMapping;
@@ -34,6 +37,7 @@ use crate::tables::Precision;
 use glam::DVec3;
 use metrics::{image_errors, DisplayTransform, ImageErrors};
 use reference_image::ReferenceImage;
+use sample::PixelSample;
 use std::time::Instant;
 
 /// The views of the report (the named views of issue 3 but far-space, whose planet is a few
@@ -50,11 +54,8 @@ pub const REPORT_VIEWS: [&str; 6] = [
 /// Frames rendered before the timed ones (table slabs, caches, the thread pool).
 pub const WARM_UP_FRAMES: usize = 5;
 
-/// The viewer's frame size, at which every setting is also timed.
+/// The viewer's frame size, at which every setting is rendered, compared and timed.
 pub const REALTIME_SIZE: (usize, usize) = (1280, 720);
-
-/// Timed frames per (setting, view) at [`REALTIME_SIZE`].
-pub const REALTIME_FRAMES: usize = 20;
 
 /// Rounds of the interleaved frame timing ([`interleaved_frame_times`]).
 pub const TIMING_ROUNDS: usize = 5;
@@ -290,25 +291,34 @@ pub enum RgbColour {
     PerSunElevation,
 }
 
-/// Resolution, frames and reference convergence of a report run.
+/// Resolution, pixel sample, frames and reference convergence of a report run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReportConfig {
+    /// The frames' size (the viewer's [`REALTIME_SIZE`] unless `--size` says otherwise).
     pub width: usize,
     pub height: usize,
-    /// Timed frames per (setting, view): [`TIMING_ROUNDS`] interleaved rounds of
-    /// `frames / TIMING_ROUNDS`, each after [`WARM_UP_FRAMES`].
+    /// The interior sample's grid (cells across, down) and the most edge pixels sampled
+    /// ([`PixelSample::stratified`]).
+    pub grid: (usize, usize),
+    pub edge_samples: usize,
+    /// Timed frames per (setting, view) at [`REALTIME_SIZE`], moving and again turning:
+    /// [`TIMING_ROUNDS`] interleaved rounds of `frames / TIMING_ROUNDS`, each after
+    /// [`WARM_UP_FRAMES`].
     pub frames: usize,
     pub reference: reference_image::ReferenceImageOptions,
 }
 
 impl ReportConfig {
-    /// `--quick`: 96×54, 200 timed frames, reference to 1.5 % (128 to 1 024 paths per pixel,
-    /// up to 8 192 until the standard error is within 0.6 % of the peak).
+    /// `--quick`: 1280×720 frames compared at a 96×54 grid and up to 1 024 edge pixels, 20
+    /// timed frames, reference to 1.5 % (128 to 1 024 paths per pixel, up to 8 192 until the
+    /// standard error is within 0.6 % of the peak).
     pub fn quick() -> ReportConfig {
         ReportConfig {
-            width: 96,
-            height: 54,
-            frames: 200,
+            width: REALTIME_SIZE.0,
+            height: REALTIME_SIZE.1,
+            grid: (96, 54),
+            edge_samples: 1024,
+            frames: 20,
             reference: reference_image::ReferenceImageOptions {
                 target_rel_stderr: 0.015,
                 batch_samples: 64,
@@ -320,13 +330,16 @@ impl ReportConfig {
         }
     }
 
-    /// The full report: 256×144, 100 timed frames, reference to 0.5 % (256 to 32 768 paths,
-    /// up to 262 144 until the standard error is within 0.2 % of the peak).
+    /// The full report: 1280×720 frames compared at a 256×144 grid and up to 4 096 edge
+    /// pixels, 40 timed frames, reference to 0.5 % (256 to 32 768 paths, up to 262 144 until
+    /// the standard error is within 0.2 % of the peak).
     pub fn full() -> ReportConfig {
         ReportConfig {
-            width: 256,
-            height: 144,
-            frames: 100,
+            width: REALTIME_SIZE.0,
+            height: REALTIME_SIZE.1,
+            grid: (256, 144),
+            edge_samples: 4096,
+            frames: 40,
             reference: reference_image::ReferenceImageOptions {
                 target_rel_stderr: 0.005,
                 batch_samples: 128,
@@ -336,6 +349,11 @@ impl ReportConfig {
                 seed: 1,
             },
         }
+    }
+
+    /// The pixel sample of the frame of `camera` with the sun along `sun`.
+    pub fn sample(&self, atm: &Atmosphere, camera: &Camera, sun: DVec3) -> PixelSample {
+        PixelSample::stratified(atm, camera, sun, self.grid, self.edge_samples)
     }
 }
 
@@ -364,13 +382,14 @@ pub fn view_display(name: &str, atm: &Atmosphere) -> DisplayTransform {
 pub struct Row {
     pub setting: String,
     pub view: String,
+    /// The size of the frames compared.
     pub width: usize,
     pub height: usize,
-    /// Median frame time at the report's resolution, ms.
-    pub frame_ms: f64,
-    /// Median frame time at [`REALTIME_SIZE`], ms: the cost in the viewer (at the report's
-    /// small size a per-frame fixed cost, the camera's table slice, weighs far more).
+    /// Median frame time at [`REALTIME_SIZE`], ms, with the camera moving every frame (a
+    /// direction table shaded in each): the cost in the viewer of a moving camera.
     pub frame_ms_realtime: f64,
+    /// The same with the camera only turning (a direction table kept).
+    pub frame_ms_turn_realtime: f64,
     pub errors: ImageErrors,
 }
 
@@ -414,59 +433,85 @@ fn view_tone(name: &str, mode: SpectralMode) -> ToneMapping {
     }
 }
 
-/// The linear image of the viewer's frame of `scene` (shaded in `mode`) for report view
-/// `name` at `config`'s resolution ([`render_display`]), as absolute XYZ.
+/// The viewer's frame of `scene` shaded in `mode` by `method` for report view `name` at
+/// `config`'s resolution (`render_display`'s linear frame), as absolute XYZ, at the pixels of
+/// `sample` (every pixel if `None`).
 pub fn render_view(
     name: &str,
     scene: &Scene,
-    mode: SpectralMode,
+    (mode, method): (SpectralMode, FrameMethod),
     atm: &Atmosphere,
     config: &ReportConfig,
+    sample: Option<&PixelSample>,
 ) -> Option<Vec<DVec3>> {
     let (camera, sun) = view_camera(name, atm, config)?;
     let mut linear = LinearImage::new(config.width, config.height);
     let mut display = vec![0u32; config.width * config.height];
-    render_display(
-        scene,
-        &camera,
-        sun,
-        Projection::Perspective,
-        &view_tone(name, mode),
-        FrameOptions::default(),
-        &mut linear,
-        &mut display,
-    );
-    Some(image_xyz(&linear, mode, atm))
+    Renderer::new(scene, method)
+        .frame(
+            &camera,
+            sun,
+            Projection::Perspective,
+            FrameOptions::default(),
+        )
+        .render_display(&view_tone(name, mode), &mut linear, &mut display);
+    let xyz = image_xyz(&linear, mode, atm);
+    Some(match sample {
+        Some(sample) => sample.pick(&xyz),
+        None => xyz,
+    })
 }
 
-/// Wall times (ms) of `frames` display frames of report view `name` at `config`'s
-/// resolution as the viewer renders them ([`render_display_only`]: no linear frame), after
-/// [`WARM_UP_FRAMES`].
+/// How the camera changes between the timed frames of [`time_view`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Between two positions 3 m apart along the vertical: a direction table is shaded in
+    /// every frame.
+    Move,
+    /// Between two view directions 0.1° apart in azimuth: a direction table is kept.
+    Turn,
+}
+
+/// The two poses of `view` that timed frames alternate between.
+fn poses(view: &crate::render::camera::View, motion: Motion) -> [crate::render::camera::View; 2] {
+    let mut other = *view;
+    match motion {
+        Motion::Move => other.altitude_km += 0.003,
+        Motion::Turn => other.view_azimuth_deg += 0.1,
+    }
+    [*view, other]
+}
+
+/// Wall times (ms) of `frames` display frames of report view `name` at [`REALTIME_SIZE`] as
+/// the viewer renders them (`render_display_only` by `method`: no linear frame), the camera
+/// alternating between the two poses of `motion`, after [`WARM_UP_FRAMES`].
 pub fn time_view(
     name: &str,
     scene: &Scene,
-    mode: SpectralMode,
+    (mode, method): (SpectralMode, FrameMethod),
     atm: &Atmosphere,
-    config: &ReportConfig,
+    motion: Motion,
     frames: usize,
 ) -> Option<Vec<f64>> {
-    let (camera, sun) = view_camera(name, atm, config)?;
+    let view = named_view(name)?;
+    let (w, h) = REALTIME_SIZE;
+    let cameras = poses(&view, motion).map(|v| Camera::new(&v, atm.bottom_radius_km, w, h));
+    let sun = sun_direction(&view);
     let tone = view_tone(name, mode);
-    let mut display = vec![0u32; config.width * config.height];
-    let options = FrameOptions::default();
-    let projection = Projection::Perspective;
+    let mut display = vec![0u32; w * h];
+    let mut renderer = Renderer::new(scene, method);
     let mut times_ms = Vec::with_capacity(frames);
     for i in 0..frames + WARM_UP_FRAMES {
+        let camera = &cameras[i % 2];
         let start = Instant::now();
-        render_display_only(
-            scene,
-            &camera,
-            sun,
-            projection,
-            &tone,
-            options,
-            &mut display,
-        );
+        renderer
+            .frame(
+                camera,
+                sun,
+                Projection::Perspective,
+                FrameOptions::default(),
+            )
+            .render_display_only(&tone, &mut display);
         if i >= WARM_UP_FRAMES {
             times_ms.push(start.elapsed().as_secs_f64() * 1e3);
         }
@@ -474,7 +519,8 @@ pub fn time_view(
     Some(times_ms)
 }
 
-/// The errors of the frame `xyz` of view `name` against `reference`.
+/// The errors of the frame `xyz` of view `name` (at the reference's sample pixels) against
+/// `reference`, weighted as the sample says.
 pub fn view_errors(
     name: &str,
     xyz: &[DVec3],
@@ -487,37 +533,47 @@ pub fn view_errors(
         &reference.classes,
         &view_display(name, atm),
         Some(&reference.stderr_y),
+        Some(&reference.weights),
     )
 }
 
-/// Frame times of every (scene, view) pair, interleaved so that a noisy machine slows all of
-/// them alike: `rounds` rounds, each rendering every pair `frames_per_round` times (after the
-/// warm-up); returns the median per pair (ms), indexed `[scene][view]`.
+/// Frame times of every (scene, view) pair at [`REALTIME_SIZE`], interleaved so that a noisy
+/// machine slows all of them alike: `rounds` rounds, each rendering every pair
+/// `frames_per_round` times (after the warm-up) with the camera moving and then turning;
+/// returns the medians per pair (ms, moving and turning), indexed `[scene][view]`.
 pub fn interleaved_frame_times(
-    scenes: &[(&Scene, SpectralMode)],
+    scenes: &[(&Scene, SpectralMode, FrameMethod)],
     views: &[&str],
     atm: &Atmosphere,
-    config: &ReportConfig,
     rounds: usize,
     frames_per_round: usize,
     progress: &dyn Fn(),
-) -> Vec<Vec<f64>> {
-    let mut samples = vec![vec![Vec::new(); views.len()]; scenes.len()];
+) -> Vec<Vec<(f64, f64)>> {
+    let mut samples = vec![vec![(Vec::new(), Vec::new()); views.len()]; scenes.len()];
     for _ in 0..rounds.max(1) {
-        for (k, (scene, mode)) in scenes.iter().enumerate() {
+        for (k, (scene, mode, method)) in scenes.iter().enumerate() {
             for (v, view) in views.iter().enumerate() {
-                if let Some(times) =
-                    time_view(view, scene, *mode, atm, config, frames_per_round.max(1))
-                {
-                    samples[k][v].extend(times);
+                let how = (*mode, *method);
+                let frames = frames_per_round.max(1);
+                if let Some(t) = time_view(view, scene, how, atm, Motion::Move, frames) {
+                    samples[k][v].0.extend(t);
+                }
+                if let Some(t) = time_view(view, scene, how, atm, Motion::Turn, frames) {
+                    samples[k][v].1.extend(t);
                 }
             }
             progress();
         }
     }
+    let median = |t: &[f64]| metrics::quantile(t, 0.5);
     samples
         .iter()
-        .map(|per_view| per_view.iter().map(|t| metrics::quantile(t, 0.5)).collect())
+        .map(|per_view| {
+            per_view
+                .iter()
+                .map(|(m, t)| (median(m), median(t)))
+                .collect()
+        })
         .collect()
 }
 

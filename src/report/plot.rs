@@ -1,8 +1,11 @@
 //! `error_vs_time.png`: one point per setting — mean frame time over the views at the viewer's
-//! 1280×720 (x, ms, axis from 0) against
+//! 1280×720 with the camera moving (x, ms, axis from 0) against
 //! the mean over the views of the RMS relative luminance error on sky pixels with the
-//! reference's noise removed (y, %, log scale) — with the Pareto front drawn through the undominated settings. Drawn with
-//! `plotters` into an RGB buffer (text in the bundled DejaVu Sans) and written as PNG.
+//! reference's noise removed (y, %, log scale) — with the Pareto front drawn through the
+//! undominated settings. Labels are placed so that none overlaps another: the front's and the
+//! default's first, each beside its point or moved away with a leader line; another setting's
+//! label is left out where no place is free. Drawn with `plotters` into an RGB buffer (text in
+//! the bundled DejaVu Sans) and written as PNG.
 
 use super::write::{pareto_front, Summary};
 use plotters::prelude::*;
@@ -82,7 +85,7 @@ fn draw_on<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .y_labels(24)
-        .x_desc("frame time at 1280×720, mean over the views (ms)")
+        .x_desc("frame time at 1280×720, camera moving, mean over the views (ms)")
         .y_desc("RMS relative luminance error, sky, reference noise removed (%)")
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
@@ -104,14 +107,37 @@ fn draw_on<DB: DrawingBackend>(
         .draw_series(points.iter().map(|&p| Circle::new(p, 5, BLUE.filled())))?
         .label("setting")
         .legend(|(x, y)| Circle::new((x + 12, y), 5, BLUE.filled()));
-    chart.draw_series(summaries.iter().zip(&points).map(|(s, &p)| {
-        let label = if s.setting == super::DEFAULT_SETTING {
-            format!("{} (viewer)", s.setting)
-        } else {
-            s.setting.clone()
-        };
-        Text::new(label, p, ("sans-serif", 15)).into_dyn()
-    }))?;
+    let front_set = pareto_front(summaries);
+    let labels = place_labels(
+        summaries
+            .iter()
+            .zip(&points)
+            .enumerate()
+            .map(|(i, (s, p))| {
+                let text = if s.setting == super::DEFAULT_SETTING {
+                    format!("{} (viewer)", s.setting)
+                } else {
+                    s.setting.clone()
+                };
+                let must = front_set.contains(&i) || s.setting == super::DEFAULT_SETTING;
+                (text, chart.backend_coord(p), must)
+            })
+            .collect(),
+        root.dim_in_pixel(),
+    );
+    for label in labels {
+        if label.leader {
+            root.draw(&PathElement::new(
+                vec![label.point, label.anchor],
+                BLACK.mix(0.5).stroke_width(1),
+            ))?;
+        }
+        root.draw(&Text::new(
+            label.text,
+            label.corner,
+            ("sans-serif", LABEL_FONT),
+        ))?;
+    }
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -120,6 +146,90 @@ fn draw_on<DB: DrawingBackend>(
         .border_style(BLACK)
         .draw()?;
     Ok(())
+}
+
+/// Label text height in pixels.
+const LABEL_FONT: u32 = 15;
+
+/// A placed label: its text, top-left corner, the point it names, where a leader line from
+/// the point ends (`leader` if it is drawn).
+struct Label {
+    text: String,
+    corner: (i32, i32),
+    point: (i32, i32),
+    anchor: (i32, i32),
+    leader: bool,
+}
+
+/// Places `(text, point, must)` labels (pixel coordinates) inside `size` without overlap: the
+/// `must` ones first, each at the first free place of a ring of offsets around its point (right,
+/// left, above, below, then the same twice and three times as far, with a leader line); a
+/// label with no free place is placed anyway if `must` (at its first place), else left out.
+fn place_labels(items: Vec<(String, (i32, i32), bool)>, size: (u32, u32)) -> Vec<Label> {
+    let (w, h) = (size.0 as i32, size.1 as i32);
+    let text_size = |t: &str| {
+        (
+            (t.chars().count() as f64 * 0.56 * LABEL_FONT as f64) as i32 + 4,
+            LABEL_FONT as i32 + 4,
+        )
+    };
+    let mut order: Vec<usize> = (0..items.len()).collect();
+    order.sort_by_key(|&i| !items[i].2);
+    let mut taken: Vec<(i32, i32, i32, i32)> = items
+        .iter()
+        .map(|(_, (x, y), _)| (x - 6, y - 6, x + 6, y + 6))
+        .collect();
+    let mut labels = Vec::new();
+    for i in order {
+        let (text, (px, py), must) = (&items[i].0, items[i].1, items[i].2);
+        let (tw, th) = text_size(text);
+        let mut first = None;
+        let mut placed = None;
+        for ring in 1..=3 {
+            let d = 10 * ring;
+            let candidates = [
+                (px + d, py - th / 2),
+                (px - d - tw, py - th / 2),
+                (px - tw / 2, py - d - th),
+                (px - tw / 2, py + d),
+                (px + d, py - d - th),
+                (px + d, py + d),
+                (px - d - tw, py - d - th),
+                (px - d - tw, py + d),
+            ];
+            for (x, y) in candidates {
+                let rect = (x, y, x + tw, y + th);
+                let inside = x >= 0 && y >= 0 && x + tw <= w && y + th <= h;
+                if !inside {
+                    continue;
+                }
+                first.get_or_insert((rect, ring));
+                let free = taken
+                    .iter()
+                    .all(|t| rect.2 <= t.0 || t.2 <= rect.0 || rect.3 <= t.1 || t.3 <= rect.1);
+                if free {
+                    placed = Some((rect, ring));
+                    break;
+                }
+            }
+            if placed.is_some() {
+                break;
+            }
+        }
+        let Some((rect, ring)) = placed.or(if must { first } else { None }) else {
+            continue;
+        };
+        taken.push(rect);
+        let anchor = (px.clamp(rect.0, rect.2), py.clamp(rect.1, rect.3));
+        labels.push(Label {
+            text: text.clone(),
+            corner: (rect.0 + 2, rect.1 + 2),
+            point: (px, py),
+            anchor,
+            leader: ring > 1,
+        });
+    }
+    labels
 }
 
 /// Draws the plot and writes it to `path` as PNG.
@@ -134,12 +244,50 @@ pub fn write_png(summaries: &[Summary], title: &str, path: &Path) -> Result<(), 
 mod tests {
     use super::*;
 
+    /// Crowded points: every label that is placed overlaps no other, and the must-have ones
+    /// are all placed.
+    #[test]
+    fn labels_do_not_overlap() {
+        let items: Vec<(String, (i32, i32), bool)> = (0..30)
+            .map(|i| {
+                (
+                    format!("setting-{i}"),
+                    (400 + 3 * i, 300 + 2 * i),
+                    i % 7 == 0,
+                )
+            })
+            .collect();
+        let labels = place_labels(items, (1100, 700));
+        let rects: Vec<(i32, i32, i32, i32)> = labels
+            .iter()
+            .map(|l| {
+                let w = (l.text.len() as f64 * 0.56 * LABEL_FONT as f64) as i32;
+                (
+                    l.corner.0,
+                    l.corner.1,
+                    l.corner.0 + w,
+                    l.corner.1 + LABEL_FONT as i32,
+                )
+            })
+            .collect();
+        for (i, a) in rects.iter().enumerate() {
+            for b in &rects[i + 1..] {
+                let apart = a.2 <= b.0 || b.2 <= a.0 || a.3 <= b.1 || b.3 <= a.1;
+                assert!(apart, "{a:?} overlaps {b:?}");
+            }
+        }
+        for i in (0..30).step_by(7) {
+            let name = format!("setting-{i}");
+            assert!(labels.iter().any(|l| l.text == name), "{name} not placed");
+        }
+    }
+
     #[test]
     fn plot_draws_points_and_text() {
         let s = |name: &str, ms: f64, rel: f64| Summary {
             setting: name.into(),
-            frame_ms: ms,
             frame_ms_realtime: ms,
+            frame_ms_turn_realtime: ms,
             min_psnr_db: 40.0,
             min_psnr_view: "v".into(),
             mean_rel_err: rel,

@@ -1,4 +1,5 @@
-//! Reference images: the path tracer ([`crate::reference`]) run for every pixel of a view,
+//! Reference images: the path tracer ([`crate::reference`]) run at the sample pixels of a
+//! view's frame ([`PixelSample`]: every pixel, or a stratified sample of a full-size frame),
 //! sampled until the luminance of each pixel reaches a relative standard error.
 //!
 //! Each pixel's XYZ comes from [`Reference::radiance_xyz_stratified`] (wavelengths
@@ -16,6 +17,7 @@
 //! for a given seed and thread count-independent (each round is).
 
 use super::metrics::PixelClass;
+use super::sample::PixelSample;
 use crate::atmosphere::{spectra::MAX_LUMINOUS_EFFICACY, Atmosphere};
 use crate::reference::{Reference, ReferenceOptions};
 use crate::render::camera::Camera;
@@ -48,13 +50,18 @@ pub struct ReferenceImageOptions {
     pub seed: u64,
 }
 
-/// A converged reference image: absolute CIE XYZ per pixel (Y in cd m⁻², the unit of
-/// [`crate::spectral::colour`]), the standard error of Y, paths used, and the class of each
-/// pixel's ray; row-major.
+/// A converged reference image at the pixels of a [`PixelSample`]: absolute CIE XYZ per
+/// sample pixel (Y in cd m⁻², the unit of [`crate::spectral::colour`]), the standard error of
+/// Y, paths used, the class of each pixel's ray and the frame pixels it stands for, in the
+/// sample's order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceImage {
+    /// The frame's size.
     pub width: usize,
     pub height: usize,
+    /// `(x, y)` of each sample pixel and the frame pixels it stands for.
+    pub pixels: Vec<(usize, usize)>,
+    pub weights: Vec<f64>,
     pub xyz: Vec<DVec3>,
     pub stderr_y: Vec<f64>,
     pub samples: Vec<usize>,
@@ -132,8 +139,7 @@ pub fn classify_ray(atm: &Atmosphere, camera: DVec3, direction: DVec3, sun: DVec
 }
 
 /// Renders the reference image of `camera` (pixel centres, [`Camera::ray`]) with the sun in
-/// direction `sun`: sky and ground through the air, no sun disc. `progress(done, total)`
-/// is called after each pixel batch with path counts so far against the most there can be.
+/// direction `sun` at every pixel whose ray is compared ([`PixelSample::every_pixel`]).
 pub fn render_reference_image(
     atm: &Atmosphere,
     camera: &Camera,
@@ -141,16 +147,30 @@ pub fn render_reference_image(
     options: &ReferenceImageOptions,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> ReferenceImage {
+    let sample = PixelSample::every_pixel(atm, camera, sun);
+    render_reference_sample(atm, camera, &sample, sun, options, progress)
+}
+
+/// Renders the reference of the frame of `camera` at the pixels of `sample` (pixel centres,
+/// [`Camera::ray`]) with the sun in direction `sun`: sky and ground through the air, no sun
+/// disc. `progress(done, total)` is called after each pixel batch with path counts so far
+/// against the most there can be.
+pub fn render_reference_sample(
+    atm: &Atmosphere,
+    camera: &Camera,
+    sample: &PixelSample,
+    sun: DVec3,
+    options: &ReferenceImageOptions,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> ReferenceImage {
     let start = std::time::Instant::now();
     let (width, height) = (camera.width, camera.height);
-    let rays: Vec<DVec3> = (0..height)
-        .flat_map(|y| (0..width).map(move |x| (x, y)))
-        .map(|(x, y)| camera.ray(x, y))
-        .collect();
-    let classes: Vec<PixelClass> = rays
+    let rays: Vec<DVec3> = sample
+        .pixels
         .iter()
-        .map(|d| classify_ray(atm, camera.position, *d, sun))
+        .map(|&(x, y)| camera.ray(x, y))
         .collect();
+    let classes = sample.classes.clone();
     let mut pixels: Vec<Pixel> = classes
         .iter()
         .map(|c| Pixel {
@@ -227,6 +247,8 @@ pub fn render_reference_image(
     ReferenceImage {
         width,
         height,
+        pixels: sample.pixels.clone(),
+        weights: sample.weights.clone(),
         xyz: pixels.iter().map(|p| p.mean).collect(),
         stderr_y: pixels.iter().map(Pixel::stderr_y).collect(),
         samples: pixels.iter().map(|p| p.n).collect(),
@@ -253,7 +275,8 @@ impl ReferenceImage {
     }
 
     /// The best PSNR any image can reach against this reference, from its own noise alone:
-    /// `10 log₁₀(Y_peak² / mean stderr(Y)²)` over the compared pixels.
+    /// `10 log₁₀(Y_peak² / mean stderr(Y)²)` over the compared pixels, the mean weighted as
+    /// the PSNR's is.
     pub fn noise_floor_psnr_db(&self) -> f64 {
         let compared: Vec<usize> = (0..self.classes.len())
             .filter(|&i| self.classes[i].compared())
@@ -262,11 +285,12 @@ impl ReferenceImage {
             return f64::INFINITY;
         }
         let peak = super::metrics::compared_peak_y(&self.xyz, &self.classes);
+        let weight: f64 = compared.iter().map(|&i| self.weights[i]).sum();
         let mse = compared
             .iter()
-            .map(|&i| self.stderr_y[i] * self.stderr_y[i])
+            .map(|&i| self.weights[i] * self.stderr_y[i] * self.stderr_y[i])
             .sum::<f64>()
-            / compared.len() as f64;
+            / weight;
         if mse == 0.0 {
             f64::INFINITY
         } else {

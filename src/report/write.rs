@@ -34,6 +34,12 @@ pub struct ReferenceRun {
     /// PSNR of the reference's own noise ([`super::reference_image::ReferenceImage::noise_floor_psnr_db`]).
     pub noise_floor_psnr_db: f64,
     pub truncated_throughput: f64,
+    /// Pixels of the frame sampled: edge pixels (and the edge stratum's size) and interior
+    /// pixels (and the interior's size); see [`super::sample`].
+    pub edge_samples: usize,
+    pub edge_pixels: usize,
+    pub interior_samples: usize,
+    pub interior_pixels: usize,
 }
 
 /// Everything a report holds.
@@ -57,10 +63,11 @@ pub struct Report {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
     pub setting: String,
-    /// Mean over the views of the median frame time at the report's resolution, ms.
-    pub frame_ms: f64,
-    /// The same at [`super::REALTIME_SIZE`], ms (the plot's x and the time of the bars).
+    /// Mean over the views of the median frame time at [`super::REALTIME_SIZE`] with the
+    /// camera moving, ms (the plot's x and the time of the bars).
     pub frame_ms_realtime: f64,
+    /// The same with the camera only turning.
+    pub frame_ms_turn_realtime: f64,
     pub min_psnr_db: f64,
     pub min_psnr_view: String,
     pub mean_rel_err: f64,
@@ -71,10 +78,11 @@ pub struct Summary {
 }
 
 /// The CSV header of `report.csv`.
-pub const CSV_HEADER: &str =
-    "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,p95_rel_err,max_rel_err,mean_de2000";
+pub const CSV_HEADER: &str = "setting,view,width,height,frame_ms_1280x720,frame_ms_turn_1280x720,\
+                              psnr_db,mean_rel_err,p95_rel_err,max_rel_err,mean_de2000";
 
-/// `report.csv`: [`CSV_HEADER`] and one line per row (errors as fractions).
+/// `report.csv`: [`CSV_HEADER`] and one line per row (errors as fractions; frame times with
+/// the camera moving every frame and only turning).
 pub fn csv(rows: &[Row]) -> String {
     let mut out = String::from(CSV_HEADER);
     out.push('\n');
@@ -82,12 +90,13 @@ pub fn csv(rows: &[Row]) -> String {
         let e = &r.errors;
         let _ = writeln!(
             out,
-            "{},{},{},{},{:.4},{:.2},{:.5},{:.5},{:.5},{:.4}",
+            "{},{},{},{},{:.4},{:.4},{:.2},{:.5},{:.5},{:.5},{:.4}",
             r.setting,
             r.view,
             r.width,
             r.height,
-            r.frame_ms,
+            r.frame_ms_realtime,
+            r.frame_ms_turn_realtime,
             e.psnr_db,
             e.mean_rel_err,
             e.p95_rel_err,
@@ -117,8 +126,9 @@ pub fn summaries(rows: &[Row]) -> Vec<Summary> {
                 .expect("a setting has rows");
             Summary {
                 setting: name.to_string(),
-                frame_ms: mine.iter().map(|r| r.frame_ms).sum::<f64>() / n,
                 frame_ms_realtime: mine.iter().map(|r| r.frame_ms_realtime).sum::<f64>() / n,
+                frame_ms_turn_realtime: mine.iter().map(|r| r.frame_ms_turn_realtime).sum::<f64>()
+                    / n,
                 min_psnr_db: worst.errors.psnr_db,
                 min_psnr_view: worst.view.clone(),
                 mean_rel_err: mine.iter().map(|r| r.errors.mean_rel_err).sum::<f64>() / n,
@@ -176,17 +186,31 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         md,
         "Produced by `{}` in {:.0} s ({} threads). Every setting renders the views at {}×{} with \
-         the viewer's real-time frame (`render_display_only`: packets, tiles, tone mapping; the errors from `render_display`'s linear frame of the same shading); frame \
-         time is the median of {} frames after {} warm-up frames. Errors are against a spectral \
-         path-traced reference of the same atmosphere (no tables; 360–830 nm, CIE 1931), both \
-         in absolute CIE XYZ: the RGB mode's radiance at 680/550/440 nm white-balanced to the sun as the viewer shows it (`L_c / E_c` of the sun's irradiance E at each wavelength, times the sun's linear sRGB), precomputed luminance from linear sRGB.\n",
+         the viewer's real-time frame (`Renderer` by the setting's frame method; \
+         `render_display_only`: packets, tiles, tone mapping; the errors from `render_display`'s \
+         linear frame of the same shading). Frame time is the median of {} frames at 1280×720 \
+         after {} warm-up frames, in {} rounds interleaved over the settings, with the camera \
+         moving 3 m between frames (so that a per-position direction table is shaded in every \
+         timed frame), and again with the camera only turning 0.1°. The errors are measured at \
+         a stratified sample of each frame's pixels (a {}×{} grid over the interior and up to {} \
+         pixels along the horizon, the planet's and the atmosphere's edges and around the sun, \
+         each weighted by the pixels of its stratum: the weighted means estimate the frame's), \
+         against a spectral path-traced reference of the same atmosphere at those pixels (no \
+         tables; 360–830 nm, CIE 1931), both in absolute CIE XYZ: the RGB mode's radiance at \
+         680/550/440 nm white-balanced to the sun as the viewer shows it (`L_c / E_c` of the \
+         sun's irradiance E at each wavelength, times the sun's linear sRGB), precomputed \
+         luminance from linear sRGB.\n",
         report.command,
         report.seconds,
         report.threads,
         c.width,
         c.height,
         c.frames,
-        super::WARM_UP_FRAMES
+        super::WARM_UP_FRAMES,
+        super::TIMING_ROUNDS,
+        c.grid.0,
+        c.grid.1,
+        c.edge_samples
     );
     let _ = writeln!(
         md,
@@ -215,14 +239,18 @@ pub fn markdown(report: &Report) -> String {
     );
     let _ = writeln!(
         md,
-        "| view | seconds | paths/pixel median (max) | rel. stderr of Y, median / p95 (%) | noise-floor PSNR (dB) | mean rel. err of the noise alone (%) | truncated throughput |"
+        "| view | pixels sampled: edge (of) / interior (of) | seconds | paths/pixel median (max) | rel. stderr of Y, median / p95 (%) | noise-floor PSNR (dB) | mean rel. err of the noise alone (%) | truncated throughput |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for r in &report.references {
         let _ = writeln!(
             md,
-            "| {} | {:.0} | {} ({}) | {} / {} | {:.1} | {} | {:.1e} |",
+            "| {} | {} ({}) / {} ({}) | {:.0} | {} ({}) | {} / {} | {:.1} | {} | {:.1e} |",
             r.view,
+            r.edge_samples,
+            r.edge_pixels,
+            r.interior_samples,
+            r.interior_pixels,
             r.seconds,
             r.median_samples,
             r.max_samples,
@@ -262,15 +290,16 @@ pub fn markdown(report: &Report) -> String {
         let _ = writeln!(md, "### {view}\n");
         let _ = writeln!(
             md,
-            "| setting | frame ms | PSNR dB | mean / p95 / max rel. err (%) | RMS rel. err, reference noise removed (%) | mean ΔE00 |\n|---|---|---|---|---|---|"
+            "| setting | frame ms at 1280×720, moving / turning | PSNR dB | mean / p95 / max rel. err (%) | RMS rel. err, reference noise removed (%) | mean ΔE00 |\n|---|---|---|---|---|---|"
         );
         for r in report.rows.iter().filter(|r| r.view == view) {
             let e = &r.errors;
             let _ = writeln!(
                 md,
-                "| {} | {:.3} | {:.2} | {} / {} / {} | {} | {:.3} |",
+                "| {} | {:.2} / {:.2} | {:.2} | {} / {} / {} | {} | {:.3} |",
                 r.setting,
-                r.frame_ms,
+                r.frame_ms_realtime,
+                r.frame_ms_turn_realtime,
                 e.psnr_db,
                 percent(e.mean_rel_err),
                 percent(e.p95_rel_err),
@@ -299,13 +328,14 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     let _ = writeln!(md, "\n## Summary\n");
     let _ = writeln!(
         md,
-        "Frame time: mean over the views of each view's median, at the report's resolution and \
-         at the viewer's 1280×720 (interleaved over the settings). ★: on the Pareto front of the \
-         1280×720 frame time and the mean over the views of the RMS relative error with the reference's noise removed.\n"
+        "Frame time: mean over the views of each view's median at the viewer's 1280×720 \
+         (interleaved over the settings), with the camera moving every frame, and only turning. \
+         ★: on the Pareto front of the moving frame time and the mean over the views of the RMS \
+         relative error with the reference's noise removed.\n"
     );
     let _ = writeln!(
         md,
-        "| setting | frame ms | frame ms at 1280×720 | × default at 1280×720 | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | same, RMS with the reference noise removed (%) | mean of views' mean rel. err (%) | mean of views' RMS rel. err, noise removed (%) | worst mean ΔE00 |"
+        "| setting | frame ms at 1280×720 | × default | turning: frame ms | worst PSNR dB (view) | mean rel. err, ground-noon / ground-sunset / airliner (%) | same, RMS with the reference noise removed (%) | mean of views' mean rel. err (%) | mean of views' RMS rel. err, noise removed (%) | worst mean ΔE00 |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for (i, s) in sums.iter().enumerate() {
@@ -321,12 +351,12 @@ pub fn summary_markdown(rows: &[Row]) -> String {
         let _ =
             writeln!(
             md,
-            "| {}{} | {:.3} | {:.2} | {} | {:.2} ({}) | {} / {} / {} | {} / {} / {} | {} | {} | {:.3} |",
+            "| {}{} | {:.2} | {} | {:.2} | {:.2} ({}) | {} / {} / {} | {} / {} / {} | {} | {} | {:.3} |",
             s.setting,
             if front.contains(&i) { " ★" } else { "" },
-            s.frame_ms,
             s.frame_ms_realtime,
             default_ms.map_or("–".to_string(), |d| format!("{:.2}", s.frame_ms_realtime / d)),
+            s.frame_ms_turn_realtime,
             s.min_psnr_db,
             s.min_psnr_view,
             key("ground-noon"),
@@ -472,50 +502,112 @@ pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
         .iter()
         .find(|s| s.setting == DEFAULT_SETTING)
         .map_or(f64::NAN, |s| s.frame_ms_realtime);
-    let fast: Vec<&Summary> = sums
-        .iter()
-        .filter(|s| s.min_psnr_db >= 40.0 && s.frame_ms_realtime <= 0.5 * default_ms)
-        .collect();
-    let (lo, hi) = sums.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), s| {
-        (
-            lo.min(s.frame_ms_realtime / default_ms),
-            hi.max(s.frame_ms_realtime / default_ms),
-        )
-    });
-    if fast.is_empty() {
-        let _ = write!(
-            md,
-            "- A setting with ≥ 40 dB on every view at ≤ ½ the default frame time: **none**. \
-             At 1280×720 the settings' frame times are {lo:.2}–{hi:.2} × the default's."
-        );
-        if lo > 0.75 {
-            let _ = write!(
-                md,
-                " The real-time frame does the same work whatever the tables — per pixel the \
-                 same table cuts (a (mu, nu) slice at the camera, slabs at the ground and the \
-                 top, rows of the 2D tables, all read at f32 from tables of either precision) \
-                 and the same ray arithmetic — so table size, precision, orders and spectral \
-                 mode change the error, not the time; a faster frame needs fewer pixels \
-                 shaded, which this grid does not vary."
-            );
-        }
-        md.push('\n');
-    } else {
+    for (db, ratio, goal, goal_text, ratio_text) in
+        [(40.0, 0.5, 0.2, "⅕", "½"), (35.0, 0.2, 0.1, "1/10", "⅕")]
+    {
         let _ = writeln!(
             md,
-            "- A setting with ≥ 40 dB on every view at ≤ ½ the default frame time: {}.",
-            fast.iter()
+            "{}",
+            speed_bar(
+                &sums,
+                default_ms,
+                db,
+                (ratio, ratio_text),
+                (goal, goal_text)
+            )
+        );
+    }
+    md.push_str(&default_bar(rows, &sums, default_ms));
+    md
+}
+
+/// The bar "a setting with ≥ `db` dB on every view at ≤ `ratio` × the default's frame time
+/// (goal ≤ `goal` ×)": which settings pass, the fastest first.
+fn speed_bar(
+    sums: &[Summary],
+    default_ms: f64,
+    db: f64,
+    (ratio, ratio_text): (f64, &str),
+    (goal, goal_text): (f64, &str),
+) -> String {
+    let mut fast: Vec<&Summary> = sums
+        .iter()
+        .filter(|s| s.min_psnr_db >= db && s.frame_ms_realtime <= ratio * default_ms)
+        .collect();
+    fast.sort_by(|a, b| a.frame_ms_realtime.total_cmp(&b.frame_ms_realtime));
+    let head = format!(
+        "- A setting with ≥ {db:.0} dB on every view at ≤ {ratio_text} the default's 1280×720 \
+         frame time with the camera moving (goal ≤ {goal_text}):"
+    );
+    if fast.is_empty() {
+        let (lo, hi) = sums.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), s| {
+            let r = s.frame_ms_realtime / default_ms;
+            (lo.min(r), hi.max(r))
+        });
+        return format!(
+            "{head} **none**. The settings' frame times are {lo:.2}–{hi:.2} × the default's."
+        );
+    }
+    let goal_met = fast
+        .iter()
+        .any(|s| s.frame_ms_realtime <= goal * default_ms);
+    format!(
+        "{head} **pass**{} — {}.",
+        if goal_met {
+            ", goal met"
+        } else {
+            ", goal not met"
+        },
+        fast.iter()
+            .map(|s| format!(
+                "{} ({:.3} × default, worst {:.1} dB, {})",
+                s.setting,
+                s.frame_ms_realtime / default_ms,
+                s.min_psnr_db,
+                s.min_psnr_view
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+/// The bar "a setting faster than the default and at least as accurate (PSNR) on every view":
+/// such a setting would become the default.
+fn default_bar(rows: &[Row], sums: &[Summary], default_ms: f64) -> String {
+    let psnr = |setting: &str, view: &str| row(rows, setting, view).map(|r| r.errors.psnr_db);
+    let views: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.setting == DEFAULT_SETTING)
+        .map(|r| r.view.as_str())
+        .collect();
+    let better: Vec<&Summary> = sums
+        .iter()
+        .filter(|s| s.setting != DEFAULT_SETTING && s.frame_ms_realtime < default_ms)
+        .filter(|s| {
+            views.iter().all(|v| {
+                matches!((psnr(&s.setting, v), psnr(DEFAULT_SETTING, v)), (Some(a), Some(b)) if a >= b)
+            })
+        })
+        .collect();
+    if better.is_empty() {
+        "- A setting faster than the default and at least as accurate (PSNR) on every view: \
+         **none** — the default stays the viewer's.\n"
+            .to_string()
+    } else {
+        format!(
+            "- A setting faster than the default and at least as accurate (PSNR) on every view: \
+             {}.\n",
+            better
+                .iter()
                 .map(|s| format!(
-                    "{} ({:.2} × default, worst {:.1} dB)",
+                    "{} ({:.3} × default)",
                     s.setting,
-                    s.frame_ms_realtime / default_ms,
-                    s.min_psnr_db
+                    s.frame_ms_realtime / default_ms
                 ))
                 .collect::<Vec<_>>()
                 .join(", ")
-        );
+        )
     }
-    md
 }
 
 #[cfg(test)]
@@ -529,8 +621,8 @@ mod tests {
             view: view.into(),
             width: 4,
             height: 2,
-            frame_ms,
             frame_ms_realtime: frame_ms * 10.0,
+            frame_ms_turn_realtime: frame_ms * 5.0,
             errors: ImageErrors {
                 psnr_db: psnr,
                 mean_rel_err: rel,
@@ -570,7 +662,7 @@ mod tests {
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines.len(), 3);
-        assert!(lines[1].starts_with("default,a,4,2,2.0000,45.00,0.01000,"));
+        assert!(lines[1].starts_with("default,a,4,2,20.0000,10.0000,45.00,0.01000,"));
         let bars = bars_markdown(&rows, &[]);
         assert!(bars.contains("lowest 45.00 dB"), "{bars}");
         assert!(bars.contains("**none**"), "{bars}");
@@ -620,6 +712,10 @@ mod tests {
             noise_mean_rel_err: 0.008,
             noise_floor_psnr_db: floor,
             truncated_throughput: 0.0,
+            edge_samples: 0,
+            edge_pixels: 0,
+            interior_samples: 8,
+            interior_pixels: 8,
         };
         let rows = [
             row("default", "ground-noon", 2.0, 45.0, 0.01),
