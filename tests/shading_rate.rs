@@ -62,10 +62,10 @@ fn psnr_db(test: &LinearImage, reference: &LinearImage) -> f64 {
     }
 }
 
-/// ½ and ¼ rate per pixel and from a 128×64 table, at 320×180 (shading points 8 and 16
-/// pixels of a 1280×720 frame apart): at least 70 dB of luminance PSNR against the frame at
-/// every pixel by the same source on every named view (measured worst: ½ 83.7 dB, ¼ 73.8 dB,
-/// both twilight from the table).
+/// ½, ¼ and ⅛ rate per pixel and from a 128×64 table, at 320×180 (shading points 8, 16 and
+/// 32 pixels of a 1280×720 frame apart): at least 70 dB (⅛: 60 dB) of luminance PSNR against
+/// the frame at every pixel by the same source on every named view (measured worst: ½ 83.7 dB,
+/// ¼ 73.8 dB, both twilight from the table; ⅛ 62.9 dB, ground-noon).
 #[test]
 fn reduced_rate_frames_agree_with_full_rate_frames() {
     let table = Some(DirectionTableSize::new(128, 64).unwrap());
@@ -81,12 +81,17 @@ fn reduced_rate_frames_agree_with_full_rate_frames() {
                 (320, 180),
                 options,
             );
-            for rate in [ShadingRate::Half, ShadingRate::Quarter] {
+            for rate in [ShadingRate::Half, ShadingRate::Quarter, ShadingRate::Eighth] {
                 let method = FrameMethod { table, rate };
                 let reduced = frame(view, method, (320, 180), options);
                 let db = psnr_db(&reduced, &full);
                 eprintln!("{name}, {method}: {db:.1} dB");
-                assert!(db >= 70.0, "{name}, {method}: {db:.1} dB");
+                let least_db = if rate == ShadingRate::Eighth {
+                    60.0
+                } else {
+                    70.0
+                };
+                assert!(db >= least_db, "{name}, {method}: {db:.1} dB");
             }
         }
     }
@@ -94,8 +99,9 @@ fn reduced_rate_frames_agree_with_full_rate_frames() {
 
 /// Every tile that holds pixels on both sides of the horizon, of the planet's or the
 /// atmosphere's edge or of the sun disc's edge (by the reference's ray classes) is shaded at
-/// every pixel: bit for bit the full-rate frame there. Also poses whose edges cross tile
-/// corners, from the ground, from orbit and from far away.
+/// every pixel: bit for bit the full-rate frame there, at ½, ¼ and ⅛ rate, per pixel and from
+/// a table. Also poses whose edges cross tile corners, from the ground, from orbit and from
+/// far away.
 #[test]
 fn tiles_with_an_edge_are_shaded_at_every_pixel() {
     let (atm, _) = earth();
@@ -115,43 +121,47 @@ fn tiles_with_an_edge_are_shaded_at_every_pixel() {
     });
     let (w, h) = (300, 170);
     let options = FrameOptions::default();
+    let table = Some(DirectionTableSize::new(64, 32).unwrap());
     for view in &views {
         let camera = Camera::new(view, atm.bottom_radius_km, w, h);
         let sun = sun_direction(view);
-        let full = frame(view, FrameMethod::PER_PIXEL, (w, h), options);
-        let quarter = frame(
-            view,
-            FrameMethod::rate(ShadingRate::Quarter),
-            (w, h),
-            options,
-        );
-        let mut edge_tiles = 0;
+        let class =
+            |x: usize, y: usize| classify_ray(&atmosphere, camera.position, camera.ray(x, y), sun);
+        let mut edge_tiles = Vec::new();
         for y0 in (0..h).step_by(TILE_HEIGHT) {
             for x0 in (0..w).step_by(TILE_WIDTH) {
                 let (x1, y1) = ((x0 + TILE_WIDTH).min(w), (y0 + TILE_HEIGHT).min(h));
-                let class = |x: usize, y: usize| {
-                    classify_ray(&atmosphere, camera.position, camera.ray(x, y), sun)
-                };
                 let first = class(x0, y0);
-                let mixed = (y0..y1).any(|y| (x0..x1).any(|x| class(x, y) != first));
-                if !mixed {
-                    continue;
-                }
-                edge_tiles += 1;
-                for y in y0..y1 {
-                    let (a, b) = ((y * w + x0) * 3, (y * w + x1) * 3);
-                    assert_eq!(
-                        quarter.rgb[a..b],
-                        full.rgb[a..b],
-                        "{view:?}: tile ({x0}, {y0}) row {y}"
-                    );
+                if (y0..y1).any(|y| (x0..x1).any(|x| class(x, y) != first)) {
+                    edge_tiles.push((x0, y0, x1, y1));
                 }
             }
         }
         assert!(
-            edge_tiles > 0 || view.altitude_km > 1e5,
+            !edge_tiles.is_empty() || view.altitude_km > 1e5,
             "{view:?}: no edge"
         );
+        for table in [None, table] {
+            let full_rate = FrameMethod {
+                table,
+                rate: ShadingRate::Full,
+            };
+            let full = frame(view, full_rate, (w, h), options);
+            for rate in [ShadingRate::Half, ShadingRate::Quarter, ShadingRate::Eighth] {
+                let method = FrameMethod { table, rate };
+                let reduced = frame(view, method, (w, h), options);
+                for &(x0, y0, x1, y1) in &edge_tiles {
+                    for y in y0..y1 {
+                        let (a, b) = ((y * w + x0) * 3, (y * w + x1) * 3);
+                        assert_eq!(
+                            reduced.rgb[a..b],
+                            full.rgb[a..b],
+                            "{view:?}, {method}: tile ({x0}, {y0}) row {y}"
+                        );
+                    }
+                }
+            }
+        }
     }
 }
 

@@ -16,34 +16,37 @@ use crate::simd::Vec3x8;
 use std::fmt;
 use wide::f32x8;
 
-/// How densely a frame is shaded: every pixel, or every second or fourth pixel in both
-/// directions where no edge is near.
+/// How densely a frame is shaded: every pixel, or every second, fourth or eighth pixel in
+/// both directions where no edge is near.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ShadingRate {
     #[default]
     Full,
     Half,
     Quarter,
+    Eighth,
 }
 
 impl ShadingRate {
-    /// Pixels from one shading point to the next: 1, 2 or 4.
+    /// Pixels from one shading point to the next: 1, 2, 4 or 8.
     pub fn step(self) -> usize {
         match self {
             ShadingRate::Full => 1,
             ShadingRate::Half => 2,
             ShadingRate::Quarter => 4,
+            ShadingRate::Eighth => 8,
         }
     }
 }
 
 impl fmt::Display for ShadingRate {
-    /// `full rate`, `½ rate`, `¼ rate`.
+    /// `full rate`, `½ rate`, `¼ rate`, `⅛ rate`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             ShadingRate::Full => "full rate",
             ShadingRate::Half => "½ rate",
             ShadingRate::Quarter => "¼ rate",
+            ShadingRate::Eighth => "⅛ rate",
         })
     }
 }
@@ -93,6 +96,9 @@ pub struct CoarseTile {
     /// that [`Self::interpolate_across`] may use the step's fixed lane pattern.
     regular: bool,
     step: usize,
+    /// The rows `(y0, y1, height, step)` the row points were set for (every tile of a band
+    /// has the same).
+    rows_for: (usize, usize, usize, usize),
 }
 
 impl Default for CoarseTile {
@@ -110,6 +116,7 @@ impl Default for CoarseTile {
             codes_across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
             regular: false,
             step: 2,
+            rows_for: (0, 0, 0, 0),
         }
     }
 }
@@ -147,10 +154,10 @@ fn axis_points(
 
 impl CoarseTile {
     /// Sets the shading points of the tile of pixels `x0..=x1` × `y0..=y1` in an image of
-    /// `width × height` at `step` (2 or 4).
+    /// `width × height` at `step` (2, 4 or 8).
     ///
-    /// Panics if the tile is larger than [`TILE_WIDTH`] × [`TILE_HEIGHT`] or `step` is not 2
-    /// or 4.
+    /// Panics if the tile is larger than [`TILE_WIDTH`] × [`TILE_HEIGHT`] or `step` is not 2,
+    /// 4 or 8.
     pub fn set_tile(
         &mut self,
         (x0, x1): (usize, usize),
@@ -158,7 +165,7 @@ impl CoarseTile {
         (width, height): (usize, usize),
         step: usize,
     ) {
-        assert!(step == 2 || step == 4, "a shading step of {step}");
+        assert!(matches!(step, 2 | 4 | 8), "a shading step of {step}");
         assert!(x1 + 1 - x0 <= TILE_WIDTH && y1 + 1 - y0 <= TILE_HEIGHT);
         let regular = x1 + 1 - x0 == TILE_WIDTH && x0 + TILE_WIDTH < width;
         if !(regular && self.regular && self.step == step) {
@@ -171,8 +178,11 @@ impl CoarseTile {
             }
         }
         (self.regular, self.step) = (regular, step);
-        let rows = (y0, y1, height - 1);
-        self.n_rows = axis_points(rows, step, &mut self.rows, &mut self.row_cells);
+        if self.rows_for != (y0, y1, height, step) {
+            let rows = (y0, y1, height - 1);
+            self.n_rows = axis_points(rows, step, &mut self.rows, &mut self.row_cells);
+            self.rows_for = (y0, y1, height, step);
+        }
     }
 
     /// The pixel columns of the shading points.
@@ -241,10 +251,11 @@ impl CoarseTile {
             }
             for (points, out) in points[..rows].iter().zip(&mut out[..rows]) {
                 for (p, o) in points.iter().zip(out.iter_mut()) {
-                    if self.regular {
-                        across_regular(p, o, self.step);
-                    } else {
-                        across_cells(p, o, &self.column_cells[..columns]);
+                    match (self.regular, self.step) {
+                        (true, 2) => across_regular::<2>(p, o),
+                        (true, 4) => across_regular::<4>(p, o),
+                        (true, 8) => across_regular::<8>(p, o),
+                        _ => across_cells(p, o, &self.column_cells[..columns]),
                     }
                 }
             }
@@ -278,10 +289,35 @@ impl CoarseTile {
         );
         let channel = |c: usize| {
             let (a, b) = (upper[c][packet], lower[c][packet]);
-            (b - a).mul_add(w, a).round_int()
+            (b - a).mul_add(w, a).fast_round_int()
         };
         let px: wide::i32x8 = (channel(0) << 16) | (channel(1) << 8) | channel(2);
         px.to_array().map(|p| p as u32)
+    }
+
+    /// Writes the interpolated display codes of pixel row `dy` into `out` (the tile's first
+    /// `out.len()` pixels of that row): [`Self::display_x8`] packet by packet.
+    #[inline]
+    pub fn display_row(&self, dy: usize, out: &mut [u32]) {
+        let cell = self.row_cells[dy];
+        let w = f32x8::splat(cell.weight);
+        let upper = &self.codes_across[cell.first];
+        let lower = &self.codes_across[cell.first + 1];
+        let rows = |c: usize| upper[c].iter().zip(lower[c].iter());
+        let packets = rows(0).zip(rows(1)).zip(rows(2));
+        for (chunk, ((r, g), b)) in out.chunks_mut(8).zip(packets) {
+            // Codes are finite, 0 to 255: the fast conversion (to nearest, ties to even, as in
+            // `display`) is exact.
+            let code = |(a, b): (&f32x8, &f32x8)| (*b - *a).mul_add(w, *a).fast_round_int();
+            let px: wide::i32x8 = (code(r) << 16) | (code(g) << 8) | code(b);
+            let px: [u32; 8] = bytemuck::cast(px);
+            if let Ok(chunk) = <&mut [u32; 8]>::try_from(&mut *chunk) {
+                *chunk = px;
+            } else {
+                let n = chunk.len();
+                chunk.copy_from_slice(&px[..n]);
+            }
+        }
     }
 
     /// The interpolated display code of pixel `(dx, dy)` (the scalar twin of
@@ -328,26 +364,32 @@ fn across_cells(p: &[f32; POINT_SLOTS], out: &mut TileRow, cells: &[Cell]) {
     }
 }
 
-/// One point row `p` interpolated across a whole tile whose points are every `step` pixels
+/// One point row `p` interpolated across a whole tile whose points are every `STEP` pixels
 /// (the cells of [`axis_points`] without clamping): pixel `8·k + l` lies in cell
-/// `(8·k + l)/step` at weight `((8·k + l) mod step)/step` — the arithmetic of
-/// [`across_cells`], with each packet's two sets of points broadcast and blended into lanes.
-fn across_regular(p: &[f32; POINT_SLOTS], out: &mut TileRow, step: usize) {
-    let w = f32x8::from(std::array::from_fn(|l| (l % step) as f32 / step as f32));
-    let from_lane =
-        |first: usize| crate::simd::mask_from_bools(std::array::from_fn(|l| l >= first));
-    // Lanes `l` take point `l / step` of the packet's first: a blend per step of lanes.
-    let masks: [f32x8; 3] = [from_lane(step), from_lane(2 * step), from_lane(3 * step)];
-    let per_packet = 8 / step;
+/// `(8·k + l)/STEP` at weight `((8·k + l) mod STEP)/STEP` — the arithmetic of
+/// [`across_cells`], each packet's points broadcast and blended into its lanes.
+#[inline]
+fn across_regular<const STEP: usize>(p: &[f32; POINT_SLOTS], out: &mut TileRow) {
+    let w = f32x8::from(std::array::from_fn(|l| (l % STEP) as f32 / STEP as f32));
+    let mask = |first: usize| crate::simd::mask_from_bools(std::array::from_fn(|l| l >= first));
+    let masks = [mask(STEP), mask(2 * STEP), mask(3 * STEP)];
+    // Lane l of a packet whose first cell is `first` takes point `first + l / STEP`.
     let spread = |first: usize| {
         let mut v = f32x8::splat(p[first]);
-        for (i, mask) in masks[..per_packet - 1].iter().enumerate() {
+        for (i, mask) in masks.iter().enumerate().take(8 / STEP - 1) {
             v = mask.blend(f32x8::splat(p[first + i + 1]), v);
         }
         v
     };
+    if STEP == 8 {
+        for (k, o) in out.iter_mut().enumerate() {
+            let (v0, v1) = (f32x8::splat(p[k]), f32x8::splat(p[k + 1]));
+            *o = (v1 - v0).mul_add(w, v0);
+        }
+        return;
+    }
     for (k, o) in out.iter_mut().enumerate() {
-        let first = k * per_packet;
+        let first = k * (8 / STEP);
         let (v0, v1) = (spread(first), spread(first + 1));
         *o = (v1 - v0).mul_add(w, v0);
     }

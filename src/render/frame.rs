@@ -65,42 +65,82 @@ pub fn classify_tile(
     camera: &Camera,
     sun: DVec3,
     projection: Projection,
-    (x0, y0, x1, y1): (usize, usize, usize, usize),
+    rect: (usize, usize, usize, usize),
 ) -> TileClass {
-    if projection != Projection::Perspective {
-        return TileClass::ALL;
+    TileClassifier::new(scene, camera, sun, projection).classify(rect)
+}
+
+/// The per-frame part of [`classify_tile`]: the camera, the directions to the planet's centre
+/// and to the sun, and the angular radii `asin(R/D)` of the planet and of the atmosphere
+/// (`None` for a sphere the camera is inside).
+#[derive(Clone, Copy, Debug)]
+struct TileClassifier<'a> {
+    camera: &'a Camera,
+    perspective: bool,
+    to_centre: DVec3,
+    sun: DVec3,
+    sun_radius: f64,
+    planet: Option<f64>,
+    atmosphere: Option<f64>,
+}
+
+/// The margin (rad) of [`classify_tile`]'s angle tests.
+const CLASSIFY_MARGIN_RAD: f64 = 1e-4;
+
+impl<'a> TileClassifier<'a> {
+    fn new(
+        scene: &Scene,
+        camera: &'a Camera,
+        sun: DVec3,
+        projection: Projection,
+    ) -> TileClassifier<'a> {
+        let distance = camera.position.length();
+        let shell = &scene.tables.shell;
+        let radius = |r: f64| (r < distance).then(|| (r / distance).asin());
+        TileClassifier {
+            camera,
+            perspective: projection == Projection::Perspective,
+            to_centre: -camera.position / distance,
+            sun,
+            sun_radius: scene.atmosphere.sun_angular_radius_rad,
+            planet: radius(shell.bottom_radius_km),
+            atmosphere: radius(shell.top_radius_km),
+        }
     }
-    let corners = [
-        camera.ray(x0, y0),
-        camera.ray(x1, y0),
-        camera.ray(x0, y1),
-        camera.ray(x1, y1),
-    ];
-    let axis = (corners[0] + corners[1] + corners[2] + corners[3]).normalize();
-    let half_angle = corners
-        .iter()
-        .map(|c| c.dot(axis).clamp(-1.0, 1.0).acos())
-        .fold(0.0, f64::max);
-    const MARGIN_RAD: f64 = 1e-4;
-    let distance = camera.position.length();
-    let to_centre = -camera.position / distance;
-    let angle_to_centre = axis.dot(to_centre).clamp(-1.0, 1.0).acos();
-    let may_meet = |radius: f64| {
-        radius >= distance
-            || angle_to_centre <= half_angle + (radius / distance).asin() + MARGIN_RAD
-    };
-    let may_cross = |radius: f64| {
-        radius < distance
-            && (angle_to_centre - (radius / distance).asin()).abs() <= half_angle + MARGIN_RAD
-    };
-    let shell = &scene.tables.shell;
-    let sun = axis.dot(sun).clamp(-1.0, 1.0).acos()
-        <= half_angle + scene.atmosphere.sun_angular_radius_rad + MARGIN_RAD;
-    TileClass {
-        atmosphere: may_meet(shell.top_radius_km),
-        ground: may_meet(shell.bottom_radius_km),
-        sun,
-        edge: sun || may_cross(shell.bottom_radius_km) || may_cross(shell.top_radius_km),
+
+    /// The class of the tile whose pixel centres span `[x0, x1] × [y0, y1]`.
+    fn classify(&self, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> TileClass {
+        if !self.perspective {
+            return TileClass::ALL;
+        }
+        let camera = self.camera;
+        let corners = [
+            camera.ray(x0, y0),
+            camera.ray(x1, y0),
+            camera.ray(x0, y1),
+            camera.ray(x1, y1),
+        ];
+        let axis = (corners[0] + corners[1] + corners[2] + corners[3]).normalize();
+        // The largest angle to the axis is that of the smallest cosine.
+        let min_cos = corners.iter().map(|c| c.dot(axis)).fold(1.0, f64::min);
+        let half_angle = min_cos.clamp(-1.0, 1.0).acos();
+        let angle_to_centre = axis.dot(self.to_centre).clamp(-1.0, 1.0).acos();
+        let may_meet = |limb: Option<f64>| {
+            limb.is_none_or(|limb| angle_to_centre <= half_angle + limb + CLASSIFY_MARGIN_RAD)
+        };
+        let may_cross = |limb: Option<f64>| {
+            limb.is_some_and(|limb| {
+                (angle_to_centre - limb).abs() <= half_angle + CLASSIFY_MARGIN_RAD
+            })
+        };
+        let sun = axis.dot(self.sun).clamp(-1.0, 1.0).acos()
+            <= half_angle + self.sun_radius + CLASSIFY_MARGIN_RAD;
+        TileClass {
+            atmosphere: may_meet(self.atmosphere),
+            ground: may_meet(self.planet),
+            sun,
+            edge: sun || may_cross(self.planet) || may_cross(self.atmosphere),
+        }
     }
 }
 
@@ -192,9 +232,9 @@ pub fn record_table_reads(
         .rgb
         .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
         .enumerate()
-        .map_init(RowBuffers::new, |buffers, (band, rows)| {
+        .map(|(band, rows)| {
             let mut reads = RecordedReads::default();
-            frame.shade_band(band, rows, buffers, &mut reads);
+            with_row_buffers(|buffers| frame.shade_band(band, rows, buffers, &mut reads));
             reads
         })
         .collect();
@@ -221,6 +261,7 @@ pub struct Frame<'a> {
     source: PixelSource<'a>,
     /// How densely tiles without an edge are shaded ([`super::coarse`]).
     rate: ShadingRate,
+    classifier: TileClassifier<'a>,
 }
 
 /// Where the pixels of a frame get their radiance.
@@ -276,6 +317,7 @@ impl<'a> Frame<'a> {
                 .map(|k| (k, ColourMatrixX8::new(k))),
             source: PixelSource::PerPixel,
             rate: ShadingRate::Full,
+            classifier: TileClassifier::new(scene, camera, sun, projection),
         }
     }
 
@@ -314,8 +356,8 @@ impl<'a> Frame<'a> {
             .rgb
             .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
             .enumerate()
-            .for_each_init(RowBuffers::new, |buffers, (band, rows)| {
-                self.shade_band(band, rows, buffers, &mut DirectReads)
+            .for_each(|(band, rows)| {
+                with_row_buffers(|buffers| self.shade_band(band, rows, buffers, &mut DirectReads))
             });
     }
 
@@ -335,12 +377,14 @@ impl<'a> Frame<'a> {
             .par_chunks_mut(width * 3 * TILE_HEIGHT)
             .zip(out.par_chunks_mut(width * TILE_HEIGHT))
             .enumerate()
-            .for_each_init(RowBuffers::new, |buffers, (band, (linear, pixels))| {
+            .for_each(|(band, (linear, pixels))| {
                 let out = BandOut {
                     linear: Some(linear),
                     display: Some((pixels, &display)),
                 };
-                self.shade_band_into(band, out, buffers, &mut DirectReads);
+                with_row_buffers(|buffers| {
+                    self.shade_band_into(band, out, buffers, &mut DirectReads)
+                });
             });
     }
 
@@ -351,12 +395,14 @@ impl<'a> Frame<'a> {
         let display = Display::new(tone);
         out.par_chunks_mut(self.camera.width * TILE_HEIGHT)
             .enumerate()
-            .for_each_init(RowBuffers::new, |buffers, (band, pixels)| {
+            .for_each(|(band, pixels)| {
                 let out = BandOut {
                     linear: None,
                     display: Some((pixels, &display)),
                 };
-                self.shade_band_into(band, out, buffers, &mut DirectReads);
+                with_row_buffers(|buffers| {
+                    self.shade_band_into(band, out, buffers, &mut DirectReads)
+                });
             });
     }
 
@@ -408,7 +454,7 @@ impl<'a> Frame<'a> {
                 coarse.set_tile((x0, x1), rows, (width, camera.height), step);
                 let (x_end, y_end) = coarse.reach();
                 let reach = (x0, y0, x_end, y_end);
-                let class = classify_tile(scene, camera, sun, self.projection, reach);
+                let class = self.classifier.classify(reach);
                 if class.atmosphere && !class.edge {
                     self.shade_tile_coarse(class, (x0, x1), &mut out, buffers, reads);
                     continue;
@@ -416,7 +462,7 @@ impl<'a> Frame<'a> {
             }
             let class = if self.options.classify {
                 let rect = (x0, y0, x1, y0 + band_height - 1);
-                classify_tile(scene, camera, sun, self.projection, rect)
+                self.classifier.classify(rect)
             } else {
                 TileClass::ALL
             };
@@ -534,86 +580,36 @@ impl<'a> Frame<'a> {
     ) {
         let width = self.camera.width;
         let n = x1 + 1 - x0;
-        let RowBuffers {
-            batch,
-            dirs,
-            l,
-            coarse,
-        } = buffers;
         let mut rows = [0usize; TILE_HEIGHT + 1];
-        let n_rows = coarse.point_rows().len();
-        rows[..n_rows].copy_from_slice(coarse.point_rows());
+        let n_rows = buffers.coarse.point_rows().len();
+        rows[..n_rows].copy_from_slice(buffers.coarse.point_rows());
         let mut columns = [0usize; TILE_WIDTH + 1];
-        let n_points = coarse.point_columns().len();
-        columns[..n_points].copy_from_slice(coarse.point_columns());
+        let n_points = buffers.coarse.point_columns().len();
+        columns[..n_points].copy_from_slice(buffers.coarse.point_columns());
         let packets = n_points.div_ceil(8);
         let lane_columns: [[usize; 8]; MAX_PACKETS] = std::array::from_fn(|p| {
             std::array::from_fn(|lane| columns[(8 * p + lane).min(n_points - 1)])
         });
-        let lane_columns = &lane_columns[..packets];
-        let camera = &self.packet_camera;
         for (j, &y) in rows[..n_rows].iter().enumerate() {
-            if !self.options.simd {
-                for (i, &x) in columns[..n_points].iter().enumerate() {
-                    let ray = self.camera.ray_in(self.projection, x, y);
-                    let mut rgb = match self.source {
-                        PixelSource::Table(table) => table.radiance(self.scene, ray, false),
-                        PixelSource::PerPixel => {
-                            shade_in_tile(self.scene, class, self.camera.position, ray, self.sun)
-                        }
-                    };
-                    if let Some((k, _)) = self.colour {
-                        rgb = k * rgb;
-                    }
-                    let rgb = rgb.as_vec3().to_array();
-                    coarse.set_point(j, i, rgb);
-                    if let Some((_, enc)) = &out.display {
-                        let mut code = [0u32];
-                        encode_rgb_to_u32(&rgb, &mut code, enc.tone);
-                        coarse.set_code(j, i, code[0]);
-                    }
-                }
-                continue;
-            }
-            let rays = self.rays.row(y);
-            match self.source {
-                PixelSource::Table(table) => {
-                    for (l, cols) in l.iter_mut().zip(lane_columns) {
-                        let dir = rays.directions_at_fast(*cols);
-                        *l = table.radiance_x8(&self.packets, camera, &dir, false, reads);
-                    }
-                }
-                PixelSource::PerPixel => {
-                    for (dir, cols) in dirs.iter_mut().zip(lane_columns) {
-                        *dir = rays.directions_at(*cols);
-                    }
-                    let (dirs, l) = (&dirs[..packets], &mut l[..packets]);
-                    let ground = class.ground;
-                    self.packets
-                        .radiance_packets(batch, camera, dirs, ground, false, reads, l);
-                }
-            }
-            for (p, l) in l[..packets].iter_mut().enumerate() {
-                if let Some((_, k)) = &self.colour {
-                    *l = k.apply(*l);
-                }
-                coarse.set_points_x8(j, p, l);
-                if let Some((_, enc)) = &out.display {
-                    coarse.set_codes_x8(j, p, enc.encoder.encode_x8(l));
-                }
-            }
+            self.shade_points(
+                class,
+                j,
+                y,
+                &columns[..n_points],
+                &lane_columns[..packets],
+                out,
+                buffers,
+                reads,
+            );
         }
         let (linear, display) = (out.linear.is_some(), out.display.is_some());
-        coarse.interpolate_across(n, linear, display);
+        buffers.coarse.interpolate_across(n, linear, display);
         let band_height = out.height(width);
-        let packets = n.div_ceil(8);
+        let coarse = &buffers.coarse;
         for dy in 0..band_height {
             let row = dy * width;
-            let linear = out
-                .linear
-                .as_deref_mut()
-                .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
-            if let Some(pixels) = linear {
+            if let Some(rows) = out.linear.as_deref_mut() {
+                let pixels = &mut rows[(row + x0) * 3..(row + x1 + 1) * 3];
                 for (dx, px) in pixels.chunks_exact_mut(3).enumerate() {
                     px.copy_from_slice(&coarse.pixel(dx, dy));
                 }
@@ -621,21 +617,86 @@ impl<'a> Frame<'a> {
             if let Some((pixels, _)) = out.display.as_mut() {
                 let pixels = &mut pixels[row + x0..=row + x1];
                 if self.options.simd {
-                    for p in 0..packets {
-                        let codes = coarse.display_x8(dy, p);
-                        let used = (n - 8 * p).min(8);
-                        if used == 8 {
-                            // A fixed-size copy: one vector store rather than a call to memcpy.
-                            pixels[8 * p..8 * p + 8].copy_from_slice(&codes);
-                        } else {
-                            pixels[8 * p..8 * p + used].copy_from_slice(&codes[..used]);
-                        }
-                    }
+                    coarse.display_row(dy, pixels);
                 } else {
                     for (dx, px) in pixels.iter_mut().enumerate() {
                         *px = coarse.display(dx, dy);
                     }
                 }
+            }
+        }
+    }
+
+    /// Shades the shading points of point row `j` (pixel row `y`, columns `columns`, in
+    /// `lane_columns` 8 at a time) into the tile's [`CoarseTile`], with their display codes if
+    /// `out` has a display.
+    #[allow(clippy::too_many_arguments)] // the point row, its columns, outputs and buffers
+    fn shade_points(
+        &self,
+        class: TileClass,
+        j: usize,
+        y: usize,
+        columns: &[usize],
+        lane_columns: &[[usize; 8]],
+        out: &BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        let RowBuffers {
+            batch,
+            dirs,
+            l,
+            coarse,
+        } = buffers;
+        if !self.options.simd {
+            for (i, &x) in columns.iter().enumerate() {
+                let ray = self.camera.ray_in(self.projection, x, y);
+                let mut rgb = match self.source {
+                    PixelSource::Table(table) => table.radiance(self.scene, ray, false),
+                    PixelSource::PerPixel => {
+                        shade_in_tile(self.scene, class, self.camera.position, ray, self.sun)
+                    }
+                };
+                if let Some((k, _)) = self.colour {
+                    rgb = k * rgb;
+                }
+                let rgb = rgb.as_vec3().to_array();
+                coarse.set_point(j, i, rgb);
+                if let Some((_, enc)) = &out.display {
+                    let mut code = [0u32];
+                    encode_rgb_to_u32(&rgb, &mut code, enc.tone);
+                    coarse.set_code(j, i, code[0]);
+                }
+            }
+            return;
+        }
+        let camera = &self.packet_camera;
+        let packets = lane_columns.len();
+        let rays = self.rays.row(y);
+        match self.source {
+            PixelSource::Table(table) => {
+                for (l, cols) in l.iter_mut().zip(lane_columns) {
+                    let dir = rays.directions_at_fast(*cols);
+                    *l = table.radiance_x8(&self.packets, camera, &dir, false, reads);
+                }
+            }
+            PixelSource::PerPixel => {
+                for (dir, cols) in dirs.iter_mut().zip(lane_columns) {
+                    *dir = rays.directions_at(*cols);
+                }
+                let (dirs, l) = (&dirs[..packets], &mut l[..packets]);
+                let ground = class.ground;
+                self.packets
+                    .radiance_packets(batch, camera, dirs, ground, false, reads, l);
+            }
+        }
+        for (p, l) in l[..packets].iter_mut().enumerate() {
+            if let Some((_, k)) = &self.colour {
+                *l = k.apply(*l);
+            }
+            coarse.set_points_x8(j, p, l);
+            if let Some((_, enc)) = &out.display {
+                coarse.set_codes_x8(j, p, enc.encoder.encode_x8(l));
             }
         }
     }
@@ -668,6 +729,21 @@ fn write_packets(
             }
         }
     }
+}
+
+thread_local! {
+    /// Each thread's [`RowBuffers`], kept from frame to frame (tens of kilobytes that would
+    /// otherwise be cleared for every band).
+    static ROW_BUFFERS: std::cell::RefCell<Option<Box<RowBuffers>>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` with this thread's [`RowBuffers`] (made on first use).
+fn with_row_buffers<R>(f: impl FnOnce(&mut RowBuffers) -> R) -> R {
+    ROW_BUFFERS.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        f(slot.get_or_insert_with(|| Box::new(RowBuffers::new())))
+    })
 }
 
 /// Working memory of [`Frame::shade_row_in_packets`] and [`Frame::shade_tile_coarse`],

@@ -143,28 +143,30 @@ pub fn mode_label(mode: SpectralMode) -> String {
 
 /// The frame methods of the report on the default tables, by setting name: direction tables
 /// of 512×256 to 64×32 texels read at every pixel (`table-512` … `table-64`), the per-pixel
-/// path at ½ and ¼ rate (`half-rate`, `quarter-rate`), and tables at ¼ rate
-/// (`table-256-quarter-rate` …).
+/// path at ½, ¼ and ⅛ rate (`half-rate`, `quarter-rate`, `eighth-rate`), and tables of
+/// 256×128 to 64×32 at ¼ and ⅛ rate (`table-256-quarter-rate` … `table-64-eighth-rate`).
 pub fn frame_methods() -> Vec<(String, FrameMethod)> {
     let table = |width: usize| DirectionTableSize::new(width, width / 2).expect("a table size");
     let mut methods = Vec::new();
     for width in [512, 256, 128, 64] {
         methods.push((format!("table-{width}"), FrameMethod::table(table(width))));
     }
-    methods.push((
-        "half-rate".to_string(),
-        FrameMethod::rate(ShadingRate::Half),
-    ));
-    methods.push((
-        "quarter-rate".to_string(),
-        FrameMethod::rate(ShadingRate::Quarter),
-    ));
-    for width in [256, 128, 64] {
-        let method = FrameMethod {
-            table: Some(table(width)),
-            rate: ShadingRate::Quarter,
-        };
-        methods.push((format!("table-{width}-quarter-rate"), method));
+    let rates = [
+        ("half", ShadingRate::Half),
+        ("quarter", ShadingRate::Quarter),
+        ("eighth", ShadingRate::Eighth),
+    ];
+    for (name, rate) in rates {
+        methods.push((format!("{name}-rate"), FrameMethod::rate(rate)));
+    }
+    for (name, rate) in &rates[1..] {
+        for width in [256, 128, 64] {
+            let method = FrameMethod {
+                table: Some(table(width)),
+                rate: *rate,
+            };
+            methods.push((format!("table-{width}-{name}-rate"), method));
+        }
     }
     methods
 }
