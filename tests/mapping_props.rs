@@ -1,5 +1,5 @@
-//! Property tests of `skyscatter::mapping` (DESIGN.md §4): round trips, ranges, monotonicity,
-//! texel-centre parameters and the ground-intersection predicate.
+//! Property tests of `skyscatter::mapping` (docs/ARCHITECTURE.md, § Mappings): round trips,
+//! ranges, monotonicity, texel-centre parameters and the ground-intersection predicate.
 //!
 //! Every property runs over five shells (Earth, a tiny planet, a 1 km thin shell, a 500 km
 //! thick one, Earth with mu_s_min = cos 120°) and four table sizes (default, `scaled(0.25)`,
@@ -778,7 +778,7 @@ fn expected_coord_clamp(u: f64, n: usize) -> f64 {
 proptest! {
     #![proptest_config(config())]
 
-    /// Out-of-domain inputs clamp (DESIGN.md §4): every forward mapping at any input — finite
+    /// Out-of-domain inputs clamp (docs/ARCHITECTURE.md, § Mappings): every forward mapping at any input — finite
     /// or not — returns exactly (bit for bit) what it returns at the input clamped into the
     /// domain (r into [bottom, top], cosines into [−1, 1], NaN to the low end).
     #[test]

@@ -14,7 +14,7 @@ use skyscatter::render::method::{FrameMethod, Renderer};
 use skyscatter::render::output::LinearImage;
 use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::{encode_rgb_to_u32, ToneMapping};
-use skyscatter::report::reference_image::classify_ray;
+use skyscatter::report::sample::classify_ray;
 use skyscatter::tables::{Precision, TableSet};
 use skyscatter::testing::TablesFixture;
 

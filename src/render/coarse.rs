@@ -11,7 +11,7 @@
 //! the display transform over the step: within one code value where the radiance is smooth
 //! (`tests/shading_rate.rs` measures it).
 
-use super::frame::{TILE_HEIGHT, TILE_WIDTH};
+use super::tile::{TILE_HEIGHT, TILE_WIDTH};
 use crate::simd::Vec3x8;
 use std::fmt;
 use wide::f32x8;

@@ -19,13 +19,10 @@ use super::tonemap::{encode_rgb_to_u32, DisplayEncoder, ToneMapping};
 use crate::simd::Vec3x8;
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
+use std::f64::consts::{FRAC_PI_2, PI};
 use wide::f32x8;
 
-/// Tile width in pixels (8 packets of 8 lanes: a tile row is shaded as one batch of
-/// [`MAX_PACKETS`]).
-pub const TILE_WIDTH: usize = 8 * MAX_PACKETS;
-/// Tile height in pixels.
-pub const TILE_HEIGHT: usize = 16;
+pub use super::tile::{TILE_HEIGHT, TILE_WIDTH};
 
 /// What a tile needs to shade.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,8 +55,8 @@ impl TileClass {
 /// region that holds the four corners, so the rectangle). A sphere of radius R seen from the
 /// camera at distance D subtends `asin(R/D)`; some ray of the cone (half-angle α, axis a) can
 /// meet it iff `angle(a, centre) ≤ α + asin(R/D)`, and some ray of it may cross its edge iff
-/// `|angle(a, centre) − asin(R/D)| ≤ α` — tested with a 1e-4 rad margin. Any other projection
-/// is not classified.
+/// `|angle(a, centre) − asin(R/D)| ≤ α` — tested with a 1e-4 rad margin. Tiles of an
+/// environment map go by their rows ([`classify_equirect_rows`]).
 pub fn classify_tile(
     scene: &Scene,
     camera: &Camera,
@@ -73,10 +70,11 @@ pub fn classify_tile(
 /// The per-frame part of [`classify_tile`]: the camera, the directions to the planet's centre
 /// and to the sun, and the angular radii `asin(R/D)` of the planet and of the atmosphere
 /// (`None` for a sphere the camera is inside).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 struct TileClassifier<'a> {
+    scene: &'a Scene<'a>,
     camera: &'a Camera,
-    perspective: bool,
+    projection: Projection,
     to_centre: DVec3,
     sun: DVec3,
     sun_radius: f64,
@@ -89,7 +87,7 @@ const CLASSIFY_MARGIN_RAD: f64 = 1e-4;
 
 impl<'a> TileClassifier<'a> {
     fn new(
-        scene: &Scene,
+        scene: &'a Scene<'a>,
         camera: &'a Camera,
         sun: DVec3,
         projection: Projection,
@@ -98,8 +96,9 @@ impl<'a> TileClassifier<'a> {
         let shell = &scene.tables.shell;
         let radius = |r: f64| (r < distance).then(|| (r / distance).asin());
         TileClassifier {
+            scene,
             camera,
-            perspective: projection == Projection::Perspective,
+            projection,
             to_centre: -camera.position / distance,
             sun,
             sun_radius: scene.atmosphere.sun_angular_radius_rad,
@@ -110,8 +109,8 @@ impl<'a> TileClassifier<'a> {
 
     /// The class of the tile whose pixel centres span `[x0, x1] × [y0, y1]`.
     fn classify(&self, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> TileClass {
-        if !self.perspective {
-            return TileClass::ALL;
+        if self.projection == Projection::Equirect {
+            return classify_equirect_rows(self.scene, self.camera, self.sun, (y0, y1));
         }
         let camera = self.camera;
         let corners = [
@@ -141,6 +140,37 @@ impl<'a> TileClassifier<'a> {
             sun,
             edge: sun || may_cross(self.planet) || may_cross(self.atmosphere),
         }
+    }
+}
+
+/// What the tiles of rows `y0..=y1` of `camera`'s latitude–longitude map need to shade
+/// ([`classify_tile`]): every row's centre lies at one elevation, so the tile
+/// may meet the ground only if its lowest row looks below the geometric horizon
+/// (`sin(elevation) ≤ −√(1 − R²/r²)`, `ray_intersects_ground`) and may hold the sun only if
+/// its rows come within the sun's radius of the sun's elevation, each with a 1e-4 margin.
+/// Every tile may meet the atmosphere.
+pub fn classify_equirect_rows(
+    scene: &Scene,
+    camera: &Camera,
+    sun: DVec3,
+    (y0, y1): (usize, usize),
+) -> TileClass {
+    const MARGIN: f64 = 1e-4;
+    let height = camera.height as f64;
+    let elevation = |y: usize| FRAC_PI_2 - PI * (y as f64 + 0.5) / height;
+    let (highest, lowest) = (elevation(y0), elevation(y1));
+    let r = scene.clamp_camera(camera.position).length();
+    let bottom = scene.tables.shell.bottom_radius_km;
+    let horizon_mu = -(1.0 - (bottom / r).powi(2)).max(0.0).sqrt();
+    let sun_elevation = sun.z.clamp(-1.0, 1.0).asin();
+    let reach = scene.atmosphere.sun_angular_radius_rad + MARGIN;
+    TileClass {
+        atmosphere: true,
+        ground: lowest.sin() <= horizon_mu + MARGIN,
+        sun: sun_elevation >= lowest - reach && sun_elevation <= highest + reach,
+        // Reduced rates are for the pinhole camera's frames: a map's tiles are all shaded at
+        // every pixel.
+        edge: true,
     }
 }
 
@@ -862,7 +892,7 @@ impl RowRays<'_> {
     #[inline]
     pub fn directions(&self, x: usize, x_last: usize) -> Vec3x8 {
         if self.rays.projection != Projection::Perspective {
-            return self.directions_in_projection(std::array::from_fn(|l| (x + l).min(x_last)));
+            return self.projected_directions(std::array::from_fn(|l| (x + l).min(x_last)));
         }
         self.unnormalized(x, x_last).normalize()
     }
@@ -898,13 +928,16 @@ impl RowRays<'_> {
         normalize: impl Fn(Vec3x8) -> Vec3x8,
     ) -> Vec3x8 {
         if self.rays.projection != Projection::Perspective {
-            return self.directions_in_projection(columns);
+            return self.projected_directions(columns);
         }
         normalize(self.unnormalized_at(f32x8::from(columns.map(|x| x as f32))))
     }
 
-    /// [`Camera::ray_in`] of the pixels in columns `columns` of the row, lane by lane.
-    fn directions_in_projection(&self, columns: [usize; 8]) -> Vec3x8 {
+    /// [`Camera::ray_in`] of the pixels in columns `columns` (one per lane) of the row, in a
+    /// projection other than the pinhole (kept out of line, so that the pinhole's lanes stay
+    /// inlined into the frame loop).
+    #[inline(never)]
+    fn projected_directions(&self, columns: [usize; 8]) -> Vec3x8 {
         let c = self.rays.camera;
         let p = self.rays.projection;
         Vec3x8::from_lanes(columns.map(|x| c.ray_in(p, x, self.y).as_vec3()))

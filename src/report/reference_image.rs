@@ -108,36 +108,6 @@ impl Pixel {
     }
 }
 
-/// What the ray from `origin` along the unit `direction` sees: whether it meets a sphere of
-/// radius `radius_km` (centred at the origin) at some `t ≥ 0`:
-/// `|o + t d|² = R²` has a root `t ≥ 0` iff `b² ≥ c` and (`c ≤ 0` or `b ≤ 0`), with
-/// `b = o·d`, `c = |o|² − R²`.
-pub fn ray_meets_sphere(origin: DVec3, direction: DVec3, radius_km: f64) -> bool {
-    let b = origin.dot(direction);
-    let c = origin.length_squared() - radius_km * radius_km;
-    b * b >= c && (c <= 0.0 || b <= 0.0)
-}
-
-/// The class of the ray from `camera` along `direction`: ground if it meets the planet, sun
-/// disc if it points within the sun's angular radius of `sun` (and misses the planet), sky if
-/// it meets the atmosphere, else space.
-pub fn classify_ray(atm: &Atmosphere, camera: DVec3, direction: DVec3, sun: DVec3) -> PixelClass {
-    let camera = if camera.length() < atm.bottom_radius_km {
-        camera.normalize_or(DVec3::Z) * atm.bottom_radius_km
-    } else {
-        camera
-    };
-    if ray_meets_sphere(camera, direction, atm.bottom_radius_km) {
-        PixelClass::Ground
-    } else if direction.dot(sun) >= atm.sun_angular_radius_rad.cos() {
-        PixelClass::SunDisc
-    } else if ray_meets_sphere(camera, direction, atm.top_radius_km) {
-        PixelClass::Sky
-    } else {
-        PixelClass::Space
-    }
-}
-
 /// Renders the reference image of `camera` (pixel centres, [`Camera::ray`]) with the sun in
 /// direction `sun` at every pixel whose ray is compared ([`PixelSample::every_pixel`]).
 pub fn render_reference_image(
@@ -359,25 +329,5 @@ mod tests {
             longer.noise_floor_psnr_db(),
             capped.noise_floor_psnr_db()
         );
-    }
-
-    #[test]
-    fn ray_classes() {
-        let atm = Atmosphere::preset("earth").unwrap();
-        let camera = DVec3::new(0.0, 0.0, atm.bottom_radius_km + 1.0);
-        let sun = DVec3::new(0.0, 0.6, 0.8);
-        assert_eq!(classify_ray(&atm, camera, DVec3::Z, sun), PixelClass::Sky);
-        assert_eq!(
-            classify_ray(&atm, camera, -DVec3::Z, sun),
-            PixelClass::Ground
-        );
-        assert_eq!(classify_ray(&atm, camera, sun, sun), PixelClass::SunDisc);
-        let far = DVec3::new(0.0, 0.0, 1e6);
-        assert_eq!(classify_ray(&atm, far, DVec3::Z, sun), PixelClass::Space);
-        assert_eq!(classify_ray(&atm, far, -DVec3::Z, sun), PixelClass::Ground);
-        // Grazing the planet's limb 30 km up, from far away: sky.
-        let limb = DVec3::new(atm.bottom_radius_km + 30.0, 0.0, 0.0);
-        let dir = (limb - far).normalize();
-        assert_eq!(classify_ray(&atm, far, dir, -sun), PixelClass::Sky);
     }
 }
