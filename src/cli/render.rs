@@ -30,11 +30,11 @@ const MAX_SEQUENCE: usize = 100_000;
 #[derive(clap::Args)]
 pub struct RenderArgs {
     #[command(flatten)]
+    pub view_size: ViewSizeArgs,
+    #[command(flatten)]
     pub tables: TableArgs,
     #[command(flatten)]
     pub setting: SettingArgs,
-    #[command(flatten)]
-    pub view_size: ViewSizeArgs,
     /// Output file: .png (8-bit sRGB, tone-mapped), .hdr or .exr (absolute linear Rec. 709,
     /// cd/m²). A sequence writes OUT_0000.exr, OUT_0001.exr, … for --out OUT.exr.
     #[arg(long)]

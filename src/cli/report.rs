@@ -236,7 +236,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             let samples: Vec<f64> = image
                 .samples
                 .iter()
-                .zip(&image.classes)
+                .zip(&image.sample.classes)
                 .filter(|(_, c)| c.compared())
                 .map(|(n, _)| *n as f64)
                 .collect();

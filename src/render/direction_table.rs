@@ -348,7 +348,7 @@ impl DirectionTable {
             .collect();
         let mut texels = vec![f32x8::ZERO; width * size.height];
         texels.par_chunks_mut(width).enumerate().for_each_init(
-            RowShading::new,
+            RowShading::default,
             |shading, (row, out)| {
                 let ground = row >= half;
                 let t = (if ground { row - half } else { row }) as f64 / (half - 1) as f64;
@@ -472,6 +472,7 @@ impl DirectionTable {
 }
 
 /// Working memory of one table row's shading (per rayon task).
+#[derive(Default)]
 struct RowShading {
     batch: PacketBatch,
     dirs: [Vec3x8; MAX_PACKETS],
@@ -480,15 +481,6 @@ struct RowShading {
 }
 
 impl RowShading {
-    fn new() -> RowShading {
-        RowShading {
-            batch: PacketBatch::new(),
-            dirs: [Vec3x8::ZERO; MAX_PACKETS],
-            radiance: [Vec3x8::ZERO; MAX_PACKETS],
-            mie: [Vec3x8::ZERO; MAX_PACKETS],
-        }
-    }
-
     /// Shades the texels `out` of one row, 8 columns per packet and up to [`MAX_PACKETS`]
     /// packets per batch (the last packet repeats the last column in its unused lanes).
     fn shade_row(

@@ -772,29 +772,19 @@ thread_local! {
 fn with_row_buffers<R>(f: impl FnOnce(&mut RowBuffers) -> R) -> R {
     ROW_BUFFERS.with(|cell| {
         let mut slot = cell.borrow_mut();
-        f(slot.get_or_insert_with(|| Box::new(RowBuffers::new())))
+        f(slot.get_or_insert_with(Box::default))
     })
 }
 
 /// Working memory of [`Frame::shade_row_in_packets`] and [`Frame::shade_tile_coarse`],
 /// reused from tile row to tile row: the packets' stages, directions and radiance, and the
 /// shading points of a tile at a reduced rate.
+#[derive(Default)]
 struct RowBuffers {
     batch: PacketBatch,
     dirs: [Vec3x8; MAX_PACKETS],
     l: [Vec3x8; MAX_PACKETS],
     coarse: Box<CoarseTile>,
-}
-
-impl RowBuffers {
-    fn new() -> RowBuffers {
-        RowBuffers {
-            batch: PacketBatch::new(),
-            dirs: [Vec3x8::ZERO; MAX_PACKETS],
-            l: [Vec3x8::ZERO; MAX_PACKETS],
-            coarse: Box::default(),
-        }
-    }
 }
 
 /// The display transform of a frame: the tone mapping (for the scalar path), its packet

@@ -532,10 +532,10 @@ pub fn view_errors(
     image_errors(
         xyz,
         &reference.xyz,
-        &reference.classes,
+        &reference.sample.classes,
         &view_display(name, atm),
         Some(&reference.stderr_y),
-        Some(&reference.weights),
+        Some(&reference.sample.weights),
     )
 }
 
@@ -599,7 +599,7 @@ pub fn error_map_srgb8(test: &[DVec3], reference: &ReferenceImage, full_scale: f
     use metrics::PixelClass;
     test.iter()
         .zip(&reference.xyz)
-        .zip(&reference.classes)
+        .zip(&reference.sample.classes)
         .flat_map(|((t, r), class)| match class {
             PixelClass::Space => [0, 0, 0],
             PixelClass::SunDisc => [128, 128, 128],

@@ -56,21 +56,19 @@ pub struct ReferenceImageOptions {
 /// sample's order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceImage {
-    /// The frame's size.
-    pub width: usize,
-    pub height: usize,
-    /// `(x, y)` of each sample pixel and the frame pixels it stands for.
-    pub pixels: Vec<(usize, usize)>,
-    pub weights: Vec<f64>,
+    /// Mean XYZ, standard error of Y and paths of each sample pixel, in [`Self::sample`]'s
+    /// order.
     pub xyz: Vec<DVec3>,
     pub stderr_y: Vec<f64>,
     pub samples: Vec<usize>,
-    pub classes: Vec<PixelClass>,
+    /// Wall time of the render, s.
+    pub seconds: f64,
     /// Largest mean throughput of paths stopped by `max_orders` over the pixels (the bound
     /// on the light they miss, relative to the largest in-scattered radiance).
     pub truncated_throughput: f64,
-    /// Wall time of the render, s.
-    pub seconds: f64,
+    /// The sample pixels: the frame's size, each pixel, its class and the frame pixels it
+    /// stands for.
+    pub sample: PixelSample,
 }
 
 /// Running estimate of one pixel: paths, mean XYZ, sum of squared deviations of Y.
@@ -134,7 +132,6 @@ pub fn render_reference_sample(
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> ReferenceImage {
     let start = std::time::Instant::now();
-    let (width, height) = (camera.width, camera.height);
     let rays: Vec<DVec3> = sample
         .pixels
         .iter()
@@ -215,14 +212,10 @@ pub fn render_reference_sample(
     }
     progress(total, total);
     ReferenceImage {
-        width,
-        height,
-        pixels: sample.pixels.clone(),
-        weights: sample.weights.clone(),
+        sample: sample.clone(),
         xyz: pixels.iter().map(|p| p.mean).collect(),
         stderr_y: pixels.iter().map(Pixel::stderr_y).collect(),
         samples: pixels.iter().map(|p| p.n).collect(),
-        classes,
         truncated_throughput: pixels.iter().map(|p| p.truncated).fold(0.0, f64::max),
         seconds: start.elapsed().as_secs_f64(),
     }
@@ -234,11 +227,11 @@ impl ReferenceImage {
     /// [`super::metrics`]).
     pub fn sky_relative_stderr(&self) -> Vec<f64> {
         let floor = super::metrics::SKY_MIN_OF_PEAK
-            * super::metrics::compared_peak_y(&self.xyz, &self.classes);
+            * super::metrics::compared_peak_y(&self.xyz, &self.sample.classes);
         self.xyz
             .iter()
             .zip(&self.stderr_y)
-            .zip(&self.classes)
+            .zip(&self.sample.classes)
             .filter(|((xyz, _), c)| **c == PixelClass::Sky && xyz.y > 0.0 && xyz.y > floor)
             .map(|((xyz, s), _)| s / xyz.y)
             .collect()
@@ -248,17 +241,17 @@ impl ReferenceImage {
     /// `10 log₁₀(Y_peak² / mean stderr(Y)²)` over the compared pixels, the mean weighted as
     /// the PSNR's is.
     pub fn noise_floor_psnr_db(&self) -> f64 {
-        let compared: Vec<usize> = (0..self.classes.len())
-            .filter(|&i| self.classes[i].compared())
+        let compared: Vec<usize> = (0..self.sample.classes.len())
+            .filter(|&i| self.sample.classes[i].compared())
             .collect();
         if compared.is_empty() {
             return f64::INFINITY;
         }
-        let peak = super::metrics::compared_peak_y(&self.xyz, &self.classes);
-        let weight: f64 = compared.iter().map(|&i| self.weights[i]).sum();
+        let peak = super::metrics::compared_peak_y(&self.xyz, &self.sample.classes);
+        let weight: f64 = compared.iter().map(|&i| self.sample.weights[i]).sum();
         let mse = compared
             .iter()
-            .map(|&i| self.weights[i] * self.stderr_y[i] * self.stderr_y[i])
+            .map(|&i| self.sample.weights[i] * self.stderr_y[i] * self.stderr_y[i])
             .sum::<f64>()
             / weight;
         if mse == 0.0 {

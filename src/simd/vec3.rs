@@ -6,8 +6,8 @@ use glam::Vec3;
 use std::ops::{Add, Mul, Sub};
 use wide::f32x8;
 
-/// 8 vectors (or RGB triplets) as three lanes of components.
-#[derive(Clone, Copy, Debug)]
+/// 8 vectors (or RGB triplets) as three lanes of components (zero by default).
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Vec3x8 {
     pub x: f32x8,
     pub y: f32x8,
