@@ -101,8 +101,9 @@ proptest! {
     }
 
     /// The lane mapping agrees with the scalar one on f32 directions: within 2e-5 in u and v
-    /// (the f32 angle's error of ~1e-7 rad through the square roots), except within 1e-6 rad
-    /// of the horizon or a pole, where the square roots amplify it.
+    /// (the f32 angle's error of ~1e-7 rad through the square roots; in v times 1 mrad over
+    /// the half's span where that is smaller), except within 1e-6 rad of the horizon or a
+    /// pole, where the square roots amplify it.
     #[test]
     fn lanes_agree_with_the_scalar_mapping(
         altitude in altitude(),
@@ -126,7 +127,11 @@ proptest! {
                 continue;
             }
             prop_assert!((gu - u).abs() < 2e-5, "u {gu} vs {u} at {dd} ({frame:?})");
-            prop_assert!((gv - v).abs() < 2e-5, "v {gv} vs {v} at {dd} ({frame:?})");
+            // A half spanning less than a milliradian (the limb from far away) magnifies the
+            // f32 angle's error in v by the inverse of its span.
+            let span = if sides[lane] { frame.ground_span } else { frame.sky_span };
+            let v_tolerance = 2e-5 * (1e-3 / span).max(1.0);
+            prop_assert!((gv - v).abs() < v_tolerance, "v {gv} vs {v} at {dd} ({frame:?})");
         }
     }
 }
