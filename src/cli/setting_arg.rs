@@ -26,8 +26,9 @@ pub struct SettingArgs {
     /// A setting of the report by name: its tables and how its frames are shaded. The quick
     /// grid: default, f32, scale-0.5, scale-2, orders-1, orders-2, orders-auto, luminance-15,
     /// rgb-global-matrix, rgb-diagonal, table-512, table-256, table-128, table-64, half-rate,
-    /// quarter-rate, table-256-quarter-rate, table-128-quarter-rate, table-64-quarter-rate;
-    /// the full grid adds scale-S-PRECISION-orders-N-MODE (e.g. scale-2-f32-orders-auto-rgb).
+    /// quarter-rate, eighth-rate, table-256-quarter-rate, table-128-quarter-rate,
+    /// table-64-quarter-rate, table-256-eighth-rate, table-128-eighth-rate,
+    /// table-64-eighth-rate; the full grid adds scale-S-PRECISION-orders-N-MODE (e.g. scale-2-f32-orders-auto-rgb).
     /// Replaces --orders, --precision, --size-scale, --bands, --luminance and --tables.
     #[arg(
         long,
@@ -110,4 +111,33 @@ pub fn with_setting_colour<'a>(mut scene: Scene<'a>, setting: &Setting) -> Scene
 /// Whether two settings have the same tables (and so can share one loaded table set).
 pub fn same_tables(a: &Setting, b: &Setting) -> bool {
     (a.size_scale, a.precision, a.orders, a.mode) == (b.size_scale, b.precision, b.orders, b.mode)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Args;
+
+    /// `--setting`'s help names every setting of the quick grid.
+    #[test]
+    fn help_names_every_quick_setting() {
+        let command = SettingArgs::augment_args(clap::Command::new("skyscatter"));
+        let help = command
+            .get_arguments()
+            .find(|a| a.get_id() == "setting")
+            .and_then(|a| a.get_help())
+            .map(|h| h.to_string())
+            .unwrap_or_default();
+        let listed: Vec<&str> = help
+            .split([',', ';', ':', ' '])
+            .map(|w| w.trim_end_matches('.'))
+            .collect();
+        for setting in skyscatter::report::settings_grid(true) {
+            assert!(
+                listed.contains(&setting.name.as_str()),
+                "{} is missing from: {help}",
+                setting.name
+            );
+        }
+    }
 }
