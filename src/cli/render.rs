@@ -5,6 +5,7 @@
 //! the sun disc integrated over its pixels, the lower hemisphere as asked). `--bands N > 3`
 //! shades every pixel with each triplet's tables.
 
+use super::setting_arg::{self, SettingArgs};
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -12,7 +13,8 @@ use skyscatter::render::camera::{sun_direction, Camera, Projection, View};
 use skyscatter::render::environment::{
     apply_lower_hemisphere, resolve_sun_disc, scale_channels, LowerHemisphere, SceneShading,
 };
-use skyscatter::render::frame::render_linear;
+use skyscatter::render::frame::FrameOptions;
+use skyscatter::render::method::{FrameMethod, Renderer};
 use skyscatter::render::output::{
     write_image_with, Durability, ImageFormat, ImageMetadata, LinearImage,
 };
@@ -28,9 +30,11 @@ const MAX_SEQUENCE: usize = 100_000;
 #[derive(clap::Args)]
 pub struct RenderArgs {
     #[command(flatten)]
+    pub view_size: ViewSizeArgs,
+    #[command(flatten)]
     pub tables: TableArgs,
     #[command(flatten)]
-    pub view_size: ViewSizeArgs,
+    pub setting: SettingArgs,
     /// Output file: .png (8-bit sRGB, tone-mapped), .hdr or .exr (absolute linear Rec. 709,
     /// cd/m²). A sequence writes OUT_0000.exr, OUT_0001.exr, … for --out OUT.exr.
     #[arg(long)]
@@ -181,9 +185,10 @@ struct Job {
     path: PathBuf,
 }
 
-/// The shading of a command: the three-channel tables' scene, or the N-band triplets'.
+/// The shading of a command: the three-channel tables' scene through a setting's frame
+/// method, or the N-band triplets'.
 enum Shader<'a> {
-    Tables(&'a Scene<'a>),
+    Tables(&'a Scene<'a>, FrameMethod),
     Bands(&'a SpectralScene<'a>),
 }
 
@@ -193,8 +198,10 @@ impl Shader<'_> {
     fn render(&self, camera: &Camera, sun: glam::DVec3, projection: Projection) -> LinearImage {
         let mut image = LinearImage::new(camera.width, camera.height);
         match self {
-            Shader::Tables(scene) => {
-                render_linear(scene, camera, sun, projection, &mut image);
+            Shader::Tables(scene, method) => {
+                Renderer::new(scene, *method)
+                    .frame(camera, sun, projection, FrameOptions::default())
+                    .render_linear(&mut image);
                 if projection == Projection::Equirect {
                     let shading = SceneShading::new(scene, camera.position, sun);
                     resolve_sun_disc(&shading, camera, sun, &mut image);
@@ -324,7 +331,8 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         .collect();
     super::out_path::check_writable(&jobs[0].path)?;
 
-    let mode = tables_arg::mode(&args.tables)?;
+    let (targs, setting) = setting_arg::resolve(&args.tables, &args.setting.setting)?;
+    let mode = tables_arg::mode(&targs)?;
     let exposure = args.view_size.view_exposure();
     let mut output = Output {
         format,
@@ -340,10 +348,10 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         },
     };
     if let SpectralMode::Bands(_) = mode {
-        let spectral = tables_arg::atmosphere(&args.tables)?;
+        let spectral = tables_arg::atmosphere(&targs)?;
         let sun_atm = luminance_atmosphere(&spectral, &mode.bands());
         output.tone = args.tone.tone_mapping(&sun_atm, mode, exposure)?;
-        let (tables, atmospheres) = tables_arg::load_spectral(&args.tables)?;
+        let (tables, atmospheres) = tables_arg::load_spectral(&targs)?;
         let scene = SpectralScene::new(&tables, &atmospheres);
         return render_jobs(
             args,
@@ -353,21 +361,21 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
             &output,
         );
     }
-    let atm = tables_arg::shading_atmosphere(&args.tables)?;
+    let atm = tables_arg::shading_atmosphere(&targs)?;
     output.tone = args.tone.tone_mapping(&atm, mode, exposure)?;
     if mode == SpectralMode::Rgb {
         // The viewer's colour (`report::rgb_mode_display_factors`): sRGB_c = (K·L)_c · sun_c / E_c.
         let factors =
-            skyscatter::report::rgb_mode_display_factors(&tables_arg::atmosphere(&args.tables)?);
+            skyscatter::report::rgb_mode_display_factors(&tables_arg::atmosphere(&targs)?);
         output.to_rec709 = factors.as_vec3().to_array();
     }
-    let tables = tables_arg::load(&args.tables, &atm)?;
-    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
+    let tables = tables_arg::load(&targs, &atm)?;
+    let scene = setting_arg::setting_scene(&targs, &tables, &atm, &setting)?;
     render_jobs(
         args,
         &jobs,
         (width, height),
-        &Shader::Tables(&scene),
+        &Shader::Tables(&scene, setting.frame),
         &output,
     )
 }

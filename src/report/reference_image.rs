@@ -1,4 +1,5 @@
-//! Reference images: the path tracer ([`crate::reference`]) run for every pixel of a view,
+//! Reference images: the path tracer ([`crate::reference`]) run at the sample pixels of a
+//! view's frame ([`PixelSample`]: every pixel, or a stratified sample of a full-size frame),
 //! sampled until the luminance of each pixel reaches a relative standard error.
 //!
 //! Each pixel's XYZ comes from [`Reference::radiance_xyz_stratified`] (wavelengths
@@ -16,6 +17,7 @@
 //! for a given seed and thread count-independent (each round is).
 
 use super::metrics::PixelClass;
+use super::sample::PixelSample;
 use crate::atmosphere::{spectra::MAX_LUMINOUS_EFFICACY, Atmosphere};
 use crate::reference::{Reference, ReferenceOptions};
 use crate::render::camera::Camera;
@@ -48,22 +50,25 @@ pub struct ReferenceImageOptions {
     pub seed: u64,
 }
 
-/// A converged reference image: absolute CIE XYZ per pixel (Y in cd m⁻², the unit of
-/// [`crate::spectral::colour`]), the standard error of Y, paths used, and the class of each
-/// pixel's ray; row-major.
+/// A converged reference image at the pixels of a [`PixelSample`]: absolute CIE XYZ per
+/// sample pixel (Y in cd m⁻², the unit of [`crate::spectral::colour`]), the standard error of
+/// Y, paths used, the class of each pixel's ray and the frame pixels it stands for, in the
+/// sample's order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceImage {
-    pub width: usize,
-    pub height: usize,
+    /// Mean XYZ, standard error of Y and paths of each sample pixel, in [`Self::sample`]'s
+    /// order.
     pub xyz: Vec<DVec3>,
     pub stderr_y: Vec<f64>,
     pub samples: Vec<usize>,
-    pub classes: Vec<PixelClass>,
+    /// Wall time of the render, s.
+    pub seconds: f64,
     /// Largest mean throughput of paths stopped by `max_orders` over the pixels (the bound
     /// on the light they miss, relative to the largest in-scattered radiance).
     pub truncated_throughput: f64,
-    /// Wall time of the render, s.
-    pub seconds: f64,
+    /// The sample pixels: the frame's size, each pixel, its class and the frame pixels it
+    /// stands for.
+    pub sample: PixelSample,
 }
 
 /// Running estimate of one pixel: paths, mean XYZ, sum of squared deviations of Y.
@@ -101,39 +106,8 @@ impl Pixel {
     }
 }
 
-/// What the ray from `origin` along the unit `direction` sees: whether it meets a sphere of
-/// radius `radius_km` (centred at the origin) at some `t ≥ 0`:
-/// `|o + t d|² = R²` has a root `t ≥ 0` iff `b² ≥ c` and (`c ≤ 0` or `b ≤ 0`), with
-/// `b = o·d`, `c = |o|² − R²`.
-pub fn ray_meets_sphere(origin: DVec3, direction: DVec3, radius_km: f64) -> bool {
-    let b = origin.dot(direction);
-    let c = origin.length_squared() - radius_km * radius_km;
-    b * b >= c && (c <= 0.0 || b <= 0.0)
-}
-
-/// The class of the ray from `camera` along `direction`: ground if it meets the planet, sun
-/// disc if it points within the sun's angular radius of `sun` (and misses the planet), sky if
-/// it meets the atmosphere, else space.
-pub fn classify_ray(atm: &Atmosphere, camera: DVec3, direction: DVec3, sun: DVec3) -> PixelClass {
-    let camera = if camera.length() < atm.bottom_radius_km {
-        camera.normalize_or(DVec3::Z) * atm.bottom_radius_km
-    } else {
-        camera
-    };
-    if ray_meets_sphere(camera, direction, atm.bottom_radius_km) {
-        PixelClass::Ground
-    } else if direction.dot(sun) >= atm.sun_angular_radius_rad.cos() {
-        PixelClass::SunDisc
-    } else if ray_meets_sphere(camera, direction, atm.top_radius_km) {
-        PixelClass::Sky
-    } else {
-        PixelClass::Space
-    }
-}
-
 /// Renders the reference image of `camera` (pixel centres, [`Camera::ray`]) with the sun in
-/// direction `sun`: sky and ground through the air, no sun disc. `progress(done, total)`
-/// is called after each pixel batch with path counts so far against the most there can be.
+/// direction `sun` at every pixel whose ray is compared ([`PixelSample::every_pixel`]).
 pub fn render_reference_image(
     atm: &Atmosphere,
     camera: &Camera,
@@ -141,16 +115,29 @@ pub fn render_reference_image(
     options: &ReferenceImageOptions,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> ReferenceImage {
+    let sample = PixelSample::every_pixel(atm, camera, sun);
+    render_reference_sample(atm, camera, &sample, sun, options, progress)
+}
+
+/// Renders the reference of the frame of `camera` at the pixels of `sample` (pixel centres,
+/// [`Camera::ray`]) with the sun in direction `sun`: sky and ground through the air, no sun
+/// disc. `progress(done, total)` is called after each pixel batch with path counts so far
+/// against the most there can be.
+pub fn render_reference_sample(
+    atm: &Atmosphere,
+    camera: &Camera,
+    sample: &PixelSample,
+    sun: DVec3,
+    options: &ReferenceImageOptions,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> ReferenceImage {
     let start = std::time::Instant::now();
-    let (width, height) = (camera.width, camera.height);
-    let rays: Vec<DVec3> = (0..height)
-        .flat_map(|y| (0..width).map(move |x| (x, y)))
-        .map(|(x, y)| camera.ray(x, y))
-        .collect();
-    let classes: Vec<PixelClass> = rays
+    let rays: Vec<DVec3> = sample
+        .pixels
         .iter()
-        .map(|d| classify_ray(atm, camera.position, *d, sun))
+        .map(|&(x, y)| camera.ray(x, y))
         .collect();
+    let classes = sample.classes.clone();
     let mut pixels: Vec<Pixel> = classes
         .iter()
         .map(|c| Pixel {
@@ -225,12 +212,10 @@ pub fn render_reference_image(
     }
     progress(total, total);
     ReferenceImage {
-        width,
-        height,
+        sample: sample.clone(),
         xyz: pixels.iter().map(|p| p.mean).collect(),
         stderr_y: pixels.iter().map(Pixel::stderr_y).collect(),
         samples: pixels.iter().map(|p| p.n).collect(),
-        classes,
         truncated_throughput: pixels.iter().map(|p| p.truncated).fold(0.0, f64::max),
         seconds: start.elapsed().as_secs_f64(),
     }
@@ -242,31 +227,33 @@ impl ReferenceImage {
     /// [`super::metrics`]).
     pub fn sky_relative_stderr(&self) -> Vec<f64> {
         let floor = super::metrics::SKY_MIN_OF_PEAK
-            * super::metrics::compared_peak_y(&self.xyz, &self.classes);
+            * super::metrics::compared_peak_y(&self.xyz, &self.sample.classes);
         self.xyz
             .iter()
             .zip(&self.stderr_y)
-            .zip(&self.classes)
+            .zip(&self.sample.classes)
             .filter(|((xyz, _), c)| **c == PixelClass::Sky && xyz.y > 0.0 && xyz.y > floor)
             .map(|((xyz, s), _)| s / xyz.y)
             .collect()
     }
 
     /// The best PSNR any image can reach against this reference, from its own noise alone:
-    /// `10 log₁₀(Y_peak² / mean stderr(Y)²)` over the compared pixels.
+    /// `10 log₁₀(Y_peak² / mean stderr(Y)²)` over the compared pixels, the mean weighted as
+    /// the PSNR's is.
     pub fn noise_floor_psnr_db(&self) -> f64 {
-        let compared: Vec<usize> = (0..self.classes.len())
-            .filter(|&i| self.classes[i].compared())
+        let compared: Vec<usize> = (0..self.sample.classes.len())
+            .filter(|&i| self.sample.classes[i].compared())
             .collect();
         if compared.is_empty() {
             return f64::INFINITY;
         }
-        let peak = super::metrics::compared_peak_y(&self.xyz, &self.classes);
+        let peak = super::metrics::compared_peak_y(&self.xyz, &self.sample.classes);
+        let weight: f64 = compared.iter().map(|&i| self.sample.weights[i]).sum();
         let mse = compared
             .iter()
-            .map(|&i| self.stderr_y[i] * self.stderr_y[i])
+            .map(|&i| self.sample.weights[i] * self.stderr_y[i] * self.stderr_y[i])
             .sum::<f64>()
-            / compared.len() as f64;
+            / weight;
         if mse == 0.0 {
             f64::INFINITY
         } else {
@@ -335,25 +322,5 @@ mod tests {
             longer.noise_floor_psnr_db(),
             capped.noise_floor_psnr_db()
         );
-    }
-
-    #[test]
-    fn ray_classes() {
-        let atm = Atmosphere::preset("earth").unwrap();
-        let camera = DVec3::new(0.0, 0.0, atm.bottom_radius_km + 1.0);
-        let sun = DVec3::new(0.0, 0.6, 0.8);
-        assert_eq!(classify_ray(&atm, camera, DVec3::Z, sun), PixelClass::Sky);
-        assert_eq!(
-            classify_ray(&atm, camera, -DVec3::Z, sun),
-            PixelClass::Ground
-        );
-        assert_eq!(classify_ray(&atm, camera, sun, sun), PixelClass::SunDisc);
-        let far = DVec3::new(0.0, 0.0, 1e6);
-        assert_eq!(classify_ray(&atm, far, DVec3::Z, sun), PixelClass::Space);
-        assert_eq!(classify_ray(&atm, far, -DVec3::Z, sun), PixelClass::Ground);
-        // Grazing the planet's limb 30 km up, from far away: sky.
-        let limb = DVec3::new(atm.bottom_radius_km + 30.0, 0.0, 0.0);
-        let dir = (limb - far).normalize();
-        assert_eq!(classify_ray(&atm, far, dir, -sun), PixelClass::Sky);
     }
 }

@@ -6,8 +6,8 @@ use glam::Vec3;
 use std::ops::{Add, Mul, Sub};
 use wide::f32x8;
 
-/// 8 vectors (or RGB triplets) as three lanes of components.
-#[derive(Clone, Copy, Debug)]
+/// 8 vectors (or RGB triplets) as three lanes of components (zero by default).
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Vec3x8 {
     pub x: f32x8,
     pub y: f32x8,
@@ -102,6 +102,13 @@ impl Vec3x8 {
     #[inline(always)]
     pub fn normalize(self) -> Vec3x8 {
         self * (f32x8::ONE / self.length())
+    }
+
+    /// `self / |self|` by [`super::rsqrt_x8`] (within ~2e-7 of unit length; NaN for a zero
+    /// vector): no division or square root.
+    #[inline(always)]
+    pub fn normalize_fast(self) -> Vec3x8 {
+        self * super::rsqrt_x8(self.dot(self))
     }
 
     /// `self·m + a` component-wise, one FMA per component.
