@@ -47,16 +47,8 @@ fn stress_atmospheres_precompute_and_render_finite() {
             .or_else(|_| Atmosphere::preset(name))
             .unwrap()
             .rgb();
-        // Dense haze at half the default sizes: at a quarter (2 nu, 8 mu_s texels) the density
-        // rule's nodes next to the horizon read its coarse horizon texels and its orders stop
-        // falling at about 1 % per order (docs/ARCHITECTURE.md, § Integrators).
-        let sizes = if *name == "dense-haze" {
-            TableSizes::default().scaled(0.5)
-        } else {
-            small_sizes()
-        };
         let options = PrecomputeOptions {
-            sizes,
+            sizes: small_sizes(),
             orders: Orders::Auto {
                 tolerance: DEFAULT_ORDER_TOLERANCE,
                 max: MAX_ORDERS,

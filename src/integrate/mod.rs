@@ -56,13 +56,11 @@ pub mod bruneton_samples {
     pub const MULTIPLE_SCATTERING: usize = 50;
 }
 
-/// The scattering-density rule of the precomputation: as many directions as Bruneton's 16 × 32
-/// midpoint grid, its polar rows split at the local horizon, where the incoming radiance
-/// changes fastest (docs/ARCHITECTURE.md, § Integrators).
-pub const DENSITY_QUADRATURE: DensityQuadrature = DensityQuadrature::HorizonSplit {
-    ground: 4,
-    sky: 12,
-    azimuths: 32,
+/// The scattering-density rule of the precomputation: Bruneton's 16 × 32 midpoint grid (the
+/// horizon split, [`DensityQuadrature::HorizonSplit`], measured worse against the path tracer:
+/// docs/ARCHITECTURE.md, § Integrators).
+pub const DENSITY_QUADRATURE: DensityQuadrature = DensityQuadrature::Midpoint {
+    polar: bruneton_samples::SCATTERING_DENSITY,
 };
 
 #[cfg(test)]

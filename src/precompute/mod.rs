@@ -28,7 +28,7 @@ use std::time::Instant;
 
 /// Bumped whenever the numbers the precomputation produces change, so cached tables made by
 /// an older version are not reused.
-pub const INTEGRATOR_VERSION: u64 = 7;
+pub const INTEGRATOR_VERSION: u64 = 8;
 
 /// Default tolerance of `--orders auto`: stop once an order adds less than this fraction of
 /// the radiance of all lower orders (summed over the table, per band).

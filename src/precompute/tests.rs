@@ -206,15 +206,12 @@ fn multiple_scattering_and_indirect_irradiance_equal_the_plain_integrators() {
 }
 
 /// Every preset precomputes with `auto` orders to finite tables; order contributions fall.
-/// At half the default sizes: at a quarter (2 nu and 8 mu_s texels) the density rule's nodes
-/// next to the horizon read dense haze's coarse horizon texels, and its orders stop falling
-/// at about 1 % per order.
 #[test]
 fn presets_precompute_to_finite_tables_with_auto_orders() {
     for name in crate::atmosphere::presets::PRESET_NAMES {
         let atm = Atmosphere::preset(name).unwrap().rgb();
         let options = PrecomputeOptions {
-            sizes: TableSizes::default().scaled(0.5),
+            sizes: TableSizes::default().scaled(0.25),
             orders: Orders::Auto {
                 tolerance: 1e-2,
                 max: 64,
