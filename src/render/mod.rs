@@ -18,6 +18,7 @@
 
 pub mod camera;
 pub mod direction_table;
+pub mod environment;
 pub mod frame;
 pub mod method;
 pub mod output;

@@ -4,7 +4,6 @@
 
 pub mod cache;
 pub mod file;
-pub mod hash;
 
 use crate::mapping::{self, Shell, TableSizes};
 use glam::DVec3;
