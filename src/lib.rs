@@ -85,6 +85,7 @@ pub mod atmosphere;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod hash;
+pub mod hillaire;
 pub mod integrate;
 pub mod mapping;
 pub mod precompute;

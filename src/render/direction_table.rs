@@ -204,6 +204,15 @@ impl DirectionFrame {
         }
     }
 
+    /// The side (ground or sky) and angle above the horizon (rad) of texel row `row` of a
+    /// table with `half` rows per half: sky row i at `t = i/(half − 1)`, ground row half + i
+    /// at the same t ([`Self::half_angle`]).
+    fn row_angle(&self, row: usize, half: usize) -> (bool, f64) {
+        let ground = row >= half;
+        let t = (if ground { row - half } else { row }) as f64 / (half - 1) as f64;
+        (ground, self.half_angle(t, ground))
+    }
+
     /// The unit direction of table coordinates (u, v) (each clamped to [0, 1]), on the side
     /// `b ≥ 0` of the sun's vertical plane: azimuth `φ = 2 asin(u)` and the angle γ above the
     /// horizon of `t = 2v` (sky) or `2v − 1` (ground) ([`Self::half_angle`]), at zenith angle
@@ -235,6 +244,13 @@ impl DirectionFrame {
     fn direction_from(&self, (cp, sp): (f64, f64), (st, ct): (f64, f64)) -> DVec3 {
         self.sun_axis * (st * cp) + self.side_axis * (st * sp) + self.zenith * ct
     }
+}
+
+/// `(cos φ, sin φ)` of the texel columns of a table `width` wide (`u = j/(width − 1)`).
+fn column_azimuths(width: usize) -> Vec<(f64, f64)> {
+    (0..width)
+        .map(|col| azimuth_cos_sin(col as f64 / (width - 1) as f64))
+        .collect()
 }
 
 /// `(cos φ, sin φ)` of azimuth coordinate `u = sin(φ/2)`: `(1 − 2u², 2u√(1 − u²))`.
@@ -343,16 +359,12 @@ impl DirectionTable {
         let position = scene.clamp_camera(position);
         let frame = DirectionFrame::new(&scene.tables.shell, position, sun);
         let (width, half) = (size.width, size.half_rows());
-        let azimuths: Vec<(f64, f64)> = (0..width)
-            .map(|col| azimuth_cos_sin(col as f64 / (width - 1) as f64))
-            .collect();
+        let azimuths = column_azimuths(width);
         let mut texels = vec![f32x8::ZERO; width * size.height];
         texels.par_chunks_mut(width).enumerate().for_each_init(
             RowShading::new,
             |shading, (row, out)| {
-                let ground = row >= half;
-                let t = (if ground { row - half } else { row }) as f64 / (half - 1) as f64;
-                let gamma = frame.half_angle(t, ground);
+                let (ground, gamma) = frame.row_angle(row, half);
                 let texel_row = TexelRow {
                     frame: &frame,
                     azimuths: &azimuths,
@@ -362,7 +374,52 @@ impl DirectionTable {
                 shading.shade_row(packets, camera, &texel_row, out);
             },
         );
-        let grid = LaneGrid::from_texels([size.height, width], texels)
+        DirectionTable::assemble(size, frame, texels, position, sun)
+    }
+
+    /// The table of `size` for a camera at `position` (km, already lifted as by
+    /// [`Scene::clamp_camera`]) with the sun along `sun` (unit) over `shell`, each row's texels
+    /// `[A_r, A_g, A_b, B_r, B_g, B_b, 0, 0]` written by `shade_row` from the row's directions
+    /// ([`TableRowDirections`]), rows shared by rayon. Unlike [`Self::build`] the texels are
+    /// shaded at their exact directions: a row shader marches each ray on the row's side.
+    pub fn from_rows(
+        shell: &Shell,
+        position: DVec3,
+        sun: DVec3,
+        size: DirectionTableSize,
+        shade_row: impl Fn(&TableRowDirections, &mut [f32x8]) + Sync,
+    ) -> DirectionTable {
+        let frame = DirectionFrame::new(shell, position, sun);
+        let (width, half) = (size.width, size.half_rows());
+        let azimuths = column_azimuths(width);
+        let mut texels = vec![f32x8::ZERO; width * size.height];
+        texels.par_chunks_mut(width).enumerate().for_each_init(
+            Vec::new,
+            |directions, (row, out)| {
+                let (ground, gamma) = frame.row_angle(row, half);
+                let zenith = frame.zenith_sin_cos(gamma);
+                directions.clear();
+                directions.extend(azimuths.iter().map(|a| frame.direction_from(*a, zenith)));
+                let row = TableRowDirections {
+                    ground,
+                    mu: zenith.1,
+                    directions,
+                };
+                shade_row(&row, out);
+            },
+        );
+        DirectionTable::assemble(size, frame, texels, position, sun)
+    }
+
+    /// The table of `size` and `frame` holding `texels`, shaded for `position` and `sun`.
+    fn assemble(
+        size: DirectionTableSize,
+        frame: DirectionFrame,
+        texels: Vec<f32x8>,
+        position: DVec3,
+        sun: DVec3,
+    ) -> DirectionTable {
+        let grid = LaneGrid::from_texels([size.height, size.width], texels)
             .expect("a direction table size makes a grid");
         DirectionTable {
             size,
@@ -469,6 +526,15 @@ impl DirectionTable {
             l
         }
     }
+}
+
+/// One row of a direction table as [`DirectionTable::from_rows`] hands it to a row shader:
+/// its side of the horizon, the cosine `mu` of its directions' zenith angle at the camera
+/// (one per row) and each column's unit direction.
+pub struct TableRowDirections<'a> {
+    pub ground: bool,
+    pub mu: f64,
+    pub directions: &'a [DVec3],
 }
 
 /// Working memory of one table row's shading (per rayon task).

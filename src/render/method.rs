@@ -1,12 +1,14 @@
-//! How a setting renders its frames ([`FrameMethod`]: per pixel, or from a direction table),
-//! and the [`Renderer`] that keeps what a method carries from frame to frame: the direction
-//! table of the last camera position and sun, rebuilt only when either changes (a camera that
-//! only turns reuses it).
+//! How a setting renders its frames ([`FrameMethod`]: per pixel, or from a direction table
+//! shaded by the per-pixel path or marched by Hillaire's method), and the [`Renderer`] that
+//! keeps what a method carries from frame to frame: the direction table of the last camera
+//! position and sun, rebuilt only when either changes (a camera that only turns reuses it),
+//! and Hillaire's tables.
 
 use super::camera::{Camera, Projection};
 use super::direction_table::{DirectionTable, DirectionTableSize};
 use super::frame::{Frame, FrameOptions, PixelSource};
 use super::shade::Scene;
+use crate::hillaire::{HillaireLuts, HillaireOptions, Marcher};
 use glam::DVec3;
 use std::fmt;
 
@@ -19,6 +21,12 @@ pub enum FrameMethod {
     /// Every pixel read from a direction table of this size, shaded per camera position and
     /// sun ([`DirectionTable`]).
     DirectionTable(DirectionTableSize),
+    /// Every pixel read from a direction table of this size marched through Hillaire's tables
+    /// of the scene's atmosphere ([`crate::hillaire`]), built when the renderer is made.
+    Hillaire {
+        size: DirectionTableSize,
+        options: HillaireOptions,
+    },
 }
 
 impl fmt::Display for FrameMethod {
@@ -28,6 +36,13 @@ impl fmt::Display for FrameMethod {
             FrameMethod::PerPixel => write!(f, "per-pixel frame"),
             FrameMethod::DirectionTable(size) => {
                 write!(f, "direction table {}×{}", size.width, size.height)
+            }
+            FrameMethod::Hillaire { size, options } => {
+                write!(
+                    f,
+                    "{options}, direction table {}×{}",
+                    size.width, size.height
+                )
             }
         }
     }
@@ -41,16 +56,31 @@ pub struct Renderer<'s> {
     method: FrameMethod,
     table: Option<DirectionTable>,
     table_builds: u64,
+    /// Hillaire's tables of the scene's atmosphere (the [`FrameMethod::Hillaire`] method).
+    luts: Option<HillaireLuts>,
 }
 
 impl<'s> Renderer<'s> {
+    /// The renderer of `scene` by `method` (Hillaire's tables built now, a few milliseconds).
     pub fn new(scene: &'s Scene<'s>, method: FrameMethod) -> Renderer<'s> {
+        let luts = match method {
+            FrameMethod::Hillaire { options, .. } => {
+                Some(HillaireLuts::build(scene.atmosphere, &options))
+            }
+            _ => None,
+        };
         Renderer {
             scene,
             method,
             table: None,
             table_builds: 0,
+            luts,
         }
+    }
+
+    /// Hillaire's tables, for the [`FrameMethod::Hillaire`] method.
+    pub fn luts(&self) -> Option<&HillaireLuts> {
+        self.luts.as_ref()
     }
 
     pub fn scene(&self) -> &'s Scene<'s> {
@@ -84,12 +114,20 @@ impl<'s> Renderer<'s> {
         let frame = Frame::new(self.scene, camera, sun, projection, options);
         match self.method {
             FrameMethod::PerPixel => frame,
+            FrameMethod::Hillaire { size, .. } => {
+                let position = self.scene.clamp_camera(camera.position);
+                if !self.table_is_current(size, position, sun) {
+                    let luts = self.luts.as_ref().expect("built with the method");
+                    let marcher = Marcher::new(self.scene.atmosphere, luts);
+                    self.table = Some(marcher.direction_table(position, sun, size));
+                    self.table_builds += 1;
+                }
+                let table = self.table.as_ref().expect("built above");
+                frame.with_source(PixelSource::Table(table))
+            }
             FrameMethod::DirectionTable(size) => {
                 let position = self.scene.clamp_camera(camera.position);
-                let current = self.table.as_ref().is_some_and(|t| {
-                    t.size() == size && t.position() == position && t.sun() == sun
-                });
-                if !current {
+                if !self.table_is_current(size, position, sun) {
                     let (packets, packet_camera) = frame.packets();
                     self.table = Some(DirectionTable::build(
                         packets,
@@ -104,5 +142,12 @@ impl<'s> Renderer<'s> {
                 frame.with_source(PixelSource::Table(table))
             }
         }
+    }
+
+    /// Whether the last table has `size` and was shaded for `position` (lifted) and `sun`.
+    fn table_is_current(&self, size: DirectionTableSize, position: DVec3, sun: DVec3) -> bool {
+        self.table
+            .as_ref()
+            .is_some_and(|t| t.size() == size && t.position() == position && t.sun() == sun)
     }
 }

@@ -29,6 +29,22 @@ pub fn mie_fade(mu_s: f64) -> f64 {
     smoothstep(0.0, MIE_FADE_MU_S, mu_s)
 }
 
+/// A camera position over `shell` lifted onto the lowest altitude shading handles, 1 mm:
+/// `camera / r · max(r, bottom + MIN_CAMERA_ALTITUDE_KM)`, the +z axis for a camera at the
+/// centre or not finite ([`Scene::clamp_camera`]).
+pub fn clamp_camera(shell: &crate::mapping::Shell, camera: DVec3) -> DVec3 {
+    let lowest = shell.bottom_radius_km + MIN_CAMERA_ALTITUDE_KM;
+    let r = camera.length();
+    if !(r.is_finite() && r > 0.0) {
+        return DVec3::new(0.0, 0.0, lowest);
+    }
+    if r >= lowest {
+        camera
+    } else {
+        camera * (lowest / r)
+    }
+}
+
 /// Where a view ray starts in the atmosphere (twin of the packet path's `RayStart`): the
 /// camera, or for a camera above the top the point where the ray enters it.
 #[derive(Clone, Copy, Debug)]
@@ -159,16 +175,7 @@ impl<'a> Scene<'a> {
     /// the ground the ground hit is at distance ≤ 0 (or ~1e-12 km, where the direction to it
     /// is noise); a camera at the centre (or non-finite) stands on the +z axis.
     pub fn clamp_camera(&self, camera: DVec3) -> DVec3 {
-        let lowest = self.tables.shell.bottom_radius_km + MIN_CAMERA_ALTITUDE_KM;
-        let r = camera.length();
-        if !(r.is_finite() && r > 0.0) {
-            return DVec3::new(0.0, 0.0, lowest);
-        }
-        if r >= lowest {
-            camera
-        } else {
-            camera * (lowest / r)
-        }
+        clamp_camera(&self.tables.shell, camera)
     }
 
     /// The table radiance at a ray's start, phase functions applied:
