@@ -1,7 +1,7 @@
 //! The two tables of Hillaire's method (module doc of [`super`]): transmittance and multiple
 //! scattering (with the sky irradiance its directions also give).
 
-use super::ray::{coefficients, radius_at, RayProfile};
+use super::ray::RayProfile;
 use super::HillaireOptions;
 use crate::atmosphere::BandAtmosphere;
 use crate::integrate::{smoothstep, sun_visible_fraction};
@@ -83,6 +83,22 @@ impl HillaireLuts {
         }
     }
 
+    /// The frame base of these tables ([`crate::render::shade::FrameBase`]): their shell and
+    /// transmittance table, `atm` (the atmosphere they were built for) and `colour_matrices`.
+    pub fn base<'a>(
+        &'a self,
+        atm: &'a BandAtmosphere,
+        colour_matrices: Option<&'a crate::spectral::rgb_colour::ColourMatrices>,
+    ) -> crate::render::shade::FrameBase<'a> {
+        crate::render::shade::FrameBase {
+            shell: self.shell,
+            sizes: self.sizes,
+            transmittance: &self.transmittance,
+            atmosphere: atm,
+            colour_matrices,
+        }
+    }
+
     /// Both builds' wall time (ms).
     pub fn build_ms(&self) -> f64 {
         self.transmittance_ms + self.multiple_scattering_ms
@@ -119,26 +135,64 @@ impl HillaireLuts {
 }
 
 /// The transmittance table: at every texel centre (r, mu) of the Bruneton mapping,
-/// `T = exp(−Σ σ_t(t_i) Δ)` over `steps` midpoints of the ray to the top; rows in parallel.
+/// `T = exp(−Σ σ_t(t_i) Δ)` over `steps` midpoints of the ray to the top, eight texels of a
+/// row (one radius, eight view cosines) in f32 lanes, rows in parallel. The altitude at a
+/// step is `(r² − R² + t(t + 2 r mu))/(r_t + R)`, which does not cancel near the ground.
 pub fn build_transmittance(
     atm: &BandAtmosphere,
     shell: &Shell,
     sizes: &TableSizes,
     steps: usize,
 ) -> Table2 {
+    let (width, height) = (sizes.transmittance_mu, sizes.transmittance_r);
     let bottom = shell.bottom_radius_km;
-    Table2::from_fn_par(sizes.transmittance_mu, sizes.transmittance_r, |x, y| {
-        let u = (x as f64 + 0.5) / sizes.transmittance_mu as f64;
-        let v = (y as f64 + 0.5) / sizes.transmittance_r as f64;
-        let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
-        let dt = mapping::distance_to_top_atmosphere_boundary(shell, r, mu) / steps as f64;
-        let mut tau = DVec3::ZERO;
-        for i in 0..steps {
-            let r_t = mapping::clamp_radius(shell, radius_at(r, mu, (i as f64 + 0.5) * dt));
-            tau += coefficients(atm, r_t - bottom).2 * dt;
-        }
-        DVec3::new((-tau.x).exp(), (-tau.y).exp(), (-tau.z).exp())
-    })
+    let b = |v: DVec3| Vec3x8::splat(v.as_vec3());
+    let (beta_r, beta_m, beta_o) = (
+        b(atm.rayleigh_scattering_per_km),
+        b(atm.mie_extinction_per_km),
+        b(atm.absorption_extinction_per_km),
+    );
+    let mut table = Table2::zeros(width, height);
+    table
+        .data
+        .par_chunks_mut(width * CHANNELS)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let v = (y as f64 + 0.5) / height as f64;
+            for x0 in (0..width).step_by(8) {
+                let params: [(f64, f64, f64); 8] = std::array::from_fn(|lane| {
+                    let x = (x0 + lane).min(width - 1);
+                    let u = (x as f64 + 0.5) / width as f64;
+                    let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
+                    let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
+                    (r, mu, d / steps as f64)
+                });
+                let lanes =
+                    |f: &dyn Fn(&(f64, f64, f64)) -> f64| f32x8::from(params.map(|p| f(&p) as f32));
+                let dt = lanes(&|p| p.2);
+                let rho2 = lanes(&|p| (p.0 - bottom) * (p.0 + bottom));
+                let two_r_mu = lanes(&|p| 2.0 * p.0 * p.1);
+                let big_r = f32x8::splat(bottom as f32);
+                let mut depth = [f32x8::ZERO; 3];
+                for i in 0..steps {
+                    let t = dt * f32x8::splat(i as f32 + 0.5);
+                    let q = max_zero(t.mul_add(t + two_r_mu, rho2));
+                    let h = q / ((q + big_r * big_r).sqrt() + big_r);
+                    depth[0] += super::ray::density_x8(&atm.rayleigh_density, h);
+                    depth[1] += super::ray::density_x8(&atm.mie_density, h);
+                    depth[2] += super::ray::density_x8(&atm.absorption_density, h);
+                }
+                let tau = (beta_r * (depth[0] * dt))
+                    + (beta_m * (depth[1] * dt))
+                    + (beta_o * (depth[2] * dt));
+                let t = tau.map(|x| (-x).exp()).to_array().map(|c| c.to_array());
+                let texels = row[x0 * CHANNELS..].chunks_exact_mut(CHANNELS).take(8);
+                for (lane, texel) in texels.enumerate() {
+                    texel.copy_from_slice(&[t[0][lane], t[1][lane], t[2][lane]]);
+                }
+            }
+        });
+    table
 }
 
 /// What one multiple-scattering texel gathers over its 64 directions (per unit sunlight).

@@ -35,16 +35,19 @@ pub struct RayProfile {
     pub end: f64,
 }
 
-/// `∫₀^Δ e^{−σ s} ds = Δ·(1 − e^{−σΔ})/(σΔ)` per band (Δ where σΔ = 0), and `e^{−σΔ}`.
+/// `∫₀^Δ e^{−σ s} ds = Δ·(1 − e^{−σΔ})/(σΔ)` per band, and `e^{−σΔ}`; below σΔ = 1e-3 the
+/// quotient is its series `1 − x/2 + x²/6` (within 1e-12, where `1 − e^{−x}` cancels).
 #[inline]
 pub fn step_weights(extinction: DVec3, dt: f64) -> (DVec3, DVec3) {
     let one = |sigma: f64| {
-        let x = sigma * dt;
-        if x > 1e-12 {
-            (-(-x).exp_m1() / x * dt, (-x).exp())
+        let x = (sigma * dt).max(0.0);
+        let segment = (-x).exp();
+        let quotient = if x > 1e-3 {
+            (1.0 - segment) / x
         } else {
-            (dt, 1.0)
-        }
+            1.0 - x * (0.5 - x / 6.0)
+        };
+        (quotient * dt, segment)
     };
     let (a, b, c) = (one(extinction.x), one(extinction.y), one(extinction.z));
     (DVec3::new(a.0, b.0, c.0), DVec3::new(a.1, b.1, c.1))
@@ -122,4 +125,30 @@ impl RayProfile {
         }
         self.transmittance = transmittance;
     }
+}
+
+/// The clamped density of `profile` at 8 altitudes `h` (km): the lane twin of
+/// [`crate::atmosphere::DensityProfile::density`] (the layer by `h < width` of the first,
+/// `exp_term·exp(exp_scale·h) + linear·h + constant` clamped to [0, 1], NaN → 0).
+#[inline]
+pub fn density_x8(profile: &crate::atmosphere::DensityProfile, h: wide::f32x8) -> wide::f32x8 {
+    use wide::{f32x8, CmpLt};
+    let layer = |l: &crate::atmosphere::DensityProfileLayer| {
+        let s = |x: f64| f32x8::splat(x as f32);
+        let e = if l.exp_term == 0.0 {
+            f32x8::ZERO
+        } else {
+            s(l.exp_term) * (s(l.exp_scale_per_km) * h).exp()
+        };
+        s(l.linear_term_per_km).mul_add(h, e + s(l.constant_term))
+    };
+    let d = match profile.layers.as_slice() {
+        [only] => layer(only),
+        [lower, upper, ..] => {
+            let below = h.cmp_lt(f32x8::splat(lower.width_km as f32));
+            below.blend(layer(lower), layer(upper))
+        }
+        [] => f32x8::ZERO,
+    };
+    crate::simd::clamp_unit(d)
 }

@@ -262,6 +262,13 @@ fn frames_agree_with_the_bruneton_frames() {
             high = high.max(e);
         }
         let mean = sum / n.max(1) as f64;
+        // Measured when the method was written: 1.09, 2.18, 10.98, 1.47, 1.16, 1.89, 0.80 %.
+        let bound = match *name {
+            "twilight" => 0.2,
+            "ground-sunset" | "space" => 0.04,
+            _ => 0.03,
+        };
+        assert!(mean < bound, "{name}: mean |dY/Y| {mean} above {bound}");
         eprintln!(
             "hillaire vs bruneton, {name}: mean |ΔY/Y| {:.2} % over {n} pixels, range {:.1} … {:.1} %",
             100.0 * mean,

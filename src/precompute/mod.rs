@@ -103,6 +103,8 @@ pub enum PrecomputeError {
     Diverged { order: u32, ratio: f64 },
     #[error("the {table} table contains a non-finite value at element {index} (a bug; please report the atmosphere)")]
     NonFinite { table: &'static str, index: usize },
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// Time spent in one stage.
@@ -193,6 +195,18 @@ pub fn precompute(
     options: &PrecomputeOptions,
     progress: &(dyn Fn(ProgressEvent) + Sync),
 ) -> Result<(TableSet, PrecomputeReport), PrecomputeError> {
+    precompute_unless_cancelled(atm, options, progress, &|| false)
+}
+
+/// [`precompute`] that asks `cancelled` before every stage and stops with
+/// [`PrecomputeError::Cancelled`] once it says yes (a stage takes up to a few hundred
+/// milliseconds at the default sizes).
+pub fn precompute_unless_cancelled(
+    atm: &BandAtmosphere,
+    options: &PrecomputeOptions,
+    progress: &(dyn Fn(ProgressEvent) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<(TableSet, PrecomputeReport), PrecomputeError> {
     let sizes = options.sizes;
     sizes.validate().map_err(PrecomputeError::Sizes)?;
     let max_orders = match options.orders {
@@ -216,6 +230,9 @@ pub fn precompute(
     let total_stages = (3 + 3 * (expected_orders.saturating_sub(1))) as f64;
     let mut stage_index = 0.0;
     let mut run = |stage: &'static str, order: u32| {
+        if cancelled() {
+            return Err(PrecomputeError::Cancelled);
+        }
         progress(ProgressEvent {
             stage,
             order,
@@ -223,16 +240,16 @@ pub fn precompute(
         });
         stage_index += 1.0;
         let start = Instant::now();
-        move |report: &mut PrecomputeReport| {
+        Ok(move |report: &mut PrecomputeReport| {
             report.stages.push(StageTime {
                 stage,
                 order,
                 seconds: start.elapsed().as_secs_f64(),
             })
-        }
+        })
     };
 
-    let done = run("transmittance", 0);
+    let done = run("transmittance", 0)?;
     let transmittance = compute_transmittance(atm, &shell, &sizes);
     done(&mut report);
     let lut = TransmittanceLookup {
@@ -241,12 +258,12 @@ pub fn precompute(
         table: &transmittance,
     };
 
-    let done = run("direct irradiance", 1);
+    let done = run("direct irradiance", 1)?;
     let mut delta_irradiance = compute_direct_irradiance(atm, &lut);
     done(&mut report);
     let mut irradiance = Table2::zeros(sizes.irradiance_mu_s, sizes.irradiance_r);
 
-    let done = run("single scattering", 1);
+    let done = run("single scattering", 1)?;
     let (delta_rayleigh, delta_mie) = compute_single_scattering(atm, &lut);
     done(&mut report);
 
@@ -259,7 +276,7 @@ pub fn precompute(
     let mut delta_multiple: Table4<f32> = Table4::zeros(&sizes);
     let mut orders_done = 1;
     for order in 2..=max_orders {
-        let done = run("scattering density", order);
+        let done = run("scattering density", order)?;
         let density = compute_scattering_density(
             atm,
             &lut,
@@ -271,7 +288,7 @@ pub fn precompute(
         );
         done(&mut report);
 
-        let done = run("indirect irradiance", order - 1);
+        let done = run("indirect irradiance", order - 1)?;
         delta_irradiance = compute_indirect_irradiance(
             atm,
             &lut,
@@ -285,7 +302,7 @@ pub fn precompute(
         }
         done(&mut report);
 
-        let done = run("multiple scattering", order);
+        let done = run("multiple scattering", order)?;
         delta_multiple = compute_multiple_scattering(atm, &lut, &density);
         accumulate_multiple(&mut scattering, &delta_multiple, &texel_nu);
         done(&mut report);

@@ -45,7 +45,7 @@
 
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
 use super::reads::{DirectReads, TableReads};
-use super::shade::Scene;
+use super::shade::{FrameBase, Scene};
 use crate::atmosphere::cornette_shanks_phase;
 use crate::mapping::Shell;
 use crate::simd::lanes::LaneGrid;
@@ -355,9 +355,9 @@ impl DirectionTable {
         sun: DVec3,
         size: DirectionTableSize,
     ) -> DirectionTable {
-        let scene = packets.scene;
-        let position = scene.clamp_camera(position);
-        let frame = DirectionFrame::new(&scene.tables.shell, position, sun);
+        let base = packets.base;
+        let position = base.clamp_camera(position);
+        let frame = DirectionFrame::new(&base.shell, position, sun);
         let (width, half) = (size.width, size.half_rows());
         let azimuths = column_azimuths(width);
         let mut texels = vec![f32x8::ZERO; width * size.height];
@@ -488,19 +488,19 @@ impl DirectionTable {
 
     /// Radiance reaching the camera along `view` (unit) from the table: `A + B·P_M(ν)`, 0 if
     /// the ray misses the atmosphere, plus the sun disc if `may_see_sun`
-    /// ([`Scene::sun_disc_seen`]). The scalar twin of [`Self::radiance_x8`].
-    pub fn radiance(&self, scene: &Scene, view: DVec3, may_see_sun: bool) -> DVec3 {
+    /// ([`FrameBase::sun_disc_seen`]). The scalar twin of [`Self::radiance_x8`].
+    pub fn radiance(&self, base: &FrameBase, view: DVec3, may_see_sun: bool) -> DVec3 {
         let disc = if may_see_sun {
-            scene.sun_disc_seen(self.position, view, self.sun)
+            base.sun_disc_seen(self.position, view, self.sun)
         } else {
             DVec3::ZERO
         };
-        let Some(ground) = scene.ray_sides(self.position, view) else {
+        let Some(ground) = base.ray_sides(self.position, view) else {
             return disc;
         };
         let (a, b) = self.sample(view, ground);
         let nu = view.dot(self.sun).clamp(-1.0, 1.0);
-        a + b * cornette_shanks_phase(scene.atmosphere.mie_phase_g, nu) + disc
+        a + b * cornette_shanks_phase(base.atmosphere.mie_phase_g, nu) + disc
     }
 
     /// Radiance along 8 rays `dir` (unit, SoA) from the table (twin of [`Self::radiance`]):
@@ -513,7 +513,7 @@ impl DirectionTable {
         camera: &PacketCamera,
         dir: &Vec3x8,
         may_see_sun: bool,
-        reads: &mut impl TableReads,
+        _reads: &mut impl TableReads,
     ) -> Vec3x8 {
         let (inside, ground) = packets.ray_sides(camera, dir);
         let (a, b) = self.sample_x8(dir, ground);
@@ -521,7 +521,7 @@ impl DirectionTable {
         let l = b.mul_add(Vec3x8::splat_lanes(packets.mie_phase_fast(nu)), a);
         let l = Vec3x8::select(inside, l, Vec3x8::ZERO);
         if may_see_sun {
-            l + packets.sun_disc_seen(camera, dir, reads)
+            l + packets.sun_disc_seen(camera, dir)
         } else {
             l
         }

@@ -13,7 +13,7 @@ use super::direction_table::DirectionTable;
 use super::output::LinearImage;
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
 use super::reads::{Cuts, DirectReads, Read, RecordedReads, TableReads};
-use super::shade::Scene;
+use super::shade::{FrameBase, Scene};
 use super::tonemap::{encode_rgb_to_u32, DisplayEncoder, ToneMapping};
 use crate::simd::Vec3x8;
 use glam::{DMat3, DVec3};
@@ -55,14 +55,14 @@ impl TileClass {
 /// meet it iff `angle(a, centre) ≤ α + asin(R/D)` — tested with a 1e-4 rad margin. Tiles of
 /// an environment map go by their rows ([`classify_equirect_rows`]).
 pub fn classify_tile(
-    scene: &Scene,
+    base: &FrameBase,
     camera: &Camera,
     sun: DVec3,
     projection: Projection,
     (x0, y0, x1, y1): (usize, usize, usize, usize),
 ) -> TileClass {
     if projection == Projection::Equirect {
-        return classify_equirect_rows(scene, camera, sun, (y0, y1));
+        return classify_equirect_rows(base, camera, sun, (y0, y1));
     }
     let corners = [
         camera.ray(x0, y0),
@@ -83,12 +83,12 @@ pub fn classify_tile(
         radius >= distance
             || angle_to_centre <= half_angle + (radius / distance).asin() + MARGIN_RAD
     };
-    let shell = &scene.tables.shell;
+    let shell = &base.shell;
     TileClass {
         atmosphere: may_meet(shell.top_radius_km),
         ground: may_meet(shell.bottom_radius_km),
         sun: axis.dot(sun).clamp(-1.0, 1.0).acos()
-            <= half_angle + scene.atmosphere.sun_angular_radius_rad + MARGIN_RAD,
+            <= half_angle + base.atmosphere.sun_angular_radius_rad + MARGIN_RAD,
     }
 }
 
@@ -99,7 +99,7 @@ pub fn classify_tile(
 /// its rows come within the sun's radius of the sun's elevation, each with a 1e-4 margin.
 /// Every tile may meet the atmosphere.
 pub fn classify_equirect_rows(
-    scene: &Scene,
+    base: &FrameBase,
     camera: &Camera,
     sun: DVec3,
     (y0, y1): (usize, usize),
@@ -108,11 +108,11 @@ pub fn classify_equirect_rows(
     let height = camera.height as f64;
     let elevation = |y: usize| FRAC_PI_2 - PI * (y as f64 + 0.5) / height;
     let (highest, lowest) = (elevation(y0), elevation(y1));
-    let r = scene.clamp_camera(camera.position).length();
-    let bottom = scene.tables.shell.bottom_radius_km;
+    let r = base.clamp_camera(camera.position).length();
+    let bottom = base.shell.bottom_radius_km;
     let horizon_mu = -(1.0 - (bottom / r).powi(2)).max(0.0).sqrt();
     let sun_elevation = sun.z.clamp(-1.0, 1.0).asin();
-    let reach = scene.atmosphere.sun_angular_radius_rad + MARGIN;
+    let reach = base.atmosphere.sun_angular_radius_rad + MARGIN;
     TileClass {
         atmosphere: true,
         ground: lowest.sin() <= horizon_mu + MARGIN,
@@ -132,14 +132,19 @@ pub fn shade_in_tile(
     sun: DVec3,
 ) -> DVec3 {
     if !class.atmosphere {
-        // Outside the atmosphere and missing it: only the sun disc, unattenuated.
-        return if class.sun {
-            scene.sun_disc_radiance(ray.dot(sun))
-        } else {
-            DVec3::ZERO
-        };
+        return space_radiance(&scene.base(), class, ray, sun);
     }
     scene.radiance_seen(camera, ray, sun, class.ground, class.sun)
+}
+
+/// Radiance of one pixel ray in a tile that cannot meet the atmosphere: only the sun disc,
+/// unattenuated, if the tile may hold it.
+fn space_radiance(base: &FrameBase, class: TileClass, ray: DVec3, sun: DVec3) -> DVec3 {
+    if class.sun {
+        base.sun_disc_radiance(ray.dot(sun))
+    } else {
+        DVec3::ZERO
+    }
 }
 
 /// Renders linear radiance into `image` (its size sets the frame size; the camera's must
@@ -222,7 +227,9 @@ pub fn record_table_reads(
 /// then rendered by [`Frame::render_linear`], [`Frame::render_display`] or
 /// [`Frame::render_display_only`] with bands of tile rows shared by rayon.
 pub struct Frame<'a> {
-    scene: &'a Scene<'a>,
+    /// The scene of the per-pixel path (`None`: a frame from a direction table only).
+    scene: Option<&'a Scene<'a>>,
+    base: FrameBase<'a>,
     camera: &'a Camera,
     sun: DVec3,
     projection: Projection,
@@ -277,7 +284,8 @@ impl<'a> Frame<'a> {
         options: FrameOptions,
     ) -> Frame<'a> {
         Frame {
-            scene,
+            scene: Some(scene),
+            base: scene.base(),
             camera,
             sun,
             projection,
@@ -292,13 +300,46 @@ impl<'a> Frame<'a> {
         }
     }
 
+    /// The frame of `camera` read from `table` (shaded for the camera's position and the sun
+    /// it holds) over `base`, with no per-pixel path: the frame of a method that has no
+    /// Bruneton tables (Hillaire's, [`crate::hillaire`]).
+    pub fn from_table(
+        base: FrameBase<'a>,
+        table: &'a DirectionTable,
+        camera: &'a Camera,
+        projection: Projection,
+        options: FrameOptions,
+    ) -> Frame<'a> {
+        let sun = table.sun();
+        debug_assert_eq!(
+            table.position(),
+            base.clamp_camera(camera.position),
+            "a direction table of another camera position"
+        );
+        Frame {
+            scene: None,
+            base,
+            camera,
+            sun,
+            projection,
+            options,
+            packets: PacketScene::for_base(base),
+            packet_camera: PacketCamera::for_base(&base, camera.position, sun),
+            rays: PacketRays::new(camera, projection),
+            colour: base
+                .frame_colour_matrix(camera.position, sun)
+                .map(|k| (k, ColourMatrixX8::new(k))),
+            source: PixelSource::Table(table),
+        }
+    }
+
     /// This shader reading its pixels from `source`; a direction table must be the one of
     /// the frame's camera position and sun.
     pub fn with_source(mut self, source: PixelSource<'a>) -> Frame<'a> {
         if let PixelSource::Table(table) = source {
             debug_assert_eq!(
                 (table.position(), table.sun()),
-                (self.scene.clamp_camera(self.camera.position), self.sun),
+                (self.base.clamp_camera(self.camera.position), self.sun),
                 "a direction table of another camera position or sun"
             );
         }
@@ -383,7 +424,7 @@ impl<'a> Frame<'a> {
     /// pixels, each tile row written as soon as it is shaded (in packets, the display pixels
     /// straight from the packet's lanes); empty tiles get black without either.
     fn shade_band_into(&self, band: usize, mut out: BandOut, reads: &mut impl TableReads) {
-        let (scene, camera, sun) = (self.scene, self.camera, self.sun);
+        let (base, camera, sun) = (&self.base, self.camera, self.sun);
         let width = camera.width;
         let y0 = band * TILE_HEIGHT;
         let band_height = out.height(width);
@@ -394,7 +435,7 @@ impl<'a> Frame<'a> {
             let x1 = (x0 + TILE_WIDTH).min(width) - 1;
             let class = if self.options.classify {
                 let rect = (x0, y0, x1, y0 + band_height - 1);
-                classify_tile(scene, camera, sun, self.projection, rect)
+                classify_tile(base, camera, sun, self.projection, rect)
             } else {
                 TileClass::ALL
             };
@@ -428,11 +469,14 @@ impl<'a> Frame<'a> {
                     };
                     for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                         let ray = camera.ray_in(self.projection, x, y);
-                        let mut l = match self.source {
-                            PixelSource::Table(table) if class.atmosphere => {
-                                table.radiance(scene, ray, class.sun)
+                        let mut l = match (self.source, self.scene) {
+                            (PixelSource::Table(table), _) if class.atmosphere => {
+                                table.radiance(base, ray, class.sun)
                             }
-                            _ => shade_in_tile(scene, class, camera.position, ray, sun),
+                            (PixelSource::PerPixel, Some(scene)) => {
+                                shade_in_tile(scene, class, camera.position, ray, sun)
+                            }
+                            _ => space_radiance(base, class, ray, sun),
                         };
                         if let Some((k, _)) = self.colour {
                             l = k * l;

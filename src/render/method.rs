@@ -111,20 +111,24 @@ impl<'s> Renderer<'s> {
         projection: Projection,
         options: FrameOptions,
     ) -> Frame<'f> {
+        if let FrameMethod::Hillaire { size, .. } = self.method {
+            let scene = self.scene;
+            let luts = self.luts.as_ref().expect("built with the method");
+            let position = crate::render::shade::clamp_camera(&luts.shell, camera.position);
+            if !self.table_is_current(size, position, sun) {
+                let marcher = Marcher::new(scene.atmosphere, luts);
+                self.table = Some(marcher.direction_table(position, sun, size));
+                self.table_builds += 1;
+            }
+            let table = self.table.as_ref().expect("built above");
+            // Nothing of the Bruneton tables: the sun disc is seen through Hillaire's
+            // transmittance.
+            let base = luts.base(scene.atmosphere, scene.colour_matrices.as_ref());
+            return Frame::from_table(base, table, camera, projection, options);
+        }
         let frame = Frame::new(self.scene, camera, sun, projection, options);
         match self.method {
-            FrameMethod::PerPixel => frame,
-            FrameMethod::Hillaire { size, .. } => {
-                let position = self.scene.clamp_camera(camera.position);
-                if !self.table_is_current(size, position, sun) {
-                    let luts = self.luts.as_ref().expect("built with the method");
-                    let marcher = Marcher::new(self.scene.atmosphere, luts);
-                    self.table = Some(marcher.direction_table(position, sun, size));
-                    self.table_builds += 1;
-                }
-                let table = self.table.as_ref().expect("built above");
-                frame.with_source(PixelSource::Table(table))
-            }
+            FrameMethod::PerPixel | FrameMethod::Hillaire { .. } => frame,
             FrameMethod::DirectionTable(size) => {
                 let position = self.scene.clamp_camera(camera.position);
                 if !self.table_is_current(size, position, sun) {

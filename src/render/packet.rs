@@ -26,7 +26,7 @@
 //! overlap (docs/ARCHITECTURE.md, § Packet stages, has the measurements).
 
 use super::reads::{Cut, Cuts, Row, TableReads};
-use super::shade::{Scene, MIE_FADE_MU_S, SUN_LIMB_DARKENING_U};
+use super::shade::{FrameBase, Scene, MIE_FADE_MU_S, SUN_LIMB_DARKENING_U};
 use crate::mapping;
 use crate::simd::blend::smoothstep_x8;
 use crate::simd::lanes::{CameraSlice, LaneRow};
@@ -41,7 +41,10 @@ use wide::{f32x8, CmpEq, CmpGt};
 
 /// Per-frame constants of packet shading (atmosphere, sun disc, tables).
 pub struct PacketScene<'a> {
-    pub scene: &'a Scene<'a>,
+    /// The scene of the per-pixel path (`None`: frames from a direction table only).
+    pub scene: Option<&'a Scene<'a>>,
+    /// What every frame needs ([`FrameBase`]).
+    pub base: FrameBase<'a>,
     pub shell: ShellX8,
     /// `3/(16π)`.
     rayleigh_k: f32x8,
@@ -217,17 +220,29 @@ impl PacketCamera {
     /// The camera at `position` (km; lifted as by [`Scene::clamp_camera`]) with the sun along
     /// `sun` (unit) over `scene`'s tables.
     pub fn new(scene: &Scene, position: DVec3, sun: DVec3) -> PacketCamera {
-        let position = scene.clamp_camera(position);
+        let mut camera = PacketCamera::for_base(&scene.base(), position, sun);
+        if camera.is_inside() {
+            let (r, blend) = (camera.r, scene.mu_s_blend);
+            let mu_s = scene.clamp_camera(position).dot(sun) / r;
+            camera.slice = Some(CameraSlice::new_with(scene.tables, r, mu_s, blend));
+        }
+        camera
+    }
+
+    /// The camera of [`Self::new`] without the slice of the scattering tables: what frames
+    /// from a direction table need (the rays' sides, the sun disc's transmittance), over
+    /// `base`.
+    pub fn for_base(base: &FrameBase, position: DVec3, sun: DVec3) -> PacketCamera {
+        let position = base.clamp_camera(position);
         let r = position.length();
-        let tables = scene.tables;
-        let (shell, sizes) = (&tables.shell, &tables.sizes);
+        let (shell, sizes) = (&base.shell, &base.sizes);
         let mu_s = position.dot(sun) / r;
         let inside = r <= shell.top_radius_km;
         let r_start = mapping::clamp_radius(shell, r);
         let (_, v) = mapping::transmittance_uv(shell, sizes, r_start, 1.0);
         PacketCamera {
-            slice: inside.then(|| CameraSlice::new_with(tables, r, mu_s, scene.mu_s_blend)),
-            transmittance_row: LaneRow::at(&tables.transmittance, v),
+            slice: None,
+            transmittance_row: LaneRow::at(base.transmittance, v),
             start_u: TransmittanceURow::new(shell, sizes, r_start),
             origin: if inside {
                 Origin::Inside(CameraRowX8::new(shell, sizes, r))
@@ -269,8 +284,17 @@ fn safe_ratio(num: f32x8, den: f32x8) -> f32x8 {
 }
 
 impl<'a> PacketScene<'a> {
+    /// The packet scene of the per-pixel path over `scene`.
     pub fn new(scene: &'a Scene<'a>) -> PacketScene<'a> {
-        let atm = scene.atmosphere;
+        PacketScene {
+            scene: Some(scene),
+            ..PacketScene::for_base(scene.base())
+        }
+    }
+
+    /// The packet scene of frames from a direction table over `base` (no per-pixel path).
+    pub fn for_base(base: FrameBase<'a>) -> PacketScene<'a> {
+        let atm = base.atmosphere;
         let g = atm.mie_phase_g as f32;
         let alpha = atm.sun_angular_radius_rad;
         let disc = atm.solar_irradiance
@@ -278,13 +302,10 @@ impl<'a> PacketScene<'a> {
             / (1.0 - SUN_LIMB_DARKENING_U / 3.0);
         let lanes = |v: DVec3| Vec3x8::splat(v.as_vec3());
         PacketScene {
-            scene,
-            shell: ShellX8::new(&scene.tables.shell),
-            ground_u: TransmittanceURow::new(
-                &scene.tables.shell,
-                &scene.tables.sizes,
-                scene.tables.shell.bottom_radius_km,
-            ),
+            scene: None,
+            base,
+            shell: ShellX8::new(&base.shell),
+            ground_u: TransmittanceURow::new(&base.shell, &base.sizes, base.shell.bottom_radius_km),
             rayleigh_k: f32x8::splat(3.0 / (16.0 * PI)),
             mie_k: f32x8::splat(3.0 / (8.0 * PI) * (1.0 - g * g) / (2.0 + g * g)),
             mie_1g2: f32x8::splat(1.0 + g * g),
@@ -292,11 +313,19 @@ impl<'a> PacketScene<'a> {
             cos_sun_radius: f32x8::splat(alpha.cos() as f32),
             inv_alpha_sq: f32x8::splat((1.0 / (alpha * alpha)) as f32),
             sun_radius: alpha as f32,
-            inv_bottom: f32x8::splat((1.0 / scene.tables.shell.bottom_radius_km) as f32),
+            inv_bottom: f32x8::splat((1.0 / base.shell.bottom_radius_km) as f32),
             sun_radiance: lanes(disc),
             solar_irradiance: lanes(atm.solar_irradiance),
             albedo_over_pi: lanes(atm.ground_albedo / std::f64::consts::PI),
         }
+    }
+
+    /// The scene of the per-pixel path; a packet scene made [`Self::for_base`] shades from a
+    /// direction table only, and asking it for per-pixel radiance is a bug.
+    #[inline(always)]
+    fn per_pixel_scene(&self) -> &'a Scene<'a> {
+        self.scene
+            .expect("per-pixel shading of a packet scene made for a direction table")
     }
 
     /// Phase functions at nu: Rayleigh `3/(16π)(1 + nu²)` and Cornette–Shanks
@@ -486,7 +515,11 @@ impl<'a> PacketScene<'a> {
         for (start, dir) in starts.iter_mut().zip(dirs) {
             *start = self.ray_start(camera, dir);
         }
-        let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
+        let cuts = Cuts::new(
+            self.per_pixel_scene(),
+            camera.slice.as_ref(),
+            &camera.transmittance_row,
+        );
         let sky = &mut batch.sky[..n];
         for ((sky, start), out) in sky.iter_mut().zip(starts.iter()).zip(out.iter_mut()) {
             *sky = self.sky_radiance::<SPLIT>(camera, &cuts, start, may_see_sun, reads);
@@ -559,12 +592,7 @@ impl<'a> PacketScene<'a> {
     /// the transmittance to the top of the atmosphere, 0 in lanes that meet the ground,
     /// unattenuated in lanes that miss the atmosphere (the disc term of [`Self::radiance`]).
     #[inline]
-    pub fn sun_disc_seen(
-        &self,
-        camera: &PacketCamera,
-        dir: &Vec3x8,
-        reads: &mut impl TableReads,
-    ) -> Vec3x8 {
+    pub fn sun_disc_seen(&self, camera: &PacketCamera, dir: &Vec3x8) -> Vec3x8 {
         let start = self.ray_start(camera, dir);
         let disc = self.limb_darkening(start.nu);
         if !disc.cmp_gt(f32x8::ZERO).any() {
@@ -574,8 +602,12 @@ impl<'a> PacketScene<'a> {
         if !start.inside.any() {
             return unattenuated;
         }
-        let cuts = Cuts::new(self.scene, camera.slice.as_ref(), &camera.transmittance_row);
-        let seen = self.disc_transmittance(camera, &cuts, &start, reads) * unattenuated;
+        // The camera's transmittance row (the cuts' `Row::Start`), read directly: a frame from
+        // a direction table has no scattering cuts.
+        let t_top = camera
+            .transmittance_row
+            .sample_x8(camera.start_u.u(start.mu));
+        let seen = Vec3x8::select(start.ground, Vec3x8::ZERO, t_top) * unattenuated;
         if camera.is_inside() {
             seen
         } else {
@@ -623,7 +655,7 @@ impl<'a> PacketScene<'a> {
                 ..Sky::ZERO
             };
         }
-        let sizes = &self.scene.tables.sizes;
+        let sizes = &self.base.sizes;
         // Inside the atmosphere the camera's slice is at its (fixed) mu_s: no u_mu_s per lane.
         let (start_cut, u_mu_s) = if camera.slice.is_some() {
             (Cut::Camera, f32x8::ZERO)
@@ -672,7 +704,7 @@ impl<'a> PacketScene<'a> {
     fn ground_coords(&self, camera: &PacketCamera, start: &RayStart) -> GroundCoords {
         let (d, mu_p) = (start.d_ground, start.mu_ground);
         let mu_s_p = clamp_cosine(start.r.hi.mul_add(start.mu_s, d * start.nu) * self.inv_bottom);
-        let sizes = &self.scene.tables.sizes;
+        let sizes = &self.base.sizes;
         let (u_irradiance, _) = irradiance_uv_x8(&self.shell, sizes, self.shell.bottom, mu_s_p);
         GroundCoords {
             mu_s_p,
@@ -702,8 +734,7 @@ impl<'a> PacketScene<'a> {
         mie_fade: Option<f32x8>,
     ) -> (Vec3x8, Vec3x8) {
         let (s0, m0, p_r, p_m) = (&sky.scattering, &sky.mie, sky.p_r, sky.p_m);
-        let tables = self.scene.tables;
-        let sizes = &tables.sizes;
+        let sizes = &self.base.sizes;
         let shell = &self.shell;
         let bottom = shell.bottom;
         let mu_p = start.mu_ground;

@@ -8,9 +8,10 @@ use super::camera::MIN_CAMERA_ALTITUDE_KM;
 use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
+use crate::mapping::{Shell, TableSizes};
 use crate::simd::lanes::{LaneRow, ScatteringSlab};
 use crate::spectral::rgb_colour::ColourMatrices;
-use crate::tables::{MuSBlend, TableSet};
+use crate::tables::{MuSBlend, Table2, TableSet};
 use glam::{DMat3, DVec3};
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -43,6 +44,123 @@ pub fn clamp_camera(shell: &crate::mapping::Shell, camera: DVec3) -> DVec3 {
     } else {
         camera * (lowest / r)
     }
+}
+
+/// What a frame needs whatever shades its pixels (the per-pixel path from the Bruneton
+/// tables, or a direction table): the shell, the atmosphere's bands (the phase functions, the
+/// sun, the ground), a transmittance table in the Bruneton mapping (the sun disc is seen
+/// through it) and the colour matrices. A [`Scene`] has one ([`Scene::base`]); so do Hillaire's
+/// tables ([`crate::hillaire::HillaireLuts::base`]), which have no 4D tables.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameBase<'a> {
+    pub shell: Shell,
+    /// The transmittance fields give `transmittance`'s texel counts; the scattering fields
+    /// only set how the packet path's per-frame row constants are laid out.
+    pub sizes: TableSizes,
+    /// `T(r, mu)` to the top ([`mapping::transmittance_uv`]).
+    pub transmittance: &'a Table2,
+    pub atmosphere: &'a BandAtmosphere,
+    /// [`Scene::colour_matrices`].
+    pub colour_matrices: Option<&'a ColourMatrices>,
+}
+
+impl FrameBase<'_> {
+    /// [`clamp_camera`] over this shell.
+    pub fn clamp_camera(&self, camera: DVec3) -> DVec3 {
+        clamp_camera(&self.shell, camera)
+    }
+
+    /// `T(r, mu)` to the top (bilinear).
+    pub fn transmittance_to_top(&self, r: f64, mu: f64) -> DVec3 {
+        let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
+        self.transmittance.bilinear(u, v)
+    }
+
+    /// The colour matrix of a frame seen from `camera` (km, planet-centred) with the sun
+    /// towards `sun` (unit): [`ColourMatrices::for_camera`] at the camera's altitude and sun
+    /// zenith cosine; `None` without matrices, or where that matrix is the identity or not
+    /// finite (the frame as shaded).
+    pub fn frame_colour_matrix(&self, camera: DVec3, sun: DVec3) -> Option<DMat3> {
+        let matrices = self.colour_matrices?;
+        let shell = &self.shell;
+        let r = camera.length();
+        let mu_s = if r > 0.0 { camera.dot(sun) / r } else { 1.0 };
+        let thickness = shell.top_radius_km - shell.bottom_radius_km;
+        let k = matrices.for_camera(r - shell.bottom_radius_km, thickness, mu_s);
+        (k != DMat3::IDENTITY && k.is_finite()).then_some(k)
+    }
+
+    /// Which side of the ray from `camera` (km) along `view` (unit) is seen: `None` if it misses
+    /// the atmosphere, else whether it meets the ground (twin of the packet path's
+    /// `PacketScene::ray_sides`, the test [`Self::radiance`] makes).
+    pub fn ray_sides(&self, camera: DVec3, view: DVec3) -> Option<bool> {
+        let camera = self.clamp_camera(camera);
+        // The sun does not move where the ray starts or whether it meets the ground.
+        ray_start(&self.shell, camera, view, DVec3::Z).map(|start| start.ground)
+    }
+
+    /// The sun disc seen along the ray from `camera` (km) along `view` (unit): its radiance
+    /// ([`Self::sun_disc_radiance`]) times the transmittance to the top of the atmosphere, 0 if
+    /// the ray meets the ground, unattenuated if it misses the atmosphere (the disc term of
+    /// [`Self::radiance`]; twin of the packet path's `PacketScene::sun_disc_seen`).
+    pub fn sun_disc_seen(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
+        let disc = self.sun_disc_radiance(view.dot(sun));
+        if disc == DVec3::ZERO {
+            return disc;
+        }
+        let camera = self.clamp_camera(camera);
+        match ray_start(&self.shell, camera, view, sun) {
+            None => disc,
+            Some(start) if start.ground => DVec3::ZERO,
+            Some(start) => self.transmittance_to_top(start.r, start.mu) * disc,
+        }
+    }
+
+    /// Limb darkening of the sun disc for a ray at cosine `cos_angle` from its centre,
+    /// `1 − u(1 − sqrt(1 − (θ/α)²))` with u = [`SUN_LIMB_DARKENING_U`]; 0 outside the disc.
+    pub fn limb_darkening(&self, cos_angle: f64) -> f64 {
+        let alpha = self.atmosphere.sun_angular_radius_rad;
+        let theta = cos_angle.clamp(-1.0, 1.0).acos();
+        if theta >= alpha {
+            return 0.0;
+        }
+        let x = theta / alpha;
+        1.0 - SUN_LIMB_DARKENING_U * (1.0 - safe_sqrt(1.0 - x * x))
+    }
+
+    /// Radiance of the sun disc outside the atmosphere for a ray at cosine `cos_angle` from its
+    /// centre: `E_sun / (π α²)` times the [`Self::limb_darkening`] over `1 − u/3` (so that the
+    /// disc still delivers E_sun: ∫ over the disc of `(1 − u(1 − sqrt(1 − x²))) 2x dx = 1 − u/3`),
+    /// 0 outside the disc.
+    pub fn sun_disc_radiance(&self, cos_angle: f64) -> DVec3 {
+        let darkening = self.limb_darkening(cos_angle);
+        if darkening == 0.0 {
+            return DVec3::ZERO;
+        }
+        let alpha = self.atmosphere.sun_angular_radius_rad;
+        self.atmosphere.solar_irradiance / (PI * alpha * alpha)
+            * (darkening / (1.0 - SUN_LIMB_DARKENING_U / 3.0))
+    }
+}
+
+/// Where the ray from `camera` (km, already lifted by [`clamp_camera`]) over `shell` along `view`
+/// (unit) starts in the atmosphere, with the sun towards `sun`: the camera, or for a camera
+/// above the top the point where the ray enters it; `None` if the ray misses it.
+fn ray_start(shell: &Shell, camera: DVec3, view: DVec3, sun: DVec3) -> Option<RayStart> {
+    let r = camera.length();
+    let mu = camera.dot(view) / r;
+    let mu_s = camera.dot(sun) / r;
+    let nu = view.dot(sun);
+    let (r, mu, mu_s, entry) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu)?;
+    let ground = mapping::ray_intersects_ground(shell, r, mu);
+    Some(RayStart {
+        r,
+        mu,
+        mu_s,
+        nu,
+        entry,
+        ground,
+    })
 }
 
 /// Where a view ray starts in the atmosphere (twin of the packet path's `RayStart`): the
@@ -130,13 +248,7 @@ impl<'a> Scene<'a> {
     /// zenith cosine; `None` without matrices, or where that matrix is the identity or not
     /// finite (the frame as shaded).
     pub fn frame_colour_matrix(&self, camera: DVec3, sun: DVec3) -> Option<DMat3> {
-        let matrices = self.colour_matrices.as_ref()?;
-        let shell = &self.tables.shell;
-        let r = camera.length();
-        let mu_s = if r > 0.0 { camera.dot(sun) / r } else { 1.0 };
-        let thickness = shell.top_radius_km - shell.bottom_radius_km;
-        let k = matrices.for_camera(r - shell.bottom_radius_km, thickness, mu_s);
-        (k != DMat3::IDENTITY && k.is_finite()).then_some(k)
+        self.base().frame_colour_matrix(camera, sun)
     }
 
     /// [`TableSet::scattering_with`] this scene's mu_s interpolation.
@@ -190,51 +302,19 @@ impl<'a> Scene<'a> {
     }
 
     /// Where the ray from `camera` (km, already lifted by [`Self::clamp_camera`]) along `view`
-    /// (unit) starts in the atmosphere, with the sun towards `sun`: the camera, or for a camera
-    /// above the top the point where the ray enters it; `None` if the ray misses it.
+    /// (unit) starts in the atmosphere, with the sun towards `sun` ([`ray_start`]).
     fn ray_start(&self, camera: DVec3, view: DVec3, sun: DVec3) -> Option<RayStart> {
-        let shell = &self.tables.shell;
-        let r = camera.length();
-        let mu = camera.dot(view) / r;
-        let mu_s = camera.dot(sun) / r;
-        let nu = view.dot(sun);
-        let (r, mu, mu_s, entry) = mapping::enter_atmosphere(shell, r, mu, mu_s, nu)?;
-        let ground = mapping::ray_intersects_ground(shell, r, mu);
-        Some(RayStart {
-            r,
-            mu,
-            mu_s,
-            nu,
-            entry,
-            ground,
-        })
+        ray_start(&self.tables.shell, camera, view, sun)
     }
 
-    /// Which side of the ray from `camera` (km) along `view` (unit) is seen: `None` if it misses
-    /// the atmosphere, else whether it meets the ground (twin of the packet path's
-    /// `PacketScene::ray_sides`, the test [`Self::radiance`] makes).
+    /// Which side of the ray from `camera` (km) along `view` (unit) is seen ([`FrameBase::ray_sides`]).
     pub fn ray_sides(&self, camera: DVec3, view: DVec3) -> Option<bool> {
-        let camera = self.clamp_camera(camera);
-        // The sun does not move where the ray starts or whether it meets the ground.
-        self.ray_start(camera, view, DVec3::Z)
-            .map(|start| start.ground)
+        self.base().ray_sides(camera, view)
     }
 
-    /// The sun disc seen along the ray from `camera` (km) along `view` (unit): its radiance
-    /// ([`Self::sun_disc_radiance`]) times the transmittance to the top of the atmosphere, 0 if
-    /// the ray meets the ground, unattenuated if it misses the atmosphere (the disc term of
-    /// [`Self::radiance`]; twin of the packet path's `PacketScene::sun_disc_seen`).
+    /// The sun disc seen along the ray from `camera` along `view` ([`FrameBase::sun_disc_seen`]).
     pub fn sun_disc_seen(&self, camera: DVec3, view: DVec3, sun: DVec3) -> DVec3 {
-        let disc = self.sun_disc_radiance(view.dot(sun));
-        if disc == DVec3::ZERO {
-            return disc;
-        }
-        let camera = self.clamp_camera(camera);
-        match self.ray_start(camera, view, sun) {
-            None => disc,
-            Some(start) if start.ground => DVec3::ZERO,
-            Some(start) => self.tables.transmittance_to_top(start.r, start.mu) * disc,
-        }
+        self.base().sun_disc_seen(camera, view, sun)
     }
 
     /// Sky radiance along an infinite ray from `camera` (km) in direction `view` (unit), and
@@ -370,29 +450,24 @@ impl<'a> Scene<'a> {
         }
     }
 
-    /// Limb darkening of the sun disc for a ray at cosine `cos_angle` from its centre,
-    /// `1 − u(1 − sqrt(1 − (θ/α)²))` with u = [`SUN_LIMB_DARKENING_U`]; 0 outside the disc.
+    /// [`FrameBase::limb_darkening`].
     pub fn limb_darkening(&self, cos_angle: f64) -> f64 {
-        let alpha = self.atmosphere.sun_angular_radius_rad;
-        let theta = cos_angle.clamp(-1.0, 1.0).acos();
-        if theta >= alpha {
-            return 0.0;
-        }
-        let x = theta / alpha;
-        1.0 - SUN_LIMB_DARKENING_U * (1.0 - safe_sqrt(1.0 - x * x))
+        self.base().limb_darkening(cos_angle)
     }
 
-    /// Radiance of the sun disc outside the atmosphere for a ray at cosine `cos_angle` from its
-    /// centre: `E_sun / (π α²)` times the [`Self::limb_darkening`] over `1 − u/3` (so that the
-    /// disc still delivers E_sun: ∫ over the disc of `(1 − u(1 − sqrt(1 − x²))) 2x dx = 1 − u/3`),
-    /// 0 outside the disc.
+    /// [`FrameBase::sun_disc_radiance`].
     pub fn sun_disc_radiance(&self, cos_angle: f64) -> DVec3 {
-        let darkening = self.limb_darkening(cos_angle);
-        if darkening == 0.0 {
-            return DVec3::ZERO;
+        self.base().sun_disc_radiance(cos_angle)
+    }
+
+    /// What every frame of this scene needs whatever shades its pixels ([`FrameBase`]).
+    pub fn base(&self) -> FrameBase<'_> {
+        FrameBase {
+            shell: self.tables.shell,
+            sizes: self.tables.sizes,
+            transmittance: &self.tables.transmittance,
+            atmosphere: self.atmosphere,
+            colour_matrices: self.colour_matrices.as_ref(),
         }
-        let alpha = self.atmosphere.sun_angular_radius_rad;
-        self.atmosphere.solar_irradiance / (PI * alpha * alpha)
-            * (darkening / (1.0 - SUN_LIMB_DARKENING_U / 3.0))
     }
 }
