@@ -30,6 +30,11 @@ pub struct BenchArgs {
     /// roofline (only the frame's table reads).
     #[arg(long, value_delimiter = ',', default_values = ["simd", "scalar", "roofline"])]
     pub paths: Vec<BenchPath>,
+    /// Scripted edits of the air on one view (default ground-noon) instead: per edit the
+    /// fast method's rebuild, the first frame that shows it, the background refinement to the
+    /// Bruneton tables and the worst frame meanwhile (one JSON line each).
+    #[arg(long)]
+    pub edit: bool,
 }
 
 /// A way of producing a frame that `bench` times.
@@ -71,6 +76,9 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     };
     let mode = tables_arg::mode(&args.tables)?;
     let atm = tables_arg::shading_atmosphere(&args.tables)?;
+    if args.edit {
+        return run_edits(args, (width, height), threads, mode, &atm);
+    }
     let tables = tables_arg::load(&args.tables, &atm)?;
     let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -137,4 +145,32 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// `bench --edit` ([`super::bench_edit`]): the RGB mode on one view.
+fn run_edits(
+    args: &BenchArgs,
+    size: (usize, usize),
+    threads: usize,
+    mode: skyscatter::spectral::SpectralMode,
+    atm: &skyscatter::atmosphere::BandAtmosphere,
+) -> Result<(), Failure> {
+    if mode != skyscatter::spectral::SpectralMode::Rgb || args.tables.tables.is_some() {
+        return Err(Failure::input(
+            "--edit edits the air in the RGB mode: no --tables, --bands or --luminance",
+        ));
+    }
+    let name = args.view.as_deref().unwrap_or("ground-noon");
+    let view = named_view_arg(name)?;
+    let tone = super::ToneArgs {
+        exposure: None,
+        tone: Default::default(),
+    }
+    .tone_mapping(atm, mode, named_view_exposure(name))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Failure::other(format!("cannot start {threads} threads: {e}")))?;
+    let options = tables_arg::options(&args.tables)?;
+    super::bench_edit::run(&args.tables.atmosphere, options, &view, size, &tone, &pool)
 }

@@ -2,6 +2,8 @@
 //! for bad input, 1 for other failures (never Rust's panic code 101).
 
 mod bench;
+mod bench_edit;
+mod live;
 mod out_path;
 mod probe;
 mod render;

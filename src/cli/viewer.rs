@@ -14,6 +14,7 @@
 //! Test helpers: `--frames N` exits after N presented frames, `--script` tours all named views,
 //! `--screenshot-after N FILE` writes the window's pixels to a PNG after N presented frames.
 
+use super::live;
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use glam::{DQuat, DVec3};
@@ -23,7 +24,10 @@ use skyscatter::render::camera::{
 };
 use skyscatter::render::frame::{render_display_only, render_linear, FrameOptions};
 use skyscatter::render::output::{write_image, LinearImage};
+use skyscatter::render::shade::Scene;
 use skyscatter::render::tonemap::ToneMapping;
+use skyscatter::spectral::rgb_colour::fit_rgb_colours;
+use skyscatter::spectral::SpectralMode;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -60,6 +64,12 @@ pub struct ViewArgs {
     /// runs: memory must stay flat).
     #[arg(long)]
     pub report_memory: bool,
+    /// Soak the live editing: N random edits and preset changes, one every other frame
+    /// (with --script the views change too); checks that every fast frame's values are
+    /// finite, prints the memory after 100 edits and after the last, and how many refinement
+    /// jobs ran at once; exits when done.
+    #[arg(long, value_name = "N")]
+    pub edit_soak: Option<u64>,
 }
 
 impl ViewArgs {
@@ -84,6 +94,11 @@ skyscatter viewer controls
   PageUp / PageDown     altitude x / / 1.25 (also: mouse wheel up / down)
   + / -                 exposure x / / 1.25 (keypad too)
   1 .. 7                ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space
+  R / M / O             Rayleigh / aerosol / ozone x 1.25 (shift: / 1.25)
+  G / B                 Mie asymmetry g / ground albedo + 0.05 (shift: - 0.05)
+  P                     next preset: earth, mars, dense-haze (shift: previous)
+  Backspace             back to the preset's values
+  Ctrl+S                save the air as a scene file (skyscatter-NAME-N.toml)
   F1                    this help
   F12                   save the frame as skyscatter-<unix-time>.png
   Escape                quit
@@ -285,15 +300,26 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     let tables = loader
         .join()
         .map_err(|_| Failure::other("loading the tables failed"))??;
-    let scene = tables_arg::display_scene(&args.tables, &tables, &atm)?;
-    let bottom = atm.bottom_radius_km;
+    let mut session = edit_session(args, mode)?;
+    let mut shown = live::Shown::refined(
+        tables,
+        atm.clone(),
+        match mode {
+            SpectralMode::Rgb => Some(fit_rgb_colours(&session.air.atmosphere)),
+            _ => None,
+        },
+    );
+    let blend = tables_arg::mu_s_blend(mode);
+    let mut air_generation = 0u64;
+    let mut soak_rng = skyscatter::testing::SplitMix64::new(16);
+    let mut soak_frame = 0u64;
 
     let mut state = State {
         view: start,
         name: start_name,
         exposure: args.tone.exposure_or(args.view_size.view_exposure())?,
     };
-    let mut rendered: Option<(State, usize, usize)> = None;
+    let mut rendered: Option<(State, usize, usize, u64)> = None;
     let mut title = String::with_capacity(256);
     let mut last_mouse: Option<(f32, f32)> = None;
     let mut last_tick = Instant::now();
@@ -307,108 +333,271 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         state.jump(script_index);
     }
 
-    while window.is_open() && !window.is_key_down(Key::Escape) {
-        let now = Instant::now();
-        let dt = now
-            .duration_since(last_tick)
-            .min(Duration::from_millis(250));
-        let dt = dt.as_secs_f64();
-        last_tick = now;
-        let before = state;
-
-        handle_input(&window, &mut state, &mut last_mouse, dt, bottom, height);
-        if window.is_key_pressed(Key::F1, KeyRepeat::No) {
-            println!("{HELP}");
-        }
-        if args.script && presented > 0 {
-            if presented % SCRIPT_FRAMES_PER_VIEW == 0 {
-                script_index = (script_index + 1) % NAMED_VIEWS.len();
-                state.jump(script_index);
-            } else {
-                state.view.view_azimuth_deg = wrap_degrees(state.view.view_azimuth_deg + 1.0);
+    'air: loop {
+        let scene = shown.tables.as_ref().map(|tables| {
+            let scene = Scene::with_mu_s_blend(tables, &shown.band, blend);
+            match &shown.matrices {
+                Some(m) => scene.with_colour_matrices(m.clone()),
+                None => scene,
             }
-        }
-        if state.view != before.view {
-            // A pose that differs from every named view is "free".
-            state.name = NAMED_VIEWS
-                .iter()
-                .find(|(_, v)| *v == state.view)
-                .map(|(n, _)| *n);
-        }
-
-        let (w, h) = window.get_size();
-        if w > 0 && h > 0 && (w, h) != (width, height) {
-            (width, height) = (w, h);
-            pixels = vec![0u32; width * height];
-        }
-
-        let tone = ToneMapping {
-            exposure: state.exposure * exposure_scale,
-            ..base_tone
-        };
-        if rendered != Some((state, width, height)) {
-            let t0 = Instant::now();
-            let camera = Camera::new(&state.view, bottom, width, height);
-            render_display_only(
-                &scene,
-                &camera,
-                sun_direction(&state.view),
-                Projection::Perspective,
-                &tone,
-                FrameOptions::default(),
-                &mut pixels,
-            );
-            frame_ms = t0.elapsed().as_secs_f64() * 1e3;
-            rendered = Some((state, width, height));
-            title.clear();
-            let _ = write!(title, "skyscatter - {frame_ms:.1} ms | altitude ");
-            write_altitude(&mut title, state.view.altitude_km);
-            let _ = write!(
-                title,
-                " | sun elevation {:.1} deg | {} | {width}x{height} | exposure {:.2} | F1 help",
-                90.0 - state.view.sun_zenith_deg,
-                state.name.unwrap_or("free"),
-                state.exposure
-            );
-            window.set_title(&title);
-            window
-                .update_with_buffer(&pixels, width, height)
-                .map_err(|e| Failure::other(format!("window update failed: {e}")))?;
-        } else {
-            window.update();
-        }
-        presented += 1;
-        if args.report_memory && (presented == 1000 || presented % 10_000 == 0) {
-            report_memory(presented);
-        }
-
-        if window.is_key_pressed(Key::F12, KeyRepeat::No) {
-            let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
-            // The frame's linear radiance, rendered again (the frame itself keeps none): the
-            // same state as the pixels on screen.
-            let camera = Camera::new(&state.view, bottom, width, height);
-            let mut linear = LinearImage::new(width, height);
-            let sun = sun_direction(&state.view);
-            render_linear(&scene, &camera, sun, Projection::Perspective, &mut linear);
-            match write_image(&path, &linear, &tone) {
-                Ok(()) => println!("saved {}", path.display()),
-                Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
+        });
+        let bottom = shown.band.bottom_radius_km;
+        let mut change: Option<AirChange> = None;
+        while window.is_open() && !window.is_key_down(Key::Escape) {
+            if let Some(refined) = session.poll() {
+                change = Some(AirChange::Refined(Box::new(refined)));
+                break;
             }
-        }
-        if let Some((n, file)) = &screenshot {
-            if presented == *n {
-                save_pixels(file, &pixels, width, height).map_err(Failure::other)?;
-                eprintln!(
-                    "skyscatter: wrote {} (last frame {frame_ms:.1} ms)",
-                    file.display()
+            let now = Instant::now();
+            let dt = now
+                .duration_since(last_tick)
+                .min(Duration::from_millis(250));
+            let dt = dt.as_secs_f64();
+            last_tick = now;
+            let before = state;
+
+            handle_input(&window, &mut state, &mut last_mouse, dt, bottom, height);
+            if window.is_key_pressed(Key::F1, KeyRepeat::No) {
+                println!("{HELP}");
+            }
+            if let Some(n) = args.edit_soak {
+                if session.edits >= n {
+                    report_memory_after_edits(session.edits);
+                    break 'air;
+                }
+                if presented >= soak_frame + 2 && session.edit(live::random_edit(&mut soak_rng)) {
+                    soak_frame = presented;
+                    if session.edits == 100 {
+                        report_memory_after_edits(session.edits);
+                    }
+                    change = Some(AirChange::Edited);
+                    break;
+                }
+            }
+            if let Some(edit) = edit_key(&window) {
+                if session.edit(edit) {
+                    // Takes the press in, so that the next frame does not see it again.
+                    window.update();
+                    change = Some(AirChange::Edited);
+                    break;
+                }
+                rendered = None;
+            }
+            if ctrl_down(&window) && window.is_key_pressed(Key::S, KeyRepeat::No) {
+                session.save();
+                rendered = None;
+            }
+            if args.script && presented > 0 {
+                if presented % SCRIPT_FRAMES_PER_VIEW == 0 {
+                    script_index = (script_index + 1) % NAMED_VIEWS.len();
+                    state.jump(script_index);
+                } else {
+                    state.view.view_azimuth_deg = wrap_degrees(state.view.view_azimuth_deg + 1.0);
+                }
+            }
+            if state.view != before.view {
+                // A pose that differs from every named view is "free".
+                state.name = NAMED_VIEWS
+                    .iter()
+                    .find(|(_, v)| *v == state.view)
+                    .map(|(n, _)| *n);
+            }
+
+            let (w, h) = window.get_size();
+            if w > 0 && h > 0 && (w, h) != (width, height) {
+                (width, height) = (w, h);
+                pixels = vec![0u32; width * height];
+            }
+
+            let tone = ToneMapping {
+                exposure: state.exposure * exposure_scale,
+                ..base_tone
+            };
+            let key = Some((state, width, height, air_generation));
+            let fresh_note = session.fresh_note().is_some();
+            if rendered != key || fresh_note {
+                let t0 = Instant::now();
+                let camera = Camera::new(&state.view, bottom, width, height);
+                let sun = sun_direction(&state.view);
+                match &scene {
+                    Some(scene) => render_display_only(
+                        scene,
+                        &camera,
+                        sun,
+                        Projection::Perspective,
+                        &tone,
+                        FrameOptions::default(),
+                        &mut pixels,
+                    ),
+                    None => {
+                        let matrices = shown.matrices.as_ref();
+                        shown
+                            .fast
+                            .render(&camera, sun, matrices, &tone, &mut pixels);
+                        if args.edit_soak.is_some() && !shown.fast.is_finite() {
+                            return Err(Failure::other(format!(
+                                "a fast frame of {} read a value that is not finite",
+                                session.air.label()
+                            )));
+                        }
+                    }
+                }
+                frame_ms = t0.elapsed().as_secs_f64() * 1e3;
+                rendered = key;
+                title.clear();
+                let _ = write!(
+                    title,
+                    "skyscatter - {} | {frame_ms:.1} ms | altitude ",
+                    session.title(scene.is_none())
                 );
+                write_altitude(&mut title, state.view.altitude_km);
+                let _ = write!(
+                    title,
+                    " | sun elevation {:.1} deg | {} | {width}x{height} | exposure {:.2} | F1 help",
+                    90.0 - state.view.sun_zenith_deg,
+                    state.name.unwrap_or("free"),
+                    state.exposure
+                );
+                if let Some(note) = session.fresh_note() {
+                    let _ = write!(title, " | {note}");
+                }
+                window.set_title(&title);
+                window
+                    .update_with_buffer(&pixels, width, height)
+                    .map_err(|e| Failure::other(format!("window update failed: {e}")))?;
+            } else {
+                window.update();
+            }
+            presented += 1;
+            if args.report_memory && (presented == 1000 || presented % 10_000 == 0) {
+                report_memory(presented);
+            }
+
+            if window.is_key_pressed(Key::F12, KeyRepeat::No) {
+                let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
+                // The frame's linear radiance, rendered again (the frame itself keeps none): the
+                // same state as the pixels on screen.
+                let camera = Camera::new(&state.view, bottom, width, height);
+                let mut linear = LinearImage::new(width, height);
+                let sun = sun_direction(&state.view);
+                match &scene {
+                    Some(scene) => {
+                        render_linear(scene, &camera, sun, Projection::Perspective, &mut linear);
+                        match write_image(&path, &linear, &tone) {
+                            Ok(()) => println!("saved {}", path.display()),
+                            Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
+                        }
+                    }
+                    None => eprintln!("skyscatter: F12 saves frames of the refined tables only"),
+                }
+            }
+            if let Some((n, file)) = &screenshot {
+                if presented == *n {
+                    save_pixels(file, &pixels, width, height).map_err(Failure::other)?;
+                    eprintln!(
+                        "skyscatter: wrote {} (last frame {frame_ms:.1} ms)",
+                        file.display()
+                    );
+                }
+            }
+            if args.frames.is_some_and(|n| presented >= n) {
+                break;
             }
         }
-        if args.frames.is_some_and(|n| presented >= n) {
-            break;
+        drop(scene);
+        match change {
+            None => break 'air,
+            Some(AirChange::Edited) => shown.show_fast(&session.air.atmosphere),
+            Some(AirChange::Refined(refined)) => {
+                eprintln!(
+                    "skyscatter: {} refined in {:.0} ms",
+                    session.air.label(),
+                    refined.ms
+                );
+                shown.show_refined(*refined);
+            }
         }
+        air_generation += 1;
+    }
+    let most = session.most_running;
+    session.refiner.cancel_all();
+    if args.edit_soak.is_some() {
+        eprintln!(
+            "skyscatter: edit soak: {} edits, at most {most} refinement jobs at once, {} left \
+             running",
+            session.edits,
+            session.refiner.running()
+        );
     }
     Ok(())
+}
+
+/// One line on stderr for `.ci/run`'s edit soak:
+/// `skyscatter: memory after N edits: peak RSS X kB, RSS Y kB`.
+fn report_memory_after_edits(edits: u64) {
+    if let Some((peak, now)) = memory_kb() {
+        eprintln!("skyscatter: memory after {edits} edits: peak RSS {peak} kB, RSS {now} kB");
+    }
+}
+
+/// Why the viewer's frame loop hands back to the air loop.
+enum AirChange {
+    /// An edit: show the new air through the fast method.
+    Edited,
+    /// The refinement of the current air is done.
+    Refined(Box<live::Refined>),
+}
+
+/// The editing session of the viewer's air: edits are off with `--tables FILE` (its tables
+/// are of one air) and in the spectral modes (refinement computes RGB tables).
+fn edit_session(args: &ViewArgs, mode: SpectralMode) -> Result<live::Session, Failure> {
+    let atmosphere = tables_arg::atmosphere(&args.tables)?;
+    let air = live::Air {
+        preset: args.tables.atmosphere.clone(),
+        atmosphere,
+    };
+    let locked = if args.tables.tables.is_some() {
+        Some("the tables come from --tables FILE")
+    } else if mode != SpectralMode::Rgb {
+        Some("edits refine RGB tables (no --bands or --luminance)")
+    } else {
+        None
+    };
+    let options = tables_arg::options(&args.tables)?;
+    live::Session::new(air, options, locked).map_err(Failure::other)
+}
+
+/// Whether either Ctrl key is down.
+fn ctrl_down(window: &Window) -> bool {
+    window.is_key_down(Key::LeftCtrl) || window.is_key_down(Key::RightCtrl)
+}
+
+/// The edit of a key pressed this frame (one step per press; Shift reverses): R Rayleigh,
+/// M aerosol, G Mie g, O ozone, B ground albedo, P preset, Backspace the preset's values.
+fn edit_key(window: &Window) -> Option<live::Edit> {
+    use live::Edit;
+    if ctrl_down(window) {
+        return None;
+    }
+    let shift = window.is_key_down(Key::LeftShift) || window.is_key_down(Key::RightShift);
+    let (factor, step, turn) = if shift {
+        (1.0 / STEP, -0.05, -1)
+    } else {
+        (STEP, 0.05, 1)
+    };
+    let pressed = |k: Key| window.is_key_pressed(k, KeyRepeat::No);
+    [
+        (Key::R, Edit::Rayleigh(factor)),
+        (Key::M, Edit::Aerosol(factor)),
+        (Key::G, Edit::MieG(step)),
+        (Key::O, Edit::Ozone(factor)),
+        (Key::B, Edit::Albedo(step)),
+        (Key::P, Edit::Preset(turn)),
+        (Key::Backspace, Edit::Reset),
+    ]
+    .into_iter()
+    .find(|(k, _)| pressed(*k))
+    .map(|(_, e)| e)
 }
 
 /// `(VmHWM, VmRSS)` of this process in kB, from `/proc/self/status` (Linux); `None` elsewhere.
@@ -498,8 +687,9 @@ fn handle_input(
         (Key::E, DVec3::Z),
         (Key::Q, -DVec3::Z),
     ];
+    let ctrl = window.is_key_down(Key::LeftCtrl) || window.is_key_down(Key::RightCtrl);
     for (key, dir) in pairs {
-        if window.is_key_down(key) {
+        if window.is_key_down(key) && !ctrl {
             d += dir;
         }
     }

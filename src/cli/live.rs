@@ -1,0 +1,777 @@
+//! Live atmosphere editing (issue 16): the edits the viewer's keys make ([`Edit`], [`apply`]),
+//! the fast air an edit shows at once (Hillaire's tables, [`FastAir`]), and the background
+//! refinement to the Bruneton tables ([`Refiner`]): a worker on its own rayon pool whose
+//! threads run at the lowest priority (nice 19), so it cannot starve the frames, cancelled at
+//! its next stage by a newer edit.
+
+use skyscatter::atmosphere::{Atmosphere, BandAtmosphere};
+use skyscatter::hillaire::{HillaireLuts, HillaireOptions, Marcher};
+use skyscatter::precompute::{self, PrecomputeError, PrecomputeOptions};
+use skyscatter::render::camera::{Camera, Projection};
+use skyscatter::render::direction_table::{DirectionTable, DirectionTableSize};
+use skyscatter::render::frame::{Frame, FrameOptions};
+use skyscatter::render::tonemap::ToneMapping;
+use skyscatter::spectral::rgb_colour::{fit_rgb_colours, ColourMatrices};
+use skyscatter::tables::{cache, TableSet};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+/// The presets `P` cycles through, in order.
+pub const PRESET_CYCLE: [&str; 3] = ["earth", "mars", "dense-haze"];
+
+/// One step of the viewer's editing keys (Shift reverses each).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Edit {
+    /// Rayleigh scattering × factor.
+    Rayleigh(f64),
+    /// Aerosol (Mie scattering and extinction) × factor.
+    Aerosol(f64),
+    /// Mie asymmetry g + step, kept within ±0.99.
+    MieG(f64),
+    /// Ozone (absorption) × factor.
+    Ozone(f64),
+    /// Ground albedo + step, kept within [0, 1].
+    Albedo(f64),
+    /// The next (or with −1 the previous) preset of [`PRESET_CYCLE`].
+    Preset(i32),
+    /// Back to the preset's values.
+    Reset,
+}
+
+/// The edited air: a preset's name and the atmosphere the edits made of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Air {
+    pub preset: String,
+    pub atmosphere: Atmosphere,
+}
+
+impl Air {
+    /// The preset `name` unedited.
+    pub fn preset(name: &str) -> Result<Air, String> {
+        let atmosphere = Atmosphere::preset(name).map_err(|e| e.to_string())?;
+        Ok(Air {
+            preset: name.to_string(),
+            atmosphere,
+        })
+    }
+
+    /// `earth`, `earth (edited)`; a scene file's own name when it is no preset.
+    pub fn label(&self) -> String {
+        match Atmosphere::preset(&self.preset) {
+            Ok(p) if p == self.atmosphere => self.preset.clone(),
+            Ok(_) => format!("{} (edited)", self.preset),
+            Err(_) => self.atmosphere.name.clone(),
+        }
+    }
+}
+
+/// `values × factor`.
+fn scale(values: &mut [f64], factor: f64) {
+    values.iter_mut().for_each(|v| *v *= factor);
+}
+
+/// The mean of `values` (0 for none).
+fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len().max(1) as f64
+}
+
+/// `air` after `edit`, validated, and what changed as the overlay shows it (`aerosol ×1.25 →
+/// 5.55e-6 /m`); an error naming the limit when the edit would leave what the tables accept
+/// (the air is then left as it was).
+pub fn apply(air: &Air, edit: Edit) -> Result<(Air, String), String> {
+    let mut next = air.clone();
+    let a = &mut next.atmosphere;
+    let s = &mut a.spectrum;
+    let what = match edit {
+        Edit::Rayleigh(f) => {
+            scale(&mut s.rayleigh_scattering_per_m, f);
+            format!(
+                "Rayleigh x{f:.2}: {:.3e} /m at 550 nm",
+                at_550(&s.wavelengths_nm, &s.rayleigh_scattering_per_m)
+            )
+        }
+        Edit::Aerosol(f) => {
+            scale(&mut s.mie_scattering_per_m, f);
+            scale(&mut s.mie_extinction_per_m, f);
+            format!(
+                "aerosol x{f:.2}: extinction {:.3e} /m at 550 nm",
+                at_550(&s.wavelengths_nm, &s.mie_extinction_per_m)
+            )
+        }
+        Edit::MieG(step) => {
+            a.mie_phase_g = (a.mie_phase_g + step).clamp(-0.99, 0.99);
+            format!("Mie g {:+.2}", a.mie_phase_g)
+        }
+        Edit::Ozone(f) => {
+            scale(&mut s.absorption_extinction_per_m, f);
+            format!(
+                "ozone x{f:.2}: {:.3e} /m at 550 nm",
+                at_550(&s.wavelengths_nm, &s.absorption_extinction_per_m)
+            )
+        }
+        Edit::Albedo(step) => {
+            s.ground_albedo
+                .iter_mut()
+                .for_each(|x| *x = (*x + step).clamp(0.0, 1.0));
+            format!("ground albedo {:.2}", mean(&s.ground_albedo))
+        }
+        Edit::Preset(direction) => {
+            let i = PRESET_CYCLE.iter().position(|p| *p == air.preset);
+            let n = PRESET_CYCLE.len() as i32;
+            let j = match i {
+                Some(i) => (i as i32 + direction).rem_euclid(n),
+                None => 0,
+            };
+            next = Air::preset(PRESET_CYCLE[j as usize])?;
+            format!("preset {}", next.preset)
+        }
+        Edit::Reset => match Air::preset(&air.preset) {
+            Ok(preset) => {
+                next = preset;
+                format!("{} as preset", next.preset)
+            }
+            Err(_) => return Err(format!("{} is no preset to go back to", air.preset)),
+        },
+    };
+    next.atmosphere
+        .validate()
+        .map_err(|e| format!("edit refused: {e}"))?;
+    Ok((next, what))
+}
+
+/// A spectral coefficient at 550 nm (linear between samples).
+fn at_550(wavelengths_nm: &[f64], values: &[f64]) -> f64 {
+    skyscatter::atmosphere::spectra::interpolate(wavelengths_nm, values, 550.0)
+}
+
+/// What the viewer shows of an air before its Bruneton tables exist: the air's bands and
+/// Hillaire's tables of them.
+pub struct FastAir {
+    pub band: BandAtmosphere,
+    pub luts: HillaireLuts,
+}
+
+impl FastAir {
+    /// Hillaire's tables of `atmosphere` (validated), built now (milliseconds).
+    pub fn new(atmosphere: &Atmosphere) -> FastAir {
+        let band = atmosphere.rgb();
+        let luts = HillaireLuts::build(&band, &HillaireOptions::default());
+        FastAir { band, luts }
+    }
+
+    /// The direction table of a camera at `position` with the sun along `sun`, marched.
+    pub fn table(&self, position: glam::DVec3, sun: glam::DVec3) -> DirectionTable {
+        Marcher::new(&self.band, &self.luts).direction_table(position, sun, fast_table_size())
+    }
+
+    /// Renders `camera`'s frame from `table` (this air's, for the camera's position) into
+    /// `pixels`, through `matrices`.
+    pub fn render(
+        &self,
+        table: &DirectionTable,
+        camera: &Camera,
+        matrices: Option<&ColourMatrices>,
+        tone: &ToneMapping,
+        pixels: &mut [u32],
+    ) {
+        let base = self.luts.base(&self.band, matrices);
+        let options = FrameOptions::default();
+        Frame::from_table(base, table, camera, Projection::Perspective, options)
+            .render_display_only(tone, pixels);
+    }
+}
+
+/// The direction table of the fast method: 256 azimuths × 128 rows (64 per half).
+pub fn fast_table_size() -> DirectionTableSize {
+    DirectionTableSize::new(256, 128).expect("a valid size")
+}
+
+/// What a refinement delivers: the Bruneton tables of an air and its colour matrices.
+pub struct Refined {
+    pub tables: TableSet,
+    pub matrices: ColourMatrices,
+    /// Wall time (ms) from the start of the job (the viewer prints it).
+    pub ms: f64,
+}
+
+/// A refinement asked for: its generation, the air, the options and whether to use the
+/// table cache.
+type Request = (u64, Atmosphere, PrecomputeOptions, bool);
+
+/// What the viewer and the refinement worker share.
+struct Shared {
+    /// The newest request not yet taken by the worker.
+    request: Mutex<Option<Request>>,
+    wake: Condvar,
+    /// The newest generation asked for: a job of an older one stops at its next stage.
+    latest: AtomicU64,
+    /// Whether the worker is computing a job.
+    busy: AtomicBool,
+    quit: AtomicBool,
+}
+
+/// The background refinement: one worker thread that computes the newest request on a pool
+/// of low-priority threads; a newer request cancels the job running (at its next stage) and
+/// replaces any request still waiting, so at most one job computes at a time.
+pub struct Refiner {
+    shared: Arc<Shared>,
+    results: Receiver<(u64, Result<Refined, String>)>,
+    worker: Option<JoinHandle<()>>,
+    generation: u64,
+    /// Read and write the table cache.
+    pub use_cache: bool,
+}
+
+/// Lowers the calling thread to nice 19 (Linux: `renice` of its thread id, read from
+/// `/proc/thread-self`); elsewhere, or if that fails, the thread keeps its priority.
+fn lower_this_thread() {
+    let Ok(link) = std::fs::read_link("/proc/thread-self") else {
+        return;
+    };
+    let Some(tid) = link
+        .file_name()
+        .and_then(|t| t.to_str())
+        .map(str::to_string)
+    else {
+        return;
+    };
+    let _ = std::process::Command::new("renice")
+        .args(["-n", "19", "-p", &tid])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status();
+}
+
+impl Refiner {
+    /// A refiner with `threads` low-priority threads.
+    pub fn new(threads: usize) -> Result<Refiner, String> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .thread_name(|i| format!("skyscatter-refine-{i}"))
+            .start_handler(|_| lower_this_thread())
+            .build()
+            .map_err(|e| format!("cannot start the refinement threads: {e}"))?;
+        let shared = Arc::new(Shared {
+            request: Mutex::new(None),
+            wake: Condvar::new(),
+            latest: AtomicU64::new(0),
+            busy: AtomicBool::new(false),
+            quit: AtomicBool::new(false),
+        });
+        let (sender, results) = channel();
+        let worker_shared = shared.clone();
+        let worker = std::thread::Builder::new()
+            .name("skyscatter-refine".to_string())
+            .spawn(move || work(&worker_shared, &pool, &sender))
+            .map_err(|e| format!("cannot start the refinement thread: {e}"))?;
+        Ok(Refiner {
+            shared,
+            results,
+            worker: Some(worker),
+            generation: 0,
+            use_cache: true,
+        })
+    }
+
+    /// Asks for the refinement of `atmosphere` (validated) with `options`, superseding every
+    /// older request; returns its generation.
+    pub fn start(&mut self, atmosphere: &Atmosphere, options: PrecomputeOptions) -> u64 {
+        self.generation += 1;
+        let shared = &self.shared;
+        shared.latest.store(self.generation, Ordering::SeqCst);
+        let mut request = shared.request.lock().unwrap_or_else(|e| e.into_inner());
+        *request = Some((self.generation, atmosphere.clone(), options, self.use_cache));
+        shared.wake.notify_one();
+        self.generation
+    }
+
+    /// The newest request's result once it is there (`None` while it runs); results of
+    /// superseded requests are dropped.
+    pub fn poll(&mut self) -> Option<Result<Refined, String>> {
+        let mut delivered = None;
+        while let Ok((generation, outcome)) = self.results.try_recv() {
+            if generation == self.generation {
+                delivered = Some(outcome);
+            }
+        }
+        delivered
+    }
+
+    /// Jobs computing or waiting (0, 1 or 2: the one running and the newest request).
+    pub fn running(&self) -> usize {
+        let waiting = self
+            .shared
+            .request
+            .lock()
+            .map(|r| r.is_some())
+            .unwrap_or(false);
+        usize::from(self.shared.busy.load(Ordering::SeqCst)) + usize::from(waiting)
+    }
+
+    /// Cancels every job and stops the worker.
+    pub fn cancel_all(&mut self) {
+        self.shared.quit.store(true, Ordering::SeqCst);
+        self.shared.latest.store(u64::MAX, Ordering::SeqCst);
+        {
+            let mut request = self
+                .shared
+                .request
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
+            *request = None;
+        }
+        self.shared.wake.notify_one();
+        if let Some(worker) = self.worker.take() {
+            let _ = worker.join();
+        }
+    }
+}
+
+impl Drop for Refiner {
+    fn drop(&mut self) {
+        self.cancel_all();
+    }
+}
+
+/// The worker: waits for a request, computes it on `pool` unless superseded, sends the
+/// outcome with its generation; until asked to quit.
+fn work(
+    shared: &Shared,
+    pool: &rayon::ThreadPool,
+    results: &std::sync::mpsc::Sender<(u64, Result<Refined, String>)>,
+) {
+    loop {
+        let (generation, atmosphere, options, use_cache) = {
+            let mut request = shared.request.lock().unwrap_or_else(|e| e.into_inner());
+            loop {
+                if shared.quit.load(Ordering::SeqCst) {
+                    return;
+                }
+                if let Some(r) = request.take() {
+                    break r;
+                }
+                request = shared.wake.wait(request).unwrap_or_else(|e| e.into_inner());
+            }
+        };
+        shared.busy.store(true, Ordering::SeqCst);
+        let start = Instant::now();
+        let cancelled = || shared.latest.load(Ordering::SeqCst) != generation;
+        let outcome = pool.install(|| refine(&atmosphere, &options, &cancelled, use_cache));
+        shared.busy.store(false, Ordering::SeqCst);
+        let outcome = outcome.map(|(tables, matrices)| Refined {
+            tables,
+            matrices,
+            ms: start.elapsed().as_secs_f64() * 1e3,
+        });
+        if results.send((generation, outcome)).is_err() {
+            return;
+        }
+    }
+}
+
+/// The colour matrices and Bruneton tables of `atmosphere` (from the cache if `use_cache` and
+/// there), unless `cancel` is raised first: `Err("cancelled")`, or why they cannot be made.
+fn refine(
+    atmosphere: &Atmosphere,
+    options: &PrecomputeOptions,
+    cancelled: &(dyn Fn() -> bool + Sync),
+    use_cache: bool,
+) -> Result<(TableSet, ColourMatrices), String> {
+    if cancelled() {
+        return Err("cancelled".to_string());
+    }
+    let matrices = fit_rgb_colours(atmosphere);
+    let band = atmosphere.rgb();
+    let compute = || {
+        precompute::precompute_unless_cancelled(&band, options, &|_| {}, cancelled)
+            .map(|(t, _)| t)
+            .map_err(|e| match e {
+                PrecomputeError::Cancelled => "cancelled".to_string(),
+                e => e.to_string(),
+            })
+    };
+    let tables = if use_cache {
+        cache::load_or_compute(precompute::parameter_hash(&band, options), compute)?.0
+    } else {
+        compute()?
+    };
+    Ok((tables, matrices))
+}
+
+/// The name of the air as a scene file in the working directory: `skyscatter-LABEL-N.toml`
+/// with the first N not yet taken.
+pub fn scene_file_name(air: &Air) -> std::path::PathBuf {
+    let stem: String = air
+        .label()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    let stem = stem.trim_matches('-').replace("--", "-");
+    (1..)
+        .map(|n| std::path::PathBuf::from(format!("skyscatter-{stem}-{n}.toml")))
+        .find(|p| !p.exists())
+        .expect("some file name is free")
+}
+
+/// Writes `air` as a TOML scene file ([`skyscatter::atmosphere::Scene`]) in the working
+/// directory; returns its name.
+pub fn save_scene(air: &Air) -> Result<std::path::PathBuf, String> {
+    let path = scene_file_name(air);
+    let mut atmosphere = air.atmosphere.clone();
+    atmosphere.name = air.label();
+    let text = skyscatter::atmosphere::Scene { atmosphere }.to_toml();
+    std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(path)
+}
+
+/// What the viewer shows of the current air: its Bruneton tables once refined, else the
+/// fast method (Hillaire's tables and the direction table of the last camera position and
+/// sun), with the colour matrices of the last refined air until its own are fitted.
+pub struct Shown {
+    pub tables: Option<TableSet>,
+    pub band: BandAtmosphere,
+    pub matrices: Option<ColourMatrices>,
+    pub fast: FastView,
+}
+
+/// The fast method's part of [`Shown`]: Hillaire's tables of the air (while it has no
+/// Bruneton tables) and the direction table of the last camera position and sun.
+#[derive(Default)]
+pub struct FastView {
+    pub air: Option<FastAir>,
+    table: Option<DirectionTable>,
+}
+
+impl Shown {
+    /// The air of `tables` (shaded with `band`, shown through `matrices`).
+    pub fn refined(
+        tables: TableSet,
+        band: BandAtmosphere,
+        matrices: Option<ColourMatrices>,
+    ) -> Shown {
+        Shown {
+            tables: Some(tables),
+            band,
+            matrices,
+            fast: FastView::default(),
+        }
+    }
+
+    /// Shows `atmosphere` through the fast method until its tables come.
+    pub fn show_fast(&mut self, atmosphere: &Atmosphere) {
+        let fast = FastAir::new(atmosphere);
+        self.band = fast.band.clone();
+        self.tables = None;
+        self.fast = FastView {
+            air: Some(fast),
+            table: None,
+        };
+    }
+
+    /// Shows the refined tables of the current air.
+    pub fn show_refined(&mut self, refined: Refined) {
+        self.tables = Some(refined.tables);
+        self.matrices = Some(refined.matrices);
+        self.fast = FastView::default();
+    }
+}
+
+impl FastView {
+    /// Renders `camera`'s fast frame into `pixels` through `matrices` (the direction table
+    /// rebuilt if the camera moved or the sun did); false when there is no fast air.
+    pub fn render(
+        &mut self,
+        camera: &Camera,
+        sun: glam::DVec3,
+        matrices: Option<&ColourMatrices>,
+        tone: &ToneMapping,
+        pixels: &mut [u32],
+    ) -> bool {
+        let Some(fast) = &self.air else {
+            return false;
+        };
+        let position = skyscatter::render::shade::clamp_camera(&fast.luts.shell, camera.position);
+        let current = self
+            .table
+            .as_ref()
+            .is_some_and(|t| t.position() == position && t.sun() == sun);
+        if !current {
+            self.table = Some(fast.table(camera.position, sun));
+        }
+        let table = self.table.as_ref().expect("built above");
+        fast.render(table, camera, matrices, tone, pixels);
+        true
+    }
+
+    /// Whether every value the fast frame reads (Hillaire's tables and the direction table)
+    /// is finite and non-negative.
+    pub fn is_finite(&self) -> bool {
+        let ok = |data: &[f32]| data.iter().all(|x| x.is_finite() && *x >= 0.0);
+        let Some(fast) = &self.air else {
+            return true;
+        };
+        let l = &fast.luts;
+        ok(&l.transmittance.data)
+            && ok(&l.multiple_scattering.data)
+            && ok(&l.sky_irradiance.data)
+            && self
+                .table
+                .as_ref()
+                .is_none_or(|t| t.grid().texels().iter().all(|x| ok(&x.to_array())))
+    }
+}
+
+/// The viewer's editing session: the air, why it cannot be edited (if so), the refinement and
+/// the last message for the title and the overlay.
+pub struct Session {
+    pub air: Air,
+    /// `Some(reason)` where edits are off (`--tables FILE`, a spectral mode other than RGB).
+    pub locked: Option<&'static str>,
+    pub options: PrecomputeOptions,
+    pub refiner: Refiner,
+    pub refining: bool,
+    /// Why the newest refinement failed (shown in the title).
+    pub failure: Option<String>,
+    /// The last edit's or save's message and when it was made.
+    pub note: Option<(String, Instant)>,
+    /// Edits applied, and the most refinement jobs ever running at once.
+    pub edits: u64,
+    pub most_running: usize,
+}
+
+impl Session {
+    /// The session of `air` refined with `options`.
+    pub fn new(
+        air: Air,
+        options: PrecomputeOptions,
+        locked: Option<&'static str>,
+    ) -> Result<Session, String> {
+        Ok(Session {
+            air,
+            locked,
+            options,
+            refiner: Refiner::new(2)?,
+            refining: false,
+            failure: None,
+            note: None,
+            edits: 0,
+            most_running: 0,
+        })
+    }
+
+    fn say(&mut self, note: String) {
+        self.note = Some((note, Instant::now()));
+    }
+
+    /// Applies `edit`: true if the air changed (the caller then shows it through the fast
+    /// method and this session starts its refinement); a refused edit leaves a note.
+    pub fn edit(&mut self, edit: Edit) -> bool {
+        if let Some(reason) = self.locked {
+            self.say(format!("editing is off: {reason}"));
+            return false;
+        }
+        match apply(&self.air, edit) {
+            Ok((next, what)) => {
+                self.air = next;
+                self.say(what);
+                self.edits += 1;
+                self.failure = None;
+                self.refiner.start(&self.air.atmosphere, self.options);
+                self.refining = true;
+                self.most_running = self.most_running.max(self.refiner.running());
+                true
+            }
+            Err(e) => {
+                self.say(e);
+                false
+            }
+        }
+    }
+
+    /// The newest refinement's tables once they are there; a failure is kept for the title.
+    pub fn poll(&mut self) -> Option<Refined> {
+        if !self.refining {
+            return None;
+        }
+        match self.refiner.poll()? {
+            Ok(refined) => {
+                self.refining = false;
+                Some(refined)
+            }
+            Err(e) => {
+                self.refining = false;
+                self.failure = Some(e);
+                None
+            }
+        }
+    }
+
+    /// Writes the air as a scene file (Ctrl+S) and notes its name.
+    pub fn save(&mut self) {
+        let note = match save_scene(&self.air) {
+            Ok(path) => {
+                println!("saved {}", path.display());
+                format!("saved {}", path.display())
+            }
+            Err(e) => e,
+        };
+        self.say(note);
+    }
+
+    /// The message of the last edit while it is fresh (3 s).
+    pub fn fresh_note(&self) -> Option<&str> {
+        self.note
+            .as_ref()
+            .filter(|(_, at)| at.elapsed().as_secs_f64() < 3.0)
+            .map(|(n, _)| n.as_str())
+    }
+
+    /// The title's part about the air: `earth (edited) | Hillaire 2020 | refining`.
+    pub fn title(&self, fast: bool) -> String {
+        let method = if fast {
+            "Hillaire 2020"
+        } else {
+            "Bruneton tables"
+        };
+        let mut t = format!("{} | {method}", self.air.label());
+        if self.refining {
+            t.push_str(" | refining");
+        }
+        if let Some(e) = &self.failure {
+            t.push_str(&format!(" | no tables: {e}"));
+        }
+        t
+    }
+}
+
+/// A random edit of the soak (`view --edit-soak`): any key's step, either direction.
+pub fn random_edit(rng: &mut skyscatter::testing::SplitMix64) -> Edit {
+    let up = rng.below(2) == 0;
+    let (factor, step, turn) = if up {
+        (1.25, 0.05, 1)
+    } else {
+        (0.8, -0.05, -1)
+    };
+    match rng.below(15) {
+        0..=2 => Edit::Aerosol(factor),
+        3..=4 => Edit::Rayleigh(factor),
+        5..=6 => Edit::MieG(step),
+        7..=8 => Edit::Ozone(factor),
+        9..=10 => Edit::Albedo(step),
+        11..=13 => Edit::Preset(turn),
+        _ => Edit::Reset,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edits_change_what_they_name_and_shift_reverses_them() {
+        let air = Air::preset("earth").unwrap();
+        let (up, _) = apply(&air, Edit::Aerosol(1.25)).unwrap();
+        let (back, _) = apply(&up, Edit::Aerosol(1.0 / 1.25)).unwrap();
+        let e = &air.atmosphere.spectrum.mie_extinction_per_m;
+        let b = &back.atmosphere.spectrum.mie_extinction_per_m;
+        assert!(e
+            .iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-15 * x.abs()));
+        assert_eq!(up.label(), "earth (edited)");
+        let (g, _) = apply(&air, Edit::MieG(0.5)).unwrap();
+        assert_eq!(g.atmosphere.mie_phase_g, 0.99);
+        let (white, _) = apply(&air, Edit::Albedo(2.0)).unwrap();
+        assert!(white
+            .atmosphere
+            .spectrum
+            .ground_albedo
+            .iter()
+            .all(|a| *a == 1.0));
+        let (mars, what) = apply(&up, Edit::Preset(1)).unwrap();
+        assert_eq!(
+            (mars.label().as_str(), what.as_str()),
+            ("mars", "preset mars")
+        );
+        let (haze, _) = apply(&air, Edit::Preset(-1)).unwrap();
+        assert_eq!(haze.preset, "dense-haze");
+        let (reset, _) = apply(&up, Edit::Reset).unwrap();
+        assert_eq!(reset, air);
+    }
+
+    #[test]
+    fn an_edit_past_the_limits_is_refused_with_the_reason() {
+        let mut air = Air::preset("earth").unwrap();
+        let mut refused = None;
+        for _ in 0..200 {
+            match apply(&air, Edit::Aerosol(1.25)) {
+                Ok((next, _)) => air = next,
+                Err(e) => {
+                    refused = Some(e);
+                    break;
+                }
+            }
+        }
+        let e = refused.expect("aerosols cannot grow for ever");
+        assert!(e.contains("mie_extinction_per_m"), "{e}");
+        air.atmosphere.validate().unwrap();
+    }
+
+    #[test]
+    fn a_saved_scene_reads_back_as_the_same_air() {
+        let dir = skyscatter::testing::scratch_dir("live-save");
+        let air = apply(&Air::preset("mars").unwrap(), Edit::Ozone(1.25))
+            .unwrap()
+            .0;
+        let text = {
+            let mut a = air.atmosphere.clone();
+            a.name = air.label();
+            skyscatter::atmosphere::Scene { atmosphere: a }.to_toml()
+        };
+        let path = dir.join("x.toml");
+        std::fs::write(&path, text).unwrap();
+        let back = skyscatter::atmosphere::Scene::load(&path)
+            .unwrap()
+            .atmosphere;
+        let hash = |a: &Atmosphere| {
+            let mut h = skyscatter::hash::Fnv64::default();
+            a.rgb().hash_into(&mut h);
+            h.finish()
+        };
+        assert_eq!(hash(&back), hash(&air.atmosphere));
+    }
+
+    #[test]
+    fn a_newer_job_cancels_the_older_and_nothing_is_left_running() {
+        let mut refiner = Refiner::new(1).unwrap();
+        refiner.use_cache = false;
+        let options = PrecomputeOptions {
+            sizes: skyscatter::mapping::TableSizes::default().scaled(0.25),
+            ..PrecomputeOptions::default()
+        };
+        let earth = Atmosphere::preset("earth").unwrap();
+        let mars = Atmosphere::preset("mars").unwrap();
+        for _ in 0..5 {
+            refiner.start(&earth, options);
+        }
+        refiner.start(&mars, options);
+        let start = Instant::now();
+        let result = loop {
+            if let Some(r) = refiner.poll() {
+                break r;
+            }
+            assert!(
+                start.elapsed().as_secs() < 120,
+                "the refinement never finished"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        };
+        let refined = result.unwrap();
+        assert_eq!(refined.tables.shell.bottom_radius_km, mars.bottom_radius_km);
+        refiner.cancel_all();
+        assert_eq!(refiner.running(), 0);
+    }
+}
