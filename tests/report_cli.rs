@@ -15,8 +15,8 @@ fn report(args: &[&str], cache: &Path) -> Output {
     Cli::new(env!("CARGO_BIN_EXE_skyscatter"), cache).run(args)
 }
 
-/// Two settings on one view at 24×12: `default` (4 orders) and `orders-1` (single scattering
-/// only, which misses ~25 % of the noon sky). Pass: exit 0; report.csv has the issue's header
+/// Three settings on one view at 24×12: `default` (4 orders), `orders-1` (single scattering
+/// only, which misses ~25 % of the noon sky) and `hillaire` (whose tables build far faster). Pass: exit 0; report.csv has the issue's header
 /// and one finite row per (setting, view); orders-1 is measurably worse (PSNR lower by > 3 dB,
 /// mean relative error higher); report.md has the summary, the bars and the seam checks; the
 /// plot is a PNG of the plot's size; --maps wrote the reference, each frame and error maps.
@@ -30,7 +30,7 @@ fn quick_report_end_to_end() {
             "--views",
             "ground-noon",
             "--settings",
-            "default,orders-1",
+            "default,orders-1,hillaire",
             "--size",
             "24x12",
             "--max-samples",
@@ -46,23 +46,33 @@ fn quick_report_end_to_end() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,p95_rel_err,max_rel_err,mean_de2000"
+        "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,p95_rel_err,max_rel_err,\
+         mean_de2000,tables_ms"
     );
     let rows: Vec<Vec<String>> = lines
         .map(|l| l.split(',').map(String::from).collect())
         .collect();
-    assert_eq!(rows.len(), 2, "{csv}");
+    assert_eq!(rows.len(), 3, "{csv}");
     let number = |row: &[String], i: usize| row[i].parse::<f64>().unwrap();
     for row in &rows {
         assert_eq!(row[1], "ground-noon");
         assert_eq!((row[2].as_str(), row[3].as_str()), ("24", "12"));
-        for i in 4..10 {
+        for i in 4..11 {
             let v = number(row, i);
             assert!(v.is_finite() && v >= 0.0, "{row:?}");
         }
         assert!(number(row, 4) > 0.0, "frame time measured: {row:?}");
+        assert!(number(row, 10) > 0.0, "tables built: {row:?}");
     }
-    let (default, single) = (&rows[0], &rows[1]);
+    let (default, single, hillaire) = (&rows[0], &rows[1], &rows[2]);
+    assert_eq!(hillaire[0], "hillaire");
+    // Hillaire's two small tables build in milliseconds, the Bruneton tables in seconds.
+    assert!(
+        number(hillaire, 10) * 5.0 < number(default, 10),
+        "tables_ms: hillaire {}, default {}",
+        hillaire[10],
+        default[10]
+    );
     assert_eq!(
         (default[0].as_str(), single[0].as_str()),
         ("default", "orders-1")

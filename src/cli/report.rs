@@ -6,6 +6,8 @@
 use super::{tables_arg, Failure, TableArgs};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use skyscatter::atmosphere::Atmosphere;
+use skyscatter::hillaire::HillaireLuts;
+use skyscatter::render::method::FrameMethod;
 use skyscatter::render::shade::Scene;
 use skyscatter::report::reference_image::{render_reference_image, ReferenceImage};
 use skyscatter::report::write::{self, ReferenceRun, Report, SettingRun};
@@ -22,7 +24,8 @@ use std::time::Instant;
 #[derive(clap::Args)]
 pub struct ReportArgs {
     /// Lower resolution (96×54), a looser reference (1.5 % standard error) and the settings
-    /// varied one at a time: about 10 minutes on 2 cores with the tables cached.
+    /// varied one at a time: about 10 minutes on 2 cores with the tables cached, plus one
+    /// precomputation from nothing per distinct table set (the `tables_ms` column).
     #[arg(long)]
     pub quick: bool,
     /// Output directory (created if missing).
@@ -264,6 +267,9 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     );
     let mut setting_runs = Vec::new();
     let mut loaded = Vec::new();
+    // Precomputation times from nothing by parameter hash (settings that differ only in how
+    // frames read the tables share them).
+    let mut precompute_ms: Vec<(u64, f64)> = Vec::new();
     for setting in &settings {
         loading.set_message(setting.name.clone());
         let targs = table_args(&args.atmosphere, setting);
@@ -275,11 +281,40 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         } else {
             tables.with_precision(setting.precision)
         };
+        let tables_seconds = tables_start.elapsed().as_secs_f64();
+        let (table_bytes, orders_done, tables_ms) = match setting.frame {
+            // Hillaire's settings read only their own two tables (the Bruneton ones loaded
+            // above give the scene its atmosphere and colour matrices).
+            FrameMethod::Hillaire { options, .. } => {
+                let start = Instant::now();
+                let luts = HillaireLuts::build(&shading, &options);
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                let bytes = 4
+                    * (luts.transmittance.data.len()
+                        + luts.multiple_scattering.data.len()
+                        + luts.sky_irradiance.data.len());
+                (bytes, 0, ms)
+            }
+            _ => {
+                let hash = tables_arg::parameter_hash(&targs, &shading)?;
+                let ms = match precompute_ms.iter().find(|(h, _)| *h == hash) {
+                    Some((_, ms)) => *ms,
+                    None => {
+                        loading.set_message(format!("{}: precomputing from nothing", setting.name));
+                        let ms = tables_arg::precompute_ms(&targs, &shading)?;
+                        precompute_ms.push((hash, ms));
+                        ms
+                    }
+                };
+                (tables.bytes(), tables.orders, ms)
+            }
+        };
         setting_runs.push(SettingRun {
             setting: setting.clone(),
-            table_bytes: tables.bytes(),
-            orders_done: tables.orders,
-            tables_seconds: tables_start.elapsed().as_secs_f64(),
+            table_bytes,
+            orders_done,
+            tables_seconds,
+            tables_ms,
         });
         loaded.push((tables, shading, targs));
         loading.inc(1);
@@ -322,8 +357,8 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     for (setting, scene) in settings.iter().zip(&scenes) {
         for (view, reference) in &references {
             comparing.set_message(format!("{}: {view}", setting.name));
-            let xyz =
-                render_view(view, scene, setting.mode, &atm, &config).expect("views checked above");
+            let how = (setting.mode, setting.frame);
+            let xyz = render_view(view, scene, how, &atm, &config).expect("views checked above");
             errors.push(view_errors(view, &xyz, reference, &atm));
             if args.maps {
                 let display = view_display(view, &atm);
@@ -352,10 +387,10 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         (2 * TIMING_ROUNDS * settings.len()) as u64,
         "{spinner} timing   [{bar:30}] {pos}/{len} ({elapsed})",
     );
-    let pairs: Vec<(&Scene, SpectralMode)> = scenes
+    let pairs: Vec<(&Scene, SpectralMode, FrameMethod)> = scenes
         .iter()
         .zip(&settings)
-        .map(|(s, st)| (s, st.mode))
+        .map(|(s, st)| (s, st.mode, st.frame))
         .collect();
     let view_names: Vec<&str> = views.iter().map(String::as_str).collect();
     let times = interleaved_frame_times(
@@ -392,6 +427,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 height: config.height,
                 frame_ms: times[k][v],
                 frame_ms_realtime: realtime_times[k][v],
+                tables_ms: setting_runs[k].tables_ms,
                 errors: errors[k * views.len() + v],
             });
         }

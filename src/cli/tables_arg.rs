@@ -195,6 +195,39 @@ pub fn load_spectral(args: &TableArgs) -> Result<(SpectralTables, Vec<BandAtmosp
     ))
 }
 
+/// The parameter hash of the tables of `args` shaded with `atm` (from [`shading_atmosphere`]):
+/// what the cache keys them by.
+pub fn parameter_hash(args: &TableArgs, atm: &BandAtmosphere) -> Result<u64, Failure> {
+    let options = options(args)?;
+    match mode(args)? {
+        SpectralMode::Rgb => Ok(precompute::parameter_hash(atm, &options)),
+        SpectralMode::Luminance(n) => Ok(luminance::luminance_parameter_hash(
+            &atmosphere(args)?,
+            &SpectralMode::Luminance(n).bands(),
+            &options,
+        )),
+        SpectralMode::Bands(n) => Err(bands_need_luminance(n)),
+    }
+}
+
+/// Wall time (ms) of precomputing the tables of `args` shaded with `atm` from nothing (no
+/// `--tables`, no cache; the tables are dropped).
+pub fn precompute_ms(args: &TableArgs, atm: &BandAtmosphere) -> Result<f64, Failure> {
+    let options = options(args)?;
+    let start = std::time::Instant::now();
+    match mode(args)? {
+        SpectralMode::Rgb => {
+            precompute::precompute(atm, &options, &|_| {}).map_err(Failure::other)?;
+        }
+        SpectralMode::Luminance(n) => {
+            luminance::precompute_luminance(&atmosphere(args)?, n, &options, &|_| {})
+                .map_err(Failure::other)?;
+        }
+        SpectralMode::Bands(n) => return Err(bands_need_luminance(n)),
+    }
+    Ok(start.elapsed().as_secs_f64() * 1e3)
+}
+
 /// The three-band tables of `atm` from `--tables FILE` or the cache.
 fn load_band(args: &TableArgs, atm: &BandAtmosphere) -> Result<TableSet, Failure> {
     let options = options(args)?;

@@ -1,12 +1,13 @@
 //! The error-against-run-time report (`skyscatter report`): every real-time setting of a grid
-//! (table size scale, 4D table precision, scattering orders, spectral mode) renders the named
+//! (table size scale, 4D table precision, scattering orders, spectral mode, frame method:
+//! the Bruneton tables per pixel or Hillaire's method, [`hillaire_methods`]) renders the named
 //! views, and each frame is timed and compared with a converged path-traced reference
 //! ([`reference_image`]) by the metrics of [`metrics`]; the twilight and seam checks of
 //! [`seams`] run on the default setting's tables. [`write`] and [`plot`] turn the results
 //! into `report.md`, `report.csv` and `error_vs_time.png`.
 //!
-//! The real-time frame is the viewer's: [`render_display_only`] (packets, tiles, tone mapping)
-//! is timed, and [`render_display`]'s linear output is converted to absolute CIE XYZ — the RGB
+//! The real-time frame is the viewer's: `render_display_only` of the setting's [`Renderer`]
+//! (packets, tiles, tone mapping) is timed, and `render_display`'s linear output is converted to absolute CIE XYZ — the RGB
 //! mode's radiance at 680, 550 and 440 nm (through the frame's colour matrix,
 //! [`crate::spectral::rgb_colour`], as the viewer's frames are) read as the viewer shows it
 //! ([`rgb_mode_display_factors`]), precomputed luminance from linear sRGB
@@ -19,9 +20,12 @@ pub mod seams;
 pub mod write;
 
 use crate::atmosphere::Atmosphere;
+use crate::hillaire::HillaireOptions;
 use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
-use crate::render::frame::{render_display, render_display_only, FrameOptions};
+use crate::render::direction_table::DirectionTableSize;
+use crate::render::frame::FrameOptions;
+use crate::render::method::{FrameMethod, Renderer};
 use crate::render::output::LinearImage;
 use crate::render::shade::Scene;
 use crate::render::tonemap::ToneMapping;
@@ -71,6 +75,8 @@ pub struct Setting {
     pub mode: SpectralMode,
     /// In the RGB mode, how frames turn the three samples into colour.
     pub rgb_colour: RgbColour,
+    /// Per pixel from the Bruneton tables, or Hillaire's method ([`hillaire_methods`]).
+    pub frame: FrameMethod,
 }
 
 impl Setting {
@@ -83,11 +89,16 @@ impl Setting {
             orders: Orders::Fixed(4),
             mode: SpectralMode::Rgb,
             rgb_colour: RgbColour::PerSunElevation,
+            frame: FrameMethod::PerPixel,
         }
     }
 
-    /// `scale 1 · f16 · 4 orders · RGB`.
+    /// `scale 1 · f16 · 4 orders · RGB`, or Hillaire's method and its direction table for a
+    /// [`FrameMethod::Hillaire`] setting (which reads none of the Bruneton tables).
     pub fn describe(&self) -> String {
+        if let FrameMethod::Hillaire { .. } = self.frame {
+            return self.frame.to_string();
+        }
         format!(
             "scale {} · {} · {} · {}{}",
             self.size_scale,
@@ -128,11 +139,37 @@ pub fn mode_label(mode: SpectralMode) -> String {
     }
 }
 
+/// Hillaire's method in the report, by setting name: `hillaire` (the viewer's fast method:
+/// a 256×128 direction table, 32 steps per view ray), `hillaire-steps-16` (half the steps)
+/// and `hillaire-table-512` (a 512×256 direction table).
+pub fn hillaire_methods() -> Vec<(String, FrameMethod)> {
+    let size = |w: usize| DirectionTableSize::new(w, w / 2).expect("a table size");
+    let options = HillaireOptions::default();
+    let method = |w: usize, options: HillaireOptions| FrameMethod::Hillaire {
+        size: size(w),
+        options,
+    };
+    vec![
+        ("hillaire".to_string(), method(256, options)),
+        (
+            "hillaire-steps-16".to_string(),
+            method(
+                256,
+                HillaireOptions {
+                    view_steps: 16,
+                    ..options
+                },
+            ),
+        ),
+        ("hillaire-table-512".to_string(), method(512, options)),
+    ]
+}
+
 /// The settings of the report. Quick: the default and each factor varied alone (scale ½ and
 /// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands, the RGB mode with one
 /// colour matrix for every sun elevation and without any). Full: every combination
 /// (3 × 2 × 4 × 2 = 48, the default's row named [`DEFAULT_SETTING`]), [`RGB_GLOBAL_SETTING`]
-/// and [`RGB_SAMPLES_SETTING`].
+/// and [`RGB_SAMPLES_SETTING`]. Both end with [`hillaire_methods`].
 pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let default = Setting::viewer_default();
     let auto: Orders = "auto".parse().expect("auto orders");
@@ -143,7 +180,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             f(&mut s);
             s
         };
-        return vec![
+        let mut grid = vec![
             default.clone(),
             vary("f32", &|s| s.precision = Precision::F32),
             vary("scale-0.5", &|s| s.size_scale = 0.5),
@@ -155,6 +192,10 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary(RGB_GLOBAL_SETTING, &|s| s.rgb_colour = RgbColour::Global),
             vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour = RgbColour::Diagonal),
         ];
+        for (name, method) in hillaire_methods() {
+            grid.push(vary(&name, &|s| s.frame = method));
+        }
+        return grid;
     }
     let mut grid = Vec::new();
     for mode in [SpectralMode::Rgb, luminance] {
@@ -168,6 +209,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
                         orders,
                         mode,
                         rgb_colour: RgbColour::PerSunElevation,
+                        frame: FrameMethod::PerPixel,
                     };
                     let name = if s == Setting::viewer_default().with_name(String::new()) {
                         DEFAULT_SETTING.to_string()
@@ -192,9 +234,14 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let mut global = default.clone().with_name(RGB_GLOBAL_SETTING.to_string());
     global.rgb_colour = RgbColour::Global;
     grid.push(global);
-    let mut samples = default.with_name(RGB_SAMPLES_SETTING.to_string());
+    let mut samples = default.clone().with_name(RGB_SAMPLES_SETTING.to_string());
     samples.rgb_colour = RgbColour::Diagonal;
     grid.push(samples);
+    for (name, method) in hillaire_methods() {
+        let mut s = default.clone().with_name(name);
+        s.frame = method;
+        grid.push(s);
+    }
     grid
 }
 
@@ -301,6 +348,9 @@ pub struct Row {
     /// Median frame time at [`REALTIME_SIZE`], ms: the cost in the viewer (at the report's
     /// small size a per-frame fixed cost, the camera's table slice, weighs far more).
     pub frame_ms_realtime: f64,
+    /// Wall time to build the setting's tables from nothing, ms: the Bruneton precomputation,
+    /// or Hillaire's two tables.
+    pub tables_ms: f64,
     pub errors: ImageErrors,
 }
 
@@ -344,38 +394,38 @@ fn view_tone(name: &str, mode: SpectralMode) -> ToneMapping {
     }
 }
 
-/// The linear image of the viewer's frame of `scene` (shaded in `mode`) for report view
-/// `name` at `config`'s resolution ([`render_display`]), as absolute XYZ.
+/// The linear image of the viewer's frame of `scene` (shaded in `mode` by `method`) for
+/// report view `name` at `config`'s resolution (`render_display`'s linear frame), as
+/// absolute XYZ.
 pub fn render_view(
     name: &str,
     scene: &Scene,
-    mode: SpectralMode,
+    (mode, method): (SpectralMode, FrameMethod),
     atm: &Atmosphere,
     config: &ReportConfig,
 ) -> Option<Vec<DVec3>> {
     let (camera, sun) = view_camera(name, atm, config)?;
     let mut linear = LinearImage::new(config.width, config.height);
     let mut display = vec![0u32; config.width * config.height];
-    render_display(
-        scene,
-        &camera,
-        sun,
-        Projection::Perspective,
-        &view_tone(name, mode),
-        FrameOptions::default(),
-        &mut linear,
-        &mut display,
-    );
+    Renderer::new(scene, method)
+        .frame(
+            &camera,
+            sun,
+            Projection::Perspective,
+            FrameOptions::default(),
+        )
+        .render_display(&view_tone(name, mode), &mut linear, &mut display);
     Some(image_xyz(&linear, mode, atm))
 }
 
 /// Wall times (ms) of `frames` display frames of report view `name` at `config`'s
-/// resolution as the viewer renders them ([`render_display_only`]: no linear frame), after
-/// [`WARM_UP_FRAMES`].
+/// resolution as the viewer renders them (`render_display_only` by `method`: no linear
+/// frame), after [`WARM_UP_FRAMES`]; the camera stands still, so a direction table is shaded
+/// once, in the warm-up.
 pub fn time_view(
     name: &str,
     scene: &Scene,
-    mode: SpectralMode,
+    (mode, method): (SpectralMode, FrameMethod),
     atm: &Atmosphere,
     config: &ReportConfig,
     frames: usize,
@@ -385,18 +435,13 @@ pub fn time_view(
     let mut display = vec![0u32; config.width * config.height];
     let options = FrameOptions::default();
     let projection = Projection::Perspective;
+    let mut renderer = Renderer::new(scene, method);
     let mut times_ms = Vec::with_capacity(frames);
     for i in 0..frames + WARM_UP_FRAMES {
         let start = Instant::now();
-        render_display_only(
-            scene,
-            &camera,
-            sun,
-            projection,
-            &tone,
-            options,
-            &mut display,
-        );
+        renderer
+            .frame(&camera, sun, projection, options)
+            .render_display_only(&tone, &mut display);
         if i >= WARM_UP_FRAMES {
             times_ms.push(start.elapsed().as_secs_f64() * 1e3);
         }
@@ -424,7 +469,7 @@ pub fn view_errors(
 /// them alike: `rounds` rounds, each rendering every pair `frames_per_round` times (after the
 /// warm-up); returns the median per pair (ms), indexed `[scene][view]`.
 pub fn interleaved_frame_times(
-    scenes: &[(&Scene, SpectralMode)],
+    scenes: &[(&Scene, SpectralMode, FrameMethod)],
     views: &[&str],
     atm: &Atmosphere,
     config: &ReportConfig,
@@ -434,10 +479,11 @@ pub fn interleaved_frame_times(
 ) -> Vec<Vec<f64>> {
     let mut samples = vec![vec![Vec::new(); views.len()]; scenes.len()];
     for _ in 0..rounds.max(1) {
-        for (k, (scene, mode)) in scenes.iter().enumerate() {
+        for (k, (scene, mode, method)) in scenes.iter().enumerate() {
             for (v, view) in views.iter().enumerate() {
+                let how = (*mode, *method);
                 if let Some(times) =
-                    time_view(view, scene, *mode, atm, config, frames_per_round.max(1))
+                    time_view(view, scene, how, atm, config, frames_per_round.max(1))
                 {
                     samples[k][v].extend(times);
                 }

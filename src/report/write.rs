@@ -15,6 +15,9 @@ pub struct SettingRun {
     pub orders_done: u32,
     /// Wall time to get the tables (s): a precomputation on a cache miss, else a cache read.
     pub tables_seconds: f64,
+    /// Wall time to build the setting's tables from nothing (ms): the Bruneton
+    /// precomputation, or Hillaire's two tables.
+    pub tables_ms: f64,
 }
 
 /// The reference image of a view, summarised.
@@ -71,8 +74,8 @@ pub struct Summary {
 }
 
 /// The CSV header of `report.csv`.
-pub const CSV_HEADER: &str =
-    "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,p95_rel_err,max_rel_err,mean_de2000";
+pub const CSV_HEADER: &str = "setting,view,width,height,frame_ms,psnr_db,mean_rel_err,\
+                              p95_rel_err,max_rel_err,mean_de2000,tables_ms";
 
 /// `report.csv`: [`CSV_HEADER`] and one line per row (errors as fractions).
 pub fn csv(rows: &[Row]) -> String {
@@ -82,7 +85,7 @@ pub fn csv(rows: &[Row]) -> String {
         let e = &r.errors;
         let _ = writeln!(
             out,
-            "{},{},{},{},{:.4},{:.2},{:.5},{:.5},{:.5},{:.4}",
+            "{},{},{},{},{:.4},{:.2},{:.5},{:.5},{:.5},{:.4},{:.1}",
             r.setting,
             r.view,
             r.width,
@@ -92,7 +95,8 @@ pub fn csv(rows: &[Row]) -> String {
             e.mean_rel_err,
             e.p95_rel_err,
             e.max_rel_err,
-            e.mean_de2000
+            e.mean_de2000,
+            r.tables_ms
         );
     }
     out
@@ -236,17 +240,21 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(md, "\n## Settings\n");
     let _ = writeln!(
         md,
-        "| setting | tables | orders held | MiB | seconds to get the tables (precompute, or cache read) |\n|---|---|---|---|---|"
+        "| setting | tables | orders held | MiB | seconds to get the tables (precompute, or cache read) | ms to build them from nothing |\n|---|---|---|---|---|---|"
     );
     for s in &report.settings {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {:.1} | {:.1} | {:.0} |",
             s.setting.name,
             s.setting.describe(),
-            s.orders_done,
+            match s.setting.frame {
+                crate::render::method::FrameMethod::Hillaire { .. } => "all (Ψ_ms)".to_string(),
+                _ => s.orders_done.to_string(),
+            },
             s.table_bytes as f64 / (1u64 << 20) as f64,
             s.tables_seconds,
+            s.tables_ms,
         );
     }
     md.push_str(&summary_markdown(&report.rows));
@@ -531,6 +539,7 @@ mod tests {
             height: 2,
             frame_ms,
             frame_ms_realtime: frame_ms * 10.0,
+            tables_ms: 12.5,
             errors: ImageErrors {
                 psnr_db: psnr,
                 mean_rel_err: rel,
@@ -571,6 +580,7 @@ mod tests {
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines.len(), 3);
         assert!(lines[1].starts_with("default,a,4,2,2.0000,45.00,0.01000,"));
+        assert!(lines[1].ends_with(",12.5"), "{}", lines[1]);
         let bars = bars_markdown(&rows, &[]);
         assert!(bars.contains("lowest 45.00 dB"), "{bars}");
         assert!(bars.contains("**none**"), "{bars}");
