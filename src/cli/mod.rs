@@ -3,8 +3,10 @@
 
 mod bench;
 mod bench_edit;
+mod exposure;
 mod live;
 mod out_path;
+mod overlay;
 mod probe;
 mod render;
 mod report;

@@ -14,7 +14,9 @@
 //! Test helpers: `--frames N` exits after N presented frames, `--script` tours all named views,
 //! `--screenshot-after N FILE` writes the window's pixels to a PNG after N presented frames.
 
+use super::exposure::AutoExposure;
 use super::live;
+use super::overlay::{help_columns, text_px, TextOverlay};
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use glam::{DQuat, DVec3};
@@ -92,14 +94,15 @@ skyscatter viewer controls
   A / D                 move left / right
   Q / E                 move down / up
   PageUp / PageDown     altitude x / / 1.25 (also: mouse wheel up / down)
-  + / -                 exposure x / / 1.25 (keypad too)
+  + / -                 exposure x / / 1.25 (keypad too; automatic: its compensation)
+  X                     automatic exposure on / off (follows the frame's log-average)
   1 .. 7                ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space
   R / M / O             Rayleigh / aerosol / ozone x 1.25 (shift: / 1.25)
   G / B                 Mie asymmetry g / ground albedo + 0.05 (shift: - 0.05)
   P                     next preset: earth, mars, dense-haze (shift: previous)
   Backspace             back to the preset's values
   Ctrl+S                save the air as a scene file (skyscatter-NAME-N.toml)
-  F1                    this help
+  F1                    this help on / off
   F12                   save the frame as skyscatter-<unix-time>.png
   Escape                quit
 Moving is done by rotating the world under the camera: travelling far over the ground changes
@@ -321,6 +324,10 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     };
     let mut rendered: Option<(State, usize, usize, u64)> = None;
     let mut title = String::with_capacity(256);
+    let mut auto_exposure = AutoExposure::default();
+    let mut show_help = false;
+    let mut overlay: Option<TextOverlay> = None;
+    let mut overlay_failed = false;
     let mut last_mouse: Option<(f32, f32)> = None;
     let mut last_tick = Instant::now();
     let mut frame_ms = 0.0f64;
@@ -357,8 +364,25 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
             let before = state;
 
             handle_input(&window, &mut state, &mut last_mouse, dt, bottom, height);
+            if auto_exposure.enabled
+                && state.exposure != before.exposure
+                && state.view == before.view
+            {
+                // + and - set the automatic exposure's compensation.
+                auto_exposure.compensate(f64::from(state.exposure / before.exposure));
+                state.exposure = before.exposure;
+            }
+            if window.is_key_pressed(Key::X, KeyRepeat::No) {
+                auto_exposure.toggle();
+                rendered = None;
+            }
+            state.exposure = auto_exposure.adapt(state.exposure, dt);
             if window.is_key_pressed(Key::F1, KeyRepeat::No) {
-                println!("{HELP}");
+                show_help = !show_help;
+                if show_help {
+                    println!("{HELP}");
+                }
+                rendered = None;
             }
             if let Some(n) = args.edit_soak {
                 if session.edits >= n {
@@ -444,6 +468,17 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
                 }
                 frame_ms = t0.elapsed().as_secs_f64() * 1e3;
                 rendered = key;
+                // Measured before any text is drawn over the frame.
+                auto_exposure.measure(&pixels, width, height, &tone);
+                let note = session.fresh_note().map(str::to_string);
+                if show_help || note.is_some() {
+                    draw_text(
+                        (&mut overlay, &mut overlay_failed),
+                        (&mut pixels, width, height),
+                        show_help,
+                        note.as_deref(),
+                    );
+                }
                 title.clear();
                 let _ = write!(
                     title,
@@ -453,10 +488,10 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
                 write_altitude(&mut title, state.view.altitude_km);
                 let _ = write!(
                     title,
-                    " | sun elevation {:.1} deg | {} | {width}x{height} | exposure {:.2} | F1 help",
+                    " | sun elevation {:.1} deg | {} | {width}x{height} | {} | F1 help",
                     90.0 - state.view.sun_zenith_deg,
                     state.name.unwrap_or("free"),
-                    state.exposure
+                    auto_exposure.label(state.exposure)
                 );
                 if let Some(note) = session.fresh_note() {
                     let _ = write!(title, " | {note}");
@@ -530,6 +565,39 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// Draws the help panel (top left) and the last edit's note (bottom left) into the frame,
+/// making the overlay at the frame's text size first; a font that does not load is reported
+/// once and the frame is left without text.
+fn draw_text(
+    (overlay, failed): (&mut Option<TextOverlay>, &mut bool),
+    (pixels, width, height): (&mut [u32], usize, usize),
+    help: bool,
+    note: Option<&str>,
+) {
+    let px = text_px(height);
+    if overlay.as_ref().is_none_or(|o| o.px() != px) && !*failed {
+        match TextOverlay::new(px) {
+            Ok(o) => *overlay = Some(o),
+            Err(e) => {
+                eprintln!("skyscatter: no on-screen text: {e}");
+                *failed = true;
+            }
+        }
+    }
+    let Some(overlay) = overlay.as_mut() else {
+        return;
+    };
+    let margin = (px * 0.75) as usize;
+    if help {
+        overlay.draw_panel(pixels, width, (margin, margin), &help_columns(HELP));
+    }
+    if let Some(note) = note {
+        let line = overlay.line_height().ceil() as usize + px as usize;
+        let y = height.saturating_sub(line + margin);
+        overlay.draw_panel(pixels, width, (margin, y), &[(note, None)]);
+    }
 }
 
 /// One line on stderr for `.ci/run`'s edit soak:
