@@ -720,6 +720,124 @@ mod tests {
         air.atmosphere.validate().unwrap();
     }
 
+    /// The air after pressing one key `presses` times from the Earth (a refused press is
+    /// skipped, as the viewer skips it).
+    fn pressed(edit: Edit, presses: usize) -> Air {
+        let mut air = Air::preset("earth").unwrap();
+        for _ in 0..presses {
+            if let Ok((next, _)) = apply(&air, edit) {
+                air = next;
+            }
+        }
+        air
+    }
+
+    /// The bad edits of issue 16 made with the keys (G to +0.99 and -0.99, O down to almost
+    /// no ozone, B to a white ground, M 31 times: aerosols x1009): every value the fast frame
+    /// reads is finite and non-negative on every named view, and so are its pixels' inputs.
+    #[test]
+    fn bad_edits_keep_the_fast_frame_finite_and_non_negative() {
+        let airs = [
+            ("g +0.99", pressed(Edit::MieG(0.05), 40)),
+            ("g -0.99", pressed(Edit::MieG(-0.05), 40)),
+            ("ozone / 1.25^100", pressed(Edit::Ozone(0.8), 100)),
+            ("albedo 1", pressed(Edit::Albedo(0.05), 30)),
+            ("aerosol x1.25^31", pressed(Edit::Aerosol(1.25), 31)),
+        ];
+        assert_eq!(airs[0].1.atmosphere.mie_phase_g, 0.99);
+        assert_eq!(airs[1].1.atmosphere.mie_phase_g, -0.99);
+        assert!(airs[3]
+            .1
+            .atmosphere
+            .spectrum
+            .ground_albedo
+            .iter()
+            .all(|&a| a == 1.0));
+        let earth = Air::preset("earth").unwrap().atmosphere;
+        let fog = at_550(
+            &airs[4].1.atmosphere.spectrum.wavelengths_nm,
+            &airs[4].1.atmosphere.spectrum.mie_extinction_per_m,
+        ) / at_550(
+            &earth.spectrum.wavelengths_nm,
+            &earth.spectrum.mie_extinction_per_m,
+        );
+        assert!(fog > 1000.0, "aerosols x{fog}");
+        let (w, h) = (48, 27);
+        let tone = ToneMapping::default();
+        for (name, air) in &airs {
+            let mut fast = FastView {
+                air: Some(FastAir::new(&air.atmosphere)),
+                table: None,
+            };
+            let matrices = fit_rgb_colours(&air.atmosphere);
+            for (view_name, view) in skyscatter::render::camera::NAMED_VIEWS {
+                let camera = Camera::new(view, air.atmosphere.bottom_radius_km, w, h);
+                let sun = skyscatter::render::camera::sun_direction(view);
+                let mut pixels = vec![0u32; w * h];
+                assert!(fast.render(&camera, sun, Some(&matrices), &tone, &mut pixels));
+                assert!(fast.is_finite(), "{name}, {view_name}");
+            }
+        }
+    }
+
+    /// A refinement that cannot be computed says why in the title, and the session goes on
+    /// (the fast frame stays); dense fog at small tables either refines to finite tables or
+    /// says why too.
+    #[test]
+    fn a_refinement_that_fails_says_why_in_the_title() {
+        let impossible = PrecomputeOptions {
+            orders: precompute::Orders::Fixed(0),
+            ..PrecomputeOptions::default()
+        };
+        let mut session = Session::new(Air::preset("earth").unwrap(), impossible, None).unwrap();
+        session.refiner.use_cache = false;
+        assert!(session.edit(Edit::Aerosol(1.25)));
+        let start = Instant::now();
+        while session.refining {
+            assert!(session.poll().is_none(), "no tables can come");
+            assert!(start.elapsed().as_secs() < 60, "the refinement never ended");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        let title = session.title(true);
+        assert!(
+            title.contains("no tables: orders must be at least 1"),
+            "{title}"
+        );
+
+        let small = PrecomputeOptions {
+            sizes: skyscatter::mapping::TableSizes::default().scaled(0.25),
+            ..PrecomputeOptions::default()
+        };
+        let mut session = Session::new(pressed(Edit::Aerosol(1.25), 30), small, None).unwrap();
+        session.refiner.use_cache = false;
+        assert!(session.edit(Edit::Aerosol(1.25)));
+        let start = Instant::now();
+        let refined = loop {
+            if let Some(r) = session.poll() {
+                break Some(r);
+            }
+            if !session.refining {
+                break None;
+            }
+            assert!(
+                start.elapsed().as_secs() < 300,
+                "the refinement never ended"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        };
+        match refined {
+            Some(r) => {
+                let t = &r.tables;
+                let ok = |d: &[f32]| d.iter().all(|x| x.is_finite() && *x >= 0.0);
+                assert!(ok(&t.transmittance.data) && ok(&t.irradiance.data));
+            }
+            None => {
+                let title = session.title(true);
+                assert!(title.contains("no tables: "), "{title}");
+            }
+        }
+    }
+
     #[test]
     fn a_saved_scene_reads_back_as_the_same_air() {
         let dir = skyscatter::testing::scratch_dir("live-save");
