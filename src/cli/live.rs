@@ -85,14 +85,9 @@ pub fn apply(air: &Air, edit: Edit) -> Result<(Air, String), String> {
     let mut next = air.clone();
     let a = &mut next.atmosphere;
     let s = &mut a.spectrum;
+    let w = s.wavelengths_nm.clone();
     let what = match edit {
-        Edit::Rayleigh(f) => {
-            scale(&mut s.rayleigh_scattering_per_m, f);
-            format!(
-                "Rayleigh x{f:.2}: {:.3e} /m at 550 nm",
-                at_550(&s.wavelengths_nm, &s.rayleigh_scattering_per_m)
-            )
-        }
+        Edit::Rayleigh(f) => scaled("Rayleigh", f, &w, &mut s.rayleigh_scattering_per_m),
         Edit::Aerosol(f) => {
             scale(&mut s.mie_scattering_per_m, f);
             scale(&mut s.mie_extinction_per_m, f);
@@ -105,13 +100,7 @@ pub fn apply(air: &Air, edit: Edit) -> Result<(Air, String), String> {
             a.mie_phase_g = (a.mie_phase_g + step).clamp(-0.99, 0.99);
             format!("Mie g {:+.2}", a.mie_phase_g)
         }
-        Edit::Ozone(f) => {
-            scale(&mut s.absorption_extinction_per_m, f);
-            format!(
-                "ozone x{f:.2}: {:.3e} /m at 550 nm",
-                at_550(&s.wavelengths_nm, &s.absorption_extinction_per_m)
-            )
-        }
+        Edit::Ozone(f) => scaled("ozone", f, &w, &mut s.absorption_extinction_per_m),
         Edit::Albedo(step) => {
             s.ground_albedo
                 .iter_mut()
@@ -140,6 +129,16 @@ pub fn apply(air: &Air, edit: Edit) -> Result<(Air, String), String> {
         .validate()
         .map_err(|e| format!("edit refused: {e}"))?;
     Ok((next, what))
+}
+
+/// Scales `values` (a spectrum over `wavelengths_nm`) by `factor`; the note says what, by
+/// what, and its value now (`ozone x1.25: 2.166e-6 /m at 550 nm`).
+fn scaled(what: &str, factor: f64, wavelengths_nm: &[f64], values: &mut [f64]) -> String {
+    scale(values, factor);
+    format!(
+        "{what} x{factor:.2}: {:.3e} /m at 550 nm",
+        at_550(wavelengths_nm, values)
+    )
 }
 
 /// A spectral coefficient at 550 nm (linear between samples).

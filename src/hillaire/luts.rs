@@ -123,14 +123,18 @@ impl HillaireLuts {
 
     /// `Ψ_ms(r, mu_s)` (bilinear).
     pub fn multiple_scattering_at(&self, r: f64, mu_s: f64) -> DVec3 {
-        let (u, v) = mapping::irradiance_uv(&self.shell, &self.sizes, r, mu_s);
-        self.multiple_scattering.bilinear(u, v)
+        self.at_mu_s(&self.multiple_scattering, r, mu_s)
     }
 
     /// `E_sky(r, mu_s)` per unit solar irradiance (bilinear).
     pub fn sky_irradiance_at(&self, r: f64, mu_s: f64) -> DVec3 {
+        self.at_mu_s(&self.sky_irradiance, r, mu_s)
+    }
+
+    /// `table` (one of the two in the (mu_s, altitude) mapping) at (r, mu_s), bilinear.
+    fn at_mu_s(&self, table: &Table2, r: f64, mu_s: f64) -> DVec3 {
         let (u, v) = mapping::irradiance_uv(&self.shell, &self.sizes, r, mu_s);
-        self.sky_irradiance.bilinear(u, v)
+        table.bilinear(u, v)
     }
 }
 

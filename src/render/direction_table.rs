@@ -213,6 +213,26 @@ impl DirectionFrame {
         (ground, self.half_angle(t, ground))
     }
 
+    /// The texels of a table of `size`, rows shared by rayon: `shade(state, (ground, gamma),
+    /// out)` writes the row whose side and angle above the horizon are given
+    /// ([`Self::row_angle`]), with per-task working memory from `init`.
+    fn shade_rows<S>(
+        &self,
+        size: DirectionTableSize,
+        init: impl Fn() -> S + Sync + Send,
+        shade: impl Fn(&mut S, (bool, f64), &mut [f32x8]) + Sync + Send,
+    ) -> Vec<f32x8> {
+        let half = size.half_rows();
+        let mut texels = vec![f32x8::ZERO; size.width * size.height];
+        texels
+            .par_chunks_mut(size.width)
+            .enumerate()
+            .for_each_init(init, |state, (row, out)| {
+                shade(state, self.row_angle(row, half), out)
+            });
+        texels
+    }
+
     /// The unit direction of table coordinates (u, v) (each clamped to [0, 1]), on the side
     /// `b ≥ 0` of the sun's vertical plane: azimuth `φ = 2 asin(u)` and the angle γ above the
     /// horizon of `t = 2v` (sky) or `2v − 1` (ground) ([`Self::half_angle`]), at zenith angle
@@ -358,22 +378,16 @@ impl DirectionTable {
         let base = packets.base;
         let position = base.clamp_camera(position);
         let frame = DirectionFrame::new(&base.shell, position, sun);
-        let (width, half) = (size.width, size.half_rows());
-        let azimuths = column_azimuths(width);
-        let mut texels = vec![f32x8::ZERO; width * size.height];
-        texels.par_chunks_mut(width).enumerate().for_each_init(
-            RowShading::new,
-            |shading, (row, out)| {
-                let (ground, gamma) = frame.row_angle(row, half);
-                let texel_row = TexelRow {
-                    frame: &frame,
-                    azimuths: &azimuths,
-                    gamma,
-                    ground,
-                };
-                shading.shade_row(packets, camera, &texel_row, out);
-            },
-        );
+        let azimuths = column_azimuths(size.width);
+        let texels = frame.shade_rows(size, RowShading::new, |shading, (ground, gamma), out| {
+            let texel_row = TexelRow {
+                frame: &frame,
+                azimuths: &azimuths,
+                gamma,
+                ground,
+            };
+            shading.shade_row(packets, camera, &texel_row, out);
+        });
         DirectionTable::assemble(size, frame, texels, position, sun)
     }
 
@@ -390,13 +404,11 @@ impl DirectionTable {
         shade_row: impl Fn(&TableRowDirections, &mut [f32x8]) + Sync,
     ) -> DirectionTable {
         let frame = DirectionFrame::new(shell, position, sun);
-        let (width, half) = (size.width, size.half_rows());
-        let azimuths = column_azimuths(width);
-        let mut texels = vec![f32x8::ZERO; width * size.height];
-        texels.par_chunks_mut(width).enumerate().for_each_init(
+        let azimuths = column_azimuths(size.width);
+        let texels = frame.shade_rows(
+            size,
             Vec::new,
-            |directions, (row, out)| {
-                let (ground, gamma) = frame.row_angle(row, half);
+            |directions: &mut Vec<DVec3>, (ground, gamma), out| {
                 let zenith = frame.zenith_sin_cos(gamma);
                 directions.clear();
                 directions.extend(azimuths.iter().map(|a| frame.direction_from(*a, zenith)));
