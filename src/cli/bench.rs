@@ -56,6 +56,11 @@ pub struct BenchArgs {
     /// apart (the table is kept), `still` renders the same frame.
     #[arg(long, value_enum, default_value = "move")]
     pub motion: Motion,
+    /// Scripted edits of the air on one view (default ground-noon) instead: per edit the
+    /// fast method's rebuild, the first frame that shows it, the background refinement to the
+    /// Bruneton tables and the worst frame meanwhile (one JSON line each).
+    #[arg(long)]
+    pub edit: bool,
 }
 
 /// A way of producing a frame that `bench` times.
@@ -160,6 +165,16 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         Some(name) => vec![(name.as_str(), named_view_arg(name)?)],
         None => NAMED_VIEWS.iter().map(|(n, v)| (*n, *v)).collect(),
     };
+    if args.edit {
+        if !args.setting.is_empty() || sizes.len() != 1 {
+            return Err(Failure::input(
+                "--edit times one size on the default frame: no --setting, one --size",
+            ));
+        }
+        let mode = tables_arg::mode(&args.tables)?;
+        let atm = tables_arg::shading_atmosphere(&args.tables)?;
+        return run_edits(args, sizes[0], threads, mode, &atm);
+    }
     let settings = if args.setting.is_empty() {
         vec![setting_arg::setting_of(&args.tables)?]
     } else {
@@ -311,4 +326,32 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// `bench --edit` ([`super::bench_edit`]): the RGB mode on one view.
+fn run_edits(
+    args: &BenchArgs,
+    size: (usize, usize),
+    threads: usize,
+    mode: skyscatter::spectral::SpectralMode,
+    atm: &skyscatter::atmosphere::BandAtmosphere,
+) -> Result<(), Failure> {
+    if mode != skyscatter::spectral::SpectralMode::Rgb || args.tables.tables.is_some() {
+        return Err(Failure::input(
+            "--edit edits the air in the RGB mode: no --tables, --bands or --luminance",
+        ));
+    }
+    let name = args.view.as_deref().unwrap_or("ground-noon");
+    let view = named_view_arg(name)?;
+    let tone = super::ToneArgs {
+        exposure: None,
+        tone: Default::default(),
+    }
+    .tone_mapping(atm, mode, named_view_exposure(name))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Failure::other(format!("cannot start {threads} threads: {e}")))?;
+    let options = tables_arg::options(&args.tables)?;
+    super::bench_edit::run(&args.tables.atmosphere, options, &view, size, &tone, &pool)
 }

@@ -2,7 +2,11 @@
 //! for bad input, 1 for other failures (never Rust's panic code 101).
 
 mod bench;
+mod bench_edit;
+mod exposure;
+mod live;
 mod out_path;
+mod overlay;
 mod probe;
 mod render;
 mod report;

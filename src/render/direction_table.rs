@@ -45,7 +45,7 @@
 
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
 use super::reads::{DirectReads, TableReads};
-use super::shade::Scene;
+use super::shade::{FrameBase, Scene};
 use crate::atmosphere::cornette_shanks_phase;
 use crate::mapping::Shell;
 use crate::simd::lanes::LaneGrid;
@@ -204,6 +204,35 @@ impl DirectionFrame {
         }
     }
 
+    /// The side (ground or sky) and angle above the horizon (rad) of texel row `row` of a
+    /// table with `half` rows per half: sky row i at `t = i/(half − 1)`, ground row half + i
+    /// at the same t ([`Self::half_angle`]).
+    fn row_angle(&self, row: usize, half: usize) -> (bool, f64) {
+        let ground = row >= half;
+        let t = (if ground { row - half } else { row }) as f64 / (half - 1) as f64;
+        (ground, self.half_angle(t, ground))
+    }
+
+    /// The texels of a table of `size`, rows shared by rayon: `shade(state, (ground, gamma),
+    /// out)` writes the row whose side and angle above the horizon are given
+    /// ([`Self::row_angle`]), with per-task working memory from `init`.
+    fn shade_rows<S>(
+        &self,
+        size: DirectionTableSize,
+        init: impl Fn() -> S + Sync + Send,
+        shade: impl Fn(&mut S, (bool, f64), &mut [f32x8]) + Sync + Send,
+    ) -> Vec<f32x8> {
+        let half = size.half_rows();
+        let mut texels = vec![f32x8::ZERO; size.width * size.height];
+        texels
+            .par_chunks_mut(size.width)
+            .enumerate()
+            .for_each_init(init, |state, (row, out)| {
+                shade(state, self.row_angle(row, half), out)
+            });
+        texels
+    }
+
     /// The unit direction of table coordinates (u, v) (each clamped to [0, 1]), on the side
     /// `b ≥ 0` of the sun's vertical plane: azimuth `φ = 2 asin(u)` and the angle γ above the
     /// horizon of `t = 2v` (sky) or `2v − 1` (ground) ([`Self::half_angle`]), at zenith angle
@@ -235,6 +264,13 @@ impl DirectionFrame {
     fn direction_from(&self, (cp, sp): (f64, f64), (st, ct): (f64, f64)) -> DVec3 {
         self.sun_axis * (st * cp) + self.side_axis * (st * sp) + self.zenith * ct
     }
+}
+
+/// `(cos φ, sin φ)` of the texel columns of a table `width` wide (`u = j/(width − 1)`).
+fn column_azimuths(width: usize) -> Vec<(f64, f64)> {
+    (0..width)
+        .map(|col| azimuth_cos_sin(col as f64 / (width - 1) as f64))
+        .collect()
 }
 
 /// `(cos φ, sin φ)` of azimuth coordinate `u = sin(φ/2)`: `(1 − 2u², 2u√(1 − u²))`.
@@ -339,20 +375,14 @@ impl DirectionTable {
         sun: DVec3,
         size: DirectionTableSize,
     ) -> DirectionTable {
-        let scene = packets.scene;
-        let position = scene.clamp_camera(position);
-        let frame = DirectionFrame::new(&scene.tables.shell, position, sun);
-        let (width, half) = (size.width, size.half_rows());
-        let azimuths: Vec<(f64, f64)> = (0..width)
-            .map(|col| azimuth_cos_sin(col as f64 / (width - 1) as f64))
-            .collect();
-        let mut texels = vec![f32x8::ZERO; width * size.height];
-        texels.par_chunks_mut(width).enumerate().for_each_init(
+        let base = packets.base;
+        let position = base.clamp_camera(position);
+        let frame = DirectionFrame::new(&base.shell, position, sun);
+        let azimuths = column_azimuths(size.width);
+        let texels = frame.shade_rows(
+            size,
             RowShading::default,
-            |shading, (row, out)| {
-                let ground = row >= half;
-                let t = (if ground { row - half } else { row }) as f64 / (half - 1) as f64;
-                let gamma = frame.half_angle(t, ground);
+            |shading, (ground, gamma), out| {
                 let texel_row = TexelRow {
                     frame: &frame,
                     azimuths: &azimuths,
@@ -362,7 +392,50 @@ impl DirectionTable {
                 shading.shade_row(packets, camera, &texel_row, out);
             },
         );
-        let grid = LaneGrid::from_texels([size.height, width], texels)
+        DirectionTable::assemble(size, frame, texels, position, sun)
+    }
+
+    /// The table of `size` for a camera at `position` (km, already lifted as by
+    /// [`Scene::clamp_camera`]) with the sun along `sun` (unit) over `shell`, each row's texels
+    /// `[A_r, A_g, A_b, B_r, B_g, B_b, 0, 0]` written by `shade_row` from the row's directions
+    /// ([`TableRowDirections`]), rows shared by rayon. Unlike [`Self::build`] the texels are
+    /// shaded at their exact directions: a row shader marches each ray on the row's side.
+    pub fn from_rows(
+        shell: &Shell,
+        position: DVec3,
+        sun: DVec3,
+        size: DirectionTableSize,
+        shade_row: impl Fn(&TableRowDirections, &mut [f32x8]) + Sync,
+    ) -> DirectionTable {
+        let frame = DirectionFrame::new(shell, position, sun);
+        let azimuths = column_azimuths(size.width);
+        let texels = frame.shade_rows(
+            size,
+            Vec::new,
+            |directions: &mut Vec<DVec3>, (ground, gamma), out| {
+                let zenith = frame.zenith_sin_cos(gamma);
+                directions.clear();
+                directions.extend(azimuths.iter().map(|a| frame.direction_from(*a, zenith)));
+                let row = TableRowDirections {
+                    ground,
+                    mu: zenith.1,
+                    directions,
+                };
+                shade_row(&row, out);
+            },
+        );
+        DirectionTable::assemble(size, frame, texels, position, sun)
+    }
+
+    /// The table of `size` and `frame` holding `texels`, shaded for `position` and `sun`.
+    fn assemble(
+        size: DirectionTableSize,
+        frame: DirectionFrame,
+        texels: Vec<f32x8>,
+        position: DVec3,
+        sun: DVec3,
+    ) -> DirectionTable {
+        let grid = LaneGrid::from_texels([size.height, size.width], texels)
             .expect("a direction table size makes a grid");
         DirectionTable {
             size,
@@ -431,19 +504,19 @@ impl DirectionTable {
 
     /// Radiance reaching the camera along `view` (unit) from the table: `A + B·P_M(ν)`, 0 if
     /// the ray misses the atmosphere, plus the sun disc if `may_see_sun`
-    /// ([`Scene::sun_disc_seen`]). The scalar twin of [`Self::radiance_x8`].
-    pub fn radiance(&self, scene: &Scene, view: DVec3, may_see_sun: bool) -> DVec3 {
+    /// ([`FrameBase::sun_disc_seen`]). The scalar twin of [`Self::radiance_x8`].
+    pub fn radiance(&self, base: &FrameBase, view: DVec3, may_see_sun: bool) -> DVec3 {
         let disc = if may_see_sun {
-            scene.sun_disc_seen(self.position, view, self.sun)
+            base.sun_disc_seen(self.position, view, self.sun)
         } else {
             DVec3::ZERO
         };
-        let Some(ground) = scene.ray_sides(self.position, view) else {
+        let Some(ground) = base.ray_sides(self.position, view) else {
             return disc;
         };
         let (a, b) = self.sample(view, ground);
         let nu = view.dot(self.sun).clamp(-1.0, 1.0);
-        a + b * cornette_shanks_phase(scene.atmosphere.mie_phase_g, nu) + disc
+        a + b * cornette_shanks_phase(base.atmosphere.mie_phase_g, nu) + disc
     }
 
     /// Radiance along 8 rays `dir` (unit, SoA) from the table (twin of [`Self::radiance`]):
@@ -456,7 +529,7 @@ impl DirectionTable {
         camera: &PacketCamera,
         dir: &Vec3x8,
         may_see_sun: bool,
-        reads: &mut impl TableReads,
+        _reads: &mut impl TableReads,
     ) -> Vec3x8 {
         let (inside, ground) = packets.ray_sides(camera, dir);
         let (a, b) = self.sample_x8(dir, ground);
@@ -464,11 +537,20 @@ impl DirectionTable {
         let l = b.mul_add(Vec3x8::splat_lanes(packets.mie_phase_fast(nu)), a);
         let l = Vec3x8::select(inside, l, Vec3x8::ZERO);
         if may_see_sun {
-            l + packets.sun_disc_seen(camera, dir, reads)
+            l + packets.sun_disc_seen(camera, dir)
         } else {
             l
         }
     }
+}
+
+/// One row of a direction table as [`DirectionTable::from_rows`] hands it to a row shader:
+/// its side of the horizon, the cosine `mu` of its directions' zenith angle at the camera
+/// (one per row) and each column's unit direction.
+pub struct TableRowDirections<'a> {
+    pub ground: bool,
+    pub mu: f64,
+    pub directions: &'a [DVec3],
 }
 
 /// Working memory of one table row's shading (per rayon task).

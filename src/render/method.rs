@@ -1,13 +1,15 @@
-//! How a setting renders its frames ([`FrameMethod`]: per pixel or from a direction table, at
-//! every pixel or at a reduced rate), and the [`Renderer`] that keeps what a method carries
-//! from frame to frame: the direction table of the last camera position and sun, rebuilt only
-//! when either changes (a camera that only turns reuses it).
+//! How a setting renders its frames ([`FrameMethod`]: per pixel, or from a direction table
+//! shaded by the per-pixel path or marched by Hillaire's method, at every pixel or at a
+//! reduced rate), and the [`Renderer`] that keeps what a method carries from frame to frame:
+//! the direction table of the last camera position and sun, rebuilt only when either changes
+//! (a camera that only turns reuses it), and Hillaire's tables.
 
 use super::camera::{Camera, Projection};
 use super::coarse::ShadingRate;
 use super::direction_table::{DirectionTable, DirectionTableSize};
 use super::frame::{Frame, FrameOptions, PixelSource};
 use super::shade::Scene;
+use crate::hillaire::{HillaireLuts, HillaireOptions, Marcher};
 use glam::DVec3;
 use std::fmt;
 
@@ -19,6 +21,11 @@ pub struct FrameMethod {
     /// direction table of this size, shaded per camera position and sun ([`DirectionTable`]).
     pub table: Option<DirectionTableSize>,
     pub rate: ShadingRate,
+    /// `Some`: the direction table is marched through Hillaire's tables of the scene's
+    /// atmosphere ([`crate::hillaire`], built when the renderer is made) instead of shaded by
+    /// the per-pixel path; nothing of the Bruneton tables is read.
+    /// Without a table it is ignored.
+    pub hillaire: Option<HillaireOptions>,
 }
 
 impl FrameMethod {
@@ -26,28 +33,52 @@ impl FrameMethod {
     pub const PER_PIXEL: FrameMethod = FrameMethod {
         table: None,
         rate: ShadingRate::Full,
+        hillaire: None,
     };
 
     /// A direction table of `size` read at every pixel.
     pub fn table(size: DirectionTableSize) -> FrameMethod {
         FrameMethod {
             table: Some(size),
-            rate: ShadingRate::Full,
+            ..FrameMethod::PER_PIXEL
         }
     }
 
     /// The per-pixel path at `rate`.
     pub fn rate(rate: ShadingRate) -> FrameMethod {
-        FrameMethod { table: None, rate }
+        FrameMethod {
+            rate,
+            ..FrameMethod::PER_PIXEL
+        }
+    }
+
+    /// A direction table of `size` marched by Hillaire's method with `options`, read at
+    /// every pixel.
+    pub fn hillaire(size: DirectionTableSize, options: HillaireOptions) -> FrameMethod {
+        FrameMethod {
+            table: Some(size),
+            rate: ShadingRate::Full,
+            hillaire: Some(options),
+        }
+    }
+
+    /// Whether the frame reads nothing but a Hillaire direction table ([`Self::hillaire`]).
+    pub fn is_hillaire(&self) -> bool {
+        self.table.is_some() && self.hillaire.is_some()
     }
 }
 
 impl fmt::Display for FrameMethod {
     /// `per-pixel frame`, `direction table 256×128`, `per-pixel frame at ½ rate`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.table {
-            None => write!(f, "per-pixel frame")?,
-            Some(size) => write!(f, "direction table {}×{}", size.width, size.height)?,
+        match (self.table, self.hillaire) {
+            (None, _) => write!(f, "per-pixel frame")?,
+            (Some(size), None) => write!(f, "direction table {}×{}", size.width, size.height)?,
+            (Some(size), Some(options)) => write!(
+                f,
+                "{options}, direction table {}×{}",
+                size.width, size.height
+            )?,
         }
         match self.rate {
             ShadingRate::Full => Ok(()),
@@ -64,16 +95,28 @@ pub struct Renderer<'s> {
     method: FrameMethod,
     table: Option<DirectionTable>,
     table_builds: u64,
+    /// Hillaire's tables of the scene's atmosphere (the [`FrameMethod::hillaire`] method).
+    luts: Option<HillaireLuts>,
 }
 
 impl<'s> Renderer<'s> {
+    /// The renderer of `scene` by `method` (Hillaire's tables built now, a few milliseconds).
     pub fn new(scene: &'s Scene<'s>, method: FrameMethod) -> Renderer<'s> {
+        let luts = method
+            .hillaire
+            .map(|options| HillaireLuts::build(scene.atmosphere, &options));
         Renderer {
             scene,
             method,
             table: None,
             table_builds: 0,
+            luts,
         }
+    }
+
+    /// Hillaire's tables, for the [`FrameMethod::hillaire`] method.
+    pub fn luts(&self) -> Option<&HillaireLuts> {
+        self.luts.as_ref()
     }
 
     pub fn scene(&self) -> &'s Scene<'s> {
@@ -104,17 +147,29 @@ impl<'s> Renderer<'s> {
         projection: Projection,
         options: FrameOptions,
     ) -> Frame<'f> {
+        if let (Some(size), Some(_)) = (self.method.table, self.method.hillaire) {
+            let scene = self.scene;
+            let luts = self.luts.as_ref().expect("built with the method");
+            let position = crate::render::shade::clamp_camera(&luts.shell, camera.position);
+            if !self.table_is_current(size, position, sun) {
+                let marcher = Marcher::new(scene.atmosphere, luts);
+                self.table = Some(marcher.direction_table(position, sun, size));
+                self.table_builds += 1;
+            }
+            let table = self.table.as_ref().expect("built above");
+            // Nothing of the Bruneton tables: the sun disc is seen through Hillaire's
+            // transmittance.
+            let base = luts.base(scene.atmosphere, scene.colour_matrices.as_ref());
+            return Frame::from_table(base, table, camera, projection, options)
+                .with_rate(self.method.rate);
+        }
         let frame =
             Frame::new(self.scene, camera, sun, projection, options).with_rate(self.method.rate);
         let Some(size) = self.method.table else {
             return frame;
         };
         let position = self.scene.clamp_camera(camera.position);
-        let current = self
-            .table
-            .as_ref()
-            .is_some_and(|t| t.size() == size && t.position() == position && t.sun() == sun);
-        if !current {
+        if !self.table_is_current(size, position, sun) {
             let (packets, packet_camera) = frame.packets();
             let table = DirectionTable::build(packets, packet_camera, position, sun, size);
             self.table = Some(table);
@@ -122,5 +177,12 @@ impl<'s> Renderer<'s> {
         }
         let table = self.table.as_ref().expect("built above");
         frame.with_source(PixelSource::Table(table))
+    }
+
+    /// Whether the last table has `size` and was shaded for `position` (lifted) and `sun`.
+    fn table_is_current(&self, size: DirectionTableSize, position: DVec3, sun: DVec3) -> bool {
+        self.table
+            .as_ref()
+            .is_some_and(|t| t.size() == size && t.position() == position && t.sun() == sun)
     }
 }
