@@ -1185,6 +1185,28 @@ mod tests {
         }
     }
 
+    /// Tab steps through the quick grid, Shift+Tab back; once the air is edited the luminance
+    /// setting is skipped both ways (a refinement computes RGB tables).
+    #[test]
+    fn an_edited_air_skips_the_luminance_settings() {
+        let cycle = settings_grid(true);
+        let lum = cycle
+            .iter()
+            .position(|s| s.mode != SpectralMode::Rgb)
+            .expect("a luminance setting");
+        assert!(lum > 0 && lum + 1 < cycle.len());
+        let back = cycle.len() - 1;
+        let name = |at: Option<usize>, step: usize, edited: bool| {
+            next_setting(&cycle, at, step, edited).name
+        };
+        assert_eq!(name(Some(lum - 1), 1, false), cycle[lum].name);
+        assert_eq!(name(Some(lum + 1), back, false), cycle[lum].name);
+        assert_eq!(name(Some(lum - 1), 1, true), cycle[lum + 1].name);
+        assert_eq!(name(Some(lum + 1), back, true), cycle[lum - 1].name);
+        assert_eq!(name(Some(back), 1, true), cycle[0].name);
+        assert_eq!(name(None, 1, true), cycle[0].name);
+    }
+
     #[test]
     fn screenshot_args_parse() {
         let ok = Some(["3", "a.png", "5", "b.png"].map(String::from).to_vec());
