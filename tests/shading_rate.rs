@@ -77,12 +77,17 @@ fn reduced_rate_frames_agree_with_full_rate_frames() {
                 FrameMethod {
                     table,
                     rate: ShadingRate::Full,
+                    hillaire: None,
                 },
                 (320, 180),
                 options,
             );
             for rate in [ShadingRate::Half, ShadingRate::Quarter, ShadingRate::Eighth] {
-                let method = FrameMethod { table, rate };
+                let method = FrameMethod {
+                    table,
+                    rate,
+                    hillaire: None,
+                };
                 let reduced = frame(view, method, (320, 180), options);
                 let db = psnr_db(&reduced, &full);
                 eprintln!("{name}, {method}: {db:.1} dB");
@@ -145,10 +150,15 @@ fn tiles_with_an_edge_are_shaded_at_every_pixel() {
             let full_rate = FrameMethod {
                 table,
                 rate: ShadingRate::Full,
+                hillaire: None,
             };
             let full = frame(view, full_rate, (w, h), options);
             for rate in [ShadingRate::Half, ShadingRate::Quarter, ShadingRate::Eighth] {
-                let method = FrameMethod { table, rate };
+                let method = FrameMethod {
+                    table,
+                    rate,
+                    hillaire: None,
+                };
                 let reduced = frame(view, method, (w, h), options);
                 for &(x0, y0, x1, y1) in &edge_tiles {
                     for y in y0..y1 {
@@ -183,7 +193,14 @@ fn reduced_rate_display_codes_follow_the_linear_frame() {
             ..ToneMapping::default()
         };
         for (table, rate) in [(None, ShadingRate::Quarter), (table, ShadingRate::Half)] {
-            let mut renderer = Renderer::new(&scene, FrameMethod { table, rate });
+            let mut renderer = Renderer::new(
+                &scene,
+                FrameMethod {
+                    table,
+                    rate,
+                    hillaire: None,
+                },
+            );
             let p = Projection::Perspective;
             let options = FrameOptions::default();
             let mut linear = LinearImage::new(w, h);

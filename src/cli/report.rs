@@ -6,6 +6,7 @@
 use super::{setting_arg, tables_arg, Failure};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use skyscatter::atmosphere::Atmosphere;
+use skyscatter::hillaire::HillaireLuts;
 use skyscatter::render::shade::Scene;
 use skyscatter::report::reference_image::{render_reference_sample, ReferenceImage};
 use skyscatter::report::sample::PixelSample;
@@ -23,7 +24,8 @@ use std::time::Instant;
 pub struct ReportArgs {
     /// A smaller sample of each frame's pixels (a 96×54 grid and up to 1 024 edge pixels), a
     /// looser reference (1.5 % standard error) and the settings varied one at a time: about 15
-    /// minutes on 2 cores with the tables cached.
+    /// minutes on 2 cores with the tables cached, plus one precomputation from nothing per
+    /// distinct table set (the `tables_ms` column).
     #[arg(long)]
     pub quick: bool,
     /// Output directory (created if missing).
@@ -268,6 +270,9 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     );
     let mut setting_runs = Vec::new();
     let mut loaded = Vec::new();
+    // Precomputation times from nothing by parameter hash (settings that differ only in how
+    // frames read the tables share them).
+    let mut precompute_ms: Vec<(u64, f64)> = Vec::new();
     for setting in &settings {
         loading.set_message(setting.name.clone());
         // f32 tables: f16 ones are converted from them, as the precomputation itself does.
@@ -280,11 +285,40 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         } else {
             tables.with_precision(setting.precision)
         };
+        let tables_seconds = tables_start.elapsed().as_secs_f64();
+        let (table_bytes, orders_done, tables_ms) = match setting.frame.hillaire {
+            // Hillaire's settings read only their own two tables (the Bruneton ones loaded
+            // above give the scene its atmosphere and colour matrices).
+            Some(options) if setting.frame.is_hillaire() => {
+                let start = Instant::now();
+                let luts = HillaireLuts::build(&shading, &options);
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                let bytes = 4
+                    * (luts.transmittance.data.len()
+                        + luts.multiple_scattering.data.len()
+                        + luts.sky_irradiance.data.len());
+                (bytes, 0, ms)
+            }
+            _ => {
+                let hash = tables_arg::parameter_hash(&targs, &shading)?;
+                let ms = match precompute_ms.iter().find(|(h, _)| *h == hash) {
+                    Some((_, ms)) => *ms,
+                    None => {
+                        loading.set_message(format!("{}: precomputing from nothing", setting.name));
+                        let ms = tables_arg::precompute_ms(&targs, &shading)?;
+                        precompute_ms.push((hash, ms));
+                        ms
+                    }
+                };
+                (tables.bytes(), tables.orders, ms)
+            }
+        };
         setting_runs.push(SettingRun {
             setting: setting.clone(),
-            table_bytes: tables.bytes(),
-            orders_done: tables.orders,
-            tables_seconds: tables_start.elapsed().as_secs_f64(),
+            table_bytes,
+            orders_done,
+            tables_seconds,
+            tables_ms,
         });
         loaded.push((tables, shading, targs));
         loading.inc(1);
@@ -366,6 +400,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 height: config.height,
                 frame_ms_realtime: moving,
                 frame_ms_turn_realtime: turning,
+                tables_ms: setting_runs[k].tables_ms,
                 errors: errors[k * views.len() + v],
             });
         }

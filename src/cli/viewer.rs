@@ -16,16 +16,30 @@
 //! current one goes on being shown; the title names the setting of the frame on screen, and
 //! changes with the first frame of the next one (stderr says from which frame).
 //!
+//! The air can be edited live ([`live`]): R/M/G/O/B/P/Backspace change it (Shift reverses)
+//! and it is shown at once through Hillaire's method (the fast frame) while its Bruneton
+//! tables are refined in the background at the table arguments of the setting on screen;
+//! the refined tables replace the fast frame when they come. Once the air is edited, every
+//! table shown is refined from the edited air: Tab to a setting with the same tables shows
+//! it at once, Tab to a setting with other tables shows the fast frame until the edited air
+//! is refined at that setting's table arguments, and Tab skips the luminance settings (a
+//! refinement computes RGB tables). Edits are off with `--tables FILE` and on a luminance
+//! setting. X turns the automatic exposure on and off, F1 shows the help over the frame.
+//!
 //! Test helpers: `--frames N` exits after N presented frames, `--script` tours all named views,
 //! `--cycle-settings N` presses Tab every N presented frames, `--screenshot-after N FILE`
-//! (repeatable) writes the window's pixels to a PNG after N presented frames.
+//! (repeatable) writes the window's pixels to a PNG after N presented frames, `--edit-soak N`
+//! makes N random edits.
 
+use super::exposure::AutoExposure;
+use super::live;
+use super::overlay::{help_columns, text_px, TextOverlay};
 use super::setting_arg::{self, SettingArgs};
 use super::view_arg::ViewSizeArgs;
 use super::{tables_arg, Failure, TableArgs};
 use glam::{DQuat, DVec3};
 use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
-use skyscatter::atmosphere::BandAtmosphere;
+use skyscatter::atmosphere::{Atmosphere, BandAtmosphere};
 use skyscatter::render::camera::{
     direction, named_view_exposure, sun_direction, Camera, Projection, View, NAMED_VIEWS,
 };
@@ -82,6 +96,12 @@ pub struct ViewArgs {
     /// runs: memory must stay flat).
     #[arg(long)]
     pub report_memory: bool,
+    /// Soak the live editing: N random edits and preset changes, one every other frame
+    /// (with --script the views change too); checks that every fast frame's values are
+    /// finite, prints the memory after 100 edits and after the last, and how many refinement
+    /// jobs ran at once; exits when done.
+    #[arg(long, value_name = "N")]
+    pub edit_soak: Option<u64>,
 }
 
 impl ViewArgs {
@@ -104,10 +124,16 @@ skyscatter viewer controls
   A / D                 move left / right
   Q / E                 move down / up
   PageUp / PageDown     altitude x / / 1.25 (also: mouse wheel up / down)
-  + / -                 exposure x / / 1.25 (keypad too)
+  + / -                 exposure x / / 1.25 (keypad too; automatic: its compensation)
+  X                     automatic exposure on / off (follows the frame's log-average)
   1 .. 7                ground-noon, ground-sunset, twilight, airliner, low-orbit, space, far-space
   Tab / Shift+Tab       next / previous setting (the report's quick grid; the title names it)
-  F1                    this help
+  R / M / O             Rayleigh / aerosol / ozone x 1.25 (shift: / 1.25)
+  G / B                 Mie asymmetry g / ground albedo + 0.05 (shift: - 0.05)
+  P                     next preset: earth, mars, dense-haze (shift: previous)
+  Backspace             back to the preset's values
+  Ctrl+S                save the air as a scene file (skyscatter-NAME-N.toml)
+  F1                    this help on / off
   F12                   save the frame as skyscatter-<unix-time>.png
   Escape                quit
 Moving is done by rotating the world under the camera: travelling far over the ground changes
@@ -283,28 +309,44 @@ impl Loaded {
         })
     }
 
+    /// `setting` over these tables (which must be the ones of its table arguments `targs`,
+    /// or, while an edited air refines, whatever tables were shown last).
+    fn with_setting(&self, setting: Setting, targs: TableArgs) -> Loaded {
+        Loaded {
+            setting,
+            targs,
+            atm: Arc::clone(&self.atm),
+            tables: Arc::clone(&self.tables),
+            colours: self.colours.clone(),
+            mode: self.mode,
+        }
+    }
+
     /// The next setting to show: at once from these tables if it has the same, else loaded
     /// in the background.
     fn next(&self, setting: Setting, args: &ViewArgs) -> Result<Pending, Failure> {
         let targs = setting_arg::table_args(&args.tables.atmosphere, &setting, setting.precision);
         if setting_arg::same_tables(&setting, &self.setting) {
-            let (atm, tables) = (Arc::clone(&self.atm), Arc::clone(&self.tables));
-            let colours = self.colours.clone();
-            let mode = self.mode;
-            return Ok(Pending::Ready(Box::new(Loaded {
-                setting,
-                targs: self.targs.clone(),
-                atm,
-                tables,
-                colours,
-                mode,
-            })));
+            let targs = self.targs.clone();
+            return Ok(Pending::Ready(Box::new(self.with_setting(setting, targs))));
         }
         let name = setting.name.clone();
         Ok(Pending::Loading(
             name,
             std::thread::spawn(move || Loaded::load(targs, setting)),
         ))
+    }
+
+    /// This setting over the tables refined from the edited air `atmosphere` (RGB).
+    fn refined(&self, refined: live::Refined, atmosphere: &Atmosphere) -> Loaded {
+        Loaded {
+            setting: self.setting.clone(),
+            targs: self.targs.clone(),
+            atm: Arc::new(atmosphere.rgb()),
+            tables: Arc::new(refined.tables),
+            colours: Some(refined.matrices),
+            mode: SpectralMode::Rgb,
+        }
     }
 
     /// The scene of this setting.
@@ -329,10 +371,18 @@ enum Pending {
 enum Next {
     Quit,
     Show(Box<Loaded>),
+    /// An edit: the air's fast frame until its tables, refined at the setting's table
+    /// arguments, come.
+    Edited,
+    /// The refinement of the edited air is done.
+    Refined(Box<live::Refined>),
+    /// Tab while the air is edited: this setting, shown through the fast frame until the
+    /// edited air is refined at its table arguments.
+    Retable(Box<Setting>),
 }
 
-/// The viewer's state that outlives a setting: the window, the pose, the frame buffer and
-/// the loop's bookkeeping.
+/// The viewer's state that outlives a setting: the window, the pose, the air being edited,
+/// the frame buffer and the loop's bookkeeping.
 struct Ui {
     window: Window,
     state: State,
@@ -348,6 +398,19 @@ struct Ui {
     screenshots: Vec<(u64, PathBuf)>,
     /// The setting the last presented frame showed.
     shown: Option<String>,
+    /// The air being edited and its refinement.
+    session: live::Session,
+    /// Whether the air was edited: every table shown since is refined from the edited air.
+    edited: bool,
+    /// The edited air's fast frame (its `air` is `None` while the setting's tables are shown).
+    fast: live::FastView,
+    auto_exposure: AutoExposure,
+    show_help: bool,
+    overlay: Option<TextOverlay>,
+    overlay_failed: bool,
+    soak_rng: skyscatter::testing::SplitMix64,
+    /// The presented frame of the soak's last edit.
+    soak_frame: u64,
 }
 
 pub fn run(args: &ViewArgs) -> Result<(), Failure> {
@@ -393,6 +456,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     )
     .map_err(|e| no_display(&e.to_string()))?;
     window.set_target_fps(60);
+    let session = edit_session(args, &targs)?;
 
     // Load (or compute) the tables in the background so the window stays responsive.
     let loader = std::thread::spawn(move || match preloaded {
@@ -420,6 +484,15 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
             .unwrap_or(0),
         screenshots,
         shown: None,
+        session,
+        edited: false,
+        fast: live::FastView::default(),
+        auto_exposure: AutoExposure::default(),
+        show_help: false,
+        overlay: None,
+        overlay_failed: false,
+        soak_rng: skyscatter::testing::SplitMix64::new(16),
+        soak_frame: 0,
     };
     while !loader.is_finished() {
         if !ui.window.is_open() || ui.window.is_key_down(Key::Escape) {
@@ -438,10 +511,45 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
     }
     loop {
         match show(&mut ui, &loaded, args)? {
-            Next::Quit => return Ok(()),
+            Next::Quit => break,
             Next::Show(next) => loaded = *next,
+            Next::Edited => {
+                ui.edited = true;
+                ui.fast = live::FastView::of(&ui.session.air.atmosphere);
+            }
+            Next::Refined(refined) => {
+                eprintln!(
+                    "skyscatter: {} refined in {:.0} ms",
+                    ui.session.air.label(),
+                    refined.ms
+                );
+                loaded = loaded.refined(*refined, &ui.session.air.atmosphere);
+                ui.fast = live::FastView::default();
+            }
+            Next::Retable(setting) => {
+                let targs =
+                    setting_arg::table_args(&args.tables.atmosphere, &setting, setting.precision);
+                if !setting_arg::same_tables(&setting, &loaded.setting) {
+                    ui.session.refine(tables_arg::options(&targs)?);
+                }
+                if ui.fast.air.is_none() {
+                    ui.fast = live::FastView::of(&ui.session.air.atmosphere);
+                }
+                loaded = loaded.with_setting(*setting, targs);
+            }
         }
     }
+    let most = ui.session.most_running;
+    ui.session.refiner.cancel_all();
+    if args.edit_soak.is_some() {
+        eprintln!(
+            "skyscatter: edit soak: {} edits, at most {most} refinement jobs at once, {} left \
+             running",
+            ui.session.edits,
+            ui.session.refiner.running()
+        );
+    }
+    Ok(())
 }
 
 impl Ui {
@@ -453,24 +561,72 @@ impl Ui {
             self.pixels = vec![0u32; w * h];
         }
     }
+
+    /// Whether the edited air's fast frame is shown (its tables refining).
+    fn is_fast(&self) -> bool {
+        self.fast.air.is_some()
+    }
 }
 
-/// The frame loop of one setting: until Escape (or `--frames`), or until the next setting is
-/// ready to be shown (Tab).
+/// Why edits are off for `loaded` (`--tables FILE`: its tables are of one air; a spectral
+/// mode: refinement computes RGB tables), if they are.
+fn edit_lock(args: &ViewArgs, loaded: &Loaded) -> Option<&'static str> {
+    if args.tables.tables.is_some() {
+        Some("the tables come from --tables FILE")
+    } else if loaded.mode != SpectralMode::Rgb {
+        Some("edits refine RGB tables (not --bands, --luminance or a luminance setting)")
+    } else {
+        None
+    }
+}
+
+/// The setting `step` places after `position` in `cycle` (Shift+Tab: `step` is one less than
+/// the cycle's length); while the air is edited, only RGB settings (its refinement computes
+/// RGB tables).
+fn next_setting(cycle: &[Setting], position: Option<usize>, step: usize, edited: bool) -> Setting {
+    let mut next = position.map_or(0, |i| (i + step) % cycle.len());
+    for _ in 0..cycle.len() {
+        if !edited || cycle[next].mode == SpectralMode::Rgb {
+            break;
+        }
+        next = (next + step) % cycle.len();
+    }
+    cycle[next].clone()
+}
+
+/// The frame loop of one setting: until Escape (or `--frames`), until the next setting is
+/// ready to be shown (Tab), or until the air is edited or its refinement is done.
 fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> {
     let scene = loaded.scene();
     let mut renderer = Renderer::new(&scene, loaded.setting.frame);
-    let bottom = loaded.atm.bottom_radius_km;
-    let base_tone =
-        args.tone
-            .tone_mapping(&loaded.atm, loaded.mode, args.view_size.view_exposure())?;
+    let (bottom, base_tone) = match &ui.fast.air {
+        Some(fast) => (
+            fast.band.bottom_radius_km,
+            args.tone.tone_mapping(
+                &fast.band,
+                SpectralMode::Rgb,
+                args.view_size.view_exposure(),
+            )?,
+        ),
+        None => (
+            loaded.atm.bottom_radius_km,
+            args.tone
+                .tone_mapping(&loaded.atm, loaded.mode, args.view_size.view_exposure())?,
+        ),
+    };
     let exposure_scale = loaded.mode.exposure_scale() as f32;
     let cycle = settings_grid(true);
     let position = cycle.iter().position(|s| s.name == loaded.setting.name);
+    ui.session.locked = edit_lock(args, loaded);
+    // An edit refines the air at the table arguments of the setting on screen.
+    ui.session.options = tables_arg::options(&loaded.targs)?;
     let mut pending: Option<Pending> = None;
     let mut rendered: Option<(State, usize, usize)> = None;
 
     while ui.window.is_open() && !ui.window.is_key_down(Key::Escape) {
+        if let Some(refined) = ui.session.poll() {
+            return Ok(Next::Refined(Box::new(refined)));
+        }
         let now = Instant::now();
         let dt = now
             .duration_since(ui.last_tick)
@@ -487,8 +643,8 @@ fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> 
             bottom,
             ui.height,
         );
-        if ui.window.is_key_pressed(Key::F1, KeyRepeat::No) {
-            println!("{HELP}");
+        if let Some(next) = air_input(ui, args, &mut rendered, before, dt) {
+            return Ok(next);
         }
         if args.script && ui.presented > 0 {
             if ui.presented % SCRIPT_FRAMES_PER_VIEW == 0 {
@@ -515,8 +671,16 @@ fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> 
             .is_some_and(|n| ui.presented > 0 && ui.presented % n == 0 && rendered.is_some());
         if pending.is_none() && (tab || cycled) {
             let step = if tab && shift { cycle.len() - 1 } else { 1 };
-            let next = position.map_or(0, |i| (i + step) % cycle.len());
-            pending = Some(loaded.next(cycle[next].clone(), args)?);
+            if tab {
+                // Takes the press in, so that the next setting's first frame does not see it.
+                ui.window.update();
+            }
+            let next = next_setting(&cycle, position, step, ui.edited);
+            let same = setting_arg::same_tables(&next, &loaded.setting);
+            if ui.edited && (ui.is_fast() || !same) {
+                return Ok(Next::Retable(Box::new(next)));
+            }
+            pending = Some(loaded.next(next, args)?);
         }
         match pending.take() {
             Some(Pending::Ready(next)) => return Ok(Next::Show(next)),
@@ -539,19 +703,44 @@ fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> 
             Some(Pending::Loading(name, _)) => Some(name.as_str()),
             _ => None,
         };
-        if rendered != Some((ui.state, width, height)) {
+        let fresh_note = ui.session.fresh_note().is_some();
+        if rendered != Some((ui.state, width, height)) || fresh_note {
             let t0 = Instant::now();
             let camera = Camera::new(&ui.state.view, bottom, width, height);
-            renderer
-                .frame(
-                    &camera,
-                    sun_direction(&ui.state.view),
-                    Projection::Perspective,
-                    FrameOptions::default(),
-                )
-                .render_display_only(&tone, &mut ui.pixels);
+            let sun = sun_direction(&ui.state.view);
+            if ui.is_fast() {
+                let matrices = scene.colour_matrices.as_ref();
+                ui.fast
+                    .render(&camera, sun, matrices, &tone, &mut ui.pixels);
+                if args.edit_soak.is_some() && !ui.fast.is_finite() {
+                    return Err(Failure::other(format!(
+                        "a fast frame of {} read a value that is not finite",
+                        ui.session.air.label()
+                    )));
+                }
+            } else {
+                renderer
+                    .frame(
+                        &camera,
+                        sun,
+                        Projection::Perspective,
+                        FrameOptions::default(),
+                    )
+                    .render_display_only(&tone, &mut ui.pixels);
+            }
             ui.frame_ms = t0.elapsed().as_secs_f64() * 1e3;
             rendered = Some((ui.state, width, height));
+            // Measured before any text is drawn over the frame.
+            ui.auto_exposure.measure(&ui.pixels, width, height, &tone);
+            let note = ui.session.fresh_note().map(str::to_string);
+            if ui.show_help || note.is_some() {
+                draw_text(
+                    (&mut ui.overlay, &mut ui.overlay_failed),
+                    (&mut ui.pixels, width, height),
+                    ui.show_help,
+                    note.as_deref(),
+                );
+            }
             write_title(ui, &loaded.setting.name, loading);
             ui.window
                 .update_with_buffer(&ui.pixels, width, height)
@@ -575,24 +764,7 @@ fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> 
         }
 
         if ui.window.is_key_pressed(Key::F12, KeyRepeat::No) {
-            let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
-            // The frame's linear radiance, rendered again (the frame itself keeps none): the
-            // same state and setting as the pixels on screen.
-            let camera = Camera::new(&ui.state.view, bottom, width, height);
-            let mut linear = LinearImage::new(width, height);
-            let sun = sun_direction(&ui.state.view);
-            renderer
-                .frame(
-                    &camera,
-                    sun,
-                    Projection::Perspective,
-                    FrameOptions::default(),
-                )
-                .render_linear(&mut linear);
-            match write_image(&path, &linear, &tone) {
-                Ok(()) => println!("saved {}", path.display()),
-                Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
-            }
+            save_frame(ui, &mut renderer, bottom, &tone);
         }
         for (n, file) in &ui.screenshots {
             if ui.presented == *n {
@@ -611,28 +783,206 @@ fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> 
     Ok(Next::Quit)
 }
 
-/// The window's title: frame time, pose, the setting on screen (and the one loading).
+/// One frame's keys for the air and the display: X (automatic exposure), F1 (help), the edit
+/// keys, Ctrl+S and `--edit-soak`'s edits; `Some` when the frame loop must hand back (an edit,
+/// or the soak's end).
+fn air_input(
+    ui: &mut Ui,
+    args: &ViewArgs,
+    rendered: &mut Option<(State, usize, usize)>,
+    before: State,
+    dt: f64,
+) -> Option<Next> {
+    if ui.auto_exposure.enabled
+        && ui.state.exposure != before.exposure
+        && ui.state.view == before.view
+    {
+        // + and - set the automatic exposure's compensation.
+        let factor = f64::from(ui.state.exposure / before.exposure);
+        ui.auto_exposure.compensate(factor);
+        ui.state.exposure = before.exposure;
+    }
+    if ui.window.is_key_pressed(Key::X, KeyRepeat::No) {
+        ui.auto_exposure.toggle();
+        *rendered = None;
+    }
+    ui.state.exposure = ui.auto_exposure.adapt(ui.state.exposure, dt);
+    if ui.window.is_key_pressed(Key::F1, KeyRepeat::No) {
+        ui.show_help = !ui.show_help;
+        if ui.show_help {
+            println!("{HELP}");
+        }
+        *rendered = None;
+    }
+    if let Some(n) = args.edit_soak {
+        if ui.session.edits >= n {
+            report_memory_after_edits(ui.session.edits);
+            return Some(Next::Quit);
+        }
+        if ui.presented >= ui.soak_frame + 2 && ui.session.edit(live::random_edit(&mut ui.soak_rng))
+        {
+            ui.soak_frame = ui.presented;
+            if ui.session.edits == 100 {
+                report_memory_after_edits(ui.session.edits);
+            }
+            return Some(Next::Edited);
+        }
+    }
+    if let Some(edit) = edit_key(&ui.window) {
+        if ui.session.edit(edit) {
+            // Takes the press in, so that the next frame does not see it again.
+            ui.window.update();
+            return Some(Next::Edited);
+        }
+        *rendered = None;
+    }
+    if ctrl_down(&ui.window) && ui.window.is_key_pressed(Key::S, KeyRepeat::No) {
+        ui.session.save();
+        *rendered = None;
+    }
+    None
+}
+
+/// Saves the frame on screen as `skyscatter-<unix-time>.png` (F12) from its linear radiance,
+/// rendered again (the frame itself keeps none) by `renderer` at the same state; the fast
+/// frame of an edited air is not saved.
+fn save_frame(ui: &Ui, renderer: &mut Renderer<'_>, bottom: f64, tone: &ToneMapping) {
+    if ui.is_fast() {
+        eprintln!("skyscatter: F12 saves frames of the refined tables only");
+        return;
+    }
+    let path = PathBuf::from(format!("skyscatter-{}.png", unix_time()));
+    let camera = Camera::new(&ui.state.view, bottom, ui.width, ui.height);
+    let mut linear = LinearImage::new(ui.width, ui.height);
+    let sun = sun_direction(&ui.state.view);
+    renderer
+        .frame(
+            &camera,
+            sun,
+            Projection::Perspective,
+            FrameOptions::default(),
+        )
+        .render_linear(&mut linear);
+    match write_image(&path, &linear, tone) {
+        Ok(()) => println!("saved {}", path.display()),
+        Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),
+    }
+}
+
+/// The window's title: the air (`earth (edited) | Hillaire 2020 | refining`), the setting on
+/// screen (and the one loading), frame time, pose, size, exposure and the last edit's note.
 fn write_title(ui: &mut Ui, setting: &str, loading: Option<&str>) {
     let state = ui.state;
     let title = &mut ui.title;
     title.clear();
-    let _ = write!(title, "skyscatter - {:.1} ms | altitude ", ui.frame_ms);
-    write_altitude(title, state.view.altitude_km);
     let _ = write!(
         title,
-        " | sun elevation {:.1} deg | {} | setting {setting}",
-        90.0 - state.view.sun_zenith_deg,
-        state.name.unwrap_or("free"),
+        "skyscatter - {} | setting {setting}",
+        ui.session.title(ui.fast.air.is_some())
     );
     if let Some(next) = loading {
         let _ = write!(title, " (loading {next})");
     }
+    let _ = write!(title, " | {:.1} ms | altitude ", ui.frame_ms);
+    write_altitude(title, state.view.altitude_km);
     let _ = write!(
         title,
-        " | {}x{} | exposure {:.2} | F1 help",
-        ui.width, ui.height, state.exposure
+        " | sun elevation {:.1} deg | {} | {}x{} | {} | F1 help",
+        90.0 - state.view.sun_zenith_deg,
+        state.name.unwrap_or("free"),
+        ui.width,
+        ui.height,
+        ui.auto_exposure.label(state.exposure)
     );
+    if let Some(note) = ui.session.fresh_note() {
+        let _ = write!(title, " | {note}");
+    }
     ui.window.set_title(title);
+}
+
+/// Draws the help panel (top left) and the last edit's note (bottom left) into the frame,
+/// making the overlay at the frame's text size first; a font that does not load is reported
+/// once and the frame is left without text.
+fn draw_text(
+    (overlay, failed): (&mut Option<TextOverlay>, &mut bool),
+    (pixels, width, height): (&mut [u32], usize, usize),
+    help: bool,
+    note: Option<&str>,
+) {
+    let px = text_px(height);
+    if overlay.as_ref().is_none_or(|o| o.px() != px) && !*failed {
+        match TextOverlay::new(px) {
+            Ok(o) => *overlay = Some(o),
+            Err(e) => {
+                eprintln!("skyscatter: no on-screen text: {e}");
+                *failed = true;
+            }
+        }
+    }
+    let Some(overlay) = overlay.as_mut() else {
+        return;
+    };
+    let margin = (px * 0.75) as usize;
+    if help {
+        overlay.draw_panel(pixels, width, (margin, margin), &help_columns(HELP));
+    }
+    if let Some(note) = note {
+        let line = overlay.line_height().ceil() as usize + px as usize;
+        let y = height.saturating_sub(line + margin);
+        overlay.draw_panel(pixels, width, (margin, y), &[(note, None)]);
+    }
+}
+
+/// One line on stderr for `.ci/run`'s edit soak:
+/// `skyscatter: memory after N edits: peak RSS X kB, RSS Y kB`.
+fn report_memory_after_edits(edits: u64) {
+    if let Some((peak, now)) = memory_kb() {
+        eprintln!("skyscatter: memory after {edits} edits: peak RSS {peak} kB, RSS {now} kB");
+    }
+}
+
+/// The editing session of the viewer's air (`--atmosphere`), refined at `targs`'s options;
+/// [`show`] says for each setting whether edits are off ([`edit_lock`]).
+fn edit_session(args: &ViewArgs, targs: &TableArgs) -> Result<live::Session, Failure> {
+    let air = live::Air {
+        preset: args.tables.atmosphere.clone(),
+        atmosphere: tables_arg::atmosphere(targs)?,
+    };
+    let options = tables_arg::options(targs)?;
+    live::Session::new(air, options, None).map_err(Failure::other)
+}
+
+/// Whether either Ctrl key is down.
+fn ctrl_down(window: &Window) -> bool {
+    window.is_key_down(Key::LeftCtrl) || window.is_key_down(Key::RightCtrl)
+}
+
+/// The edit of a key pressed this frame (one step per press; Shift reverses): R Rayleigh,
+/// M aerosol, G Mie g, O ozone, B ground albedo, P preset, Backspace the preset's values.
+fn edit_key(window: &Window) -> Option<live::Edit> {
+    use live::Edit;
+    if ctrl_down(window) {
+        return None;
+    }
+    let shift = window.is_key_down(Key::LeftShift) || window.is_key_down(Key::RightShift);
+    let (factor, step, turn) = if shift {
+        (1.0 / STEP, -0.05, -1)
+    } else {
+        (STEP, 0.05, 1)
+    };
+    let pressed = |k: Key| window.is_key_pressed(k, KeyRepeat::No);
+    [
+        (Key::R, Edit::Rayleigh(factor)),
+        (Key::M, Edit::Aerosol(factor)),
+        (Key::G, Edit::MieG(step)),
+        (Key::O, Edit::Ozone(factor)),
+        (Key::B, Edit::Albedo(step)),
+        (Key::P, Edit::Preset(turn)),
+        (Key::Backspace, Edit::Reset),
+    ]
+    .into_iter()
+    .find(|(k, _)| pressed(*k))
+    .map(|(_, e)| e)
 }
 
 /// `(VmHWM, VmRSS)` of this process in kB, from `/proc/self/status` (Linux); `None` elsewhere.
@@ -722,8 +1072,9 @@ fn handle_input(
         (Key::E, DVec3::Z),
         (Key::Q, -DVec3::Z),
     ];
+    let ctrl = ctrl_down(window);
     for (key, dir) in pairs {
-        if window.is_key_down(key) {
+        if window.is_key_down(key) && !ctrl {
             d += dir;
         }
     }
@@ -832,6 +1183,28 @@ mod tests {
         } else {
             assert!(!std::path::Path::new("/proc/self/status").exists());
         }
+    }
+
+    /// Tab steps through the quick grid, Shift+Tab back; once the air is edited the luminance
+    /// setting is skipped both ways (a refinement computes RGB tables).
+    #[test]
+    fn an_edited_air_skips_the_luminance_settings() {
+        let cycle = settings_grid(true);
+        let lum = cycle
+            .iter()
+            .position(|s| s.mode != SpectralMode::Rgb)
+            .expect("a luminance setting");
+        assert!(lum > 0 && lum + 1 < cycle.len());
+        let back = cycle.len() - 1;
+        let name = |at: Option<usize>, step: usize, edited: bool| {
+            next_setting(&cycle, at, step, edited).name
+        };
+        assert_eq!(name(Some(lum - 1), 1, false), cycle[lum].name);
+        assert_eq!(name(Some(lum + 1), back, false), cycle[lum].name);
+        assert_eq!(name(Some(lum - 1), 1, true), cycle[lum + 1].name);
+        assert_eq!(name(Some(lum + 1), back, true), cycle[lum - 1].name);
+        assert_eq!(name(Some(back), 1, true), cycle[0].name);
+        assert_eq!(name(None, 1, true), cycle[0].name);
     }
 
     #[test]

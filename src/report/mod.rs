@@ -1,6 +1,7 @@
 //! The error-against-run-time report (`skyscatter report`): every real-time setting of a grid
-//! (table size scale, 4D table precision, scattering orders, spectral mode, frame method)
-//! renders the named views at the viewer's 1280×720, and each frame is timed and compared with
+//! (table size scale, 4D table precision, scattering orders, spectral mode, frame method:
+//! the Bruneton tables per pixel, from a direction table or at a reduced rate, or Hillaire's
+//! method, [`hillaire_methods`]) renders the named views at the viewer's 1280×720, and each frame is timed and compared with
 //! a converged path-traced reference ([`reference_image`]) at a stratified sample of the
 //! frame's pixels ([`sample`]) by the metrics of [`metrics`]; the twilight and seam checks of
 //! [`seams`] run on the default setting's tables. [`write`] and [`plot`] turn the results
@@ -22,6 +23,7 @@ pub mod seams;
 pub mod write;
 
 use crate::atmosphere::Atmosphere;
+use crate::hillaire::HillaireOptions;
 use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
 use crate::render::coarse::ShadingRate;
@@ -75,7 +77,8 @@ pub struct Setting {
     pub mode: SpectralMode,
     /// In the RGB mode, how frames turn the three samples into colour.
     pub rgb_colour: RgbColour,
-    /// Per pixel or from a direction table, at every pixel or at a reduced rate.
+    /// Per pixel or from a direction table, at every pixel or at a reduced rate, or
+    /// Hillaire's method ([`hillaire_methods`]).
     pub frame: FrameMethod,
 }
 
@@ -94,8 +97,12 @@ impl Setting {
     }
 
     /// `scale 1 · f16 · 4 orders · RGB`, and ` · direction table 256×128 at ¼ rate` for a
-    /// frame that is not per pixel at every pixel.
+    /// frame that is not per pixel at every pixel; Hillaire's method and its direction table
+    /// alone for a Hillaire setting (which reads none of the Bruneton tables).
     pub fn describe(&self) -> String {
+        if self.frame.is_hillaire() {
+            return self.frame.to_string();
+        }
         format!(
             "scale {} · {} · {} · {}{}{}",
             self.size_scale,
@@ -164,6 +171,7 @@ pub fn frame_methods() -> Vec<(String, FrameMethod)> {
             let method = FrameMethod {
                 table: Some(table(width)),
                 rate: *rate,
+                hillaire: None,
             };
             methods.push((format!("table-{width}-{name}-rate"), method));
         }
@@ -190,12 +198,35 @@ pub fn setting_names() -> Vec<String> {
     names
 }
 
+/// Hillaire's method in the report, by setting name: `hillaire` (the viewer's fast method:
+/// a 256×128 direction table, 32 steps per view ray), `hillaire-steps-16` (half the steps)
+/// and `hillaire-table-512` (a 512×256 direction table).
+pub fn hillaire_methods() -> Vec<(String, FrameMethod)> {
+    let size = |w: usize| DirectionTableSize::new(w, w / 2).expect("a table size");
+    let options = HillaireOptions::default();
+    let method = |w: usize, options: HillaireOptions| FrameMethod::hillaire(size(w), options);
+    vec![
+        ("hillaire".to_string(), method(256, options)),
+        (
+            "hillaire-steps-16".to_string(),
+            method(
+                256,
+                HillaireOptions {
+                    view_steps: 16,
+                    ..options
+                },
+            ),
+        ),
+        ("hillaire-table-512".to_string(), method(512, options)),
+    ]
+}
+
 /// The settings of the report. Quick: the default and each factor varied alone (scale ½ and
 /// 2, f32, orders 1, 2 and auto, precomputed luminance with 15 bands, the RGB mode with one
 /// colour matrix for every sun elevation and without any), then the default tables shaded
 /// by each of [`frame_methods`]. Full: every combination of the tables (3 × 2 × 4 × 2 = 48,
 /// the default's row named [`DEFAULT_SETTING`]), [`RGB_GLOBAL_SETTING`],
-/// [`RGB_SAMPLES_SETTING`] and the frame methods.
+/// [`RGB_SAMPLES_SETTING`] and the frame methods. Both end with [`hillaire_methods`].
 pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let default = Setting::viewer_default();
     let auto: Orders = "auto".parse().expect("auto orders");
@@ -218,7 +249,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary(RGB_GLOBAL_SETTING, &|s| s.rgb_colour = RgbColour::Global),
             vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour = RgbColour::Diagonal),
         ];
-        for (name, method) in frame_methods() {
+        for (name, method) in frame_methods().into_iter().chain(hillaire_methods()) {
             grid.push(vary(&name, &|s| s.frame = method));
         }
         return grid;
@@ -263,7 +294,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
     let mut samples = default.clone().with_name(RGB_SAMPLES_SETTING.to_string());
     samples.rgb_colour = RgbColour::Diagonal;
     grid.push(samples);
-    for (name, method) in frame_methods() {
+    for (name, method) in frame_methods().into_iter().chain(hillaire_methods()) {
         let mut s = default.clone().with_name(name);
         s.frame = method;
         grid.push(s);
@@ -392,6 +423,9 @@ pub struct Row {
     pub frame_ms_realtime: f64,
     /// The same with the camera only turning (a direction table kept).
     pub frame_ms_turn_realtime: f64,
+    /// Wall time to build the setting's tables from nothing, ms: the Bruneton precomputation,
+    /// or Hillaire's two tables.
+    pub tables_ms: f64,
     pub errors: ImageErrors,
 }
 
