@@ -719,13 +719,7 @@ fn show(ui: &mut Ui, loaded: &Loaded, args: &ViewArgs) -> Result<Next, Failure> 
                     )));
                 }
             } else {
-                renderer
-                    .frame(
-                        &camera,
-                        sun,
-                        Projection::Perspective,
-                        FrameOptions::default(),
-                    )
+                viewer_frame(&mut renderer, &camera, sun)
                     .render_display_only(&tone, &mut ui.pixels);
             }
             ui.frame_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -843,6 +837,21 @@ fn air_input(
     None
 }
 
+/// The viewer's frame of `camera` with the sun along `sun` by `renderer`: perspective, the
+/// default frame options.
+fn viewer_frame<'f>(
+    renderer: &'f mut Renderer<'_>,
+    camera: &'f Camera,
+    sun: DVec3,
+) -> skyscatter::render::frame::Frame<'f> {
+    renderer.frame(
+        camera,
+        sun,
+        Projection::Perspective,
+        FrameOptions::default(),
+    )
+}
+
 /// Saves the frame on screen as `skyscatter-<unix-time>.png` (F12) from its linear radiance,
 /// rendered again (the frame itself keeps none) by `renderer` at the same state; the fast
 /// frame of an edited air is not saved.
@@ -855,14 +864,7 @@ fn save_frame(ui: &Ui, renderer: &mut Renderer<'_>, bottom: f64, tone: &ToneMapp
     let camera = Camera::new(&ui.state.view, bottom, ui.width, ui.height);
     let mut linear = LinearImage::new(ui.width, ui.height);
     let sun = sun_direction(&ui.state.view);
-    renderer
-        .frame(
-            &camera,
-            sun,
-            Projection::Perspective,
-            FrameOptions::default(),
-        )
-        .render_linear(&mut linear);
+    viewer_frame(renderer, &camera, sun).render_linear(&mut linear);
     match write_image(&path, &linear, tone) {
         Ok(()) => println!("saved {}", path.display()),
         Err(e) => eprintln!("skyscatter: screenshot failed: {e}"),

@@ -156,47 +156,41 @@ pub fn build_transmittance(
         b(atm.mie_extinction_per_km),
         b(atm.absorption_extinction_per_km),
     );
-    let mut table = Table2::zeros(width, height);
-    table
-        .data
-        .par_chunks_mut(width * CHANNELS)
-        .enumerate()
-        .for_each(|(y, row)| {
-            let v = (y as f64 + 0.5) / height as f64;
-            for x0 in (0..width).step_by(8) {
-                let params: [(f64, f64, f64); 8] = std::array::from_fn(|lane| {
-                    let x = (x0 + lane).min(width - 1);
-                    let u = (x as f64 + 0.5) / width as f64;
-                    let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
-                    let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
-                    (r, mu, d / steps as f64)
-                });
-                let lanes =
-                    |f: &dyn Fn(&(f64, f64, f64)) -> f64| f32x8::from(params.map(|p| f(&p) as f32));
-                let dt = lanes(&|p| p.2);
-                let rho2 = lanes(&|p| (p.0 - bottom) * (p.0 + bottom));
-                let two_r_mu = lanes(&|p| 2.0 * p.0 * p.1);
-                let big_r = f32x8::splat(bottom as f32);
-                let mut depth = [f32x8::ZERO; 3];
-                for i in 0..steps {
-                    let t = dt * f32x8::splat(i as f32 + 0.5);
-                    let q = max_zero(t.mul_add(t + two_r_mu, rho2));
-                    let h = q / ((q + big_r * big_r).sqrt() + big_r);
-                    depth[0] += super::ray::density_x8(&atm.rayleigh_density, h);
-                    depth[1] += super::ray::density_x8(&atm.mie_density, h);
-                    depth[2] += super::ray::density_x8(&atm.absorption_density, h);
-                }
-                let tau = (beta_r * (depth[0] * dt))
-                    + (beta_m * (depth[1] * dt))
-                    + (beta_o * (depth[2] * dt));
-                let t = tau.map(|x| (-x).exp()).to_array().map(|c| c.to_array());
-                let texels = row[x0 * CHANNELS..].chunks_exact_mut(CHANNELS).take(8);
-                for (lane, texel) in texels.enumerate() {
-                    texel.copy_from_slice(&[t[0][lane], t[1][lane], t[2][lane]]);
-                }
+    Table2::from_rows_par(width, height, |y, row| {
+        let v = (y as f64 + 0.5) / height as f64;
+        for x0 in (0..width).step_by(8) {
+            let params: [(f64, f64, f64); 8] = std::array::from_fn(|lane| {
+                let x = (x0 + lane).min(width - 1);
+                let u = (x as f64 + 0.5) / width as f64;
+                let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
+                let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
+                (r, mu, d / steps as f64)
+            });
+            let lanes =
+                |f: &dyn Fn(&(f64, f64, f64)) -> f64| f32x8::from(params.map(|p| f(&p) as f32));
+            let dt = lanes(&|p| p.2);
+            let rho2 = lanes(&|p| (p.0 - bottom) * (p.0 + bottom));
+            let two_r_mu = lanes(&|p| 2.0 * p.0 * p.1);
+            let big_r = f32x8::splat(bottom as f32);
+            let mut depth = [f32x8::ZERO; 3];
+            for i in 0..steps {
+                let t = dt * f32x8::splat(i as f32 + 0.5);
+                let q = max_zero(t.mul_add(t + two_r_mu, rho2));
+                let h = q / ((q + big_r * big_r).sqrt() + big_r);
+                depth[0] += super::ray::density_x8(&atm.rayleigh_density, h);
+                depth[1] += super::ray::density_x8(&atm.mie_density, h);
+                depth[2] += super::ray::density_x8(&atm.absorption_density, h);
             }
-        });
-    table
+            let tau = (beta_r * (depth[0] * dt))
+                + (beta_m * (depth[1] * dt))
+                + (beta_o * (depth[2] * dt));
+            let t = tau.map(|x| (-x).exp()).to_array().map(|c| c.to_array());
+            let texels = row[x0 * CHANNELS..].chunks_exact_mut(CHANNELS).take(8);
+            for (lane, texel) in texels.enumerate() {
+                texel.copy_from_slice(&[t[0][lane], t[1][lane], t[2][lane]]);
+            }
+        }
+    })
 }
 
 /// What one multiple-scattering texel gathers over its 64 directions (per unit sunlight).

@@ -92,17 +92,27 @@ impl Table2 {
         height: usize,
         f: impl Fn(usize, usize) -> DVec3 + Sync,
     ) -> Table2 {
+        Table2::from_rows_par(width, height, |y, row| {
+            for (x, texel) in row.chunks_exact_mut(CHANNELS).enumerate() {
+                texel.copy_from_slice(&f(x, y).as_vec3().to_array());
+            }
+        })
+    }
+
+    /// The table whose row y (`width × CHANNELS` floats, zero on entry) `fill_row(y, row)`
+    /// writes, rows computed in parallel (rayon).
+    pub fn from_rows_par(
+        width: usize,
+        height: usize,
+        fill_row: impl Fn(usize, &mut [f32]) + Sync,
+    ) -> Table2 {
         use rayon::prelude::*;
         let mut table = Table2::zeros(width, height);
         table
             .data
             .par_chunks_mut(width * CHANNELS)
             .enumerate()
-            .for_each(|(y, row)| {
-                for (x, texel) in row.chunks_exact_mut(CHANNELS).enumerate() {
-                    texel.copy_from_slice(&f(x, y).as_vec3().to_array());
-                }
-            });
+            .for_each(|(y, row)| fill_row(y, row));
         table
     }
 
