@@ -98,8 +98,8 @@ pub struct ViewArgs {
     pub report_memory: bool,
     /// Soak the live editing: N random edits and preset changes, one every other frame
     /// (with --script the views change too); checks that every fast frame's values are
-    /// finite, prints the memory after 100 edits and after the last, and how many refinement
-    /// jobs ran at once; exits when done.
+    /// finite, prints the memory after 100 and 1 000 edits and after the last, and how many
+    /// refinement jobs ran at once; exits when done.
     #[arg(long, value_name = "N")]
     pub edit_soak: Option<u64>,
 }
@@ -816,7 +816,7 @@ fn air_input(
         if ui.presented >= ui.soak_frame + 2 && ui.session.edit(live::random_edit(&mut ui.soak_rng))
         {
             ui.soak_frame = ui.presented;
-            if ui.session.edits == 100 {
+            if matches!(ui.session.edits, 100 | 1000) {
                 report_memory_after_edits(ui.session.edits);
             }
             return Some(Next::Edited);
