@@ -69,7 +69,8 @@ impl FrameMethod {
 }
 
 impl fmt::Display for FrameMethod {
-    /// `per-pixel frame`, `direction table 256×128`, `per-pixel frame at ½ rate`.
+    /// `per-pixel frame`, `direction table 256×128`, `per-pixel frame at ½ rate`, or
+    /// Hillaire's options followed by `, direction table 256×128`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match (self.table, self.hillaire) {
             (None, _) => write!(f, "per-pixel frame")?,
@@ -104,6 +105,7 @@ impl<'s> Renderer<'s> {
     pub fn new(scene: &'s Scene<'s>, method: FrameMethod) -> Renderer<'s> {
         let luts = method
             .hillaire
+            .filter(|_| method.is_hillaire())
             .map(|options| HillaireLuts::build(scene.atmosphere, &options));
         Renderer {
             scene,
