@@ -8,9 +8,11 @@ use skyscatter::atmosphere::{Atmosphere, BandAtmosphere};
 use skyscatter::hillaire::{HillaireLuts, HillaireOptions, Marcher};
 use skyscatter::precompute::{self, PrecomputeError, PrecomputeOptions};
 use skyscatter::render::camera::{Camera, Projection};
+use skyscatter::render::coarse::ShadingRate;
 use skyscatter::render::direction_table::{DirectionTable, DirectionTableSize};
 use skyscatter::render::frame::{Frame, FrameOptions};
 use skyscatter::render::tonemap::ToneMapping;
+use skyscatter::report::{self, LIVE_FAST_SETTING};
 use skyscatter::spectral::rgb_colour::{fit_rgb_colours, ColourMatrices};
 use skyscatter::tables::{cache, TableSet};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -157,17 +159,17 @@ impl FastAir {
     /// Hillaire's tables of `atmosphere` (validated), built now (milliseconds).
     pub fn new(atmosphere: &Atmosphere) -> FastAir {
         let band = atmosphere.rgb();
-        let luts = HillaireLuts::build(&band, &HillaireOptions::default());
+        let luts = HillaireLuts::build(&band, &fast_method().1);
         FastAir { band, luts }
     }
 
     /// The direction table of a camera at `position` with the sun along `sun`, marched.
     pub fn table(&self, position: glam::DVec3, sun: glam::DVec3) -> DirectionTable {
-        Marcher::new(&self.band, &self.luts).direction_table(position, sun, fast_table_size())
+        Marcher::new(&self.band, &self.luts).direction_table(position, sun, fast_method().0)
     }
 
     /// Renders `camera`'s frame from `table` (this air's, for the camera's position) into
-    /// `pixels`, through `matrices`.
+    /// `pixels`, through `matrices`, at the fast method's rate.
     pub fn render(
         &self,
         table: &DirectionTable,
@@ -179,13 +181,25 @@ impl FastAir {
         let base = self.luts.base(&self.band, matrices);
         let options = FrameOptions::default();
         Frame::from_table(base, table, camera, Projection::Perspective, options)
+            .with_rate(fast_method().2)
             .render_display_only(tone, pixels);
     }
 }
 
-/// The direction table of the fast method: 256 azimuths × 128 rows (64 per half).
-pub fn fast_table_size() -> DirectionTableSize {
-    DirectionTableSize::new(256, 128).expect("a valid size")
+/// The fast method: the direction table's size, Hillaire's options and the shading rate of
+/// the report's [`LIVE_FAST_SETTING`].
+pub fn fast_method() -> (DirectionTableSize, HillaireOptions, ShadingRate) {
+    static METHOD: std::sync::OnceLock<(DirectionTableSize, HillaireOptions, ShadingRate)> =
+        std::sync::OnceLock::new();
+    *METHOD.get_or_init(|| {
+        let method = report::setting_named(LIVE_FAST_SETTING)
+            .expect("the report has the live fast setting")
+            .frame;
+        match (method.table, method.hillaire) {
+            (Some(size), Some(options)) => (size, options, method.rate),
+            _ => unreachable!("{LIVE_FAST_SETTING} is a Hillaire setting"),
+        }
+    })
 }
 
 /// What a refinement delivers: the Bruneton tables of an air and its colour matrices.
@@ -745,6 +759,52 @@ mod tests {
                 let mut pixels = vec![0u32; w * h];
                 assert!(fast.render(&camera, sun, Some(&matrices), &tone, &mut pixels));
                 assert!(fast.is_finite(), "{name}, {view_name}");
+            }
+        }
+    }
+
+    /// The fast frame at its reduced rate shows what the same direction table read at every
+    /// pixel shows, on every named view of Earth and Mars: display codes within 0.25 on
+    /// average and 2 at any pixel (the sky between shading points is smooth, and tiles with
+    /// an edge are read at every pixel).
+    #[test]
+    fn the_fast_frame_at_its_rate_matches_the_table_read_at_every_pixel() {
+        let (_, _, rate) = fast_method();
+        assert_ne!(
+            rate,
+            ShadingRate::Full,
+            "the fast frame is at a reduced rate"
+        );
+        let (w, h) = (320, 180);
+        let tone = ToneMapping::default();
+        for preset in ["earth", "mars"] {
+            let air = Air::preset(preset).unwrap();
+            let fast = FastAir::new(&air.atmosphere);
+            let matrices = fit_rgb_colours(&air.atmosphere);
+            for (view_name, view) in skyscatter::render::camera::NAMED_VIEWS {
+                let camera = Camera::new(view, fast.band.bottom_radius_km, w, h);
+                let sun = skyscatter::render::camera::sun_direction(view);
+                let table = fast.table(camera.position, sun);
+                let mut reduced = vec![0u32; w * h];
+                fast.render(&table, &camera, Some(&matrices), &tone, &mut reduced);
+                let base = fast.luts.base(&fast.band, Some(&matrices));
+                let options = FrameOptions::default();
+                let mut every = vec![0u32; w * h];
+                Frame::from_table(base, &table, &camera, Projection::Perspective, options)
+                    .render_display_only(&tone, &mut every);
+                let channels = |p: u32| [(p >> 16) & 255, (p >> 8) & 255, p & 255];
+                let diffs: Vec<u32> = reduced
+                    .iter()
+                    .zip(&every)
+                    .flat_map(|(a, b)| {
+                        let (a, b) = (channels(*a), channels(*b));
+                        [0, 1, 2].map(|c| a[c].abs_diff(b[c]))
+                    })
+                    .collect();
+                let worst = diffs.iter().max().copied().unwrap_or(0);
+                let mean = diffs.iter().sum::<u32>() as f64 / diffs.len() as f64;
+                let what = format!("{preset} {view_name}: mean {mean:.3}, worst {worst} codes");
+                assert!(mean <= 0.25 && worst <= 2, "{what}");
             }
         }
     }

@@ -5,6 +5,7 @@ mod bench;
 mod bench_edit;
 mod exposure;
 mod live;
+mod malloc_tuning;
 mod out_path;
 mod overlay;
 mod probe;
@@ -181,6 +182,9 @@ pub fn run() -> i32 {
             return code;
         }
     };
+    if matches!(cli.command, None | Some(Command::View(_))) {
+        malloc_tuning::fix_mmap_threshold();
+    }
     let result = match cli.command {
         None => viewer::run(&viewer::ViewArgs::defaults()),
         Some(Command::View(args)) => viewer::run(&args),

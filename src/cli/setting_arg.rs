@@ -28,7 +28,7 @@ pub struct SettingArgs {
     /// rgb-global-matrix, rgb-diagonal, table-512, table-256, table-128, table-64, half-rate,
     /// quarter-rate, eighth-rate, table-256-quarter-rate, table-128-quarter-rate,
     /// table-64-quarter-rate, table-256-eighth-rate, table-128-eighth-rate,
-    /// table-64-eighth-rate, hillaire, hillaire-steps-16, hillaire-table-512; the full grid adds scale-S-PRECISION-orders-N-MODE (e.g. scale-2-f32-orders-auto-rgb).
+    /// table-64-eighth-rate, hillaire, hillaire-quarter-rate, hillaire-steps-16, hillaire-table-512; the full grid adds scale-S-PRECISION-orders-N-MODE (e.g. scale-2-f32-orders-auto-rgb).
     /// Replaces --orders, --precision, --size-scale, --bands, --luminance and --tables.
     #[arg(
         long,

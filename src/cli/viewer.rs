@@ -66,6 +66,8 @@ const MAX_ALTITUDE_KM: f64 = 1e6;
 const STEP: f64 = 1.25;
 /// Frames between view switches in `--script` mode.
 const SCRIPT_FRAMES_PER_VIEW: u64 = 10;
+/// `--edit-soak` lets every this many edits refine to the end before the next.
+const SOAK_SETTLE_EDITS: u64 = 100;
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct ViewArgs {
@@ -97,8 +99,9 @@ pub struct ViewArgs {
     #[arg(long)]
     pub report_memory: bool,
     /// Soak the live editing: N random edits and preset changes, one every other frame
-    /// (with --script the views change too); checks that every fast frame's values are
-    /// finite, prints the memory after 100 and 1 000 edits and after the last, and how many
+    /// (with --script the views change too), every 100th refined to the end before the next;
+    /// checks that every fast frame's values are finite, prints the memory after 100 and
+    /// 1 000 edits and after the last (each once its refinement is shown), and how many
     /// refinement jobs ran at once; exits when done.
     #[arg(long, value_name = "N")]
     pub edit_soak: Option<u64>,
@@ -411,6 +414,8 @@ struct Ui {
     soak_rng: skyscatter::testing::SplitMix64,
     /// The presented frame of the soak's last edit.
     soak_frame: u64,
+    /// The edits after which the soak last printed the memory.
+    soak_reported: u64,
 }
 
 pub fn run(args: &ViewArgs) -> Result<(), Failure> {
@@ -493,6 +498,7 @@ pub fn run(args: &ViewArgs) -> Result<(), Failure> {
         overlay_failed: false,
         soak_rng: skyscatter::testing::SplitMix64::new(16),
         soak_frame: 0,
+        soak_reported: 0,
     };
     while !loader.is_finished() {
         if !ui.window.is_open() || ui.window.is_key_down(Key::Escape) {
@@ -809,16 +815,25 @@ fn air_input(
         *rendered = None;
     }
     if let Some(n) = args.edit_soak {
-        if ui.session.edits >= n {
-            report_memory_after_edits(ui.session.edits);
+        let edits = ui.session.edits;
+        // Every SOAK_SETTLE_EDITS-th edit is refined to the end before the next one, so that
+        // each memory figure holds a whole refinement's working set and its tables shown.
+        let settled = edits % SOAK_SETTLE_EDITS != 0 || !ui.session.refining;
+        if settled && matches!(edits, 100 | 1000) && ui.soak_reported != edits {
+            report_memory_after_edits(edits);
+            ui.soak_reported = edits;
+        }
+        if edits >= n && settled {
+            if ui.soak_reported != edits {
+                report_memory_after_edits(edits);
+            }
             return Some(Next::Quit);
         }
-        if ui.presented >= ui.soak_frame + 2 && ui.session.edit(live::random_edit(&mut ui.soak_rng))
+        if settled
+            && ui.presented >= ui.soak_frame + 2
+            && ui.session.edit(live::random_edit(&mut ui.soak_rng))
         {
             ui.soak_frame = ui.presented;
-            if matches!(ui.session.edits, 100 | 1000) {
-                report_memory_after_edits(ui.session.edits);
-            }
             return Some(Next::Edited);
         }
     }

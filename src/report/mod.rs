@@ -198,15 +198,28 @@ pub fn setting_names() -> Vec<String> {
     names
 }
 
-/// Hillaire's method in the report, by setting name: `hillaire` (the viewer's fast method:
-/// a 256×128 direction table, 32 steps per view ray), `hillaire-steps-16` (half the steps)
-/// and `hillaire-table-512` (a 512×256 direction table).
+/// The setting whose frame the viewer shows while an edit of the air refines
+/// ([`hillaire_methods`]).
+pub const LIVE_FAST_SETTING: &str = "hillaire-quarter-rate";
+
+/// Hillaire's method in the report, by setting name: `hillaire` (a 256×128 direction table,
+/// 32 steps per view ray), `hillaire-quarter-rate` (the viewer's fast frame,
+/// [`LIVE_FAST_SETTING`]: that table read at ¼ rate, tiles with an edge at every pixel, so
+/// that the frames leave most of the cores to the refinement), `hillaire-steps-16` (half the
+/// steps) and `hillaire-table-512` (a 512×256 direction table).
 pub fn hillaire_methods() -> Vec<(String, FrameMethod)> {
     let size = |w: usize| DirectionTableSize::new(w, w / 2).expect("a table size");
     let options = HillaireOptions::default();
     let method = |w: usize, options: HillaireOptions| FrameMethod::hillaire(size(w), options);
     vec![
         ("hillaire".to_string(), method(256, options)),
+        (
+            LIVE_FAST_SETTING.to_string(),
+            FrameMethod {
+                rate: ShadingRate::Quarter,
+                ..method(256, options)
+            },
+        ),
         (
             "hillaire-steps-16".to_string(),
             method(
