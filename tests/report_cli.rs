@@ -96,6 +96,23 @@ fn quick_report_end_to_end() {
     ] {
         assert!(md.contains(section), "no {section} in:\n{md}");
     }
+    let reference = std::fs::read_to_string(out_dir.join("reference.csv")).unwrap();
+    let lines: Vec<&str> = reference.lines().collect();
+    assert_eq!(
+        lines,
+        [skyscatter::report::write::REFERENCE_CSV_HEADER, lines[1]],
+        "one view"
+    );
+    let fields: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(fields[0], "ground-noon");
+    for (i, field) in fields.iter().enumerate().skip(1) {
+        let v: f64 = field.parse().unwrap();
+        assert!(
+            v.is_finite() && v > 0.0,
+            "reference.csv field {i}: {}",
+            lines[1]
+        );
+    }
     let plot = image::open(out_dir.join("error_vs_time.png")).unwrap();
     assert_eq!(
         (plot.width(), plot.height()),

@@ -148,7 +148,7 @@ enum Command {
     /// The interactive viewer (the default when no subcommand is given).
     View(viewer::ViewArgs),
     /// Error against run time of the real-time settings, measured against the path tracer:
-    /// DIR/report.md, report.csv, error_vs_time.png.
+    /// DIR/report.md, report.csv, reference.csv, error_vs_time.png.
     Report(report::ReportArgs),
 }
 

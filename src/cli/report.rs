@@ -1,7 +1,7 @@
 //! `skyscatter report [--quick] --out DIR`: the error-against-run-time report
 //! ([`skyscatter::report`]): reference images of the views, then every setting's tables
 //! (from the cache, computed the first time), frames timed and compared; writes
-//! `DIR/report.md`, `DIR/report.csv` and `DIR/error_vs_time.png`.
+//! `DIR/report.md`, `DIR/report.csv`, `DIR/reference.csv` and `DIR/error_vs_time.png`.
 
 use super::{setting_arg, tables_arg, Failure};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
@@ -191,7 +191,12 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     }
     std::fs::create_dir_all(&args.out)
         .map_err(|e| Failure::other(format!("cannot create {}: {e}", args.out.display())))?;
-    for file in ["report.md", "report.csv", "error_vs_time.png"] {
+    for file in [
+        "report.md",
+        "report.csv",
+        "reference.csv",
+        "error_vs_time.png",
+    ] {
         super::out_path::check_writable(&args.out.join(file))?;
     }
 
@@ -428,6 +433,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::other(format!("cannot write {}: {e}", path.display())))
     };
     write_file("report.csv", &write::csv(&report.rows))?;
+    write_file("reference.csv", &write::reference_csv(&report.references))?;
     write_file("report.md", &write::markdown(&report))?;
     plot::write_png(
         &write::summaries(&report.rows),
@@ -441,7 +447,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     print!("{}", write::summary_markdown(&report.rows));
     print!("{}", write::bars_markdown(&report.rows, &report.references));
     println!(
-        "\nwrote {}/report.md, report.csv, error_vs_time.png in {:.0} s",
+        "\nwrote {}/report.md, report.csv, reference.csv, error_vs_time.png in {:.0} s",
         args.out.display(),
         report.seconds
     );

@@ -1,6 +1,7 @@
-//! The report's files: `report.csv` (one row per setting and view), `report.md` (what was
-//! run, the reference's convergence, a summary per setting, the bars, one table per
-//! view) and the data of `error_vs_time.png` ([`summaries`], [`pareto_front`]).
+//! The report's files: `report.csv` (one row per setting and view), `reference.csv` (one row per
+//! view's reference image), `report.md` (what was run, the reference's convergence, a summary per
+//! setting, the bars, one table per view) and the data of `error_vs_time.png`
+//! ([`summaries`], [`pareto_front`]).
 
 use super::{ReportConfig, Row, Setting, DEFAULT_SETTING};
 use std::fmt::Write as _;
@@ -78,6 +79,25 @@ pub struct Summary {
     /// plot's y and the Pareto front's error: twilight's noisy reference does not swamp it).
     pub mean_rms_denoised: f64,
     pub max_mean_de2000: f64,
+}
+
+/// The CSV header of `reference.csv`.
+pub const REFERENCE_CSV_HEADER: &str = "view,seconds,paths_median,rel_stderr_median,noise_floor_db";
+
+/// `reference.csv`: [`REFERENCE_CSV_HEADER`] and one line per view's reference image (its
+/// wall time in s, the median paths per sampled pixel, the median relative standard error
+/// of luminance over the sky pixels as a fraction, and its noise-floor PSNR in dB).
+pub fn reference_csv(references: &[ReferenceRun]) -> String {
+    let mut out = String::from(REFERENCE_CSV_HEADER);
+    out.push('\n');
+    for r in references {
+        let _ = writeln!(
+            out,
+            "{},{:.1},{},{:.5},{:.2}",
+            r.view, r.seconds, r.median_samples, r.median_rel_stderr, r.noise_floor_psnr_db
+        );
+    }
+    out
 }
 
 /// The CSV header of `report.csv`.
@@ -660,6 +680,31 @@ mod tests {
             .map(|&i| sums[i].setting.as_str())
             .collect();
         assert_eq!(front, ["fast-bad", "default", "slow-exact"]);
+    }
+
+    #[test]
+    fn reference_csv_has_a_line_per_view() {
+        let run = |view: &str, floor: f64| ReferenceRun {
+            view: view.to_string(),
+            seconds: 65.04,
+            median_samples: 320,
+            max_samples: 2112,
+            median_rel_stderr: 0.0146,
+            p95_rel_stderr: 0.015,
+            noise_mean_rel_err: 0.0116,
+            noise_floor_psnr_db: floor,
+            truncated_throughput: 0.0,
+            edge_samples: 1024,
+            edge_pixels: 2560,
+            interior_samples: 5184,
+            interior_pixels: 919040,
+        };
+        let text = reference_csv(&[run("ground-noon", 45.64), run("space", 46.4)]);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], REFERENCE_CSV_HEADER);
+        assert_eq!(lines[1], "ground-noon,65.0,320,0.01460,45.64");
+        assert_eq!(lines[2], "space,65.0,320,0.01460,46.40");
+        assert_eq!(lines.len(), 3);
     }
 
     #[test]
