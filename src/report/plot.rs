@@ -123,7 +123,10 @@ fn draw_on<DB: DrawingBackend>(
                 (text, chart.backend_coord(p), must)
             })
             .collect(),
-        root.dim_in_pixel(),
+        {
+            let (xs, ys) = chart.plotting_area().get_pixel_range();
+            (xs.start, ys.start, xs.end, ys.end)
+        },
     );
     for label in labels {
         if label.leader {
@@ -150,6 +153,9 @@ fn draw_on<DB: DrawingBackend>(
 
 /// Label text height in pixels.
 const LABEL_FONT: u32 = 15;
+/// A generous mean advance of the labels' characters (DejaVu Sans), as a fraction of
+/// [`LABEL_FONT`].
+const LABEL_CHAR_WIDTH: f64 = 0.6;
 
 /// A placed label: its text, top-left corner, the point it names, where a leader line from
 /// the point ends (`leader` if it is drawn).
@@ -161,15 +167,21 @@ struct Label {
     leader: bool,
 }
 
-/// Places `(text, point, must)` labels (pixel coordinates) inside `size` without overlap: the
-/// `must` ones first, each at the first free place of a ring of offsets around its point (right,
-/// left, above, below, then the same twice and three times as far, with a leader line); a
-/// label with no free place is placed anyway if `must` (at its first place), else left out.
-fn place_labels(items: Vec<(String, (i32, i32), bool)>, size: (u32, u32)) -> Vec<Label> {
-    let (w, h) = (size.0 as i32, size.1 as i32);
+/// Rings of places a label may take around its point.
+const LABEL_RINGS: i32 = 8;
+
+/// Places `(text, point, must)` labels (pixel coordinates) inside the plotting area
+/// `(x0, y0, x1, y1)` without overlap: the `must` ones first, each at the first free place of a
+/// ring of offsets around its point (right, left, above, below and the four diagonals, then
+/// the same 2 to [`LABEL_RINGS`] times as far, with a leader line); a label with no free place
+/// is placed anyway if `must` (at its first place), else left out.
+fn place_labels(
+    items: Vec<(String, (i32, i32), bool)>,
+    (x0, y0, x1, y1): (i32, i32, i32, i32),
+) -> Vec<Label> {
     let text_size = |t: &str| {
         (
-            (t.chars().count() as f64 * 0.56 * LABEL_FONT as f64) as i32 + 4,
+            (t.chars().count() as f64 * LABEL_CHAR_WIDTH * LABEL_FONT as f64) as i32 + 4,
             LABEL_FONT as i32 + 4,
         )
     };
@@ -185,7 +197,7 @@ fn place_labels(items: Vec<(String, (i32, i32), bool)>, size: (u32, u32)) -> Vec
         let (tw, th) = text_size(text);
         let mut first = None;
         let mut placed = None;
-        for ring in 1..=3 {
+        for ring in 1..=LABEL_RINGS {
             let d = 10 * ring;
             let candidates = [
                 (px + d, py - th / 2),
@@ -199,7 +211,7 @@ fn place_labels(items: Vec<(String, (i32, i32), bool)>, size: (u32, u32)) -> Vec
             ];
             for (x, y) in candidates {
                 let rect = (x, y, x + tw, y + th);
-                let inside = x >= 0 && y >= 0 && x + tw <= w && y + th <= h;
+                let inside = x >= x0 && y >= y0 && x + tw <= x1 && y + th <= y1;
                 if !inside {
                     continue;
                 }
@@ -257,11 +269,11 @@ mod tests {
                 )
             })
             .collect();
-        let labels = place_labels(items, (1100, 700));
+        let labels = place_labels(items, (0, 0, 1100, 700));
         let rects: Vec<(i32, i32, i32, i32)> = labels
             .iter()
             .map(|l| {
-                let w = (l.text.len() as f64 * 0.56 * LABEL_FONT as f64) as i32;
+                let w = (l.text.len() as f64 * LABEL_CHAR_WIDTH * LABEL_FONT as f64) as i32;
                 (
                     l.corner.0,
                     l.corner.1,
