@@ -159,13 +159,13 @@ impl FastAir {
     /// Hillaire's tables of `atmosphere` (validated), built now (milliseconds).
     pub fn new(atmosphere: &Atmosphere) -> FastAir {
         let band = atmosphere.rgb();
-        let luts = HillaireLuts::build(&band, &fast_method().1);
+        let luts = HillaireLuts::build(&band, &fast_method().options);
         FastAir { band, luts }
     }
 
     /// The direction table of a camera at `position` with the sun along `sun`, marched.
     pub fn table(&self, position: glam::DVec3, sun: glam::DVec3) -> DirectionTable {
-        Marcher::new(&self.band, &self.luts).direction_table(position, sun, fast_method().0)
+        Marcher::new(&self.band, &self.luts).direction_table(position, sun, fast_method().size)
     }
 
     /// Renders `camera`'s frame from `table` (this air's, for the camera's position) into
@@ -181,22 +181,35 @@ impl FastAir {
         let base = self.luts.base(&self.band, matrices);
         let options = FrameOptions::default();
         Frame::from_table(base, table, camera, Projection::Perspective, options)
-            .with_rate(fast_method().2)
+            .with_rate(fast_method().rate)
             .render_display_only(tone, pixels);
     }
 }
 
-/// The fast method: the direction table's size, Hillaire's options and the shading rate of
-/// the report's [`LIVE_FAST_SETTING`].
-pub fn fast_method() -> (DirectionTableSize, HillaireOptions, ShadingRate) {
-    static METHOD: std::sync::OnceLock<(DirectionTableSize, HillaireOptions, ShadingRate)> =
-        std::sync::OnceLock::new();
+/// The fast method, as the report's [`LIVE_FAST_SETTING`] defines it.
+#[derive(Clone, Copy)]
+pub struct FastMethod {
+    /// The direction table's size.
+    pub size: DirectionTableSize,
+    /// Hillaire's options of the march.
+    pub options: HillaireOptions,
+    /// The rate the frame reads the table at.
+    pub rate: ShadingRate,
+}
+
+/// The fast method of the report's [`LIVE_FAST_SETTING`] (read once).
+pub fn fast_method() -> FastMethod {
+    static METHOD: std::sync::OnceLock<FastMethod> = std::sync::OnceLock::new();
     *METHOD.get_or_init(|| {
         let method = report::setting_named(LIVE_FAST_SETTING)
             .expect("the report has the live fast setting")
             .frame;
         match (method.table, method.hillaire) {
-            (Some(size), Some(options)) => (size, options, method.rate),
+            (Some(size), Some(options)) => FastMethod {
+                size,
+                options,
+                rate: method.rate,
+            },
             _ => unreachable!("{LIVE_FAST_SETTING} is a Hillaire setting"),
         }
     })
@@ -769,7 +782,7 @@ mod tests {
     /// an edge are read at every pixel).
     #[test]
     fn the_fast_frame_at_its_rate_matches_the_table_read_at_every_pixel() {
-        let (_, _, rate) = fast_method();
+        let rate = fast_method().rate;
         assert_ne!(
             rate,
             ShadingRate::Full,
