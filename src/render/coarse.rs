@@ -7,14 +7,16 @@
 //!
 //! The linear frame interpolates the points' radiance; the display frame interpolates the
 //! points' display codes (each channel's 8-bit code, rounded to the nearest), so that only the
-//! points go through the tone mapping. Between two points the two differ by the curvature of
+//! points go through the tone mapping: across a row of points in f32, then between rows in
+//! fixed point, 16 pixels per 16-bit lane vector ([`crate::simd::codes`]). Between two points the two differ by the curvature of
 //! the display transform over the step: within one code value where the radiance is smooth
 //! (`tests/shading_rate.rs` measures it).
 
 use super::tile::{TILE_HEIGHT, TILE_WIDTH};
+use crate::simd::codes::{blend_code, fixed_codes_x16, write_pixels_x16, LANE_OF_PIXEL};
 use crate::simd::Vec3x8;
 use std::fmt;
-use wide::f32x8;
+use wide::{f32x8, i16x16};
 
 /// How densely a frame is shaded: every pixel, or every second, fourth or eighth pixel in
 /// both directions where no edge is near.
@@ -60,14 +62,23 @@ const MAX_POINT_ROWS: usize = TILE_HEIGHT / 2 + 1;
 /// Packets of 8 pixels along a tile row.
 const TILE_PACKETS: usize = TILE_WIDTH / 8;
 
+/// Runs of 16 pixels along a tile row.
+const TILE_RUNS: usize = TILE_WIDTH / 16;
+
 /// A row of a tile's pixels, one channel, 8 pixels per lane vector.
 type TileRow = [f32x8; TILE_PACKETS];
 
-/// The first shading point of a cell and the weight of the next point, per pixel.
+/// A row of a tile's display codes, one channel, in fixed point 16 pixels per lane vector
+/// ([`crate::simd::codes`]).
+type CodeRow = [i16x16; TILE_RUNS];
+
+/// The first shading point of a cell and the weight of the next point, per pixel (also in
+/// 1/32768, `weight_q15`).
 #[derive(Clone, Copy, Debug, Default)]
 struct Cell {
     first: usize,
     weight: f32,
+    weight_q15: i16,
 }
 
 /// The shading points of one tile and the interpolation between them (working memory a
@@ -92,6 +103,10 @@ pub struct CoarseTile {
     /// `points` and `across`.
     codes: [[[f32; POINT_SLOTS]; 3]; MAX_POINT_ROWS],
     codes_across: [[TileRow; 3]; MAX_POINT_ROWS],
+    /// `codes_across` in fixed point plus half a code, and the step from each point row to
+    /// the next, `[point row][channel]`: a pixel row's codes are `(row + step·w) >> 6`.
+    code_rows: [[CodeRow; 3]; MAX_POINT_ROWS],
+    code_steps: [[CodeRow; 3]; MAX_POINT_ROWS],
     /// Whether the points are `x0 + i·step` up to one past a whole tile (none clamped), so
     /// that [`Self::interpolate_across`] may use the step's fixed lane pattern.
     regular: bool,
@@ -114,6 +129,8 @@ impl Default for CoarseTile {
             across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
             codes: [[[0.0; POINT_SLOTS]; 3]; MAX_POINT_ROWS],
             codes_across: [[[f32x8::ZERO; TILE_PACKETS]; 3]; MAX_POINT_ROWS],
+            code_rows: [[[i16x16::ZERO; TILE_RUNS]; 3]; MAX_POINT_ROWS],
+            code_steps: [[[i16x16::ZERO; TILE_RUNS]; 3]; MAX_POINT_ROWS],
             regular: false,
             step: 2,
             rows_for: (0, 0, 0, 0),
@@ -147,7 +164,12 @@ fn axis_points(
             d if d == step => (x - a) as f32 * per_pixel,
             d => (x - a) as f32 / d as f32,
         };
-        *cell = Cell { first: j, weight };
+        let weight_q15 = (weight * 32768.0).round().min(32767.0) as i16;
+        *cell = Cell {
+            first: j,
+            weight,
+            weight_q15,
+        };
     }
     n
 }
@@ -201,6 +223,20 @@ impl CoarseTile {
         (self.columns[self.n_columns - 1], self.rows[self.n_rows - 1])
     }
 
+    /// [`Self::reach`] of the tile [`Self::set_tile`] would set, without setting it: on each
+    /// axis `min(first + ⌈(last + 1 − first)/step⌉·step, image's last pixel)`.
+    pub fn reach_of(
+        (x0, x1): (usize, usize),
+        (y0, y1): (usize, usize),
+        (width, height): (usize, usize),
+        step: usize,
+    ) -> (usize, usize) {
+        let axis = |first: usize, last: usize, limit: usize| {
+            (first + (last + 1 - first).div_ceil(step) * step).min(limit)
+        };
+        (axis(x0, x1, width - 1), axis(y0, y1, height - 1))
+    }
+
     /// Sets the radiance of points `8·packet..` of point row `j` from the lanes of `l` (lanes
     /// past the row's points land in spare slots).
     pub fn set_points_x8(&mut self, j: usize, packet: usize, l: &Vec3x8) {
@@ -236,10 +272,75 @@ impl CoarseTile {
         }
     }
 
+    /// Takes the radiance (if `linear`) and the display codes (if `display`) of this tile's
+    /// points from `grid`, the tile being tile `tile` of tile row `band` of the grid's group
+    /// (set by [`Self::set_tile`] for that tile).
+    pub fn load_points(
+        &mut self,
+        grid: &PointGrid,
+        (band, tile): (usize, usize),
+        linear: bool,
+        display: bool,
+    ) {
+        let i0 = tile * (TILE_WIDTH / self.step);
+        let j0 = band * (TILE_HEIGHT / self.step);
+        let n = self.n_columns;
+        for j in 0..self.n_rows {
+            let first = (j0 + j) * grid.stride + i0;
+            if linear {
+                let rgb = &grid.linear[first..first + n];
+                for (c, out) in self.points[j].iter_mut().enumerate() {
+                    for (o, p) in out[..n].iter_mut().zip(rgb) {
+                        *o = p[c];
+                    }
+                }
+            }
+            if display {
+                let codes = &grid.codes[first..first + n];
+                for (c, shift) in [16, 8, 0].into_iter().enumerate() {
+                    for (o, p) in self.codes[j][c][..n].iter_mut().zip(codes) {
+                        *o = ((p >> shift) & 0xff) as f32;
+                    }
+                }
+            }
+        }
+    }
+
     /// Interpolates every point row to the tile's first `columns` pixel columns:
     /// `a + (b − a)·w` of the two points around each column, for the radiance if `linear`
-    /// and for the display codes if `display`.
+    /// and for the display codes if `display` (then also in fixed point, with the steps from
+    /// row to row).
     pub fn interpolate_across(&mut self, columns: usize, linear: bool, display: bool) {
+        self.interpolate_across_f32(columns, linear, display);
+        if display {
+            self.fix_code_rows();
+        }
+    }
+
+    /// The display codes across the tile in fixed point, each point row's plus half a code
+    /// (`code_rows`) and its step to the next (`code_steps`).
+    fn fix_code_rows(&mut self) {
+        let fixed = |row: &[TileRow; 3]| -> [CodeRow; 3] {
+            std::array::from_fn(|c| {
+                std::array::from_fn(|q| fixed_codes_x16(row[c][2 * q], row[c][2 * q + 1]))
+            })
+        };
+        let half = i16x16::splat(32);
+        let mut upper = fixed(&self.codes_across[0]);
+        for j in 0..self.n_rows - 1 {
+            let lower = fixed(&self.codes_across[j + 1]);
+            for c in 0..3 {
+                for q in 0..TILE_RUNS {
+                    self.code_rows[j][c][q] = upper[c][q] + half;
+                    self.code_steps[j][c][q] = lower[c][q] - upper[c][q];
+                }
+            }
+            upper = lower;
+        }
+    }
+
+    /// [`Self::interpolate_across`] in f32.
+    fn interpolate_across_f32(&mut self, columns: usize, linear: bool, display: bool) {
         let rows = self.n_rows;
         let jobs = [
             (linear, &self.points, &mut self.across),
@@ -277,43 +378,23 @@ impl CoarseTile {
         Vec3x8::new(channel(0), channel(1), channel(2))
     }
 
-    /// The interpolated display codes of pixels `8·packet..8·packet + 8` of pixel row `dy`,
-    /// each channel rounded to the nearest code and packed as 0x00RRGGBB.
-    #[inline]
-    pub fn display_x8(&self, dy: usize, packet: usize) -> [u32; 8] {
-        let cell = self.row_cells[dy];
-        let w = f32x8::splat(cell.weight);
-        let (upper, lower) = (
-            &self.codes_across[cell.first],
-            &self.codes_across[cell.first + 1],
-        );
-        let channel = |c: usize| {
-            let (a, b) = (upper[c][packet], lower[c][packet]);
-            (b - a).mul_add(w, a).fast_round_int()
-        };
-        let px: wide::i32x8 = (channel(0) << 16) | (channel(1) << 8) | channel(2);
-        px.to_array().map(|p| p as u32)
-    }
-
     /// Writes the interpolated display codes of pixel row `dy` into `out` (the tile's first
-    /// `out.len()` pixels of that row): [`Self::display_x8`] packet by packet.
+    /// `out.len()` pixels of that row), packed as 0x00RRGGBB: between the two point rows
+    /// around it at the row's weight, in fixed point 16 pixels at a time
+    /// ([`crate::simd::codes`]).
     #[inline]
     pub fn display_row(&self, dy: usize, out: &mut [u32]) {
         let cell = self.row_cells[dy];
-        let w = f32x8::splat(cell.weight);
-        let upper = &self.codes_across[cell.first];
-        let lower = &self.codes_across[cell.first + 1];
-        let rows = |c: usize| upper[c].iter().zip(lower[c].iter());
-        let packets = rows(0).zip(rows(1)).zip(rows(2));
-        for (chunk, ((r, g), b)) in out.chunks_mut(8).zip(packets) {
-            // Codes are finite, 0 to 255: the fast conversion (to nearest, ties to even, as in
-            // `display`) is exact.
-            let code = |(a, b): (&f32x8, &f32x8)| (*b - *a).mul_add(w, *a).fast_round_int();
-            let px: wide::i32x8 = (code(r) << 16) | (code(g) << 8) | code(b);
-            let px: [u32; 8] = bytemuck::cast(px);
-            if let Ok(chunk) = <&mut [u32; 8]>::try_from(&mut *chunk) {
-                *chunk = px;
+        let w = i16x16::splat(cell.weight_q15);
+        let (rows, steps) = (&self.code_rows[cell.first], &self.code_steps[cell.first]);
+        for (q, chunk) in out.chunks_mut(16).enumerate() {
+            let code = |c: usize| (rows[c][q] + steps[c][q].mul_scale_round(w)) >> 6;
+            let (r, g, b) = (code(0), code(1), code(2));
+            if let Ok(chunk) = <&mut [u32; 16]>::try_from(&mut *chunk) {
+                write_pixels_x16(r, g, b, chunk);
             } else {
+                let mut px = [0u32; 16];
+                write_pixels_x16(r, g, b, &mut px);
                 let n = chunk.len();
                 chunk.copy_from_slice(&px[..n]);
             }
@@ -321,16 +402,14 @@ impl CoarseTile {
     }
 
     /// The interpolated display code of pixel `(dx, dy)` (the scalar twin of
-    /// [`Self::display_x8`]).
+    /// [`Self::display_row`], [`blend_code`]).
     pub fn display(&self, dx: usize, dy: usize) -> u32 {
         let cell = self.row_cells[dy];
-        let (upper, lower) = (
-            &self.codes_across[cell.first],
-            &self.codes_across[cell.first + 1],
-        );
+        let (q, lane) = (dx / 16, LANE_OF_PIXEL[dx % 16]);
         let code = |c: usize| {
-            let (a, b) = (lane(&upper[c], dx), lane(&lower[c], dx));
-            (b - a).mul_add(cell.weight, a).round_ties_even() as u32
+            let row = self.code_rows[cell.first][c][q].as_array_ref()[lane];
+            let step = self.code_steps[cell.first][c][q].as_array_ref()[lane];
+            blend_code(row, step, cell.weight_q15) as u32
         };
         (code(0) << 16) | (code(1) << 8) | code(2)
     }
@@ -344,6 +423,117 @@ impl CoarseTile {
             let (a, b) = (lane(&upper[c], dx), lane(&lower[c], dx));
             (b - a).mul_add(cell.weight, a)
         })
+    }
+}
+
+/// Tile rows a frame at a reduced rate hands to one task: the shading points on the rows
+/// between its tile rows are shaded once for both.
+pub const GROUP_TILE_ROWS: usize = 4;
+
+/// The shading points of a group of up to [`GROUP_TILE_ROWS`] tile rows at one step, shared
+/// by its tiles: columns `min(i·step, width − 1)` for `i = 0..=⌈width/step⌉` and rows
+/// `min(y0 + j·step, height − 1)` up to the first at or past the group's last row plus one —
+/// the union of [`CoarseTile::set_tile`]'s points of every tile in the group (tiles start at
+/// multiples of the step), each shaded once. Points go in packets of 8 columns; a packet is
+/// shaded only if a tile shaded at the reduced rate reads it ([`Self::mark_tile`]).
+#[derive(Clone, Debug, Default)]
+pub struct PointGrid {
+    step: usize,
+    columns: Vec<usize>,
+    rows: Vec<usize>,
+    /// Points per row rounded up to whole packets.
+    stride: usize,
+    /// Display codes (0x00RRGGBB) and linear radiance, `[row · stride + column]`.
+    codes: Vec<u32>,
+    linear: Vec<[f32; 3]>,
+    /// Whether packet `p` of point row `j` is read, `[j · packets + p]`.
+    needed: Vec<bool>,
+}
+
+impl PointGrid {
+    /// Sets the points of the group of pixel rows `y0..=y_last` in an image of
+    /// `width × height` at `step` (2, 4 or 8), none of them needed yet.
+    ///
+    /// Panics unless `step` is 2, 4 or 8 and `y0` a multiple of [`TILE_HEIGHT`].
+    pub fn set_group(
+        &mut self,
+        (y0, y_last): (usize, usize),
+        (width, height): (usize, usize),
+        step: usize,
+    ) {
+        assert!(matches!(step, 2 | 4 | 8), "a shading step of {step}");
+        assert!(y0 % TILE_HEIGHT == 0 && y_last < height);
+        self.step = step;
+        self.columns.clear();
+        let n_columns = width.div_ceil(step) + 1;
+        self.columns
+            .extend((0..n_columns).map(|i| (i * step).min(width - 1)));
+        self.rows.clear();
+        let n_rows = (y_last + 1 - y0).div_ceil(step) + 1;
+        self.rows
+            .extend((0..n_rows).map(|j| (y0 + j * step).min(height - 1)));
+        self.stride = n_columns.div_ceil(8) * 8;
+        let points = self.stride * n_rows;
+        self.codes.resize(points, 0);
+        self.linear.resize(points, [0.0; 3]);
+        self.needed.clear();
+        self.needed.resize(self.packets() * n_rows, false);
+    }
+
+    /// Packets of 8 points per point row.
+    pub fn packets(&self) -> usize {
+        self.stride / 8
+    }
+
+    /// The pixel rows of the point rows.
+    pub fn rows(&self) -> &[usize] {
+        &self.rows
+    }
+
+    /// The pixel columns of the points of packet `p` (the last point repeated past the row's
+    /// end).
+    pub fn lane_columns(&self, p: usize) -> [usize; 8] {
+        let last = self.columns.len() - 1;
+        std::array::from_fn(|l| self.columns[(8 * p + l).min(last)])
+    }
+
+    /// The points of packet `p` that exist (8, or fewer in a row's last packet).
+    pub fn points_in_packet(&self, p: usize) -> std::ops::Range<usize> {
+        8 * p..(8 * p + 8).min(self.columns.len())
+    }
+
+    /// Marks the points of tile `tile` of tile row `band` of the group (its first point
+    /// column `tile · TILE_WIDTH/step`, first point row `band · TILE_HEIGHT/step`, and one
+    /// past each) as needed.
+    pub fn mark_tile(&mut self, band: usize, tile: usize) {
+        let (per_tile, per_band) = (TILE_WIDTH / self.step, TILE_HEIGHT / self.step);
+        let last_packet = (((tile + 1) * per_tile) / 8).min(self.packets() - 1);
+        let last_row = ((band + 1) * per_band).min(self.rows.len() - 1);
+        let packets = self.packets();
+        for j in band * per_band..=last_row {
+            self.needed[j * packets + tile * per_tile / 8..=j * packets + last_packet].fill(true);
+        }
+    }
+
+    /// Whether packet `p` of point row `j` is read by a tile.
+    pub fn needed(&self, j: usize, p: usize) -> bool {
+        self.needed[j * self.packets() + p]
+    }
+
+    /// Sets the display codes and the radiance of packet `p` of point row `j` from 8 lanes.
+    pub fn set_packet(&mut self, j: usize, p: usize, codes: [u32; 8], l: &Vec3x8) {
+        let i0 = j * self.stride + 8 * p;
+        self.codes[i0..i0 + 8].copy_from_slice(&codes);
+        let lanes = l.to_array().map(|c| c.to_array());
+        for (lane, rgb) in self.linear[i0..i0 + 8].iter_mut().enumerate() {
+            *rgb = [lanes[0][lane], lanes[1][lane], lanes[2][lane]];
+        }
+    }
+
+    /// Sets the display code and the radiance of point `i` of point row `j`.
+    pub fn set_point(&mut self, j: usize, i: usize, code: u32, rgb: [f32; 3]) {
+        self.codes[j * self.stride + i] = code;
+        self.linear[j * self.stride + i] = rgb;
     }
 }
 
@@ -414,6 +604,12 @@ mod tests {
         assert_eq!(edge.point_columns(), &[128, 132, 136, 140, 144, 148, 149]);
         assert_eq!(edge.point_rows(), &[96, 99]);
         assert_eq!(edge.reach(), (149, 99));
+        let of = CoarseTile::reach_of((128, 149), (96, 99), (150, 100), 4);
+        assert_eq!(of, edge.reach());
+        assert_eq!(
+            CoarseTile::reach_of((64, 127), (16, 31), (200, 100), 4),
+            tile.reach()
+        );
         // A ramp a + b·x + c·y is reproduced at every pixel of each tile.
         let ramp = |x: usize, y: usize| 0.5 + 0.25 * x as f32 + 0.125 * y as f32;
         let tiles = [
@@ -450,7 +646,9 @@ mod tests {
                         (red - 2.0 * want).abs() <= 1.0,
                         "({dx}, {dy}): {red} vs {want}"
                     );
-                    assert_eq!(t.display_x8(dy, dx / 8)[dx % 8], code, "({dx}, {dy})");
+                    let mut row = [0u32; TILE_WIDTH];
+                    t.display_row(dy, &mut row[..x1 + 1 - x0]);
+                    assert_eq!(row[dx], code, "({dx}, {dy})");
                 }
             }
         }

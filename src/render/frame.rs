@@ -9,7 +9,7 @@
 //! planet skips the ground and aerial perspective; a tile without the sun skips the disc.
 
 use super::camera::{Camera, ImagePlane, Projection};
-use super::coarse::{CoarseTile, ShadingRate};
+use super::coarse::{CoarseTile, PointGrid, ShadingRate, GROUP_TILE_ROWS};
 use super::direction_table::DirectionTable;
 use super::output::LinearImage;
 use super::packet::{PacketBatch, PacketCamera, PacketScene, MAX_PACKETS};
@@ -68,8 +68,8 @@ pub fn classify_tile(
 }
 
 /// The per-frame part of [`classify_tile`]: the camera, the directions to the planet's centre
-/// and to the sun, and the angular radii `asin(R/D)` of the planet and of the atmosphere
-/// (`None` for a sphere the camera is inside).
+/// and to the sun, and the cosine and sine of the angular radii `asin(R/D)` of the planet and
+/// of the atmosphere (`None` for a sphere the camera is inside) and of the sun's.
 #[derive(Clone, Copy)]
 struct TileClassifier<'a> {
     base: FrameBase<'a>,
@@ -77,13 +77,59 @@ struct TileClassifier<'a> {
     projection: Projection,
     to_centre: DVec3,
     sun: DVec3,
-    sun_radius: f64,
-    planet: Option<f64>,
-    atmosphere: Option<f64>,
+    sun_radius: CosSin,
+    planet: Option<CosSin>,
+    atmosphere: Option<CosSin>,
 }
 
 /// The margin (rad) of [`classify_tile`]'s angle tests.
 const CLASSIFY_MARGIN_RAD: f64 = 1e-4;
+
+/// An angle in [0, π] by its cosine and sine.
+#[derive(Clone, Copy, Debug)]
+struct CosSin {
+    cos: f64,
+    sin: f64,
+}
+
+impl CosSin {
+    fn of(angle: f64) -> CosSin {
+        let (sin, cos) = angle.sin_cos();
+        CosSin { cos, sin }
+    }
+
+    /// `self + other` (both in [0, π]), `None` if the sum reaches π or more.
+    fn plus(self, other: CosSin) -> Option<CosSin> {
+        // a + b < π ⟺ cos a > cos(π − b) = −cos b.
+        (self.cos > -other.cos).then_some(CosSin {
+            cos: self.cos * other.cos - self.sin * other.sin,
+            sin: self.sin * other.cos + self.cos * other.sin,
+        })
+    }
+
+    /// `self − other` (both in [0, π]), `None` if it is zero or less.
+    fn minus(self, other: CosSin) -> Option<CosSin> {
+        (self.cos < other.cos).then_some(CosSin {
+            cos: self.cos * other.cos + self.sin * other.sin,
+            sin: self.sin * other.cos - self.cos * other.sin,
+        })
+    }
+}
+
+/// The cone around the centre ray of the pixels `[x0, x1] × [y0, y1]` that holds their four
+/// corner rays: its axis (the normalised sum of the corner rays) and the cosine of its
+/// half-angle (the smallest cosine of a corner ray to the axis).
+fn corner_cone(camera: &Camera, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> (DVec3, f64) {
+    let corners = [
+        camera.ray(x0, y0),
+        camera.ray(x1, y0),
+        camera.ray(x0, y1),
+        camera.ray(x1, y1),
+    ];
+    let axis = (corners[0] + corners[1] + corners[2] + corners[3]).normalize();
+    let min_cos = corners.iter().map(|c| c.dot(axis)).fold(1.0, f64::min);
+    (axis, min_cos)
+}
 
 impl<'a> TileClassifier<'a> {
     fn new(
@@ -94,46 +140,51 @@ impl<'a> TileClassifier<'a> {
     ) -> TileClassifier<'a> {
         let distance = camera.position.length();
         let shell = &base.shell;
-        let radius = |r: f64| (r < distance).then(|| (r / distance).asin());
+        let radius = |r: f64| (r < distance).then(|| CosSin::of((r / distance).asin()));
         TileClassifier {
             base,
             camera,
             projection,
             to_centre: -camera.position / distance,
             sun,
-            sun_radius: base.atmosphere.sun_angular_radius_rad,
+            sun_radius: CosSin::of(base.atmosphere.sun_angular_radius_rad),
             planet: radius(shell.bottom_radius_km),
             atmosphere: radius(shell.top_radius_km),
         }
     }
 
-    /// The class of the tile whose pixel centres span `[x0, x1] × [y0, y1]`.
+    /// The class of the tile whose pixel centres span `[x0, x1] × [y0, y1]`: the angle tests
+    /// of [`classify_tile`] on cosines, `θ ≤ b ⟺ cos θ ≥ cos b` for angles in [0, π] (the
+    /// sums and differences of angles from their cosines and sines, no arc cosine).
     fn classify(&self, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> TileClass {
         if self.projection == Projection::Equirect {
             return classify_equirect_rows(&self.base, self.camera, self.sun, (y0, y1));
         }
-        let camera = self.camera;
-        let corners = [
-            camera.ray(x0, y0),
-            camera.ray(x1, y0),
-            camera.ray(x0, y1),
-            camera.ray(x1, y1),
-        ];
-        let axis = (corners[0] + corners[1] + corners[2] + corners[3]).normalize();
-        // The largest angle to the axis is that of the smallest cosine.
-        let min_cos = corners.iter().map(|c| c.dot(axis)).fold(1.0, f64::min);
-        let half_angle = min_cos.clamp(-1.0, 1.0).acos();
-        let angle_to_centre = axis.dot(self.to_centre).clamp(-1.0, 1.0).acos();
-        let may_meet = |limb: Option<f64>| {
-            limb.is_none_or(|limb| angle_to_centre <= half_angle + limb + CLASSIFY_MARGIN_RAD)
+        let (axis, min_cos) = corner_cone(self.camera, (x0, y0, x1, y1));
+        // The half-angle widened by the margin.
+        let cos = min_cos.clamp(-1.0, 1.0);
+        let half_angle = CosSin {
+            cos,
+            sin: (1.0 - cos * cos).max(0.0).sqrt(),
         };
-        let may_cross = |limb: Option<f64>| {
-            limb.is_some_and(|limb| {
-                (angle_to_centre - limb).abs() <= half_angle + CLASSIFY_MARGIN_RAD
+        let Some(reach) = half_angle.plus(CosSin::of(CLASSIFY_MARGIN_RAD)) else {
+            return TileClass::ALL;
+        };
+        let cos_to_centre = axis.dot(self.to_centre);
+        // θ ≤ reach + limb.
+        let within = |cos_theta: f64, limb: CosSin| {
+            reach.plus(limb).is_none_or(|bound| cos_theta >= bound.cos)
+        };
+        let may_meet = |limb: Option<CosSin>| limb.is_none_or(|l| within(cos_to_centre, l));
+        // limb − reach ≤ θ ≤ limb + reach.
+        let may_cross = |limb: Option<CosSin>| {
+            limb.is_some_and(|l| {
+                within(cos_to_centre, l)
+                    && l.minus(reach)
+                        .is_none_or(|bound| cos_to_centre <= bound.cos)
             })
         };
-        let sun = axis.dot(self.sun).clamp(-1.0, 1.0).acos()
-            <= half_angle + self.sun_radius + CLASSIFY_MARGIN_RAD;
+        let sun = within(axis.dot(self.sun), self.sun_radius);
         TileClass {
             atmosphere: may_meet(self.atmosphere),
             ground: may_meet(self.planet),
@@ -263,13 +314,14 @@ pub fn record_table_reads(
     let options = FrameOptions::default();
     let frame = Frame::new(scene, camera, sun, projection, options);
     let mut image = LinearImage::new(camera.width, camera.height);
+    // At every pixel, each task is one band of tile rows.
     let bands = image
         .rgb
-        .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
+        .par_chunks_mut(camera.width * 3 * frame.rows_per_task())
         .enumerate()
         .map(|(band, rows)| {
             let mut reads = RecordedReads::default();
-            with_row_buffers(|buffers| frame.shade_band(band, rows, buffers, &mut reads));
+            with_row_buffers(|buffers| frame.shade_task(band, rows, buffers, &mut reads));
             reads
         })
         .collect();
@@ -425,12 +477,13 @@ impl<'a> Frame<'a> {
     pub fn render_linear(&self, image: &mut LinearImage) {
         let camera = self.camera;
         debug_assert_eq!((camera.width, camera.height), (image.width, image.height));
+        let rows = self.rows_per_task();
         image
             .rgb
-            .par_chunks_mut(camera.width * 3 * TILE_HEIGHT)
+            .par_chunks_mut(camera.width * 3 * rows)
             .enumerate()
-            .for_each(|(band, rows)| {
-                with_row_buffers(|buffers| self.shade_band(band, rows, buffers, &mut DirectReads))
+            .for_each(|(task, rows)| {
+                with_row_buffers(|buffers| self.shade_task(task, rows, buffers, &mut DirectReads))
             });
     }
 
@@ -445,18 +498,19 @@ impl<'a> Frame<'a> {
         );
         let width = scratch.width;
         let display = Display::new(tone);
+        let rows = self.rows_per_task();
         scratch
             .rgb
-            .par_chunks_mut(width * 3 * TILE_HEIGHT)
-            .zip(out.par_chunks_mut(width * TILE_HEIGHT))
+            .par_chunks_mut(width * 3 * rows)
+            .zip(out.par_chunks_mut(width * rows))
             .enumerate()
-            .for_each(|(band, (linear, pixels))| {
+            .for_each(|(task, (linear, pixels))| {
                 let out = BandOut {
                     linear: Some(linear),
                     display: Some((pixels, &display)),
                 };
                 with_row_buffers(|buffers| {
-                    self.shade_band_into(band, out, buffers, &mut DirectReads)
+                    self.shade_task_into(task, out, buffers, &mut DirectReads)
                 });
             });
     }
@@ -466,15 +520,16 @@ impl<'a> Frame<'a> {
     pub fn render_display_only(&self, tone: &ToneMapping, out: &mut [u32]) {
         self.check_display_buffer(out);
         let display = Display::new(tone);
-        out.par_chunks_mut(self.camera.width * TILE_HEIGHT)
+        let rows = self.rows_per_task();
+        out.par_chunks_mut(self.camera.width * rows)
             .enumerate()
-            .for_each(|(band, pixels)| {
+            .for_each(|(task, pixels)| {
                 let out = BandOut {
                     linear: None,
                     display: Some((pixels, &display)),
                 };
                 with_row_buffers(|buffers| {
-                    self.shade_band_into(band, out, buffers, &mut DirectReads)
+                    self.shade_task_into(task, out, buffers, &mut DirectReads)
                 });
             });
     }
@@ -485,10 +540,10 @@ impl<'a> Frame<'a> {
         assert_eq!(out.len(), w * h, "display buffer size for {w}x{h}");
     }
 
-    /// Shades band `band` of tile rows into `rows` (RGB, whole image rows), tile by tile.
-    fn shade_band(
+    /// Shades task `task` ([`Self::rows_per_task`]) into `rows` (RGB, whole image rows).
+    fn shade_task(
         &self,
-        band: usize,
+        task: usize,
         rows: &mut [f32],
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
@@ -497,12 +552,44 @@ impl<'a> Frame<'a> {
             linear: Some(rows),
             display: None,
         };
-        self.shade_band_into(band, out, buffers, reads)
+        self.shade_task_into(task, out, buffers, reads)
     }
 
-    /// Shades band `band` of tile rows into `out`, tile by tile: linear RGB and/or tone-mapped
-    /// pixels, each tile row written as soon as it is shaded (in packets, the display pixels
-    /// straight from the packet's lanes); empty tiles get black without either.
+    /// Whether tiles without an edge are shaded at a reduced rate (perspective frames with
+    /// classification on).
+    fn coarse_tiles(&self) -> bool {
+        self.rate.step() > 1 && self.options.classify && self.projection == Projection::Perspective
+    }
+
+    /// Image rows per rayon task: a band of tile rows, or a group of them at a reduced rate
+    /// (whose shading points are shaded once for the group, [`PointGrid`]).
+    fn rows_per_task(&self) -> usize {
+        if self.coarse_tiles() {
+            TILE_HEIGHT * GROUP_TILE_ROWS
+        } else {
+            TILE_HEIGHT
+        }
+    }
+
+    /// Shades task `task` of the frame (rows `task · rows_per_task()..`) into `out`.
+    fn shade_task_into(
+        &self,
+        task: usize,
+        out: BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        if self.coarse_tiles() {
+            self.shade_group_into(task, out, buffers, reads)
+        } else {
+            self.shade_band_into(task, out, buffers, reads)
+        }
+    }
+
+    /// Shades band `band` of tile rows into `out`, tile by tile at every pixel: linear RGB
+    /// and/or tone-mapped pixels, each tile row written as soon as it is shaded (in packets,
+    /// the display pixels straight from the packet's lanes); empty tiles get black without
+    /// either.
     fn shade_band_into(
         &self,
         band: usize,
@@ -510,81 +597,157 @@ impl<'a> Frame<'a> {
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
     ) {
+        let width = self.camera.width;
+        let y0 = band * TILE_HEIGHT;
+        for x0 in (0..width).step_by(TILE_WIDTH) {
+            let x1 = (x0 + TILE_WIDTH).min(width) - 1;
+            self.shade_tile_full((x0, x1), y0, &mut out, buffers, reads);
+        }
+    }
+
+    /// Shades group `group` of [`GROUP_TILE_ROWS`] tile rows into `out` at the frame's reduced
+    /// rate: classifies every tile by the rectangle its shading points reach, shades the
+    /// points the tiles without an edge read (each once, [`PointGrid`]), then fills those
+    /// tiles from them ([`CoarseTile`]) and shades the others at every pixel.
+    fn shade_group_into(
+        &self,
+        group: usize,
+        mut out: BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        let camera = self.camera;
+        let width = camera.width;
+        let height = out.height(width);
+        let y0 = group * TILE_HEIGHT * GROUP_TILE_ROWS;
+        let step = self.rate.step();
+        let tiles = width.div_ceil(TILE_WIDTH);
+        let bands = height.div_ceil(TILE_HEIGHT);
+        let tile_columns = |t: usize| (t * TILE_WIDTH, ((t + 1) * TILE_WIDTH).min(width) - 1);
+        let band_rows = |b: usize| {
+            let first = y0 + b * TILE_HEIGHT;
+            (first, (first + TILE_HEIGHT).min(y0 + height) - 1)
+        };
+        let RowBuffers {
+            grid,
+            coarse: _,
+            classes,
+            ..
+        } = buffers;
+        grid.set_group((y0, y0 + height - 1), (width, camera.height), step);
+        classes.clear();
+        for b in 0..bands {
+            for t in 0..tiles {
+                let size = (width, camera.height);
+                let (x_end, y_end) =
+                    CoarseTile::reach_of(tile_columns(t), band_rows(b), size, step);
+                let class =
+                    self.classifier
+                        .classify((t * TILE_WIDTH, band_rows(b).0, x_end, y_end));
+                let reduced = class.atmosphere && !class.edge;
+                if reduced {
+                    grid.mark_tile(b, t);
+                }
+                classes.push(reduced.then_some(class));
+            }
+        }
+        let display = out.display.as_ref().map(|(_, display)| *display);
+        self.shade_grid_points(display, buffers, reads);
+        for b in 0..bands {
+            let (r0, r1) = (b * TILE_HEIGHT, (b * TILE_HEIGHT + TILE_HEIGHT).min(height));
+            let mut band = BandOut {
+                linear: out
+                    .linear
+                    .as_deref_mut()
+                    .map(|rows| &mut rows[r0 * width * 3..r1 * width * 3]),
+                display: out
+                    .display
+                    .as_mut()
+                    .map(|(pixels, display)| (&mut pixels[r0 * width..r1 * width], *display)),
+            };
+            for t in 0..tiles {
+                let columns = tile_columns(t);
+                if buffers.classes[b * tiles + t].is_some() {
+                    let coarse = &mut buffers.coarse;
+                    coarse.set_tile(columns, band_rows(b), (width, camera.height), step);
+                    debug_assert_eq!(
+                        coarse.reach(),
+                        CoarseTile::reach_of(columns, band_rows(b), (width, camera.height), step)
+                    );
+                    self.fill_tile_coarse((b, t), columns, &mut band, buffers);
+                } else {
+                    self.shade_tile_full(columns, band_rows(b).0, &mut band, buffers, reads);
+                }
+            }
+        }
+    }
+
+    /// Shades the tile of columns `x0..=x1` of the band starting at row `y0` (`out`) at every
+    /// pixel, classified by its own rectangle.
+    fn shade_tile_full(
+        &self,
+        (x0, x1): (usize, usize),
+        y0: usize,
+        out: &mut BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
         let (base, camera, sun) = (&self.base, self.camera, self.sun);
         let width = camera.width;
-        let y0 = band * TILE_HEIGHT;
         let band_height = out.height(width);
         // Scalar shading of a tile row without a linear output goes through this buffer.
         let mut row_buffer = [0.0f32; TILE_WIDTH * 3];
-        let step = self.rate.step();
-        let coarse_tiles =
-            step > 1 && self.options.classify && self.projection == Projection::Perspective;
-        for x0 in (0..width).step_by(TILE_WIDTH) {
-            let x1 = (x0 + TILE_WIDTH).min(width) - 1;
-            if coarse_tiles {
-                let coarse = &mut buffers.coarse;
-                let rows = (y0, y0 + band_height - 1);
-                coarse.set_tile((x0, x1), rows, (width, camera.height), step);
-                let (x_end, y_end) = coarse.reach();
-                let reach = (x0, y0, x_end, y_end);
-                let class = self.classifier.classify(reach);
-                if class.atmosphere && !class.edge {
-                    self.shade_tile_coarse(class, (x0, x1), &mut out, buffers, reads);
-                    continue;
+        let class = if self.options.classify {
+            let rect = (x0, y0, x1, y0 + band_height - 1);
+            self.classifier.classify(rect)
+        } else {
+            TileClass::ALL
+        };
+        let empty = !class.atmosphere && !class.sun;
+        for dy in 0..band_height {
+            let row = dy * width;
+            let linear = out
+                .linear
+                .as_deref_mut()
+                .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
+            let mut display = out
+                .display
+                .as_mut()
+                .map(|(pixels, enc)| (&mut pixels[row + x0..=row + x1], *enc));
+            let y = y0 + dy;
+            if empty {
+                // Empty space: black, nothing to shade.
+                if let Some(pixels) = linear {
+                    pixels.fill(0.0);
                 }
-            }
-            let class = if self.options.classify {
-                let rect = (x0, y0, x1, y0 + band_height - 1);
-                self.classifier.classify(rect)
+                if let Some((pixels, enc)) = display {
+                    pixels.fill(enc.black);
+                }
+            } else if self.options.simd {
+                self.shade_row_in_packets(class, y, x0, x1, linear, display, buffers, reads);
             } else {
-                TileClass::ALL
-            };
-            let empty = !class.atmosphere && !class.sun;
-            for dy in 0..band_height {
-                let row = dy * width;
-                let linear = out
-                    .linear
-                    .as_deref_mut()
-                    .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
-                let mut display = out
-                    .display
-                    .as_mut()
-                    .map(|(pixels, enc)| (&mut pixels[row + x0..=row + x1], *enc));
-                let y = y0 + dy;
-                if empty {
-                    // Empty space: black, nothing to shade.
-                    if let Some(pixels) = linear {
-                        pixels.fill(0.0);
-                    }
-                    if let Some((pixels, enc)) = display {
-                        pixels.fill(enc.black);
-                    }
-                } else if self.options.simd {
-                    self.shade_row_in_packets(class, y, x0, x1, linear, display, buffers, reads);
-                } else {
-                    let pixels = match linear {
-                        Some(pixels) => pixels,
-                        None => &mut row_buffer[..(x1 + 1 - x0) * 3],
-                    };
-                    for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
-                        let ray = camera.ray_in(self.projection, x, y);
-                        let mut l = match (self.source, self.scene) {
-                            (PixelSource::Table(table), _) if class.atmosphere => {
-                                table.radiance(base, ray, class.sun)
-                            }
-                            (PixelSource::PerPixel, Some(scene)) => {
-                                shade_in_tile(scene, class, camera.position, ray, sun)
-                            }
-                            _ => space_radiance(base, class, ray, sun),
-                        };
-                        if let Some((k, _)) = self.colour {
-                            l = k * l;
+                let pixels = match linear {
+                    Some(pixels) => pixels,
+                    None => &mut row_buffer[..(x1 + 1 - x0) * 3],
+                };
+                for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
+                    let ray = camera.ray_in(self.projection, x, y);
+                    let mut l = match (self.source, self.scene) {
+                        (PixelSource::Table(table), _) if class.atmosphere => {
+                            table.radiance(base, ray, class.sun)
                         }
-                        px.copy_from_slice(&l.as_vec3().to_array());
+                        (PixelSource::PerPixel, Some(scene)) => {
+                            shade_in_tile(scene, class, camera.position, ray, sun)
+                        }
+                        _ => space_radiance(base, class, ray, sun),
+                    };
+                    if let Some((k, _)) = self.colour {
+                        l = k * l;
                     }
-                    if let Some((out, enc)) = display.as_mut() {
-                        encode_rgb_to_u32(pixels, out, enc.tone);
-                    }
+                    px.copy_from_slice(&l.as_vec3().to_array());
+                }
+                if let Some((out, enc)) = display.as_mut() {
+                    encode_rgb_to_u32(pixels, out, enc.tone);
                 }
             }
         }
@@ -643,46 +806,22 @@ impl<'a> Frame<'a> {
         write_packets(&l[..packets], n, linear, display);
     }
 
-    /// Shades the tile of columns `x0..=x1` of band `out` at the frame's reduced rate: its
-    /// shading points (`class` is that of the rectangle they span), then every pixel
-    /// interpolated from them ([`CoarseTile`]).
-    fn shade_tile_coarse(
+    /// Fills tile `tile` of tile row `band` of the group (columns `x0..=x1` of band `out`,
+    /// its points set by [`CoarseTile::set_tile`]) from the group's shading points: every
+    /// pixel interpolated from them ([`CoarseTile`]).
+    fn fill_tile_coarse(
         &self,
-        class: TileClass,
+        (band, tile): (usize, usize),
         (x0, x1): (usize, usize),
         out: &mut BandOut,
         buffers: &mut RowBuffers,
-        reads: &mut impl TableReads,
     ) {
         let width = self.camera.width;
-        let n = x1 + 1 - x0;
-        let mut rows = [0usize; TILE_HEIGHT + 1];
-        let n_rows = buffers.coarse.point_rows().len();
-        rows[..n_rows].copy_from_slice(buffers.coarse.point_rows());
-        let mut columns = [0usize; TILE_WIDTH + 1];
-        let n_points = buffers.coarse.point_columns().len();
-        columns[..n_points].copy_from_slice(buffers.coarse.point_columns());
-        let packets = n_points.div_ceil(8);
-        let lane_columns: [[usize; 8]; MAX_PACKETS] = std::array::from_fn(|p| {
-            std::array::from_fn(|lane| columns[(8 * p + lane).min(n_points - 1)])
-        });
-        for (j, &y) in rows[..n_rows].iter().enumerate() {
-            self.shade_points(
-                class,
-                j,
-                y,
-                &columns[..n_points],
-                &lane_columns[..packets],
-                out,
-                buffers,
-                reads,
-            );
-        }
         let (linear, display) = (out.linear.is_some(), out.display.is_some());
-        buffers.coarse.interpolate_across(n, linear, display);
-        let band_height = out.height(width);
-        let coarse = &buffers.coarse;
-        for dy in 0..band_height {
+        let coarse = &mut buffers.coarse;
+        coarse.load_points(&buffers.grid, (band, tile), linear, display);
+        coarse.interpolate_across(x1 + 1 - x0, linear, display);
+        for dy in 0..out.height(width) {
             let row = dy * width;
             if let Some(rows) = out.linear.as_deref_mut() {
                 let pixels = &mut rows[(row + x0) * 3..(row + x1 + 1) * 3];
@@ -703,18 +842,14 @@ impl<'a> Frame<'a> {
         }
     }
 
-    /// Shades the shading points of point row `j` (pixel row `y`, columns `columns`, in
-    /// `lane_columns` 8 at a time) into the tile's [`CoarseTile`], with their display codes if
-    /// `out` has a display.
-    #[allow(clippy::too_many_arguments)] // the point row, its columns, outputs and buffers
-    fn shade_points(
+    /// Shades the needed shading points of the group ([`PointGrid::needed`]), runs of needed
+    /// packets of a point row up to [`MAX_PACKETS`] at a time, with their display codes if
+    /// `display`. Every point may see the ground (the ground is shaded only in lanes whose
+    /// ray meets it, so this equals the shading with its tile's class) and none the sun
+    /// (a tile that may see the sun holds an edge).
+    fn shade_grid_points(
         &self,
-        class: TileClass,
-        j: usize,
-        y: usize,
-        columns: &[usize],
-        lane_columns: &[[usize; 8]],
-        out: &BandOut,
+        display: Option<&Display>,
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
     ) {
@@ -722,60 +857,88 @@ impl<'a> Frame<'a> {
             batch,
             dirs,
             l,
-            coarse,
+            grid,
+            ..
         } = buffers;
-        if !self.options.simd {
-            for (i, &x) in columns.iter().enumerate() {
-                let ray = self.camera.ray_in(self.projection, x, y);
-                let mut rgb = match (self.source, self.scene) {
-                    (PixelSource::Table(table), _) => table.radiance(&self.base, ray, false),
-                    (PixelSource::PerPixel, Some(scene)) => {
-                        shade_in_tile(scene, class, self.camera.position, ray, self.sun)
-                    }
-                    (PixelSource::PerPixel, None) => {
-                        space_radiance(&self.base, class, ray, self.sun)
-                    }
-                };
-                if let Some((k, _)) = self.colour {
-                    rgb = k * rgb;
-                }
-                let rgb = rgb.as_vec3().to_array();
-                coarse.set_point(j, i, rgb);
-                if let Some((_, enc)) = &out.display {
-                    let mut code = [0u32];
-                    encode_rgb_to_u32(&rgb, &mut code, enc.tone);
-                    coarse.set_code(j, i, code[0]);
-                }
-            }
-            return;
-        }
+        let class = TileClass {
+            atmosphere: true,
+            ground: true,
+            sun: false,
+            edge: false,
+        };
         let camera = &self.packet_camera;
-        let packets = lane_columns.len();
-        let rays = self.rays.row(y);
-        match self.source {
-            PixelSource::Table(table) => {
-                for (l, cols) in l.iter_mut().zip(lane_columns) {
-                    let dir = rays.directions_at_fast(*cols);
-                    *l = table.radiance_x8(&self.packets, camera, &dir, false, reads);
+        let packets = grid.packets();
+        for j in 0..grid.rows().len() {
+            let y = grid.rows()[j];
+            if !self.options.simd {
+                for p in 0..packets {
+                    if !grid.needed(j, p) {
+                        continue;
+                    }
+                    let columns = grid.lane_columns(p);
+                    for i in grid.points_in_packet(p) {
+                        let x = columns[i - 8 * p];
+                        let ray = self.camera.ray_in(self.projection, x, y);
+                        let mut rgb = match (self.source, self.scene) {
+                            (PixelSource::Table(table), _) => {
+                                table.radiance(&self.base, ray, false)
+                            }
+                            (PixelSource::PerPixel, Some(scene)) => {
+                                shade_in_tile(scene, class, self.camera.position, ray, self.sun)
+                            }
+                            (PixelSource::PerPixel, None) => {
+                                space_radiance(&self.base, class, ray, self.sun)
+                            }
+                        };
+                        if let Some((k, _)) = self.colour {
+                            rgb = k * rgb;
+                        }
+                        let rgb = rgb.as_vec3().to_array();
+                        let mut code = [0u32];
+                        if let Some(display) = display {
+                            encode_rgb_to_u32(&rgb, &mut code, display.tone);
+                        }
+                        grid.set_point(j, i, code[0], rgb);
+                    }
                 }
+                continue;
             }
-            PixelSource::PerPixel => {
-                for (dir, cols) in dirs.iter_mut().zip(lane_columns) {
-                    *dir = rays.directions_at(*cols);
+            let rays = self.rays.row(y);
+            let mut p = 0;
+            while p < packets {
+                if !grid.needed(j, p) {
+                    p += 1;
+                    continue;
                 }
-                let (dirs, l) = (&dirs[..packets], &mut l[..packets]);
-                let ground = class.ground;
-                self.packets
-                    .radiance_packets(batch, camera, dirs, ground, false, reads, l);
-            }
-        }
-        for (p, l) in l[..packets].iter_mut().enumerate() {
-            if let Some((_, k)) = &self.colour {
-                *l = k.apply(*l);
-            }
-            coarse.set_points_x8(j, p, l);
-            if let Some((_, enc)) = &out.display {
-                coarse.set_codes_x8(j, p, enc.encoder.encode_x8(l));
+                // A run of needed packets, at most a batch.
+                let first = p;
+                while p < packets && p - first < MAX_PACKETS && grid.needed(j, p) {
+                    p += 1;
+                }
+                let n = p - first;
+                match self.source {
+                    PixelSource::Table(table) => {
+                        for (k, l) in l[..n].iter_mut().enumerate() {
+                            let dir = rays.directions_at_fast(grid.lane_columns(first + k));
+                            *l = table.radiance_x8(&self.packets, camera, &dir, false, reads);
+                        }
+                    }
+                    PixelSource::PerPixel => {
+                        for (k, dir) in dirs[..n].iter_mut().enumerate() {
+                            *dir = rays.directions_at(grid.lane_columns(first + k));
+                        }
+                        let (dirs, l) = (&dirs[..n], &mut l[..n]);
+                        self.packets
+                            .radiance_packets(batch, camera, dirs, true, false, reads, l);
+                    }
+                }
+                for (k, l) in l[..n].iter_mut().enumerate() {
+                    if let Some((_, k)) = &self.colour {
+                        *l = k.apply(*l);
+                    }
+                    let codes = display.map_or([0; 8], |d| d.encoder.encode_x8(l));
+                    grid.set_packet(j, first + k, codes, l);
+                }
             }
         }
     }
@@ -834,6 +997,10 @@ struct RowBuffers {
     dirs: [Vec3x8; MAX_PACKETS],
     l: [Vec3x8; MAX_PACKETS],
     coarse: Box<CoarseTile>,
+    /// The shading points of a group of tile rows at a reduced rate, and which of its tiles
+    /// (`[band · tiles + tile]`) are filled from them (with their class).
+    grid: PointGrid,
+    classes: Vec<Option<TileClass>>,
 }
 
 /// The display transform of a frame: the tone mapping (for the scalar path), its packet
@@ -1078,4 +1245,84 @@ pub fn replay_table_reads(scene: &Scene, camera: &PacketCamera, bands: &[Recorde
             sum.reduce_add()
         })
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::atmosphere::Atmosphere;
+    use crate::mapping::TableSizes;
+    use crate::render::camera::{sun_direction, View, NAMED_VIEWS};
+    use crate::tables::Precision;
+    use crate::testing::{random_table_set, SplitMix64};
+
+    /// The angle tests of [`classify_tile`]'s doc, with arc cosines (the reference).
+    fn classify_by_angles(c: &TileClassifier, rect: (usize, usize, usize, usize)) -> TileClass {
+        let (axis, min_cos) = corner_cone(c.camera, rect);
+        let half = min_cos.clamp(-1.0, 1.0).acos() + CLASSIFY_MARGIN_RAD;
+        let angle = |d: DVec3| axis.dot(d).clamp(-1.0, 1.0).acos();
+        let limb = |l: Option<CosSin>| l.map(|l| l.sin.atan2(l.cos));
+        let to_centre = angle(c.to_centre);
+        let may_meet = |l: Option<f64>| l.is_none_or(|l| to_centre <= half + l);
+        let may_cross = |l: Option<f64>| l.is_some_and(|l| (to_centre - l).abs() <= half);
+        let (planet, atmosphere) = (limb(c.planet), limb(c.atmosphere));
+        let sun = angle(c.sun) <= half + limb(Some(c.sun_radius)).unwrap();
+        TileClass {
+            atmosphere: may_meet(atmosphere),
+            ground: may_meet(planet),
+            sun,
+            edge: sun || may_cross(planet) || may_cross(atmosphere),
+        }
+    }
+
+    /// The cosine tests decide as the angle tests on the tiles and the reduced-rate reach
+    /// rectangles of every named view and of random poses, at 1280×720 and 3840×2160.
+    #[test]
+    fn cosine_tests_decide_as_the_angle_tests() {
+        let atm = Atmosphere::preset("earth").unwrap().rgb();
+        let sizes = TableSizes::default().scaled(0.25);
+        let set = random_table_set(sizes, Precision::F32, 1, 0.0..1.0, 0);
+        let base = FrameBase {
+            shell: set.shell,
+            sizes,
+            transmittance: &set.transmittance,
+            atmosphere: &atm,
+            colour_matrices: None,
+        };
+        let mut rng = SplitMix64::new(7);
+        let mut views: Vec<View> = NAMED_VIEWS.iter().map(|(_, v)| *v).collect();
+        for _ in 0..24 {
+            views.push(View {
+                altitude_km: 10f64.powf(rng.range(-3.0, 6.0)),
+                view_zenith_deg: rng.range(0.0, 180.0),
+                view_azimuth_deg: rng.range(0.0, 360.0),
+                sun_zenith_deg: rng.range(0.0, 180.0),
+                sun_azimuth_deg: rng.range(0.0, 360.0),
+                fov_deg: rng.range(1.0, 120.0),
+            });
+        }
+        let (mut tiles, mut differ) = (0, 0);
+        for view in &views {
+            for (w, h) in [(1280, 720), (3840, 2160)] {
+                let camera = Camera::new(view, set.shell.bottom_radius_km, w, h);
+                let sun = sun_direction(view);
+                let c = TileClassifier::new(base, &camera, sun, Projection::Perspective);
+                for y0 in (0..h).step_by(TILE_HEIGHT) {
+                    for x0 in (0..w).step_by(TILE_WIDTH) {
+                        let (x1, y1) =
+                            ((x0 + TILE_WIDTH).min(w) - 1, (y0 + TILE_HEIGHT).min(h) - 1);
+                        let reach = ((x1 + 8).min(w - 1), (y1 + 8).min(h - 1));
+                        for rect in [(x0, y0, x1, y1), (x0, y0, reach.0, reach.1)] {
+                            tiles += 1;
+                            if c.classify(rect) != classify_by_angles(&c, rect) {
+                                differ += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Rounding may flip a test within ~1e-12 rad of its bound: never more than 1 in 10⁵.
+        assert!(differ * 100_000 <= tiles, "{differ} of {tiles} rectangles");
+    }
 }

@@ -1,4 +1,5 @@
-//! Unchecked reads of table texels: the only `unsafe` code of the crate. Each is an
+//! Unchecked reads of table texels: the crate's only `unsafe fn`s (the other `unsafe` code
+//! is [`super::codes`]' AVX2 intrinsics, which read no memory). Each is an
 //! `unsafe fn` whose contract the samplers of [`super::lanes`] meet by construction: their
 //! tables have private sizes checked against their data when built, and every tap index they
 //! form is clamped into the table first (docs/ARCHITECTURE.md, § Lane layouts and soundness).

@@ -12,14 +12,17 @@
 //! * [`lanes`]: the tables' cuts in the renderer's lane layout, each with its scalar and its
 //!   8-lane sampler; [`lanes::full`] the lane twins of the full-table lookups.
 //! * [`blend`]: the interpolation arithmetic the samplers share (a leaf).
+//! * [`codes`]: display codes 16 pixels at a time in fixed-point 16-bit lanes (the reduced
+//!   shading rate's interpolation).
 //! * [`gather`]: the unchecked texel reads the samplers are built on, the crate's only
-//!   `unsafe` code.
+//!   `unsafe fn`s (the only other `unsafe` code: [`codes`]' AVX2 intrinsics).
 //! * [`vec3`]: [`Vec3x8`], 8 vectors or RGB triplets.
 //!
 //! Masks are comparison masks (all bits set = true), as returned by `wide`'s `cmp_*`; a lane
 //! is "true" when its sign bit is set (what `blend` reads).
 
 pub mod blend;
+pub mod codes;
 pub mod gather;
 pub mod lanes;
 pub mod mapping;
