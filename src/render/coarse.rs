@@ -237,27 +237,6 @@ impl CoarseTile {
         (axis(x0, x1, width - 1), axis(y0, y1, height - 1))
     }
 
-    /// Sets the radiance of points `8·packet..` of point row `j` from the lanes of `l` (lanes
-    /// past the row's points land in spare slots).
-    pub fn set_points_x8(&mut self, j: usize, packet: usize, l: &Vec3x8) {
-        let i0 = 8 * packet;
-        for (c, lanes) in l.to_array().iter().enumerate() {
-            self.points[j][c][i0..i0 + 8].copy_from_slice(&lanes.to_array());
-        }
-    }
-
-    /// Sets the display codes of points `8·packet..` of point row `j` from the 0x00RRGGBB
-    /// pixels of 8 lanes (lanes past the row's points land in spare slots).
-    pub fn set_codes_x8(&mut self, j: usize, packet: usize, pixels: [u32; 8]) {
-        let i0 = 8 * packet;
-        let px = wide::i32x8::from(pixels.map(|p| p as i32));
-        let mask = wide::i32x8::splat(0xff);
-        for (c, shift) in [16, 8, 0].into_iter().enumerate() {
-            let code = f32x8::from_i32x8((px >> shift) & mask);
-            self.codes[j][c][i0..i0 + 8].copy_from_slice(&code.to_array());
-        }
-    }
-
     /// Sets the radiance of point `i` of point row `j`.
     pub fn set_point(&mut self, j: usize, i: usize, rgb: [f32; 3]) {
         for (c, v) in rgb.into_iter().enumerate() {
@@ -588,6 +567,50 @@ fn across_regular<const STEP: usize>(p: &[f32; POINT_SLOTS], out: &mut TileRow) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A group's grid holds every tile's points at the indices `load_points` reads, and marks
+    /// the packets and rows of the tiles that read them, for image sizes that end mid-tile.
+    #[test]
+    fn the_group_grid_holds_every_tiles_points() {
+        for (width, height) in [(1280, 720), (150, 100), (3840, 2160), (65, 17), (200, 33)] {
+            for step in [2, 4, 8] {
+                let group_rows = TILE_HEIGHT * GROUP_TILE_ROWS;
+                for y0 in (0..height).step_by(group_rows) {
+                    let y_last = (y0 + group_rows).min(height) - 1;
+                    let mut grid = PointGrid::default();
+                    grid.set_group((y0, y_last), (width, height), step);
+                    let mut tile = CoarseTile::default();
+                    let bands = (y_last + 1 - y0).div_ceil(TILE_HEIGHT);
+                    for b in 0..bands {
+                        let rows = (
+                            y0 + b * TILE_HEIGHT,
+                            (y0 + (b + 1) * TILE_HEIGHT).min(height) - 1,
+                        );
+                        for t in 0..width.div_ceil(TILE_WIDTH) {
+                            let columns = (t * TILE_WIDTH, ((t + 1) * TILE_WIDTH).min(width) - 1);
+                            tile.set_tile(columns, rows, (width, height), step);
+                            let i0 = t * (TILE_WIDTH / step);
+                            let j0 = b * (TILE_HEIGHT / step);
+                            let n = tile.point_columns().len();
+                            assert_eq!(tile.point_columns(), &grid.columns[i0..i0 + n]);
+                            let m = tile.point_rows().len();
+                            assert_eq!(tile.point_rows(), &grid.rows[j0..j0 + m]);
+                            assert_eq!(
+                                tile.reach(),
+                                CoarseTile::reach_of(columns, rows, (width, height), step)
+                            );
+                            grid.mark_tile(b, t);
+                            for j in j0..j0 + m {
+                                for i in i0..i0 + n {
+                                    assert!(grid.needed(j, i / 8), "{width}x{height} {step}");
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 
     /// Points at the tile's first pixel, every step and one past its end (clamped to the
     /// image), and a linear ramp interpolated exactly, in lanes as in the scalar twin.

@@ -630,12 +630,11 @@ impl<'a> Frame<'a> {
         };
         let RowBuffers {
             grid,
-            coarse: _,
-            classes,
+            reduced_tiles,
             ..
         } = buffers;
         grid.set_group((y0, y0 + height - 1), (width, camera.height), step);
-        classes.clear();
+        reduced_tiles.clear();
         for b in 0..bands {
             for t in 0..tiles {
                 let size = (width, camera.height);
@@ -648,7 +647,7 @@ impl<'a> Frame<'a> {
                 if reduced {
                     grid.mark_tile(b, t);
                 }
-                classes.push(reduced.then_some(class));
+                reduced_tiles.push(reduced);
             }
         }
         let display = out.display.as_ref().map(|(_, display)| *display);
@@ -667,7 +666,7 @@ impl<'a> Frame<'a> {
             };
             for t in 0..tiles {
                 let columns = tile_columns(t);
-                if buffers.classes[b * tiles + t].is_some() {
+                if buffers.reduced_tiles[b * tiles + t] {
                     let coarse = &mut buffers.coarse;
                     coarse.set_tile(columns, band_rows(b), (width, camera.height), step);
                     debug_assert_eq!(
@@ -871,36 +870,7 @@ impl<'a> Frame<'a> {
         for j in 0..grid.rows().len() {
             let y = grid.rows()[j];
             if !self.options.simd {
-                for p in 0..packets {
-                    if !grid.needed(j, p) {
-                        continue;
-                    }
-                    let columns = grid.lane_columns(p);
-                    for i in grid.points_in_packet(p) {
-                        let x = columns[i - 8 * p];
-                        let ray = self.camera.ray_in(self.projection, x, y);
-                        let mut rgb = match (self.source, self.scene) {
-                            (PixelSource::Table(table), _) => {
-                                table.radiance(&self.base, ray, false)
-                            }
-                            (PixelSource::PerPixel, Some(scene)) => {
-                                shade_in_tile(scene, class, self.camera.position, ray, self.sun)
-                            }
-                            (PixelSource::PerPixel, None) => {
-                                space_radiance(&self.base, class, ray, self.sun)
-                            }
-                        };
-                        if let Some((k, _)) = self.colour {
-                            rgb = k * rgb;
-                        }
-                        let rgb = rgb.as_vec3().to_array();
-                        let mut code = [0u32];
-                        if let Some(display) = display {
-                            encode_rgb_to_u32(&rgb, &mut code, display.tone);
-                        }
-                        grid.set_point(j, i, code[0], rgb);
-                    }
-                }
+                self.shade_grid_row_scalar(display, grid, j, class);
                 continue;
             }
             let rays = self.rays.row(y);
@@ -933,12 +903,52 @@ impl<'a> Frame<'a> {
                     }
                 }
                 for (k, l) in l[..n].iter_mut().enumerate() {
-                    if let Some((_, k)) = &self.colour {
-                        *l = k.apply(*l);
+                    if let Some((_, matrix)) = &self.colour {
+                        *l = matrix.apply(*l);
                     }
                     let codes = display.map_or([0; 8], |d| d.encoder.encode_x8(l));
                     grid.set_packet(j, first + k, codes, l);
                 }
+            }
+        }
+    }
+
+    /// The scalar twin of [`Self::shade_grid_points`] for point row `j` of `grid`: each
+    /// needed point through [`Camera::ray_in`] and [`shade_in_tile`] (or the table's scalar
+    /// read) in tiles of class `class`.
+    fn shade_grid_row_scalar(
+        &self,
+        display: Option<&Display>,
+        grid: &mut PointGrid,
+        j: usize,
+        class: TileClass,
+    ) {
+        let y = grid.rows()[j];
+        for p in 0..grid.packets() {
+            if !grid.needed(j, p) {
+                continue;
+            }
+            let columns = grid.lane_columns(p);
+            for i in grid.points_in_packet(p) {
+                let ray = self.camera.ray_in(self.projection, columns[i - 8 * p], y);
+                let mut rgb = match (self.source, self.scene) {
+                    (PixelSource::Table(table), _) => table.radiance(&self.base, ray, false),
+                    (PixelSource::PerPixel, Some(scene)) => {
+                        shade_in_tile(scene, class, self.camera.position, ray, self.sun)
+                    }
+                    (PixelSource::PerPixel, None) => {
+                        space_radiance(&self.base, class, ray, self.sun)
+                    }
+                };
+                if let Some((k, _)) = self.colour {
+                    rgb = k * rgb;
+                }
+                let rgb = rgb.as_vec3().to_array();
+                let mut code = [0u32];
+                if let Some(display) = display {
+                    encode_rgb_to_u32(&rgb, &mut code, display.tone);
+                }
+                grid.set_point(j, i, code[0], rgb);
             }
         }
     }
@@ -998,9 +1008,9 @@ struct RowBuffers {
     l: [Vec3x8; MAX_PACKETS],
     coarse: Box<CoarseTile>,
     /// The shading points of a group of tile rows at a reduced rate, and which of its tiles
-    /// (`[band · tiles + tile]`) are filled from them (with their class).
+    /// (`[band · tiles + tile]`) are filled from them.
     grid: PointGrid,
-    classes: Vec<Option<TileClass>>,
+    reduced_tiles: Vec<bool>,
 }
 
 /// The display transform of a frame: the tone mapping (for the scalar path), its packet
