@@ -8,9 +8,12 @@
 //! The linear frame interpolates the points' radiance; the display frame interpolates the
 //! points' display codes (each channel's 8-bit code, rounded to the nearest), so that only the
 //! points go through the tone mapping: across a row of points in f32, then between rows in
-//! fixed point, 16 pixels per 16-bit lane vector ([`crate::simd::codes`]). Between two points the two differ by the curvature of
-//! the display transform over the step: within one code value where the radiance is smooth
-//! (`tests/shading_rate.rs` measures it).
+//! fixed point, 16 pixels per 16-bit lane vector ([`crate::simd::codes`]). Between two points
+//! the two differ by the curvature of the display transform over the step: within one code
+//! value where the radiance is smooth (`tests/shading_rate.rs` measures it).
+//!
+//! A frame at a reduced rate shades each shading point once per group of tile rows
+//! ([`PointGrid`]) and fills each tile from them.
 
 use super::tile::{TILE_HEIGHT, TILE_WIDTH};
 use crate::simd::codes::{blend_code, fixed_codes_x16, write_pixels_x16, LANE_OF_PIXEL};
