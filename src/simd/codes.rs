@@ -51,7 +51,7 @@ pub fn fixed_codes_x16(first: f32x8, second: f32x8) -> i16x16 {
 /// lane 0 to 255) in the lane order [`PIXEL_OF_LANE`].
 #[inline(always)]
 pub fn write_pixels_x16(r: i16x16, g: i16x16, b: i16x16, out: &mut [u32; 16]) {
-    let low = b | (g << 8);
+    let low: i16x16 = b | (g << 8_i32);
     #[cfg(target_feature = "avx2")]
     {
         use std::arch::x86_64::{__m256i, _mm256_unpackhi_epi16, _mm256_unpacklo_epi16};
