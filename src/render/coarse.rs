@@ -502,13 +502,24 @@ impl PointGrid {
         self.needed[j * self.packets() + p]
     }
 
-    /// Sets the display codes and the radiance of packet `p` of point row `j` from 8 lanes.
-    pub fn set_packet(&mut self, j: usize, p: usize, codes: [u32; 8], l: &Vec3x8) {
+    /// Sets the display codes and/or the radiance of packet `p` of point row `j` from 8
+    /// lanes (a frame without a linear output stores no radiance).
+    pub fn set_packet(
+        &mut self,
+        j: usize,
+        p: usize,
+        codes: Option<[u32; 8]>,
+        radiance: Option<&Vec3x8>,
+    ) {
         let i0 = j * self.stride + 8 * p;
-        self.codes[i0..i0 + 8].copy_from_slice(&codes);
-        let lanes = l.to_array().map(|c| c.to_array());
-        for (lane, rgb) in self.linear[i0..i0 + 8].iter_mut().enumerate() {
-            *rgb = [lanes[0][lane], lanes[1][lane], lanes[2][lane]];
+        if let Some(codes) = codes {
+            self.codes[i0..i0 + 8].copy_from_slice(&codes);
+        }
+        if let Some(l) = radiance {
+            let lanes = l.to_array().map(|c| c.to_array());
+            for (lane, rgb) in self.linear[i0..i0 + 8].iter_mut().enumerate() {
+                *rgb = [lanes[0][lane], lanes[1][lane], lanes[2][lane]];
+            }
         }
     }
 

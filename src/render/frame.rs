@@ -651,7 +651,7 @@ impl<'a> Frame<'a> {
             }
         }
         let display = out.display.as_ref().map(|(_, display)| *display);
-        self.shade_grid_points(display, buffers, reads);
+        self.shade_grid_points(out.linear.is_some(), display, buffers, reads);
         for b in 0..bands {
             let (r0, r1) = (b * TILE_HEIGHT, (b * TILE_HEIGHT + TILE_HEIGHT).min(height));
             let mut band = BandOut {
@@ -691,7 +691,7 @@ impl<'a> Frame<'a> {
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
     ) {
-        let (base, camera, sun) = (&self.base, self.camera, self.sun);
+        let camera = self.camera;
         let width = camera.width;
         let band_height = out.height(width);
         // Scalar shading of a tile row without a linear output goes through this buffer.
@@ -731,19 +731,7 @@ impl<'a> Frame<'a> {
                 };
                 for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
                     let ray = camera.ray_in(self.projection, x, y);
-                    let mut l = match (self.source, self.scene) {
-                        (PixelSource::Table(table), _) if class.atmosphere => {
-                            table.radiance(base, ray, class.sun)
-                        }
-                        (PixelSource::PerPixel, Some(scene)) => {
-                            shade_in_tile(scene, class, camera.position, ray, sun)
-                        }
-                        _ => space_radiance(base, class, ray, sun),
-                    };
-                    if let Some((k, _)) = self.colour {
-                        l = k * l;
-                    }
-                    px.copy_from_slice(&l.as_vec3().to_array());
+                    px.copy_from_slice(&self.scalar_radiance(class, ray));
                 }
                 if let Some((out, enc)) = display.as_mut() {
                     encode_rgb_to_u32(pixels, out, enc.tone);
@@ -848,6 +836,7 @@ impl<'a> Frame<'a> {
     /// (a tile that may see the sun holds an edge).
     fn shade_grid_points(
         &self,
+        linear: bool,
         display: Option<&Display>,
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
@@ -906,11 +895,29 @@ impl<'a> Frame<'a> {
                     if let Some((_, matrix)) = &self.colour {
                         *l = matrix.apply(*l);
                     }
-                    let codes = display.map_or([0; 8], |d| d.encoder.encode_x8(l));
-                    grid.set_packet(j, first + k, codes, l);
+                    let codes = display.map(|d| d.encoder.encode_x8(l));
+                    grid.set_packet(j, first + k, codes, linear.then_some(&*l));
                 }
             }
         }
+    }
+
+    /// The radiance of pixel ray `ray` in a tile of class `class` by the scalar path (the
+    /// table's scalar read, [`shade_in_tile`], or empty space), through the frame's colour
+    /// matrix.
+    fn scalar_radiance(&self, class: TileClass, ray: DVec3) -> [f32; 3] {
+        let (base, sun) = (&self.base, self.sun);
+        let l = match (self.source, self.scene) {
+            (PixelSource::Table(table), _) if class.atmosphere => {
+                table.radiance(base, ray, class.sun)
+            }
+            (PixelSource::PerPixel, Some(scene)) => {
+                shade_in_tile(scene, class, self.camera.position, ray, sun)
+            }
+            _ => space_radiance(base, class, ray, sun),
+        };
+        let l = self.colour.map_or(l, |(k, _)| k * l);
+        l.as_vec3().to_array()
     }
 
     /// The scalar twin of [`Self::shade_grid_points`] for point row `j` of `grid`: each
@@ -931,19 +938,7 @@ impl<'a> Frame<'a> {
             let columns = grid.lane_columns(p);
             for i in grid.points_in_packet(p) {
                 let ray = self.camera.ray_in(self.projection, columns[i - 8 * p], y);
-                let mut rgb = match (self.source, self.scene) {
-                    (PixelSource::Table(table), _) => table.radiance(&self.base, ray, false),
-                    (PixelSource::PerPixel, Some(scene)) => {
-                        shade_in_tile(scene, class, self.camera.position, ray, self.sun)
-                    }
-                    (PixelSource::PerPixel, None) => {
-                        space_radiance(&self.base, class, ray, self.sun)
-                    }
-                };
-                if let Some((k, _)) = self.colour {
-                    rgb = k * rgb;
-                }
-                let rgb = rgb.as_vec3().to_array();
+                let rgb = self.scalar_radiance(class, ray);
                 let mut code = [0u32];
                 if let Some(display) = display {
                     encode_rgb_to_u32(&rgb, &mut code, display.tone);
