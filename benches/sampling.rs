@@ -196,7 +196,7 @@ fn sampling(c: &mut Criterion) {
     let mu_s = p.dot(sun_direction(&view)) / p.length();
     let slice = CameraSlice::new(&f32_tables, p.length(), mu_s);
     let slab = ScatteringSlab::at_radius_texel(&f32_tables, 0);
-    let t = &f32_tables.transmittance;
+    let t = f32_tables.transmittance.transmittance();
     let row = LaneRow::at(t, 0.5 / t.height as f64);
 
     let mut g = c.benchmark_group("cuts");

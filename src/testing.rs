@@ -13,7 +13,9 @@ use crate::atmosphere::{stress, Atmosphere, BandAtmosphere};
 use crate::mapping::{Shell, TableSizes};
 use crate::precompute::{precompute, Orders, PrecomputeOptions};
 use crate::reference::rng::splitmix64;
-use crate::tables::{Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use crate::tables::{
+    Precision, ScatteringTable, Table2, Table4, TableSet, TransmittanceTable, CHANNELS,
+};
 use glam::DVec3;
 use std::ffi::{OsStr, OsString};
 use std::fmt::Debug;
@@ -197,11 +199,11 @@ pub fn random_table_set(
         sizes,
         parameter_hash,
         orders: 4,
-        transmittance: Table2 {
+        transmittance: TransmittanceTable::from_optical_depth(Table2 {
             width: sizes.transmittance_mu,
             height: sizes.transmittance_r,
             data: transmittance,
-        },
+        }),
         irradiance: Table2 {
             width: sizes.irradiance_mu_s,
             height: sizes.irradiance_r,
@@ -377,7 +379,12 @@ mod tests {
         let b = random_table_set(sizes, Precision::F32, 3, -1.0..3.0, 9);
         assert_eq!(a, b);
         assert_eq!(a.parameter_hash, 9);
-        assert!(a.transmittance.data.iter().all(|x| (-1.0..3.0).contains(x)));
+        assert!(a
+            .transmittance
+            .optical_depth()
+            .data
+            .iter()
+            .all(|x| (-1.0..3.0).contains(x)));
         assert_ne!(a, random_table_set(sizes, Precision::F32, 4, -1.0..3.0, 9));
         let half = random_table_set(sizes, Precision::F16, 3, -1.0..3.0, 9);
         assert_eq!(half.precision(), Precision::F16);

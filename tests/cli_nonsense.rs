@@ -20,7 +20,7 @@ fn dir() -> &'static PathBuf {
         let d = scratch_dir("nonsense");
         std::fs::write(d.join("garbage.sstab"), b"GIF89a this is not a table file").unwrap();
         let mut header = b"SKYSCTAB".to_vec();
-        header.extend_from_slice(&1u32.to_le_bytes());
+        header.extend_from_slice(&skyscatter::tables::file::FORMAT_VERSION.to_le_bytes());
         header.resize(96, 0);
         std::fs::write(d.join("zero-header.sstab"), &header).unwrap();
         std::fs::write(d.join("empty.sstab"), b"").unwrap();

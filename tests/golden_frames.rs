@@ -58,7 +58,7 @@ fn table_hash(tables: &TableSet) -> String {
             .fold(h, |h, x| h.bytes(&x.to_bits().to_le_bytes())),
     };
     let h = Fnv::new()
-        .f32s(&tables.transmittance.data)
+        .f32s(&tables.transmittance.optical_depth().data)
         .f32s(&tables.irradiance.data);
     four(&tables.single_mie_scattering, four(&tables.scattering, h)).hex()
 }

@@ -6,8 +6,9 @@
 //! table's maximum: the cuts hold f32 values interpolated in f64 from the same texels).
 
 use skyscatter::mapping::{self, ScatteringCoord};
-use skyscatter::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab};
+use skyscatter::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab, TransmittanceRow};
 use skyscatter::simd::mapping::CutCoordX8;
+use skyscatter::simd::Vec3x8;
 use skyscatter::tables::{Precision, TableSet};
 use skyscatter::testing::{SplitMix64, TablesFixture};
 use wide::f32x8;
@@ -130,31 +131,40 @@ fn cuts_equal_the_full_lookups_and_their_lanes_equal_the_scalar_cuts() {
         }
     }
 
-    // Rows of the transmittance table at the ground and at 10 km.
+    // Rows of the transmittance table at the ground and at 10 km: T and τ.
     let t = &tables.transmittance;
     for r in [
         tables.shell.bottom_radius_km,
         tables.shell.bottom_radius_km + 10.0,
     ] {
         let (_, v) = mapping::transmittance_uv(&tables.shell, &sizes, r, 1.0);
-        let row = LaneRow::at(t, v);
+        let plain = LaneRow::at(t.transmittance(), v);
+        let row = TransmittanceRow::at(t, v);
         let us: Vec<f32> = (0..1024).map(|_| rng.unit() as f32).collect();
         for (k, chunk) in us.chunks_exact(8).enumerate() {
-            let x8 = row.sample_x8(f32x8::from(<[f32; 8]>::try_from(chunk).unwrap()));
-            for (l, &u) in chunk.iter().enumerate() {
-                let want = t.bilinear(u as f64, v);
-                assert_close(
-                    &format!("row {r} km {k}.{l}"),
-                    row.sample(u as f64),
-                    want,
-                    1.0,
-                );
-                let got = glam::DVec3::new(
+            let u8 = f32x8::from(<[f32; 8]>::try_from(chunk).unwrap());
+            let lane = |x8: Vec3x8, l: usize| {
+                glam::DVec3::new(
                     x8.x.to_array()[l] as f64,
                     x8.y.to_array()[l] as f64,
                     x8.z.to_array()[l] as f64,
-                );
-                assert_close(&format!("row x8 {r} km {k}.{l}"), got, want, 1.0);
+                )
+            };
+            let (t8, tau8, p8) = (
+                row.transmittance_x8(u8),
+                row.optical_depth_x8(u8),
+                plain.sample_x8(u8),
+            );
+            for (l, &u) in chunk.iter().enumerate() {
+                let u = u as f64;
+                let (want_t, want_tau) = (t.transmittance_at(u, v), t.optical_depth_at(u, v));
+                let at = |what: &str| format!("{what} {r} km {k}.{l}");
+                assert_close(&at("row T"), row.transmittance(u), want_t, 1.0);
+                assert_close(&at("row τ"), row.optical_depth(u), want_tau, 1.0);
+                assert_close(&at("plain row"), plain.sample(u), want_t, 1.0);
+                assert_close(&at("row x8 T"), lane(t8, l), want_t, 1.0);
+                assert_close(&at("row x8 τ"), lane(tau8, l), want_tau, 1.0);
+                assert_close(&at("plain row x8"), lane(p8, l), want_t, 1.0);
             }
         }
     }

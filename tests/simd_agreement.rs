@@ -548,7 +548,8 @@ fn transmittance_and_irradiance_samples_agree() {
     let sx = ShellX8::new(&set.shell);
     let mut rng = SplitMix64::new(5);
     for (label, table) in [
-        ("transmittance sample", &set.transmittance),
+        ("transmittance sample", set.transmittance.transmittance()),
+        ("optical depth sample", set.transmittance.optical_depth()),
         ("irradiance sample", &set.irradiance),
     ] {
         let max = table

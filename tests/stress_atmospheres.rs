@@ -31,7 +31,7 @@ fn all_values(t: &TableSet) -> Vec<f32> {
         ScatteringTable::F32(t) => t.data.clone(),
         ScatteringTable::F16(_) => panic!("the stress tables are f32"),
     };
-    let mut v = t.transmittance.data.clone();
+    let mut v = t.transmittance.optical_depth().data.clone();
     v.extend(&t.irradiance.data);
     v.extend(four(&t.scattering));
     v.extend(four(&t.single_mie_scattering));
@@ -67,7 +67,12 @@ fn stress_atmospheres_precompute_and_render_finite() {
         }
         // Transmittance is a fraction.
         assert!(
-            tables.transmittance.data.iter().all(|t| *t <= 1.0 + 1e-6),
+            tables
+                .transmittance
+                .transmittance()
+                .data
+                .iter()
+                .all(|t| *t <= 1.0 + 1e-6),
             "{name}: transmittance above 1"
         );
         println!(

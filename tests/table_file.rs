@@ -51,6 +51,7 @@ fn round_trips_through_files_are_bit_identical() {
         assert_eq!(back.precision(), precision);
         let bits = |t: &TableSet| {
             t.transmittance
+                .optical_depth()
                 .data
                 .iter()
                 .chain(&t.irradiance.data)
@@ -259,11 +260,11 @@ fn error_messages_are_plain_sentences() {
     );
     let e = file::read_table_set(b"GIF89a\0\0\0\0\0\0").unwrap_err();
     assert!(e.to_string().contains("not a skyscatter table file"), "{e}");
-    let mut v2 = bytes.clone();
-    v2[8] = 2;
-    let e = file::read_table_set(&v2).unwrap_err();
+    let mut v1 = bytes.clone();
+    v1[8] = 1;
+    let e = file::read_table_set(&v1).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "table file format version 2 is not supported (this build reads version 1)"
+        "table file format version 1 is not supported (this build reads version 2)"
     );
 }

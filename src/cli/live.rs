@@ -504,7 +504,7 @@ impl FastView {
             return true;
         };
         let l = &fast.luts;
-        ok(&l.transmittance.data)
+        ok(&l.transmittance.optical_depth().data)
             && ok(&l.multiple_scattering.data)
             && ok(&l.sky_irradiance.data)
             && self
@@ -871,7 +871,7 @@ mod tests {
             Some(r) => {
                 let t = &r.tables;
                 let ok = |d: &[f32]| d.iter().all(|x| x.is_finite() && *x >= 0.0);
-                assert!(ok(&t.transmittance.data) && ok(&t.irradiance.data));
+                assert!(ok(&t.transmittance.optical_depth().data) && ok(&t.irradiance.data));
             }
             None => {
                 let title = session.title(true);

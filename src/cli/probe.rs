@@ -209,6 +209,12 @@ impl TransmittanceSource for Source<'_> {
             Source::Tables(t) => t.transmittance_to_top(r, mu),
         }
     }
+    fn optical_depth_to_top(&self, r: f64, mu: f64) -> DVec3 {
+        match self {
+            Source::Direct(d) => d.optical_depth_to_top(r, mu),
+            Source::Tables(t) => t.optical_depth_to_top(r, mu),
+        }
+    }
 }
 
 /// What a probe row is computed from.

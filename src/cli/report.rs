@@ -299,7 +299,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 let luts = HillaireLuts::build(&shading, &options);
                 let ms = start.elapsed().as_secs_f64() * 1e3;
                 let bytes = 4
-                    * (luts.transmittance.data.len()
+                    * (2 * luts.transmittance.optical_depth().data.len()
                         + luts.multiple_scattering.data.len()
                         + luts.sky_irradiance.data.len());
                 (bytes, 0, ms)

@@ -9,7 +9,7 @@ use crate::mapping::{self, Shell, TableSizes};
 use crate::simd::blend::smoothstep_x8;
 use crate::simd::lanes::full::bilinear_x8;
 use crate::simd::{max_zero, transmittance_uv_x8, RadiusX8, ShellX8, Vec3x8};
-use crate::tables::{Table2, CHANNELS};
+use crate::tables::{Table2, TransmittanceTable, CHANNELS};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -36,8 +36,8 @@ pub struct HillaireLuts {
     /// `irradiance_mu_s` × `irradiance_r` ([`mapping::irradiance_uv`]: affine in mu_s and in
     /// the altitude); the scattering fields are unused.
     pub sizes: TableSizes,
-    /// `T(r, mu)` to the top.
-    pub transmittance: Table2,
+    /// `τ(r, mu)` and `T(r, mu)` to the top.
+    pub transmittance: TransmittanceTable,
     /// `Ψ_ms(r, mu_s)` per unit solar irradiance (sr⁻¹): `σ_s Ψ_ms` is the radiance scattered
     /// per km by every order from the second on.
     pub multiple_scattering: Table2,
@@ -68,7 +68,7 @@ impl HillaireLuts {
             atm,
             &shell,
             &sizes,
-            &transmittance,
+            transmittance.transmittance(),
             options.multiple_scattering_steps,
         );
         HillaireLuts {
@@ -107,7 +107,7 @@ impl HillaireLuts {
     /// `T(r, mu)` to the top from the table (bilinear).
     pub fn transmittance_to_top(&self, r: f64, mu: f64) -> DVec3 {
         let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
-        self.transmittance.bilinear(u, v)
+        self.transmittance.transmittance_at(u, v)
     }
 
     /// `T(r, mu_s)` times the visible fraction of the sun disc
@@ -139,7 +139,7 @@ impl HillaireLuts {
 }
 
 /// The transmittance table: at every texel centre (r, mu) of the Bruneton mapping,
-/// `T = exp(−Σ σ_t(t_i) Δ)` over `steps` midpoints of the ray to the top, eight texels of a
+/// `τ = Σ σ_t(t_i) Δ` (and `T = exp(−τ)`) over `steps` midpoints of the ray to the top, eight texels of a
 /// row (one radius, eight view cosines) in f32 lanes, rows in parallel. The altitude at a
 /// step is `(r² − R² + t(t + 2 r mu))/(r_t + R)`, which does not cancel near the ground.
 pub fn build_transmittance(
@@ -147,7 +147,7 @@ pub fn build_transmittance(
     shell: &Shell,
     sizes: &TableSizes,
     steps: usize,
-) -> Table2 {
+) -> TransmittanceTable {
     let (width, height) = (sizes.transmittance_mu, sizes.transmittance_r);
     let bottom = shell.bottom_radius_km;
     let b = |v: DVec3| Vec3x8::splat(v.as_vec3());
@@ -156,7 +156,7 @@ pub fn build_transmittance(
         b(atm.mie_extinction_per_km),
         b(atm.absorption_extinction_per_km),
     );
-    Table2::from_rows_par(width, height, |y, row| {
+    let optical_depth = Table2::from_rows_par(width, height, |y, row| {
         let v = (y as f64 + 0.5) / height as f64;
         for x0 in (0..width).step_by(8) {
             let params: [(f64, f64, f64); 8] = std::array::from_fn(|lane| {
@@ -184,13 +184,14 @@ pub fn build_transmittance(
             let tau = (beta_r * (depth[0] * dt))
                 + (beta_m * (depth[1] * dt))
                 + (beta_o * (depth[2] * dt));
-            let t = tau.map(|x| (-x).exp()).to_array().map(|c| c.to_array());
+            let t = tau.to_array().map(|c| c.to_array());
             let texels = row[x0 * CHANNELS..].chunks_exact_mut(CHANNELS).take(8);
             for (lane, texel) in texels.enumerate() {
                 texel.copy_from_slice(&[t[0][lane], t[1][lane], t[2][lane]]);
             }
         }
-    })
+    });
+    TransmittanceTable::from_optical_depth(optical_depth)
 }
 
 /// What one multiple-scattering texel gathers over its 64 directions (per unit sunlight).

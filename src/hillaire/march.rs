@@ -139,7 +139,7 @@ impl DirectionMarch<'_> {
                 let sun = sun_transmittance_x8(
                     &m.lanes,
                     &luts.sizes,
-                    &luts.transmittance,
+                    luts.transmittance.transmittance(),
                     atm,
                     step,
                     r_mu_s_t,
@@ -185,7 +185,8 @@ impl DirectionMarch<'_> {
         let alpha = atm.sun_angular_radius_rad as f32;
         let factor = smoothstep_x8(-alpha, alpha, mu_s_g) * max_zero(mu_s_g);
         let (u, v) = transmittance_uv_x8(&m.lanes, &luts.sizes, RadiusX8::splat(bottom), mu_s_g);
-        let direct = bilinear_x8(&luts.transmittance, u, v) * Vec3x8::splat_lanes(factor);
+        let direct =
+            bilinear_x8(luts.transmittance.transmittance(), u, v) * Vec3x8::splat_lanes(factor);
         let (u, v) = irradiance_uv_x8(&m.lanes, &luts.sizes, f32x8::splat(bottom as f32), mu_s_g);
         let sky = bilinear_x8(&luts.sky_irradiance, u, v);
         let seen = (profile.transmittance * atm.ground_albedo * (1.0 / PI)).as_vec3();

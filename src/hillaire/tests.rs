@@ -75,9 +75,10 @@ fn transmittance_follows_the_bruneton_table() {
     let exact = crate::precompute::compute_transmittance(&atm, &shell, &luts.sizes);
     let worst = luts
         .transmittance
+        .transmittance()
         .data
         .iter()
-        .zip(&exact.data)
+        .zip(&exact.transmittance().data)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0f32, f32::max);
     eprintln!(
@@ -104,7 +105,7 @@ fn lane_gather_equals_the_scalar_gather() {
             &atm,
             &shell,
             &luts.sizes,
-            &luts.transmittance,
+            luts.transmittance.transmittance(),
             (r, mu_s),
             steps,
             &mut profile,
@@ -174,13 +175,21 @@ fn every_hard_atmosphere_gives_finite_non_negative_light() {
     for (name, atm) in hard_atmospheres() {
         let luts = HillaireLuts::build(&atm, &HillaireOptions::default());
         for (what, table) in [
-            ("transmittance", &luts.transmittance),
+            ("transmittance", luts.transmittance.transmittance()),
+            ("optical depth", luts.transmittance.optical_depth()),
             ("multiple scattering", &luts.multiple_scattering),
             ("sky irradiance", &luts.sky_irradiance),
         ] {
             assert!(all_finite_non_negative(table), "{name}: {what}");
         }
-        assert!(luts.transmittance.data.iter().all(|t| *t <= 1.0), "{name}");
+        assert!(
+            luts.transmittance
+                .transmittance()
+                .data
+                .iter()
+                .all(|t| *t <= 1.0),
+            "{name}"
+        );
         let marcher = Marcher::new(&atm, &luts);
         let shell = luts.shell;
         for _ in 0..40 {

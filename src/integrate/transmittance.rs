@@ -8,12 +8,16 @@ use crate::atmosphere::BandAtmosphere;
 use crate::mapping::{
     self, clamp_cosine, distance_to_top_atmosphere_boundary, safe_sqrt, Shell, TableSizes,
 };
-use crate::tables::Table2;
+use crate::tables::TransmittanceTable;
 use glam::DVec3;
 
-/// Source of the transmittance to the top boundary T(r, mu) (ground ignored).
+/// Source of the transmittance to the top boundary T(r, mu) and of its optical depth τ(r, mu)
+/// (ground ignored).
 pub trait TransmittanceSource {
+    /// T(r, mu): what a single transmittance (to the top, to the sun) is read as.
     fn to_top(&self, r: f64, mu: f64) -> DVec3;
+    /// τ(r, mu): what the transmittance between two points of a ray is computed from.
+    fn optical_depth_to_top(&self, r: f64, mu: f64) -> DVec3;
 }
 
 /// Transmittance by adaptive quadrature of the optical depth: no tables.
@@ -33,29 +37,40 @@ impl<'a> DirectTransmittance<'a> {
 
 impl TransmittanceSource for DirectTransmittance<'_> {
     fn to_top(&self, r: f64, mu: f64) -> DVec3 {
+        transmittance_from_optical_depth(self.optical_depth_to_top(r, mu))
+    }
+    fn optical_depth_to_top(&self, r: f64, mu: f64) -> DVec3 {
         let d = distance_to_top_atmosphere_boundary(&self.shell, r, mu);
-        transmittance_from_optical_depth(optical_depth_direct(self.atmosphere, r, mu, d))
+        optical_depth_direct(self.atmosphere, r, mu, d)
     }
 }
 
-/// Transmittance from a table being read (bilinear look-up).
+/// Transmittance from a table being read (bilinear look-ups, [`TransmittanceTable`]).
 pub struct TransmittanceLookup<'a> {
     pub shell: Shell,
     pub sizes: TableSizes,
-    pub table: &'a Table2,
+    pub table: &'a TransmittanceTable,
 }
 
 impl TransmittanceSource for TransmittanceLookup<'_> {
     #[inline]
     fn to_top(&self, r: f64, mu: f64) -> DVec3 {
         let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
-        self.table.bilinear(u, v)
+        self.table.transmittance_at(u, v)
+    }
+    #[inline]
+    fn optical_depth_to_top(&self, r: f64, mu: f64) -> DVec3 {
+        let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
+        self.table.optical_depth_at(u, v)
     }
 }
 
 impl TransmittanceSource for crate::tables::TableSet {
     fn to_top(&self, r: f64, mu: f64) -> DVec3 {
         self.transmittance_to_top(r, mu)
+    }
+    fn optical_depth_to_top(&self, r: f64, mu: f64) -> DVec3 {
+        self.optical_depth_to_top(r, mu)
     }
 }
 
@@ -183,9 +198,10 @@ pub fn density_integrals_to_top_trapezoid(
 }
 
 /// Transmittance between the point (r, mu) and the point at distance `d` along the ray, from
-/// two transmittance-to-top values (Bruneton's `GetTransmittance`):
-/// not hitting the ground, `T = T(r, mu) / T(r_d, mu_d)`; hitting it,
-/// `T = T(r_d, −mu_d) / T(r, −mu)`; both clamped to ≤ 1 (and 0 when the divisor is 0).
+/// two optical depths to the top (Bruneton's `GetTransmittance`, whose ratio of two
+/// transmittances is a difference of optical depths here): not hitting the ground,
+/// `T = exp(τ(r_d, mu_d) − τ(r, mu))`; hitting it, `T = exp(τ(r, −mu) − τ(r_d, −mu_d))`;
+/// both clamped to ≤ 1.
 pub fn transmittance_along_ray(
     source: &impl TransmittanceSource,
     shell: &Shell,
@@ -196,18 +212,26 @@ pub fn transmittance_along_ray(
 ) -> DVec3 {
     let r_d = mapping::clamp_radius(shell, radius_along_ray(r, mu, d));
     let mu_d = clamp_cosine((r * mu + d) / r_d);
-    let (num, den) = if ray_r_mu_intersects_ground {
-        (source.to_top(r_d, -mu_d), source.to_top(r, -mu))
+    let (near, far) = if ray_r_mu_intersects_ground {
+        (
+            source.optical_depth_to_top(r_d, -mu_d),
+            source.optical_depth_to_top(r, -mu),
+        )
     } else {
-        (source.to_top(r, mu), source.to_top(r_d, mu_d))
+        (
+            source.optical_depth_to_top(r, mu),
+            source.optical_depth_to_top(r_d, mu_d),
+        )
     };
-    safe_ratio(num, den)
+    transmittance_from_optical_depth(optical_depth_difference(near, far))
 }
 
+/// The optical depth between two points from their depths to the top along the same ray,
+/// `max(τ_near − τ_far, 0)` per band (interpolation can make it slightly negative; a NaN
+/// gives 0, as the ratio it replaces gave a transmittance of 1).
 #[inline]
-fn safe_ratio(num: DVec3, den: DVec3) -> DVec3 {
-    let f = |n: f64, d: f64| if d > 0.0 { (n / d).min(1.0) } else { 0.0 };
-    DVec3::new(f(num.x, den.x), f(num.y, den.y), f(num.z, den.z))
+pub fn optical_depth_difference(near: DVec3, far: DVec3) -> DVec3 {
+    (near - far).max(DVec3::ZERO)
 }
 
 /// Visible fraction of the sun disc above the planet's horizon at radius r, as Bruneton's

@@ -19,7 +19,9 @@ use crate::atmosphere::{rayleigh_phase, BandAtmosphere};
 use crate::hash::Fnv64;
 use crate::integrate::{self, bruneton_samples, densities, GroundHit, TransmittanceLookup};
 use crate::mapping::{self, Shell, TableSizes};
-use crate::tables::{AxisTaps, Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use crate::tables::{
+    AxisTaps, Precision, ScatteringTable, Table2, Table4, TableSet, TransmittanceTable, CHANNELS,
+};
 use density::{PhaseSums, SphereSamples};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -28,7 +30,7 @@ use std::time::Instant;
 
 /// Bumped whenever the numbers the precomputation produces change, so cached tables made by
 /// an older version are not reused.
-pub const INTEGRATOR_VERSION: u64 = 8;
+pub const INTEGRATOR_VERSION: u64 = 9;
 
 /// Default tolerance of `--orders auto`: stop once an order adds less than this fraction of
 /// the radiance of all lower orders (summed over the table, per band).
@@ -339,7 +341,7 @@ pub fn precompute_unless_cancelled(
     });
 
     for (table, data) in [
-        ("transmittance", &transmittance.data),
+        ("transmittance", &transmittance.optical_depth().data),
         ("irradiance", &irradiance.data),
         ("scattering", &scattering.data),
         ("single Mie scattering", &delta_mie.data),
@@ -361,16 +363,25 @@ pub fn precompute_unless_cancelled(
     Ok((set, report))
 }
 
-/// Transmittance table: `T(r, mu) = exp(−τ)` with τ by adaptive quadrature
-/// ([`integrate::optical_depth_direct`], converged to 1e-10) at every texel centre.
-pub fn compute_transmittance(atm: &BandAtmosphere, shell: &Shell, sizes: &TableSizes) -> Table2 {
-    Table2::from_fn_par(sizes.transmittance_mu, sizes.transmittance_r, |x, y| {
-        let u = (x as f64 + 0.5) / sizes.transmittance_mu as f64;
-        let v = (y as f64 + 0.5) / sizes.transmittance_r as f64;
-        let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
-        let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
-        integrate::transmittance_from_optical_depth(integrate::optical_depth_direct(atm, r, mu, d))
-    })
+/// Transmittance table: the optical depth to the top `τ(r, mu)` by adaptive quadrature
+/// ([`integrate::optical_depth_direct`], converged to 1e-10) at every texel centre, and its
+/// `T = exp(−τ)` ([`TransmittanceTable`]).
+pub fn compute_transmittance(
+    atm: &BandAtmosphere,
+    shell: &Shell,
+    sizes: &TableSizes,
+) -> TransmittanceTable {
+    TransmittanceTable::from_optical_depth(Table2::from_fn_par(
+        sizes.transmittance_mu,
+        sizes.transmittance_r,
+        |x, y| {
+            let u = (x as f64 + 0.5) / sizes.transmittance_mu as f64;
+            let v = (y as f64 + 0.5) / sizes.transmittance_r as f64;
+            let (r, mu) = mapping::transmittance_r_mu(shell, sizes, u, v);
+            let d = mapping::distance_to_top_atmosphere_boundary(shell, r, mu);
+            integrate::optical_depth_direct(atm, r, mu, d)
+        },
+    ))
 }
 
 /// Direct irradiance table (ground irradiance of order 0, used by order 2's ground bounce).

@@ -216,7 +216,8 @@ pub fn compute_single_scattering(
     let samples = bruneton_samples::SINGLE_SCATTERING;
     let with_mie = atm.has_mie_scattering();
     let with_rayleigh = atm.has_rayleigh();
-    let table = lut.table;
+    // T_sun is a single transmittance: bilinear in the texels' exp(−τ).
+    let table = lut.table.transmittance();
     let (width, height) = (table.width, table.height);
     // Every transmittance texel twice, for the Rayleigh and the Mie half of the lanes.
     let t8: Vec<f32x8> = table

@@ -40,7 +40,7 @@ fn sample_texels(sizes: &TableSizes) -> Vec<(usize, usize, usize, usize)> {
 struct Stages {
     atm: BandAtmosphere,
     sizes: TableSizes,
-    transmittance: Table2,
+    transmittance: TransmittanceTable,
     direct_irradiance: Table2,
     rayleigh: Table4<f32>,
     mie: Table4<f32>,

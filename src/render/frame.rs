@@ -1243,6 +1243,7 @@ pub fn replay_table_reads(scene: &Scene, camera: &PacketCamera, bands: &[Recorde
                         s + m
                     }
                     Read::Transmittance(row, u) => reads.transmittance(&cuts, *row, *u),
+                    Read::OpticalDepth(row, u) => reads.optical_depth(&cuts, *row, *u),
                     Read::Irradiance(u) => reads.irradiance(&cuts, *u),
                 };
                 sum += values.x + values.y + values.z;

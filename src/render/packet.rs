@@ -29,7 +29,7 @@ use super::reads::{Cut, Cuts, Row, TableReads};
 use super::shade::{FrameBase, Scene, MIE_FADE_MU_S, SUN_LIMB_DARKENING_U};
 use crate::mapping;
 use crate::simd::blend::smoothstep_x8;
-use crate::simd::lanes::{CameraSlice, LaneRow};
+use crate::simd::lanes::{CameraSlice, TransmittanceRow};
 use crate::simd::mapping::{
     irradiance_uv_x8, scattering_u_mu_s_x8, scattering_u_mu_x8, scattering_u_nu_x8, AboveCameraX8,
     CameraRowX8, CutCoordX8, TransmittanceURow,
@@ -194,7 +194,7 @@ pub struct PacketCamera {
     pub slice: Option<CameraSlice>,
     /// The transmittance table's row at the radius where the rays start (the camera's,
     /// clamped to the shell), and its u mapping.
-    pub transmittance_row: LaneRow,
+    pub transmittance_row: TransmittanceRow,
     start_u: TransmittanceURow,
     /// Where the rays start and the radial constants of the view mappings there.
     origin: Origin,
@@ -242,7 +242,7 @@ impl PacketCamera {
         let (_, v) = mapping::transmittance_uv(shell, sizes, r_start, 1.0);
         PacketCamera {
             slice: None,
-            transmittance_row: LaneRow::at(base.transmittance, v),
+            transmittance_row: TransmittanceRow::at(base.transmittance, v),
             start_u: TransmittanceURow::new(shell, sizes, r_start),
             origin: if inside {
                 Origin::Inside(CameraRowX8::new(shell, sizes, r))
@@ -275,12 +275,11 @@ fn mie_fade_x8(mu_s: f32x8) -> f32x8 {
     smoothstep_x8(0.0, MIE_FADE_MU_S as f32, mu_s)
 }
 
-/// Transmittance between two points from two transmittance-to-top values, `num/den` clamped
-/// to ≤ 1, 0 where `den` is 0 (twin of the scalar `safe_ratio`).
+/// Transmittance between two points of a ray from their optical depths to the top along it,
+/// `exp(min(τ_far − τ_near, 0))` (twin of [`crate::integrate::transmittance_along_ray`]).
 #[inline(always)]
-fn safe_ratio(num: f32x8, den: f32x8) -> f32x8 {
-    den.cmp_gt(f32x8::ZERO)
-        .blend((num / den).fast_min(f32x8::ONE), f32x8::ZERO)
+fn transmittance_between_x8(near: f32x8, far: f32x8) -> f32x8 {
+    crate::simd::exp_nonpositive_x8(far - near)
 }
 
 impl<'a> PacketScene<'a> {
@@ -606,7 +605,7 @@ impl<'a> PacketScene<'a> {
         // a direction table has no scattering cuts.
         let t_top = camera
             .transmittance_row
-            .sample_x8(camera.start_u.u(start.mu));
+            .transmittance_x8(camera.start_u.u(start.mu));
         let seen = Vec3x8::select(start.ground, Vec3x8::ZERO, t_top) * unattenuated;
         if camera.is_inside() {
             seen
@@ -752,8 +751,8 @@ impl<'a> PacketScene<'a> {
         } else {
             (Vec3x8::ZERO, Vec3x8::ZERO)
         };
-        let t_num = reads.transmittance(cuts, Row::Ground, coords.u_num);
-        let t_den = reads.transmittance(cuts, Row::Start, coords.u_den);
+        let tau_num = reads.optical_depth(cuts, Row::Ground, coords.u_num);
+        let tau_den = reads.optical_depth(cuts, Row::Start, coords.u_den);
         let t_sun = reads.transmittance(cuts, Row::Ground, coords.u_sun);
         let e_sky = reads.irradiance(cuts, coords.u_irradiance);
         // The visible fraction of the sun disc above the ground's horizon (cosine 0):
@@ -761,7 +760,7 @@ impl<'a> PacketScene<'a> {
         let sun_factor =
             smoothstep_x8(-self.sun_radius, self.sun_radius, mu_s_p) * max_zero(mu_s_p);
         let mie_fade = mie_fade.unwrap_or_else(|| mie_fade_x8(start.mu_s));
-        let t_view = t_num.zip_map(t_den, safe_ratio);
+        let t_view = tau_num.zip_map(tau_den, transmittance_between_x8);
         let e_sun = self.solar_irradiance * t_sun * sun_factor;
         let reflected = self.albedo_over_pi * (e_sun + e_sky);
         // With S(p) = M(p) = 0 (and t_view finite) `s0 − t_view·0` is `s0` exactly.

@@ -5,7 +5,7 @@
 //! its irreducible work.
 
 use super::shade::Scene;
-use crate::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab};
+use crate::simd::lanes::{CameraSlice, LaneRow, ScatteringSlab, TransmittanceRow};
 use crate::simd::mapping::CutCoordX8;
 use crate::simd::Vec3x8;
 use wide::f32x8;
@@ -41,8 +41,8 @@ pub struct Cuts<'a> {
     pub ground_rays_scatter: bool,
     pub top: &'a ScatteringSlab,
     /// Transmittance at the rays' start radius and at the ground, irradiance at the ground.
-    pub transmittance_start: &'a LaneRow,
-    pub transmittance_ground: &'a LaneRow,
+    pub transmittance_start: &'a TransmittanceRow,
+    pub transmittance_ground: &'a TransmittanceRow,
     pub irradiance_ground: &'a LaneRow,
 }
 
@@ -51,7 +51,7 @@ impl<'a> Cuts<'a> {
     pub fn new(
         scene: &'a Scene,
         camera: Option<&'a CameraSlice>,
-        transmittance_start: &'a LaneRow,
+        transmittance_start: &'a TransmittanceRow,
     ) -> Cuts<'a> {
         let slabs = scene.slabs();
         Cuts {
@@ -64,6 +64,15 @@ impl<'a> Cuts<'a> {
             irradiance_ground: &slabs.irradiance_ground,
         }
     }
+
+    /// The transmittance row `row`.
+    #[inline(always)]
+    pub fn transmittance_row(&self, row: Row) -> &'a TransmittanceRow {
+        match row {
+            Row::Start => self.transmittance_start,
+            Row::Ground => self.transmittance_ground,
+        }
+    }
 }
 
 /// Where packet shading gets its table values from.
@@ -71,8 +80,10 @@ pub trait TableReads {
     /// Combined scattering and single Mie scattering at `coord` in `cut` (phase not applied;
     /// the camera slice ignores `u_mu_s`).
     fn scattering(&mut self, cuts: &Cuts, cut: Cut, coord: &CutCoordX8) -> (Vec3x8, Vec3x8);
-    /// Transmittance-table value at texture coordinate u in `row`.
+    /// Transmittance T at texture coordinate u in `row`.
     fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8;
+    /// Optical depth τ at texture coordinate u in `row`.
+    fn optical_depth(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8;
     /// Irradiance-table value at the ground at texture coordinate u.
     fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> Vec3x8;
 }
@@ -93,10 +104,11 @@ impl TableReads for DirectReads {
     }
     #[inline(always)]
     fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8 {
-        match row {
-            Row::Start => cuts.transmittance_start.sample_x8(u),
-            Row::Ground => cuts.transmittance_ground.sample_x8(u),
-        }
+        cuts.transmittance_row(row).transmittance_x8(u)
+    }
+    #[inline(always)]
+    fn optical_depth(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8 {
+        cuts.transmittance_row(row).optical_depth_x8(u)
     }
     #[inline(always)]
     fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> Vec3x8 {
@@ -109,6 +121,7 @@ impl TableReads for DirectReads {
 pub enum Read {
     Scattering(Cut, CutCoordX8),
     Transmittance(Row, f32x8),
+    OpticalDepth(Row, f32x8),
     Irradiance(f32x8),
 }
 
@@ -126,6 +139,10 @@ impl TableReads for RecordedReads {
     fn transmittance(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8 {
         self.reads.push(Read::Transmittance(row, u));
         DirectReads.transmittance(cuts, row, u)
+    }
+    fn optical_depth(&mut self, cuts: &Cuts, row: Row, u: f32x8) -> Vec3x8 {
+        self.reads.push(Read::OpticalDepth(row, u));
+        DirectReads.optical_depth(cuts, row, u)
     }
     fn irradiance(&mut self, cuts: &Cuts, u: f32x8) -> Vec3x8 {
         self.reads.push(Read::Irradiance(u));

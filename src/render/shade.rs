@@ -9,9 +9,9 @@ use crate::atmosphere::{cornette_shanks_phase, rayleigh_phase, BandAtmosphere};
 use crate::integrate::{self, smoothstep, transmittance_along_ray};
 use crate::mapping::{self, safe_sqrt};
 use crate::mapping::{Shell, TableSizes};
-use crate::simd::lanes::{LaneRow, ScatteringSlab};
+use crate::simd::lanes::{LaneRow, ScatteringSlab, TransmittanceRow};
 use crate::spectral::rgb_colour::ColourMatrices;
-use crate::tables::{MuSBlend, Table2, TableSet};
+use crate::tables::{MuSBlend, TableSet, TransmittanceTable};
 use glam::{DMat3, DVec3};
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -57,8 +57,8 @@ pub struct FrameBase<'a> {
     /// The transmittance fields give `transmittance`'s texel counts; the scattering fields
     /// only set how the packet path's per-frame row constants are laid out.
     pub sizes: TableSizes,
-    /// `T(r, mu)` to the top ([`mapping::transmittance_uv`]).
-    pub transmittance: &'a Table2,
+    /// `T(r, mu)` and `τ(r, mu)` to the top ([`mapping::transmittance_uv`]).
+    pub transmittance: &'a TransmittanceTable,
     pub atmosphere: &'a BandAtmosphere,
     /// [`Scene::colour_matrices`].
     pub colour_matrices: Option<&'a ColourMatrices>,
@@ -73,7 +73,7 @@ impl FrameBase<'_> {
     /// `T(r, mu)` to the top (bilinear).
     pub fn transmittance_to_top(&self, r: f64, mu: f64) -> DVec3 {
         let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
-        self.transmittance.bilinear(u, v)
+        self.transmittance.transmittance_at(u, v)
     }
 
     /// The colour matrix of a frame seen from `camera` (km, planet-centred) with the sun
@@ -203,7 +203,7 @@ pub struct Slabs {
     /// ground: zero length) is non-zero; precomputation makes them 0.
     pub ground_rays_scatter: bool,
     pub top: ScatteringSlab,
-    pub transmittance_ground: LaneRow,
+    pub transmittance_ground: TransmittanceRow,
     pub irradiance_ground: LaneRow,
 }
 
@@ -273,9 +273,9 @@ impl<'a> Scene<'a> {
                     self.mu_s_blend,
                 ),
                 // The ground is row 0 of both 2D tables (v = 0.5/height).
-                transmittance_ground: LaneRow::at(
+                transmittance_ground: TransmittanceRow::at(
                     &t.transmittance,
-                    0.5 / t.transmittance.height as f64,
+                    0.5 / t.transmittance.height() as f64,
                 ),
                 irradiance_ground: LaneRow::at(&t.irradiance, 0.5 / t.irradiance.height as f64),
             }

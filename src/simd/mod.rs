@@ -94,6 +94,29 @@ pub fn rsqrt_x8(x: f32x8) -> f32x8 {
     half_y * (x * y).mul_neg_add(y, f32x8::splat(3.0))
 }
 
+/// `e^x` for `x ≤ 0` to within ~3e-7 relative (a transmittance from an optical depth): `x`
+/// clamped to [−126 ln 2, 0] (NaN → the low end), `x = n ln 2 + r` with n the nearest integer
+/// to `x·log₂e` (ln 2 in two parts, so r keeps x's precision), `e^r` by a degree-5 polynomial
+/// fitted on [−½ ln 2, ½ ln 2] (exactly 1 at r = 0), and `2^n` put into the exponent bits.
+/// Half the work of `f32x8::exp`, which also handles x > 0 and its range checks; below the
+/// clamp the result is 2⁻¹²⁶ ≈ 1.2e-38 instead of 0.
+#[inline(always)]
+pub fn exp_nonpositive_x8(x: f32x8) -> f32x8 {
+    let lowest = f32x8::splat(-126.0 * std::f32::consts::LN_2);
+    let x = clamp_nan_low(x, lowest, f32x8::ZERO);
+    let n = (x * f32x8::splat(std::f32::consts::LOG2_E)).round();
+    let r = n.mul_neg_add(f32x8::splat(0.693_359_4), x);
+    let r = n.mul_neg_add(f32x8::splat(-2.121_944_4e-4), r);
+    let p = f32x8::splat(0.008_375_129)
+        .mul_add(r, f32x8::splat(0.041_917_53))
+        .mul_add(r, f32x8::splat(0.166_664_15))
+        .mul_add(r, f32x8::splat(0.499_988_7))
+        .mul_add(r, f32x8::ONE)
+        .mul_add(r, f32x8::ONE);
+    let bits = (n.fast_round_int() + wide::i32x8::splat(127)) << 23;
+    p * bytemuck::cast::<wide::i32x8, f32x8>(bits)
+}
+
 /// Clamps a cosine into [−1, 1], NaN → −1 (twin of [`crate::mapping::clamp_cosine`]).
 #[inline(always)]
 pub fn clamp_cosine(mu: f32x8) -> f32x8 {
@@ -233,6 +256,41 @@ impl From<&Shell> for ShellX8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_nonpositive_is_exp_within_3e7_and_exactly_1_at_0() {
+        let xs: Vec<f32> = (0..=80_000)
+            .map(|i| -(i as f32) * 1e-3)
+            .chain([
+                -87.0,
+                -87.4,
+                -100.0,
+                -1e30,
+                f32::NEG_INFINITY,
+                f32::NAN,
+                0.0,
+                1e-3,
+            ])
+            .collect();
+        for chunk in xs.chunks(8) {
+            let mut lanes = [0.0f32; 8];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = exp_nonpositive_x8(f32x8::from(lanes)).to_array();
+            for (&x, &y) in chunk.iter().zip(&got) {
+                let want = (x as f64).min(0.0).exp();
+                let floor = 2f64.powi(-126);
+                if x.is_nan() || want < floor {
+                    assert!(((y as f64) - floor).abs() <= 1e-5 * floor, "{x}: {y}");
+                } else {
+                    assert!(
+                        ((y as f64) - want).abs() <= 3e-7 * want,
+                        "{x}: {y} vs {want}"
+                    );
+                }
+            }
+        }
+        assert_eq!(exp_nonpositive_x8(f32x8::ZERO).to_array(), [1.0; 8]);
+    }
 
     #[test]
     fn clamp_nan_low_matches_scalar() {

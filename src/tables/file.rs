@@ -16,7 +16,7 @@
 //! | 32 | the eight [`TableSizes`] in field order, u32 each |
 //! | 8 | payload length in bytes, u64 |
 //! | 4 | CRC32 of all preceding header bytes, u32 |
-//! | … | payload: transmittance (f32), irradiance (f32), scattering and single Mie scattering (f32 or f16, per the precision) |
+//! | … | payload: transmittance as optical depth τ (f32), irradiance (f32), scattering and single Mie scattering (f32 or f16, per the precision) |
 //! | 4 | CRC32 of the payload bytes, u32 |
 //!
 //! Reading never panics and never allocates from unchecked numbers: the header checksum,
@@ -25,7 +25,7 @@
 //! not range-checked (the payload checksum protects their integrity), so a saved and
 //! reloaded [`TableSet`] is bit-identical, NaN payloads included.
 
-use super::{Precision, ScatteringTable, Table2, Table4, TableSet, CHANNELS};
+use super::{Precision, ScatteringTable, Table2, Table4, TableSet, TransmittanceTable, CHANNELS};
 use crate::mapping::{Shell, TableSizes};
 use half::f16;
 use std::fs::{self, File, OpenOptions};
@@ -36,8 +36,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// The eight bytes every table file starts with.
 pub const MAGIC: [u8; 8] = *b"SKYSCTAB";
 
-/// The version of the file format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The version of the file format this build writes and reads. Version 2 stores the
+/// transmittance table as optical depths τ (version 1 stored `exp(−τ)`).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Length of the header in bytes, its trailing CRC32 included.
 pub const HEADER_LEN: usize = 96;
@@ -345,7 +346,7 @@ fn header_of(set: &TableSet) -> Result<TableFileHeader, TableFileError> {
     };
     check2(
         "transmittance",
-        &set.transmittance,
+        set.transmittance.optical_depth(),
         sizes.transmittance_mu,
         sizes.transmittance_r,
         counts[0],
@@ -475,7 +476,13 @@ pub fn write_table_set(set: &TableSet, w: &mut impl Write) -> Result<(), TableFi
     let io = TableFileError::WriteFailed;
     w.write_all(&header_bytes).map_err(io)?;
     let mut crc = crc32fast::Hasher::new();
-    write_elements(w, &mut crc, &set.transmittance.data, f32::to_le_bytes).map_err(io)?;
+    write_elements(
+        w,
+        &mut crc,
+        &set.transmittance.optical_depth().data,
+        f32::to_le_bytes,
+    )
+    .map_err(io)?;
     write_elements(w, &mut crc, &set.irradiance.data, f32::to_le_bytes).map_err(io)?;
     write_scattering(w, &mut crc, &set.scattering).map_err(io)?;
     write_scattering(w, &mut crc, &set.single_mie_scattering).map_err(io)?;
@@ -682,11 +689,11 @@ fn decode(header: &TableFileHeader, bytes: &[u8]) -> Result<TableSet, TableFileE
         sizes,
         parameter_hash: header.parameter_hash,
         orders: header.orders,
-        transmittance: Table2 {
+        transmittance: TransmittanceTable::from_optical_depth(Table2 {
             width: sizes.transmittance_mu,
             height: sizes.transmittance_r,
             data: decode_f32(transmittance),
-        },
+        }),
         scattering: table4(scattering, header.scale_log2[0]),
         single_mie_scattering: table4(mie, header.scale_log2[1]),
         irradiance: Table2 {

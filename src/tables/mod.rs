@@ -4,6 +4,9 @@
 
 pub mod cache;
 pub mod file;
+mod transmittance;
+
+pub use transmittance::TransmittanceTable;
 
 use crate::mapping::{self, Shell, TableSizes};
 use glam::DVec3;
@@ -541,7 +544,8 @@ pub struct TableSet {
     pub parameter_hash: u64,
     /// Scattering orders summed in the tables.
     pub orders: u32,
-    pub transmittance: Table2,
+    /// The optical depth to the top τ(r, mu) and its `exp(−τ)`.
+    pub transmittance: TransmittanceTable,
     pub scattering: ScatteringTable,
     pub single_mie_scattering: ScatteringTable,
     pub irradiance: Table2,
@@ -554,7 +558,7 @@ impl TableSet {
 
     /// Total memory of the tables in bytes.
     pub fn bytes(&self) -> usize {
-        (self.transmittance.data.len() + self.irradiance.data.len()) * 4
+        (2 * self.transmittance.optical_depth().data.len() + self.irradiance.data.len()) * 4
             + self.scattering.bytes()
             + self.single_mie_scattering.bytes()
     }
@@ -575,10 +579,16 @@ impl TableSet {
         }
     }
 
-    /// T(r, mu) to the top boundary (bilinear).
+    /// T(r, mu) to the top boundary (bilinear in the texels' `exp(−τ)`).
     pub fn transmittance_to_top(&self, r: f64, mu: f64) -> DVec3 {
         let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
-        self.transmittance.bilinear(u, v)
+        self.transmittance.transmittance_at(u, v)
+    }
+
+    /// τ(r, mu) to the top boundary (bilinear).
+    pub fn optical_depth_to_top(&self, r: f64, mu: f64) -> DVec3 {
+        let (u, v) = mapping::transmittance_uv(&self.shell, &self.sizes, r, mu);
+        self.transmittance.optical_depth_at(u, v)
     }
 
     /// Indirect ground irradiance at (r, mu_s) (bilinear).

@@ -17,7 +17,7 @@ use crate::simd::blend::{eighth_root_x8, lerp, mu_s_blend_x8};
 use crate::simd::mapping::ScatteringCoordX8;
 use crate::simd::vec3::Vec3x8;
 use crate::simd::{RadiusX8, ShellX8};
-use crate::tables::{ScatteringTable, Table2, Table4, Texel, CHANNELS};
+use crate::tables::{ScatteringTable, Table2, Table4, Texel, TransmittanceTable, CHANNELS};
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 use wide::{f32x8, i32x8};
@@ -247,15 +247,15 @@ pub fn bilinear_x8(table: &Table2, u: f32x8, v: f32x8) -> Vec3x8 {
 }
 
 /// T(r, mu) to the top for 8 lanes (twin of [`crate::tables::TableSet::transmittance_to_top`]):
-/// [`crate::simd::transmittance_uv_x8`] then [`bilinear_x8`].
+/// [`crate::simd::transmittance_uv_x8`] then [`bilinear_x8`] of the texels' `exp(−τ)`.
 #[inline]
 pub fn transmittance_to_top_x8(
     shell: &ShellX8,
     sizes: &TableSizes,
-    table: &Table2,
+    table: &TransmittanceTable,
     r: impl Into<RadiusX8>,
     mu: f32x8,
 ) -> Vec3x8 {
     let (u, v) = crate::simd::transmittance_uv_x8(shell, sizes, r, mu);
-    bilinear_x8(table, u, v)
+    bilinear_x8(table.transmittance(), u, v)
 }

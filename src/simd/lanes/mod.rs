@@ -30,7 +30,7 @@ mod slab;
 mod slice;
 
 pub use grid::LaneGrid;
-pub use row::LaneRow;
+pub use row::{LaneRow, TransmittanceRow};
 pub use slab::ScatteringSlab;
 pub use slice::CameraSlice;
 

@@ -1,10 +1,11 @@
-//! [`LaneRow`]: one row of a 2D table.
+//! [`LaneRow`]: one row of a 2D table; [`TransmittanceRow`]: one row of the transmittance
+//! table, T and τ side by side.
 
 use super::{axis_x8, check_shape, ShapeError};
 use crate::simd::blend::lerp_splat;
 use crate::simd::gather::read_unchecked;
 use crate::simd::vec3::Vec3x8;
-use crate::tables::{axis, Table2};
+use crate::tables::{axis, Table2, TransmittanceTable};
 use glam::DVec3;
 use wide::f32x8;
 
@@ -60,6 +61,14 @@ impl LaneRow {
     /// broadcast, transposed into SoA lanes. The lane twin of [`Self::sample`].
     #[inline(always)]
     pub fn sample_x8(&self, u: f32x8) -> Vec3x8 {
+        let t = self.transposed_x8(u);
+        Vec3x8::new(t[0], t[1], t[2])
+    }
+
+    /// The linear lookup of all 8 floats of the texels at the 8 lanes' u, transposed: entry k
+    /// holds float k of every lane's blend.
+    #[inline(always)]
+    fn transposed_x8(&self, u: f32x8) -> [f32x8; 8] {
         let t = &self.texels;
         let x = axis_x8(u, t.len());
         let (base, f) = (x.i0.to_array(), x.f.to_array());
@@ -71,7 +80,79 @@ impl LaneRow {
             let (t0, t1) = unsafe { (read_unchecked(t, b), read_unchecked(t, b + 1)) };
             *out = lerp_splat(t0, t1, f[l]);
         }
-        let t = f32x8::transpose(per_lane);
-        Vec3x8::new(t[0], t[1], t[2])
+        f32x8::transpose(per_lane)
+    }
+}
+
+/// One row of a [`TransmittanceTable`] at a fixed radius: per texel `[T, 0, τ, 0]` (three
+/// bands each) in one `f32x8`, so that one linear lookup along u serves either.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransmittanceRow {
+    row: LaneRow,
+}
+
+impl TransmittanceRow {
+    /// The row of `table` at texture coordinate `v`, T and τ each interpolated linearly in v
+    /// as [`LaneRow::at`] does.
+    ///
+    /// Panics if the table is narrower than 2 texels.
+    pub fn at(table: &TransmittanceTable, v: f64) -> TransmittanceRow {
+        let y = axis(v, table.height());
+        let (t, tau) = (table.transmittance(), table.optical_depth());
+        let texels = (0..table.width())
+            .map(|x| {
+                let a = t.texel(x, y.i0).lerp(t.texel(x, y.i1), y.f).as_vec3();
+                let b = tau.texel(x, y.i0).lerp(tau.texel(x, y.i1), y.f).as_vec3();
+                f32x8::from([a.x, a.y, a.z, 0.0, b.x, b.y, b.z, 0.0])
+            })
+            .collect();
+        let row = LaneRow::from_texels(texels).unwrap_or_else(|e| panic!("{e}"));
+        TransmittanceRow { row }
+    }
+
+    /// The row's texels (`[T, 0, τ, 0]` each).
+    pub fn texels(&self) -> &[f32x8] {
+        self.row.texels()
+    }
+
+    /// Number of texels along u.
+    pub fn len(&self) -> usize {
+        self.row.texels.len()
+    }
+
+    /// Never: a row holds at least 2 texels.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Linear lookup of the transmittance T at texture coordinate u (scalar twin of
+    /// [`Self::transmittance_x8`]).
+    pub fn transmittance(&self, u: f64) -> DVec3 {
+        self.row.sample(u)
+    }
+
+    /// Linear lookup of the optical depth τ at texture coordinate u (scalar twin of
+    /// [`Self::optical_depth_x8`]).
+    pub fn optical_depth(&self, u: f64) -> DVec3 {
+        let x = axis(u, self.len());
+        let t = |i: usize| {
+            let a = self.row.texels[i].to_array();
+            DVec3::new(a[4] as f64, a[5] as f64, a[6] as f64)
+        };
+        t(x.i0).lerp(t(x.i1), x.f)
+    }
+
+    /// Linear lookup of T for 8 lanes ([`LaneRow::sample_x8`]).
+    #[inline(always)]
+    pub fn transmittance_x8(&self, u: f32x8) -> Vec3x8 {
+        self.row.sample_x8(u)
+    }
+
+    /// Linear lookup of τ for 8 lanes (the floats 4–6 of the texels, as
+    /// [`LaneRow::sample_x8`] reads 0–2).
+    #[inline(always)]
+    pub fn optical_depth_x8(&self, u: f32x8) -> Vec3x8 {
+        let t = self.row.transposed_x8(u);
+        Vec3x8::new(t[4], t[5], t[6])
     }
 }

@@ -47,10 +47,13 @@ fn assert_bit_identical(a: &TableSet, b: &TableSet) {
         assert_eq!(x.to_bits(), y.to_bits());
     }
     assert_eq!(
-        (a.transmittance.width, a.transmittance.height),
-        (b.transmittance.width, b.transmittance.height)
+        (a.transmittance.width(), a.transmittance.height()),
+        (b.transmittance.width(), b.transmittance.height())
     );
-    assert_eq!(bits(&a.transmittance.data), bits(&b.transmittance.data));
+    assert_eq!(
+        bits(&a.transmittance.optical_depth().data),
+        bits(&b.transmittance.optical_depth().data)
+    );
     assert_eq!(
         (a.irradiance.width, a.irradiance.height),
         (b.irradiance.width, b.irradiance.height)
@@ -89,7 +92,7 @@ fn header_layout_is_as_documented() {
     let set = sample_set(Precision::F16, 1);
     let bytes = to_bytes(&set);
     assert_eq!(&bytes[..8], b"SKYSCTAB");
-    assert_eq!(bytes[8..12], 1u32.to_le_bytes());
+    assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
     assert_eq!(bytes[12..20], set.parameter_hash.to_le_bytes());
     assert_eq!(bytes[20], 1);
     // Values in [−1, 3) put the largest near 3 → exponent 14 − 1 − 1 = 12.
@@ -115,7 +118,9 @@ fn header_layout_is_as_documented() {
     // The payload starts with the transmittance table.
     assert_eq!(
         bytes[96..100],
-        set.transmittance.data[0].to_bits().to_le_bytes()
+        set.transmittance.optical_depth().data[0]
+            .to_bits()
+            .to_le_bytes()
     );
 }
 
@@ -148,7 +153,8 @@ fn round_trip_keeps_non_finite_values_and_nan_payloads() {
         -0.0,
         f32::from_bits(1),
     ];
-    set.transmittance.data[..specials.len()].copy_from_slice(&specials);
+    set.transmittance
+        .edit_optical_depth(|t| t.data[..specials.len()].copy_from_slice(&specials));
     if let ScatteringTable::F32(t) = &mut set.scattering {
         t.data[..specials.len()].copy_from_slice(&specials);
     }
@@ -225,11 +231,12 @@ fn bad_magic() {
 #[test]
 fn unsupported_version() {
     match read_edited(Precision::F32, 10, |bytes| {
-        bytes[8..12].copy_from_slice(&2u32.to_le_bytes())
+        bytes[8..12].copy_from_slice(&1u32.to_le_bytes())
     }) {
+        // Version 1 stored the transmittance itself, not its optical depth.
         Err(TableFileError::UnsupportedVersion {
-            found: 2,
-            supported: 1,
+            found: 1,
+            supported: FORMAT_VERSION,
         }) => {}
         other => panic!("{other:?}"),
     }
@@ -427,7 +434,9 @@ fn writer_failure_and_inconsistent_sets() {
     ));
 
     let mut bad = set.clone();
-    bad.transmittance.data.pop();
+    bad.transmittance.edit_optical_depth(|t| {
+        t.data.pop();
+    });
     assert!(matches!(
         write_table_set(&bad, &mut Vec::new()),
         Err(TableFileError::Inconsistent(_))
