@@ -139,9 +139,10 @@ impl HillaireLuts {
 }
 
 /// The transmittance table: at every texel centre (r, mu) of the Bruneton mapping,
-/// `τ = Σ σ_t(t_i) Δ` (and `T = exp(−τ)`) over `steps` midpoints of the ray to the top, eight texels of a
-/// row (one radius, eight view cosines) in f32 lanes, rows in parallel. The altitude at a
-/// step is `(r² − R² + t(t + 2 r mu))/(r_t + R)`, which does not cancel near the ground.
+/// `τ = Σ σ_t(t_i) Δ` (and `T = exp(−τ)`) over `steps` midpoints of the ray to the top,
+/// eight texels of a row (one radius, eight view cosines) in f32 lanes, rows in parallel. The
+/// altitude at a step is `(r² − R² + t(t + 2 r mu))/(r_t + R)`, which does not cancel near
+/// the ground.
 pub fn build_transmittance(
     atm: &BandAtmosphere,
     shell: &Shell,

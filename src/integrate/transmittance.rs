@@ -227,8 +227,8 @@ pub fn transmittance_along_ray(
 }
 
 /// The optical depth between two points from their depths to the top along the same ray,
-/// `max(τ_near − τ_far, 0)` per band (interpolation can make it slightly negative; a NaN
-/// gives 0, as the ratio it replaces gave a transmittance of 1).
+/// `max(τ_near − τ_far, 0)` per band (interpolation can make the difference slightly
+/// negative; a NaN gives 0, a transmittance of 1).
 #[inline]
 pub fn optical_depth_difference(near: DVec3, far: DVec3) -> DVec3 {
     (near - far).max(DVec3::ZERO)

@@ -276,10 +276,11 @@ fn mie_fade_x8(mu_s: f32x8) -> f32x8 {
 }
 
 /// Transmittance between two points of a ray from their optical depths to the top along it,
-/// `exp(min(τ_far − τ_near, 0))` (twin of [`crate::integrate::transmittance_along_ray`]).
+/// `exp(−max(τ_near − τ_far, 0))`, NaN → 1 (twin of
+/// [`crate::integrate::transmittance_along_ray`]).
 #[inline(always)]
 fn transmittance_between_x8(near: f32x8, far: f32x8) -> f32x8 {
-    crate::simd::exp_nonpositive_x8(far - near)
+    crate::simd::exp_nonpositive_x8(-max_zero(near - far))
 }
 
 impl<'a> PacketScene<'a> {
