@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use skyscatter::atmosphere::Atmosphere;
-use skyscatter::integrate::TransmittanceLookup;
+use skyscatter::integrate::{TransmittanceLookup, DENSITY_QUADRATURE};
 use skyscatter::mapping::{Shell, TableSizes};
 use skyscatter::precompute::{
     compute_direct_irradiance, compute_indirect_irradiance, compute_multiple_scattering,
@@ -25,7 +25,19 @@ fn stages(c: &mut Criterion) {
     let direct = compute_direct_irradiance(&atm, &lut);
     let (rayleigh, mie) = compute_single_scattering(&atm, &lut);
     let zero: Table4<f32> = Table4::zeros(&sizes);
-    let density = compute_scattering_density(&atm, &lut, 2, &rayleigh, &mie, &zero, &direct);
+    let order_2_density = || {
+        compute_scattering_density(
+            &atm,
+            &lut,
+            DENSITY_QUADRATURE,
+            2,
+            &rayleigh,
+            &mie,
+            &zero,
+            &direct,
+        )
+    };
+    let density = order_2_density();
 
     let mut g = c.benchmark_group("precompute_quarter_size");
     g.sample_size(10);
@@ -39,11 +51,7 @@ fn stages(c: &mut Criterion) {
         b.iter(|| black_box(compute_single_scattering(&atm, &lut)))
     });
     g.bench_function("scattering_density", |b| {
-        b.iter(|| {
-            black_box(compute_scattering_density(
-                &atm, &lut, 2, &rayleigh, &mie, &zero, &direct,
-            ))
-        })
+        b.iter(|| black_box(order_2_density()))
     });
     g.bench_function("indirect_irradiance", |b| {
         b.iter(|| {

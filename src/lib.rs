@@ -35,6 +35,7 @@
 //!     sizes: TableSizes::default().scaled(0.25),
 //!     orders: Orders::Fixed(2),
 //!     precision: Precision::F16,
+//!     ..PrecomputeOptions::default()
 //! };
 //! let (tables, _report) = precompute(&atm, &options, &|_progress| {}).unwrap();
 //! let scene = Scene::new(&tables, &atm);

@@ -115,6 +115,7 @@ impl TablesFixture {
             sizes: TableSizes::default().scaled(self.size_scale),
             orders: Orders::Fixed(self.orders),
             precision: self.precision,
+            ..PrecomputeOptions::default()
         }
     }
 

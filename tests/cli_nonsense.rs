@@ -118,6 +118,8 @@ fn table_command_cases(command: &str, out: Option<&str>) -> Vec<Case> {
         with(&["--size-scale=-1"], "--size-scale"),
         with(&["--size-scale", "NaN"], "--size-scale"),
         with(&["--size-scale", "inf"], "--size-scale"),
+        with(&["--density-rule", "gauss-16"], "unknown density rule"),
+        with(&["--density-rule", "split-4-12-0"], "out of range"),
         with(&["--size-scale", "1e300"], "--size-scale"),
         with(&["--no-such-option"], "unexpected argument"),
         with(&["--bands", "0"], "bands"),

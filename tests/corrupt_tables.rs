@@ -399,6 +399,7 @@ fn payload_damage_is_a_checksum_error() {
                 sizes: set.sizes,
                 orders: Orders::Fixed(1),
                 precision,
+                ..PrecomputeOptions::default()
             };
             encode(&precompute(&atm, &options, &|_| {}).unwrap().0)
         };

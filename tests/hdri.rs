@@ -29,6 +29,7 @@ fn options() -> PrecomputeOptions {
         sizes: TableSizes::default().scaled(0.5),
         orders: Orders::Fixed(4),
         precision: Precision::F16,
+        ..PrecomputeOptions::default()
     }
 }
 

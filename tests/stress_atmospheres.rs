@@ -54,6 +54,7 @@ fn stress_atmospheres_precompute_and_render_finite() {
                 max: MAX_ORDERS,
             },
             precision: Precision::F32,
+            ..PrecomputeOptions::default()
         };
         let start = std::time::Instant::now();
         let (tables, report) =

@@ -24,16 +24,18 @@ pub fn parse_setting(name: &str) -> Result<Setting, String> {
 #[derive(clap::Args, Clone, Debug)]
 pub struct SettingArgs {
     /// A setting of the report by name: its tables and how its frames are shaded. The quick
-    /// grid: default, f32, scale-0.5, scale-2, orders-1, orders-2, orders-auto, luminance-15,
+    /// grid: default, f32, scale-0.5, scale-2, orders-1, orders-2, orders-auto, density-split,
+    /// luminance-15,
     /// rgb-global-matrix, rgb-diagonal, table-512, table-256, table-128, table-64, half-rate,
     /// quarter-rate, eighth-rate, table-256-quarter-rate, table-128-quarter-rate,
     /// table-64-quarter-rate, table-256-eighth-rate, table-128-eighth-rate,
     /// table-64-eighth-rate, hillaire, hillaire-quarter-rate, hillaire-steps-16, hillaire-table-512; the full grid adds scale-S-PRECISION-orders-N-MODE (e.g. scale-2-f32-orders-auto-rgb).
-    /// Replaces --orders, --precision, --size-scale, --bands, --luminance and --tables.
+    /// Replaces --orders, --precision, --size-scale, --density-rule, --bands, --luminance and
+    /// --tables.
     #[arg(
         long,
         value_parser = parse_setting,
-        conflicts_with_all = ["orders", "precision", "size_scale", "bands", "luminance", "tables"]
+        conflicts_with_all = ["orders", "precision", "size_scale", "density_rule", "bands", "luminance", "tables"]
     )]
     pub setting: Option<Setting>,
 }
@@ -46,6 +48,7 @@ pub fn setting_of(tables: &TableArgs) -> Result<Setting, Failure> {
         size_scale: tables.size_scale,
         precision: tables.precision,
         orders: tables.orders,
+        density: tables.density_rule,
         mode: tables_arg::mode(tables)?,
         rgb_colour: RgbColour::PerSunElevation,
         frame: FrameMethod::PER_PIXEL,
@@ -59,6 +62,7 @@ pub fn table_args(atmosphere: &str, setting: &Setting, precision: Precision) -> 
         orders: setting.orders,
         precision,
         size_scale: setting.size_scale,
+        density_rule: setting.density,
         tables: None,
         bands: match setting.mode {
             SpectralMode::Luminance(n) | SpectralMode::Bands(n) => Some(n),
@@ -110,13 +114,35 @@ pub fn with_setting_colour<'a>(mut scene: Scene<'a>, setting: &Setting) -> Scene
 
 /// Whether two settings have the same tables (and so can share one loaded table set).
 pub fn same_tables(a: &Setting, b: &Setting) -> bool {
-    (a.size_scale, a.precision, a.orders, a.mode) == (b.size_scale, b.precision, b.orders, b.mode)
+    (a.size_scale, a.precision, a.orders, a.density, a.mode)
+        == (b.size_scale, b.precision, b.orders, b.density, b.mode)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use clap::Args;
+
+    /// `--density-rule`'s default is the library's rule, and `density-split` names the
+    /// horizon split of the same cost.
+    #[test]
+    fn the_density_rule_defaults_to_the_librarys() {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            tables: TableArgs,
+        }
+        let cli = Cli::try_parse_from(["skyscatter"]).unwrap();
+        assert_eq!(
+            cli.tables.density_rule,
+            skyscatter::integrate::DENSITY_QUADRATURE
+        );
+        let split = skyscatter::report::setting_named("density-split").unwrap();
+        assert_eq!(split.density.to_string(), "split-4-12-32");
+        assert_eq!(split.density.len(), cli.tables.density_rule.len());
+        assert!(!same_tables(&split, &Setting::viewer_default()));
+    }
 
     /// `--setting`'s help names every setting of the quick grid.
     #[test]

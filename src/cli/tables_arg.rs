@@ -41,6 +41,7 @@ pub fn options(args: &TableArgs) -> Result<PrecomputeOptions, Failure> {
         sizes,
         orders: args.orders,
         precision: args.precision,
+        density: args.density_rule,
     })
 }
 

@@ -75,8 +75,9 @@ pub struct PolarRow {
 }
 
 /// The rule of the scattering-density sphere integral
-/// `∫_{4π} f dω = ∫_{−1}^{1} ∫_0^{2π} f dφ d(cos θ)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `∫_{4π} f dω = ∫_{−1}^{1} ∫_0^{2π} f dφ d(cos θ)`. Written `midpoint-N` or
+/// `split-GROUND-SKY-AZIMUTHS` ([`std::str::FromStr`], [`std::fmt::Display`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum DensityQuadrature {
     /// [`SphereGrid`]: midpoint rows in θ, `2n` midpoint azimuths (Bruneton's 16 × 32).
     Midpoint { polar: usize },
@@ -150,6 +151,81 @@ impl DensityQuadrature {
     /// Whether the rule has no direction.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// Most rows on either side of a split, or polar rows of a midpoint grid.
+    pub const MAX_ROWS: usize = 128;
+    /// Most azimuths of a split.
+    pub const MAX_AZIMUTHS: usize = 256;
+
+    /// An error unless every count is at least 1 (a midpoint grid at least 2 rows) and within
+    /// [`Self::MAX_ROWS`] and [`Self::MAX_AZIMUTHS`].
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = match *self {
+            DensityQuadrature::Midpoint { polar } => (2..=Self::MAX_ROWS).contains(&polar),
+            DensityQuadrature::HorizonSplit {
+                ground,
+                sky,
+                azimuths,
+            } => {
+                (1..=Self::MAX_ROWS).contains(&ground)
+                    && (1..=Self::MAX_ROWS).contains(&sky)
+                    && (1..=Self::MAX_AZIMUTHS).contains(&azimuths)
+            }
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "density rule {self} is out of range (midpoint-N: 2 to {} rows; \
+                 split-G-S-A: 1 to {} rows a side, 1 to {} azimuths)",
+                Self::MAX_ROWS,
+                Self::MAX_ROWS,
+                Self::MAX_AZIMUTHS
+            ))
+        }
+    }
+}
+
+impl std::fmt::Display for DensityQuadrature {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            DensityQuadrature::Midpoint { polar } => write!(f, "midpoint-{polar}"),
+            DensityQuadrature::HorizonSplit {
+                ground,
+                sky,
+                azimuths,
+            } => write!(f, "split-{ground}-{sky}-{azimuths}"),
+        }
+    }
+}
+
+impl std::str::FromStr for DensityQuadrature {
+    type Err = String;
+    /// `midpoint-N` or `split-G-S-A`, each count validated ([`DensityQuadrature::validate`]).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || {
+            format!(
+                "unknown density rule '{s}' (expected midpoint-N, e.g. midpoint-16, or \
+                 split-GROUND-SKY-AZIMUTHS, e.g. split-4-12-32)"
+            )
+        };
+        let mut parts = s.split('-');
+        let kind = parts.next().ok_or_else(bad)?;
+        let counts: Vec<usize> = parts
+            .map(|p| p.parse::<usize>().map_err(|_| bad()))
+            .collect::<Result<_, _>>()?;
+        let rule = match (kind, counts.as_slice()) {
+            ("midpoint", &[polar]) => DensityQuadrature::Midpoint { polar },
+            ("split", &[ground, sky, azimuths]) => DensityQuadrature::HorizonSplit {
+                ground,
+                sky,
+                azimuths,
+            },
+            _ => return Err(bad()),
+        };
+        rule.validate()?;
+        Ok(rule)
     }
 }
 

@@ -213,3 +213,48 @@ fn single_scattering_vanishes_in_the_shadow_of_the_planet() {
         "{ray} {mie}"
     );
 }
+
+/// Density rules print as they parse, the default is `midpoint-16`, and nonsense or
+/// out-of-range counts are errors that name the forms.
+#[test]
+fn density_rules_parse_print_and_refuse_nonsense() {
+    use super::DensityQuadrature;
+    assert_eq!(
+        "midpoint-16".parse::<DensityQuadrature>(),
+        Ok(super::DENSITY_QUADRATURE)
+    );
+    for text in [
+        "midpoint-16",
+        "midpoint-2",
+        "split-4-12-32",
+        "split-1-1-1",
+        "split-128-128-256",
+    ] {
+        let rule: DensityQuadrature = text.parse().unwrap();
+        assert_eq!(rule.to_string(), text);
+        assert!(!rule.is_empty());
+    }
+    let split: DensityQuadrature = "split-4-12-32".parse().unwrap();
+    assert_eq!(split.len(), super::DENSITY_QUADRATURE.len());
+    for bad in [
+        "",
+        "midpoint",
+        "midpoint-",
+        "midpoint-1",
+        "midpoint-129",
+        "midpoint-16-2",
+        "split-4-12",
+        "split-0-12-32",
+        "split-4-12-0",
+        "split-4-12-257",
+        "split-a-b-c",
+        "gauss-16",
+        "split--4-12-32",
+    ] {
+        let e = bad.parse::<DensityQuadrature>().unwrap_err();
+        assert!(
+            e.contains("midpoint-") && e.contains("split-"),
+            "{bad}: {e}"
+        );
+    }
+}

@@ -77,6 +77,8 @@ pub struct PrecomputeOptions {
     pub sizes: TableSizes,
     pub orders: Orders,
     pub precision: Precision,
+    /// The scattering-density rule ([`integrate::DENSITY_QUADRATURE`] by default).
+    pub density: integrate::DensityQuadrature,
 }
 
 impl Default for PrecomputeOptions {
@@ -85,6 +87,7 @@ impl Default for PrecomputeOptions {
             sizes: TableSizes::default(),
             orders: Orders::default(),
             precision: Precision::F32,
+            density: integrate::DENSITY_QUADRATURE,
         }
     }
 }
@@ -94,6 +97,8 @@ impl Default for PrecomputeOptions {
 pub enum PrecomputeError {
     #[error("invalid table sizes: {0}")]
     Sizes(String),
+    #[error("{0}")]
+    DensityRule(String),
     #[error("orders must be at least 1")]
     ZeroOrders,
     #[error("invalid order tolerance {0}: must be a finite number in (0, 1)")]
@@ -190,6 +195,22 @@ pub fn parameter_hash(atm: &BandAtmosphere, options: &PrecomputeOptions) -> u64 
         Precision::F32 => 32,
         Precision::F16 => 16,
     });
+    match options.density {
+        integrate::DensityQuadrature::Midpoint { polar } => {
+            h.u64(0);
+            h.u64(polar as u64);
+        }
+        integrate::DensityQuadrature::HorizonSplit {
+            ground,
+            sky,
+            azimuths,
+        } => {
+            h.u64(1);
+            for n in [ground, sky, azimuths] {
+                h.u64(n as u64);
+            }
+        }
+    }
     h.finish()
 }
 
@@ -213,6 +234,10 @@ pub fn precompute_unless_cancelled(
 ) -> Result<(TableSet, PrecomputeReport), PrecomputeError> {
     let sizes = options.sizes;
     sizes.validate().map_err(PrecomputeError::Sizes)?;
+    options
+        .density
+        .validate()
+        .map_err(PrecomputeError::DensityRule)?;
     let max_orders = match options.orders {
         Orders::Fixed(0) => return Err(PrecomputeError::ZeroOrders),
         Orders::Fixed(n) => n,
@@ -285,6 +310,7 @@ pub fn precompute_unless_cancelled(
         let density = compute_scattering_density(
             atm,
             &lut,
+            options.density,
             order,
             &delta_rayleigh,
             &delta_mie,
@@ -490,14 +516,16 @@ impl<'a> DeltaTables<'a> {
 }
 
 /// Scattering density of order `order` at every texel (Bruneton's
-/// `ComputeScatteringDensityTexture` with [`integrate::DENSITY_QUADRATURE`]), by the
+/// `ComputeScatteringDensityTexture` with the sphere rule `rule`), by the
 /// gather-once method: for each r, the incoming radiance of order − 1 (plus the
 /// ground-reflected light of the order − 2 ground irradiance) is gathered over the sphere in
 /// the sun's frame of every mu_s, one polar row at a time ([`gather::OrderRow`]), then every
 /// (mu, nu) texel is a phase-weighted sum over it ([`density::PhaseSums`]).
+#[allow(clippy::too_many_arguments)] // one order's inputs and the rule that gathers them
 pub fn compute_scattering_density(
     atm: &BandAtmosphere,
     lut: &TransmittanceLookup,
+    rule: integrate::DensityQuadrature,
     order: u32,
     delta_rayleigh: &Table4<f32>,
     delta_mie: &Table4<f32>,
@@ -525,7 +553,7 @@ pub fn compute_scattering_density(
         .enumerate()
         .for_each(|(i_r, out)| {
             let r = mapping::scattering_texel_params(&shell, &sizes, i_r, 0, 0, 0).r;
-            let directions = integrate::DENSITY_QUADRATURE.directions(shell.bottom_radius_km, r);
+            let directions = rule.directions(shell.bottom_radius_km, r);
             // Per mu_s texel: mu_s, the sun direction and the mu_s taps of the look-ups.
             let suns: Vec<(f64, DVec3, AxisTaps)> = (0..sizes.scattering_mu_s)
                 .map(|i_mu_s| {

@@ -66,6 +66,7 @@ impl Stages {
         compute_scattering_density(
             &self.atm,
             &lut,
+            integrate::DENSITY_QUADRATURE,
             2,
             &self.rayleigh,
             &self.mie,
@@ -217,6 +218,7 @@ fn presets_precompute_to_finite_tables_with_auto_orders() {
                 max: 64,
             },
             precision: Precision::F16,
+            ..PrecomputeOptions::default()
         };
         let (tables, report) = precompute(&atm, &options, &|_| {}).unwrap();
         assert!(report.orders >= 2, "{name}: {report:?}");
@@ -289,6 +291,7 @@ fn diverging_orders_are_an_error_not_infinite_tables() {
         sizes: TableSizes::default().scaled(0.25),
         orders: Orders::Fixed(40),
         precision: Precision::F32,
+        ..PrecomputeOptions::default()
     };
     match precompute(&a.rgb(), &options, &|_| {}) {
         Err(PrecomputeError::Diverged { order, ratio }) => {
@@ -316,8 +319,50 @@ fn a_sharp_mie_peak_does_not_stop_auto_orders_early() {
             max: 32,
         },
         precision: Precision::F32,
+        ..PrecomputeOptions::default()
     };
     let (_, report) = precompute(&a.rgb(), &options, &|_| {}).unwrap();
     assert!(report.orders >= 5, "{report:?}");
     assert!(report.order_contributions[0] > 0.1, "{report:?}");
+}
+
+/// The density rule is part of the parameter hash, is validated, and the horizon split of
+/// the same cost precomputes finite tables that differ from the midpoint grid's.
+#[test]
+fn the_density_rule_is_an_option_of_the_tables() {
+    let atm = Atmosphere::preset("earth").unwrap().rgb();
+    let midpoint = PrecomputeOptions {
+        sizes: TableSizes::default().scaled(0.25),
+        orders: Orders::Fixed(2),
+        ..PrecomputeOptions::default()
+    };
+    let split = PrecomputeOptions {
+        density: "split-4-12-32".parse().unwrap(),
+        ..midpoint
+    };
+    assert_ne!(
+        parameter_hash(&atm, &midpoint),
+        parameter_hash(&atm, &split)
+    );
+    let (a, _) = precompute(&atm, &midpoint, &|_| {}).unwrap();
+    let (b, _) = precompute(&atm, &split, &|_| {}).unwrap();
+    let values = |t: &TableSet| match &t.scattering {
+        ScatteringTable::F32(t) => t.data.clone(),
+        ScatteringTable::F16(_) => unreachable!("f32 tables"),
+    };
+    let (va, vb) = (values(&a), values(&b));
+    assert!(vb.iter().all(|x| x.is_finite() && *x >= 0.0));
+    assert!(va.iter().zip(&vb).any(|(x, y)| x != y));
+    let bad = PrecomputeOptions {
+        density: integrate::DensityQuadrature::HorizonSplit {
+            ground: 0,
+            sky: 12,
+            azimuths: 32,
+        },
+        ..midpoint
+    };
+    assert!(matches!(
+        precompute(&atm, &bad, &|_| {}),
+        Err(PrecomputeError::DensityRule(_))
+    ));
 }

@@ -24,6 +24,7 @@ pub mod write;
 
 use crate::atmosphere::Atmosphere;
 use crate::hillaire::HillaireOptions;
+use crate::integrate::{DensityQuadrature, DENSITY_QUADRATURE};
 use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
 use crate::render::coarse::ShadingRate;
@@ -73,6 +74,8 @@ pub struct Setting {
     pub size_scale: f64,
     pub precision: Precision,
     pub orders: Orders,
+    /// The scattering-density rule of the precomputation.
+    pub density: DensityQuadrature,
     /// [`SpectralMode::Rgb`] or [`SpectralMode::Luminance`].
     pub mode: SpectralMode,
     /// In the RGB mode, how frames turn the three samples into colour.
@@ -90,6 +93,7 @@ impl Setting {
             size_scale: 1.0,
             precision: Precision::F16,
             orders: Orders::Fixed(4),
+            density: DENSITY_QUADRATURE,
             mode: SpectralMode::Rgb,
             rgb_colour: RgbColour::PerSunElevation,
             frame: FrameMethod::PER_PIXEL,
@@ -104,10 +108,15 @@ impl Setting {
             return self.frame.to_string();
         }
         format!(
-            "scale {} · {} · {} · {}{}{}",
+            "scale {} · {} · {}{} · {}{}{}",
             self.size_scale,
             self.precision,
             orders_label(self.orders),
+            if self.density == DENSITY_QUADRATURE {
+                String::new()
+            } else {
+                format!(" · density {}", self.density)
+            },
             mode_label(self.mode),
             match (self.mode, self.rgb_colour) {
                 (SpectralMode::Rgb, RgbColour::Diagonal) => " without colour matrix",
@@ -258,6 +267,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary("orders-1", &|s| s.orders = Orders::Fixed(1)),
             vary("orders-2", &|s| s.orders = Orders::Fixed(2)),
             vary("orders-auto", &|s| s.orders = auto),
+            vary(DENSITY_SPLIT_SETTING, &|s| s.density = DENSITY_SPLIT),
             vary("luminance-15", &|s| s.mode = luminance),
             vary(RGB_GLOBAL_SETTING, &|s| s.rgb_colour = RgbColour::Global),
             vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour = RgbColour::Diagonal),
@@ -277,6 +287,7 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
                         size_scale,
                         precision,
                         orders,
+                        density: DENSITY_QUADRATURE,
                         mode,
                         rgb_colour: RgbColour::PerSunElevation,
                         frame: FrameMethod::PER_PIXEL,
@@ -314,6 +325,18 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
     }
     grid
 }
+
+/// The setting whose density rule splits the sphere at the local horizon
+/// ([`DENSITY_SPLIT`]), to show that rule's error against the default's.
+pub const DENSITY_SPLIT_SETTING: &str = "density-split";
+
+/// The horizon-split density rule at the default's cost: 4 Gauss–Legendre rows below the
+/// local horizon, 12 above, 32 azimuths (512 directions, as Bruneton's 16 × 32).
+pub const DENSITY_SPLIT: DensityQuadrature = DensityQuadrature::HorizonSplit {
+    ground: 4,
+    sky: 12,
+    azimuths: 32,
+};
 
 /// The setting that reads the RGB mode's three samples without the colour matrix (the
 /// diagonal white balance alone), to show what the matrix buys.
