@@ -60,3 +60,50 @@ fn single_scattering_just_above_the_horizon_matches_the_direct_integrator() {
     }
     assert!(failures.is_empty(), "band errors above 1 %: {failures:?}");
 }
+
+/// Dense haze's grazing rays have optical depths to the top far beyond what f32 holds as a
+/// transmittance (e^−104 is below its smallest value): single Rayleigh from the tables there
+/// must still be within 15 % of the direct integrator, not 0 (as when the table held
+/// `exp(−τ)` and the transmittance between two points was a ratio of two underflowed values).
+#[test]
+fn dense_haze_grazing_rays_keep_their_single_scattering() {
+    let atm = Atmosphere::preset("dense-haze").unwrap().rgb();
+    let options = PrecomputeOptions {
+        orders: Orders::Fixed(1),
+        ..Default::default()
+    };
+    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let deepest = tables
+        .transmittance
+        .optical_depth()
+        .data
+        .iter()
+        .fold(0.0f32, |m, &x| m.max(x));
+    assert!(
+        deepest > 104.0,
+        "the case needs τ beyond f32's range: {deepest}"
+    );
+    let shell = Shell::of(&atm);
+    let r = shell.bottom_radius_km + 0.002;
+    for (mu, mu_s, nu) in [(0.001, 0.5, 0.5), (0.01, 0.5, 0.5), (0.001, 0.2, 0.1)] {
+        let ground = mapping::ray_intersects_ground(&shell, r, mu);
+        let p = ScatteringParams {
+            r,
+            mu,
+            mu_s,
+            nu,
+            ray_r_mu_intersects_ground: ground,
+        };
+        let want = single_scattering_direct(&atm, p).0;
+        let got = tables.scattering(r, mu, mu_s, nu, ground).0;
+        for band in 0..3 {
+            let error = got[band] / want[band] - 1.0;
+            assert!(
+                error.abs() < 0.15,
+                "mu {mu}, mu_s {mu_s}, band {band}: {} from the tables, {} direct",
+                got[band],
+                want[band]
+            );
+        }
+    }
+}
