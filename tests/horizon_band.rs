@@ -3,20 +3,40 @@
 //! interpolation in mu_s and nu there must stay within 1 % of the luminance.
 
 use glam::DVec3;
-use skyscatter::atmosphere::{cornette_shanks_phase, rayleigh_phase, Atmosphere};
+use skyscatter::atmosphere::{cornette_shanks_phase, rayleigh_phase, Atmosphere, BandAtmosphere};
 use skyscatter::integrate::single_scattering_direct;
 use skyscatter::mapping::{self, ScatteringParams, Shell};
 use skyscatter::precompute::{precompute, Orders, PrecomputeOptions};
+use skyscatter::tables::TableSet;
 
-#[test]
-fn single_scattering_just_above_the_horizon_matches_the_direct_integrator() {
-    let atm = Atmosphere::preset("earth").unwrap().rgb();
-    let shell = Shell::of(&atm);
+/// The preset `name` and its tables of one scattering order (whose combined table is single
+/// Rayleigh), default sizes.
+fn single_order_tables(name: &str) -> (BandAtmosphere, TableSet) {
+    let atm = Atmosphere::preset(name).unwrap().rgb();
     let options = PrecomputeOptions {
         orders: Orders::Fixed(1),
         ..Default::default()
     };
     let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    (atm, tables)
+}
+
+/// Single (Rayleigh, Mie) scattering along the ray (r, mu, mu_s, nu), phase not applied: from
+/// `tables`, and by the direct integrator.
+fn single_scattering_both(
+    atm: &BandAtmosphere,
+    tables: &TableSet,
+    (r, mu, mu_s, nu): (f64, f64, f64, f64),
+) -> ((DVec3, DVec3), (DVec3, DVec3)) {
+    let ground = mapping::ray_intersects_ground(&tables.shell, r, mu);
+    let direct = single_scattering_direct(atm, ScatteringParams::new(r, mu, mu_s, nu, ground));
+    (tables.scattering(r, mu, mu_s, nu, ground), direct)
+}
+
+#[test]
+fn single_scattering_just_above_the_horizon_matches_the_direct_integrator() {
+    let (atm, tables) = single_order_tables("earth");
+    let shell = Shell::of(&atm);
     let luminance = |v: DVec3| 0.2 * v.x + 0.7 * v.y + 0.1 * v.z;
     // Phase functions applied: `R·P_R(nu) + M·P_M(nu)`.
     let radiance = |(rayleigh, mie): (DVec3, DVec3), nu: f64| {
@@ -33,17 +53,8 @@ fn single_scattering_just_above_the_horizon_matches_the_direct_integrator() {
                 for azimuth_deg in [0.0f64, 30.0, 60.0, 90.0, 135.0, 180.0] {
                     let sin_product = ((1.0 - mu * mu) * (1.0 - mu_s * mu_s)).sqrt();
                     let nu = mu * mu_s + sin_product * azimuth_deg.to_radians().cos();
-                    let ground = mapping::ray_intersects_ground(&shell, r, mu);
-                    let p = ScatteringParams {
-                        r,
-                        mu,
-                        mu_s,
-                        nu,
-                        ray_r_mu_intersects_ground: ground,
-                    };
-                    let want = radiance(single_scattering_direct(&atm, p), nu);
-                    let got = radiance(tables.scattering(r, mu, mu_s, nu, ground), nu);
-                    errors.push(got / want - 1.0);
+                    let (got, want) = single_scattering_both(&atm, &tables, (r, mu, mu_s, nu));
+                    errors.push(radiance(got, nu) / radiance(want, nu) - 1.0);
                 }
             }
             let mean = errors.iter().sum::<f64>() / errors.len() as f64;
@@ -67,12 +78,7 @@ fn single_scattering_just_above_the_horizon_matches_the_direct_integrator() {
 /// `exp(−τ)` and the transmittance between two points was a ratio of two underflowed values).
 #[test]
 fn dense_haze_grazing_rays_keep_their_single_scattering() {
-    let atm = Atmosphere::preset("dense-haze").unwrap().rgb();
-    let options = PrecomputeOptions {
-        orders: Orders::Fixed(1),
-        ..Default::default()
-    };
-    let (tables, _) = precompute(&atm, &options, &|_| {}).unwrap();
+    let (atm, tables) = single_order_tables("dense-haze");
     let deepest = tables
         .transmittance
         .optical_depth()
@@ -86,16 +92,7 @@ fn dense_haze_grazing_rays_keep_their_single_scattering() {
     let shell = Shell::of(&atm);
     let r = shell.bottom_radius_km + 0.002;
     for (mu, mu_s, nu) in [(0.001, 0.5, 0.5), (0.01, 0.5, 0.5), (0.001, 0.2, 0.1)] {
-        let ground = mapping::ray_intersects_ground(&shell, r, mu);
-        let p = ScatteringParams {
-            r,
-            mu,
-            mu_s,
-            nu,
-            ray_r_mu_intersects_ground: ground,
-        };
-        let want = single_scattering_direct(&atm, p).0;
-        let got = tables.scattering(r, mu, mu_s, nu, ground).0;
+        let ((got, _), (want, _)) = single_scattering_both(&atm, &tables, (r, mu, mu_s, nu));
         for band in 0..3 {
             let error = got[band] / want[band] - 1.0;
             assert!(

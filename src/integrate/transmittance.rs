@@ -230,7 +230,7 @@ pub fn transmittance_along_ray(
 /// `max(τ_near − τ_far, 0)` per band (interpolation can make the difference slightly
 /// negative; a NaN gives 0, a transmittance of 1).
 #[inline]
-pub fn optical_depth_difference(near: DVec3, far: DVec3) -> DVec3 {
+fn optical_depth_difference(near: DVec3, far: DVec3) -> DVec3 {
     (near - far).max(DVec3::ZERO)
 }
 

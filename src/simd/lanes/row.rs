@@ -48,10 +48,15 @@ impl LaneRow {
 
     /// Linear lookup at texture coordinate u. The scalar twin of [`Self::sample_x8`].
     pub fn sample(&self, u: f64) -> DVec3 {
+        self.sample_floats(u, 0)
+    }
+
+    /// Linear lookup at texture coordinate u of the texels' floats `first..first + 3`.
+    fn sample_floats(&self, u: f64, first: usize) -> DVec3 {
         let x = axis(u, self.texels.len());
         let t = |i: usize| {
             let a = self.texels[i].to_array();
-            DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64)
+            DVec3::new(a[first] as f64, a[first + 1] as f64, a[first + 2] as f64)
         };
         t(x.i0).lerp(t(x.i1), x.f)
     }
@@ -110,21 +115,6 @@ impl TransmittanceRow {
         TransmittanceRow { row }
     }
 
-    /// The row's texels (`[T, 0, τ, 0]` each).
-    pub fn texels(&self) -> &[f32x8] {
-        self.row.texels()
-    }
-
-    /// Number of texels along u.
-    pub fn len(&self) -> usize {
-        self.row.texels.len()
-    }
-
-    /// Never: a row holds at least 2 texels.
-    pub fn is_empty(&self) -> bool {
-        false
-    }
-
     /// Linear lookup of the transmittance T at texture coordinate u (scalar twin of
     /// [`Self::transmittance_x8`]).
     pub fn transmittance(&self, u: f64) -> DVec3 {
@@ -134,12 +124,7 @@ impl TransmittanceRow {
     /// Linear lookup of the optical depth τ at texture coordinate u (scalar twin of
     /// [`Self::optical_depth_x8`]).
     pub fn optical_depth(&self, u: f64) -> DVec3 {
-        let x = axis(u, self.len());
-        let t = |i: usize| {
-            let a = self.row.texels[i].to_array();
-            DVec3::new(a[4] as f64, a[5] as f64, a[6] as f64)
-        };
-        t(x.i0).lerp(t(x.i1), x.f)
+        self.row.sample_floats(u, 4)
     }
 
     /// Linear lookup of T for 8 lanes ([`LaneRow::sample_x8`]).
