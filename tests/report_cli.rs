@@ -156,6 +156,14 @@ fn bad_report_arguments_are_input_errors() {
             vec!["--out", out, "--reference-peak-stderr", "1.5"],
             "--reference-peak-stderr",
         ),
+        (
+            vec!["--out", out, "--reference-floor-db", "500"],
+            "--reference-floor-db",
+        ),
+        (
+            vec!["--out", out, "--reference-floor-db", "nan"],
+            "--reference-floor-db",
+        ),
         (vec!["--out", out, "--max-samples", "1"], "--max-samples"),
         (vec!["--out", out, "--max-samples", "31"], "--max-samples"),
         (vec!["--out", out, "--atmosphere", "jupiter"], "jupiter"),

@@ -23,9 +23,10 @@ use std::time::Instant;
 #[derive(clap::Args)]
 pub struct ReportArgs {
     /// A smaller sample of each frame's pixels (a 96×54 grid and up to 1 024 edge pixels), a
-    /// looser reference (1.5 % standard error) and the settings varied one at a time: about 15
-    /// minutes on 2 cores with the tables cached, plus one precomputation from nothing per
-    /// distinct table set (the `tables_ms` column).
+    /// looser reference (1.5 % standard error, a 51 dB noise floor) and the settings varied
+    /// one at a time: about 23 minutes on 2 cores with the tables cached (19 of them the
+    /// references), plus one precomputation from nothing per distinct table set (the
+    /// `tables_ms` column).
     #[arg(long)]
     pub quick: bool,
     /// Output directory (created if missing).
@@ -59,6 +60,11 @@ pub struct ReportArgs {
     /// --quick, else 0.002; 0 turns it off).
     #[arg(long)]
     pub reference_peak_stderr: Option<f64>,
+    /// Noise-floor PSNR (dB) each reference image is sampled for: every pixel also gets its
+    /// share of the paths that floor needs, in proportion to its noise (default 51 with
+    /// --quick, else 60; 0 turns it off).
+    #[arg(long)]
+    pub reference_floor_db: Option<f64>,
     /// Also write DIR/maps/: each frame as PNG, each view's reference at its sample pixels
     /// (black elsewhere), and a false-colour map of each frame's relative luminance error at
     /// those pixels (±10 % full scale).
@@ -97,6 +103,14 @@ fn config(args: &ReportArgs) -> Result<ReportConfig, Failure> {
             )));
         }
         config.reference.peak_rel_stderr = e;
+    }
+    if let Some(db) = args.reference_floor_db {
+        if !(db.is_finite() && (0.0..=200.0).contains(&db)) {
+            return Err(Failure::input(format!(
+                "--reference-floor-db must lie in [0, 200], got {db}"
+            )));
+        }
+        config.reference.noise_floor_db = db;
     }
     if let Some(n) = args.max_samples {
         // At least two rounds of one group of paths (one per wavelength stratum).

@@ -360,6 +360,10 @@ pub enum RgbColour {
     PerSunElevation,
 }
 
+/// The quick report's reference noise floor, dB: 1 dB over the 50 dB that a 45 dB result
+/// needs to be seen, since the floor is met on estimated deviations.
+pub const QUICK_NOISE_FLOOR_DB: f64 = 51.0;
+
 /// Resolution, pixel sample, frames and reference convergence of a report run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReportConfig {
@@ -379,8 +383,8 @@ pub struct ReportConfig {
 
 impl ReportConfig {
     /// `--quick`: 1280×720 frames compared at a 96×54 grid and up to 1 024 edge pixels, 20
-    /// timed frames, reference to 1.5 % (128 to 1 024 paths per pixel, up to 8 192 until the
-    /// standard error is within 0.6 % of the peak).
+    /// timed frames, reference to 1.5 % (128 to 1 024 paths per pixel) and sampled for a
+    /// noise floor of [`QUICK_NOISE_FLOOR_DB`] (up to 8 192 paths per pixel).
     pub fn quick() -> ReportConfig {
         ReportConfig {
             width: REALTIME_SIZE.0,
@@ -392,7 +396,8 @@ impl ReportConfig {
                 target_rel_stderr: 0.015,
                 batch_samples: 64,
                 max_samples: 1024,
-                peak_rel_stderr: 0.006,
+                peak_rel_stderr: 0.0,
+                noise_floor_db: QUICK_NOISE_FLOOR_DB,
                 max_orders: 256,
                 seed: 1,
             },
@@ -400,8 +405,8 @@ impl ReportConfig {
     }
 
     /// The full report: 1280×720 frames compared at a 256×144 grid and up to 4 096 edge
-    /// pixels, 40 timed frames, reference to 0.5 % (256 to 32 768 paths, up to 262 144 until
-    /// the standard error is within 0.2 % of the peak).
+    /// pixels, 40 timed frames, reference to 0.5 % (256 to 32 768 paths) and sampled for a
+    /// noise floor of 60 dB (up to 262 144 paths).
     pub fn full() -> ReportConfig {
         ReportConfig {
             width: REALTIME_SIZE.0,
@@ -413,7 +418,8 @@ impl ReportConfig {
                 target_rel_stderr: 0.005,
                 batch_samples: 128,
                 max_samples: 32768,
-                peak_rel_stderr: 0.002,
+                peak_rel_stderr: 0.0,
+                noise_floor_db: 60.0,
                 max_orders: 256,
                 seed: 1,
             },

@@ -11,7 +11,15 @@
 //! (`Y_peak` the brightest compared pixel after the previous round), or at
 //! [`BRIGHT_SAMPLES_FACTOR`]` × max_samples` whatever its error. The second rule spends paths
 //! where the PSNR's noise floor `10 log₁₀(Y_peak² / mean stderr²)` is made: the bright, noisy
-//! pixels (at twilight, the glow over the sun), not the dim ones. Rounds are merged exactly: sample
+//! pixels (at twilight, the glow over the sun), not the dim ones.
+//!
+//! With a noise-floor target `F` dB, a pixel must also have the paths its share of that floor
+//! asks for (up to [`BRIGHT_SAMPLES_FACTOR`]` × max_samples`). The fewest paths `Σ n_i` that
+//! give a weighted mean squared error `Σ w_i σ_i²/n_i / Σ w_i = t = Y_peak² 10^(−F/10)`, with
+//! `σ_i` pixel i's standard deviation per path, are `n_i = k σ_i √w_i`,
+//! `k = Σ √w_i σ_i / (t Σ w_i)` (Lagrange): paths in proportion to each pixel's noise, not
+//! to its square as a uniform error target would give. `σ_i` and `Y_peak` are re-estimated
+//! after every round. Rounds are merged exactly: sample
 //! counts, means and sums of squared deviations pool as
 //! `M₂ = M₂,a + M₂,b + δ² n_a n_b / (n_a + n_b)` (Chan et al.). The result is deterministic
 //! for a given seed and thread count-independent (each round is).
@@ -45,6 +53,9 @@ pub struct ReferenceImageOptions {
     /// Standard error of Y, relative to the image's peak Y, that a pixel at `max_samples`
     /// must reach to stop (0: stop at `max_samples`).
     pub peak_rel_stderr: f64,
+    /// Noise-floor PSNR (dB) the image is sampled for: each pixel also needs its share of the
+    /// paths that floor asks for (see the module documentation; 0: no such rule).
+    pub noise_floor_db: f64,
     /// Cap on the path vertices (see [`ReferenceOptions::max_orders`]).
     pub max_orders: usize,
     pub seed: u64,
@@ -94,6 +105,11 @@ impl Pixel {
         self.mean += delta * (nb / total);
         self.truncated = self.truncated.max(truncated);
         self.n += n;
+    }
+
+    /// Standard deviation of Y per path, `stderr · √n`.
+    fn deviation_y(&self) -> f64 {
+        self.stderr_y() * (self.n as f64).sqrt()
     }
 
     /// Standard error of the mean of Y.
@@ -146,18 +162,20 @@ pub fn render_reference_sample(
         })
         .collect();
     let batch = options.batch_samples.div_ceil(WAVELENGTH_STRATA).max(2) * WAVELENGTH_STRATA;
-    let most_samples = options
-        .max_samples
-        .saturating_mul(if options.peak_rel_stderr > 0.0 {
+    let most_samples = options.max_samples.saturating_mul(
+        if options.peak_rel_stderr > 0.0 || options.noise_floor_db > 0.0 {
             BRIGHT_SAMPLES_FACTOR
         } else {
             1
-        });
+        },
+    );
     let rounds = most_samples.div_ceil(batch).max(2);
     let total = (pixels.iter().filter(|p| !p.done).count() * rounds * batch) as u64;
     let done_paths = std::sync::atomic::AtomicU64::new(0);
     // The brightest compared pixel after the previous round (none before the first).
     let mut peak_y = f64::INFINITY;
+    // Each pixel's paths for the noise floor, after the previous round (0: no floor rule).
+    let mut floor_paths: Vec<usize> = vec![0; pixels.len()];
     for round in 0..rounds {
         let reference = Reference::new(
             atm,
@@ -173,8 +191,9 @@ pub fn render_reference_sample(
         pixels
             .par_iter_mut()
             .zip(rays.par_iter())
-            .filter(|(p, _)| !p.done)
-            .for_each(|(pixel, ray)| {
+            .zip(floor_paths.par_iter())
+            .filter(|((p, _), _)| !p.done)
+            .for_each(|((pixel, ray), &floor_n)| {
                 let e = reference.radiance_xyz_stratified(
                     camera.position,
                     *ray,
@@ -191,7 +210,8 @@ pub fn render_reference_sample(
                 let capped = pixel.n >= options.max_samples
                     && (options.peak_rel_stderr <= 0.0
                         || stderr <= options.peak_rel_stderr * peak_y);
-                if converged || capped || pixel.n >= most_samples {
+                let floor_met = pixel.n >= floor_n;
+                if ((converged || capped) && floor_met) || pixel.n >= most_samples {
                     pixel.done = true;
                     let skipped = (rounds - 1 - round) * batch;
                     done_paths.fetch_add(skipped as u64, std::sync::atomic::Ordering::Relaxed);
@@ -209,6 +229,15 @@ pub fn render_reference_sample(
             .filter(|(_, c)| c.compared())
             .map(|(p, _)| p.mean.y)
             .fold(0.0, f64::max);
+        if options.noise_floor_db > 0.0 {
+            floor_paths = paths_for_noise_floor(
+                &pixels,
+                sample,
+                peak_y,
+                options.noise_floor_db,
+                most_samples,
+            );
+        }
     }
     progress(total, total);
     ReferenceImage {
@@ -219,6 +248,46 @@ pub fn render_reference_sample(
         truncated_throughput: pixels.iter().map(|p| p.truncated).fold(0.0, f64::max),
         seconds: start.elapsed().as_secs_f64(),
     }
+}
+
+/// The paths each pixel needs for a weighted noise floor of `floor_db` against the peak
+/// `peak_y`: `n_i = k σ_i √w_i` with `k = Σ √w_i σ_i / (t Σ w_i)`, `t = Y_peak² 10^(−F/10)`,
+/// over the compared pixels (see the module documentation), at most `most`; 0 for the others.
+fn paths_for_noise_floor(
+    pixels: &[Pixel],
+    sample: &PixelSample,
+    peak_y: f64,
+    floor_db: f64,
+    most: usize,
+) -> Vec<usize> {
+    let compared = |i: usize| sample.classes[i].compared();
+    let target_mse = peak_y * peak_y * 10f64.powf(-floor_db / 10.0);
+    let total_weight: f64 = (0..pixels.len())
+        .filter(|&i| compared(i))
+        .map(|i| sample.weights[i])
+        .sum();
+    let noise: f64 = (0..pixels.len())
+        .filter(|&i| compared(i))
+        .map(|i| sample.weights[i].sqrt() * pixels[i].deviation_y())
+        .sum();
+    if !(target_mse > 0.0 && total_weight > 0.0 && noise.is_finite()) {
+        return vec![0; pixels.len()];
+    }
+    let k = noise / (target_mse * total_weight);
+    (0..pixels.len())
+        .map(|i| {
+            if compared(i) {
+                let n = (k * sample.weights[i].sqrt() * pixels[i].deviation_y()).ceil();
+                if n.is_finite() {
+                    (n as usize).min(most)
+                } else {
+                    most
+                }
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
 impl ReferenceImage {
@@ -282,6 +351,47 @@ mod tests {
         assert!((p.stderr_y() - want).abs() < 1e-12, "{}", p.stderr_y());
     }
 
+    /// The noise-floor rule: asked for 6 dB over what 64 paths per pixel give, the image gets
+    /// within 1 dB of it, and its paths follow each pixel's noise (not the same everywhere).
+    #[test]
+    fn the_noise_floor_rule_reaches_its_floor() {
+        use crate::render::camera::{named_view, sun_direction};
+        let atm = Atmosphere::preset("earth").unwrap();
+        let view = named_view("ground-sunset").unwrap();
+        let camera = Camera::new(&view, atm.bottom_radius_km, 8, 4);
+        let sun = sun_direction(&view);
+        let options = |noise_floor_db| ReferenceImageOptions {
+            target_rel_stderr: 0.5,
+            batch_samples: 32,
+            max_samples: 64,
+            peak_rel_stderr: 0.0,
+            noise_floor_db,
+            max_orders: 64,
+            seed: 5,
+        };
+        let plain = render_reference_image(&atm, &camera, sun, &options(0.0), &|_, _| {});
+        assert!(
+            plain.samples.iter().all(|&n| n == 64),
+            "{:?}",
+            plain.samples
+        );
+        let target = plain.noise_floor_psnr_db() + 6.0;
+        let floored = render_reference_image(&atm, &camera, sun, &options(target), &|_, _| {});
+        let reached = floored.noise_floor_psnr_db();
+        assert!(
+            reached >= target - 1.0,
+            "asked for {target:.1} dB, reached {reached:.1} (64 paths: {:.1})",
+            plain.noise_floor_psnr_db()
+        );
+        let most = floored.samples.iter().max().unwrap();
+        let least = floored.samples.iter().min().unwrap();
+        assert!(
+            *most <= 64 * BRIGHT_SAMPLES_FACTOR && most > least,
+            "{:?}",
+            floored.samples
+        );
+    }
+
     /// The bright-pixel rule: with `peak_rel_stderr` a pixel at `max_samples` whose error is
     /// large against the peak goes on (up to `BRIGHT_SAMPLES_FACTOR` × `max_samples`) and its
     /// error drops; without it every pixel stops at `max_samples`.
@@ -297,6 +407,7 @@ mod tests {
             batch_samples: 32,
             max_samples: 64,
             peak_rel_stderr,
+            noise_floor_db: 0.0,
             max_orders: 64,
             seed: 3,
         };

@@ -251,14 +251,32 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         md,
         "Converged per pixel to a relative standard error of luminance of {} % (rounds of {} \
-         paths, at most {} per pixel, or up to {} while the standard error exceeds {} % of the \
-         view's peak luminance; at most {} vertices per path, Russian roulette from order \
-         4).\n",
+         paths, at most {} per pixel){}{}; at most {} vertices per path, Russian roulette from \
+         order 4.\n",
         percent(c.reference.target_rel_stderr),
         c.reference.batch_samples,
         c.reference.max_samples,
-        c.reference.max_samples * crate::report::reference_image::BRIGHT_SAMPLES_FACTOR,
-        percent(c.reference.peak_rel_stderr),
+        if c.reference.peak_rel_stderr > 0.0 {
+            format!(
+                ", or up to {} while the standard error exceeds {} % of the view's peak \
+                 luminance",
+                c.reference.max_samples * crate::report::reference_image::BRIGHT_SAMPLES_FACTOR,
+                percent(c.reference.peak_rel_stderr)
+            )
+        } else {
+            String::new()
+        },
+        if c.reference.noise_floor_db > 0.0 {
+            format!(
+                ", and sampled for a noise floor of {:.0} dB: each pixel also gets its share of \
+                 the paths that floor needs, in proportion to its noise, up to {} \
+                 (`reference_image`'s module documentation)",
+                c.reference.noise_floor_db,
+                c.reference.max_samples * crate::report::reference_image::BRIGHT_SAMPLES_FACTOR
+            )
+        } else {
+            String::new()
+        },
         c.reference.max_orders
     );
     let _ = writeln!(
