@@ -258,3 +258,41 @@ fn density_rules_parse_print_and_refuse_nonsense() {
         );
     }
 }
+
+/// The density integrals' convergence (one starting panel) agrees with a much tighter one
+/// (two starting panels, 1e-13) to 1e-9 relative on rays through every preset's profiles:
+/// from the ground to the top, on and near the horizon, full and partial segments.
+#[test]
+fn density_integrals_converge_from_one_panel() {
+    use super::quadrature::Convergence;
+    use super::transmittance::{density_integrals_converged, DENSITY_CONVERGENCE};
+    let tight = Convergence {
+        start_panels: 2,
+        rel_tol: 1e-13,
+        abs_tol: 0.0,
+    };
+    for preset in ["earth", "dense-haze", "mars"] {
+        let atm = Atmosphere::preset(preset).unwrap().rgb();
+        let shell = Shell::of(&atm);
+        let thickness = atm.top_radius_km - atm.bottom_radius_km;
+        for altitude_fraction in [0.0, 1e-6, 0.01, 0.1, 0.3, 0.7, 0.999, 1.0] {
+            let r = atm.bottom_radius_km + altitude_fraction * thickness;
+            for mu in [
+                -1.0, -0.3, -0.05, -0.01, -1e-4, 0.0, 1e-4, 0.01, 0.05, 0.3, 1.0,
+            ] {
+                let ground = ray_intersects_ground(&shell, r, mu);
+                let d_max = distance_to_nearest_atmosphere_boundary(&shell, r, mu, ground);
+                for d in [d_max, 0.37 * d_max, 0.01 * d_max] {
+                    let got = density_integrals_converged(&atm, r, mu, d, DENSITY_CONVERGENCE);
+                    let want = density_integrals_converged(&atm, r, mu, d, tight);
+                    let scale = want.abs().max_element();
+                    let error = (got - want).abs().max_element();
+                    assert!(
+                        error <= 1e-9 * scale + 1e-13,
+                        "{preset} r={r} mu={mu} d={d}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -116,6 +116,26 @@ pub fn densities(atm: &BandAtmosphere, altitude_km: f64) -> DVec3 {
 /// approach to the centre and the radii of every profile kink (layer boundaries, tent ends).
 /// Converged to 1e-10 relative. Below the ground the densities clamp (as Bruneton's do).
 pub fn density_integrals_direct(atm: &BandAtmosphere, r: f64, mu: f64, d: f64) -> DVec3 {
+    density_integrals_converged(atm, r, mu, d, DENSITY_CONVERGENCE)
+}
+
+/// The convergence of [`density_integrals_direct`]: each smooth piece starts from one 8-node
+/// panel, since between kinks the profiles are smooth enough that 1, 2, 4… panels converge
+/// as tightly as 2, 4, 8… at half the evaluations.
+pub(super) const DENSITY_CONVERGENCE: Convergence = Convergence {
+    start_panels: 1,
+    rel_tol: 1e-10,
+    abs_tol: 1e-14,
+};
+
+/// [`density_integrals_direct`] with the given convergence of each smooth piece.
+pub(super) fn density_integrals_converged(
+    atm: &BandAtmosphere,
+    r: f64,
+    mu: f64,
+    d: f64,
+    convergence: Convergence,
+) -> DVec3 {
     if d.is_nan() || d <= 0.0 || !d.is_finite() {
         return DVec3::ZERO;
     }
@@ -150,18 +170,7 @@ pub fn density_integrals_direct(atm: &BandAtmosphere, r: f64, mu: f64, d: f64) -
     let mut total = DVec3::ZERO;
     for w in breaks.windows(2) {
         if w[1] > w[0] {
-            total += adaptive_gauss(
-                &integrand,
-                w[0],
-                w[1],
-                Convergence {
-                    start_panels: 2,
-                    rel_tol: 1e-10,
-                    abs_tol: 1e-14,
-                },
-                DVec3::ZERO,
-                vec_norm,
-            );
+            total += adaptive_gauss(&integrand, w[0], w[1], convergence, DVec3::ZERO, vec_norm);
         }
     }
     total
