@@ -384,7 +384,7 @@ pub struct ReportConfig {
 impl ReportConfig {
     /// `--quick`: 1280×720 frames compared at a 96×54 grid and up to 1 024 edge pixels, 20
     /// timed frames, reference to 1.5 % (128 to 1 024 paths per pixel) and sampled for a
-    /// noise floor of [`QUICK_NOISE_FLOOR_DB`] (up to 8 192 paths per pixel).
+    /// noise floor of [`QUICK_NOISE_FLOOR_DB`] (up to 32 768 paths per pixel).
     pub fn quick() -> ReportConfig {
         ReportConfig {
             width: REALTIME_SIZE.0,
@@ -406,7 +406,7 @@ impl ReportConfig {
 
     /// The full report: 1280×720 frames compared at a 256×144 grid and up to 4 096 edge
     /// pixels, 40 timed frames, reference to 0.5 % (256 to 32 768 paths) and sampled for a
-    /// noise floor of 60 dB (up to 262 144 paths).
+    /// noise floor of 60 dB (up to 1 048 576 paths).
     pub fn full() -> ReportConfig {
         ReportConfig {
             width: REALTIME_SIZE.0,

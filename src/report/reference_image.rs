@@ -14,11 +14,12 @@
 //! pixels (at twilight, the glow over the sun), not the dim ones.
 //!
 //! With a noise-floor target `F` dB, a pixel must also have the paths its share of that floor
-//! asks for (up to [`BRIGHT_SAMPLES_FACTOR`]` × max_samples`). The fewest paths `Σ n_i` that
+//! asks for (up to [`FLOOR_SAMPLES_FACTOR`]` × max_samples`). The fewest paths `Σ n_i` that
 //! give a weighted mean squared error `Σ w_i σ_i²/n_i / Σ w_i = t = Y_peak² 10^(−F/10)`, with
 //! `σ_i` pixel i's standard deviation per path, are `n_i = k σ_i √w_i`,
 //! `k = Σ √w_i σ_i / (t Σ w_i)` (Lagrange): paths in proportion to each pixel's noise, not
-//! to its square as a uniform error target would give. `σ_i` and `Y_peak` are re-estimated
+//! to its square as a uniform error target would give. Pixels that would exceed the cap get
+//! the cap, and the others share what is left of the error budget ([`floor_allocation`]). `σ_i` and `Y_peak` are re-estimated
 //! after every round. Rounds are merged exactly: sample
 //! counts, means and sums of squared deviations pool as
 //! `M₂ = M₂,a + M₂,b + δ² n_a n_b / (n_a + n_b)` (Chan et al.). The result is deterministic
@@ -39,6 +40,10 @@ pub const WAVELENGTH_STRATA: usize = 16;
 /// Most paths of a pixel that has reached `max_samples` but not `peak_rel_stderr`, as a
 /// multiple of `max_samples`.
 pub const BRIGHT_SAMPLES_FACTOR: usize = 8;
+
+/// Most paths the noise-floor rule gives a pixel, as a multiple of `max_samples`: the
+/// twilight glow needs ~16× the median pixel's paths for a 51 dB floor.
+pub const FLOOR_SAMPLES_FACTOR: usize = 32;
 
 /// How a reference image is converged.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,13 +167,15 @@ pub fn render_reference_sample(
         })
         .collect();
     let batch = options.batch_samples.div_ceil(WAVELENGTH_STRATA).max(2) * WAVELENGTH_STRATA;
-    let most_samples = options.max_samples.saturating_mul(
-        if options.peak_rel_stderr > 0.0 || options.noise_floor_db > 0.0 {
+    let most_samples = options
+        .max_samples
+        .saturating_mul(if options.noise_floor_db > 0.0 {
+            FLOOR_SAMPLES_FACTOR
+        } else if options.peak_rel_stderr > 0.0 {
             BRIGHT_SAMPLES_FACTOR
         } else {
             1
-        },
-    );
+        });
     let rounds = most_samples.div_ceil(batch).max(2);
     let total = (pixels.iter().filter(|p| !p.done).count() * rounds * batch) as u64;
     let done_paths = std::sync::atomic::AtomicU64::new(0);
@@ -251,8 +258,8 @@ pub fn render_reference_sample(
 }
 
 /// The paths each pixel needs for a weighted noise floor of `floor_db` against the peak
-/// `peak_y`: `n_i = k σ_i √w_i` with `k = Σ √w_i σ_i / (t Σ w_i)`, `t = Y_peak² 10^(−F/10)`,
-/// over the compared pixels (see the module documentation), at most `most`; 0 for the others.
+/// `peak_y`, over the compared pixels (0 for the others): [`floor_allocation`] with
+/// `t = Y_peak² 10^(−F/10)`, each at most `most`.
 fn paths_for_noise_floor(
     pixels: &[Pixel],
     sample: &PixelSample,
@@ -260,34 +267,62 @@ fn paths_for_noise_floor(
     floor_db: f64,
     most: usize,
 ) -> Vec<usize> {
-    let compared = |i: usize| sample.classes[i].compared();
+    let compared: Vec<bool> = sample.classes.iter().map(|c| c.compared()).collect();
+    let weights: Vec<f64> = (0..pixels.len())
+        .map(|i| if compared[i] { sample.weights[i] } else { 0.0 })
+        .collect();
+    let deviations: Vec<f64> = pixels.iter().map(Pixel::deviation_y).collect();
     let target_mse = peak_y * peak_y * 10f64.powf(-floor_db / 10.0);
-    let total_weight: f64 = (0..pixels.len())
-        .filter(|&i| compared(i))
-        .map(|i| sample.weights[i])
-        .sum();
-    let noise: f64 = (0..pixels.len())
-        .filter(|&i| compared(i))
-        .map(|i| sample.weights[i].sqrt() * pixels[i].deviation_y())
-        .sum();
-    if !(target_mse > 0.0 && total_weight > 0.0 && noise.is_finite()) {
-        return vec![0; pixels.len()];
-    }
-    let k = noise / (target_mse * total_weight);
-    (0..pixels.len())
-        .map(|i| {
-            if compared(i) {
-                let n = (k * sample.weights[i].sqrt() * pixels[i].deviation_y()).ceil();
-                if n.is_finite() {
-                    (n as usize).min(most)
-                } else {
-                    most
-                }
-            } else {
-                0
-            }
-        })
+    floor_allocation(&weights, &deviations, target_mse, most as f64)
+        .iter()
+        .zip(&compared)
+        .map(|(&n, &c)| if c { (n.ceil() as usize).min(most) } else { 0 })
         .collect()
+}
+
+/// The fewest paths `n_i ≤ most` with `Σ w_i σ_i²/n_i ≤ t Σ w_i` (weights `w_i`, deviations
+/// per path `σ_i`): `n_i = min(most, k σ_i √w_i)`, where the pixels at `most` (set C) keep
+/// their share `E_C = Σ_C w_i σ_i²/most` and the others split the rest,
+/// `k = Σ_{∉C} √w_i σ_i / (t Σ w_i − E_C)`; C grows until it is stable. When the capped
+/// pixels alone exceed the target (it cannot be met), the uncapped split is that of `t` as if
+/// nothing were capped, so a pixel never gets more than it would for a reachable floor.
+fn floor_allocation(weights: &[f64], deviations: &[f64], target_mse: f64, most: f64) -> Vec<f64> {
+    let total_weight: f64 = weights.iter().sum();
+    let budget = target_mse * total_weight;
+    let share = |i: usize| weights[i].sqrt() * deviations[i];
+    if budget.is_nan() || budget <= 0.0 || !(0..weights.len()).map(share).sum::<f64>().is_finite() {
+        return vec![0.0; weights.len()];
+    }
+    let mut capped = vec![false; weights.len()];
+    loop {
+        let capped_error: f64 = (0..weights.len())
+            .filter(|&i| capped[i])
+            .map(|i| weights[i] * deviations[i] * deviations[i] / most)
+            .sum();
+        let free_noise: f64 = (0..weights.len()).filter(|&i| !capped[i]).map(share).sum();
+        let left = budget - capped_error;
+        let k = if left > 0.0 {
+            free_noise / left
+        } else {
+            (0..weights.len()).map(share).sum::<f64>() / budget
+        };
+        let paths: Vec<f64> = (0..weights.len())
+            .map(|i| {
+                if capped[i] {
+                    most
+                } else {
+                    (k * share(i)).min(most)
+                }
+            })
+            .collect();
+        let grown: Vec<bool> = (0..weights.len())
+            .map(|i| capped[i] || (left > 0.0 && k * share(i) >= most))
+            .collect();
+        if grown == capped {
+            return paths;
+        }
+        capped = grown;
+    }
 }
 
 impl ReferenceImage {
@@ -386,9 +421,56 @@ mod tests {
         let most = floored.samples.iter().max().unwrap();
         let least = floored.samples.iter().min().unwrap();
         assert!(
-            *most <= 64 * BRIGHT_SAMPLES_FACTOR && most > least,
+            *most <= 64 * FLOOR_SAMPLES_FACTOR && most > least,
             "{:?}",
             floored.samples
+        );
+    }
+
+    /// The floor's allocation meets its error budget with the fewest paths when some pixels
+    /// reach the cap: the capped ones sit at the cap, the others share the rest in proportion
+    /// to `σ √w`, and the budget is met exactly; unreachable budgets fall back to the uncapped
+    /// split.
+    #[test]
+    fn floor_allocation_shares_the_budget_left_by_capped_pixels() {
+        let weights = [1.0, 1.0, 2.0, 4.0];
+        let deviations = [3.0, 1.0, 0.5, 0.0];
+        let mse = |n: &[f64]| -> f64 {
+            (0..4)
+                .filter(|&i| deviations[i] > 0.0)
+                .map(|i| weights[i] * deviations[i] * deviations[i] / n[i])
+                .sum::<f64>()
+                / weights.iter().sum::<f64>()
+        };
+        // Uncapped: n_i = k σ_i √w_i meets the target exactly.
+        let free = floor_allocation(&weights, &deviations, 0.01, 1e9);
+        assert!((mse(&free) - 0.01).abs() < 1e-12, "{free:?}");
+        assert!((free[0] / free[1] - 3.0).abs() < 1e-9 && free[3] == 0.0);
+        // The noisy pixel's share (k σ₀ ≈ 177) is capped at 150: the others take more.
+        let capped = floor_allocation(&weights, &deviations, 0.01, 150.0);
+        assert_eq!(capped[0], 150.0);
+        assert!(
+            capped[1] > free[1] && capped[2] > free[2],
+            "{capped:?} vs {free:?}"
+        );
+        assert!((mse(&capped) - 0.01).abs() < 1e-12, "{capped:?}");
+        assert!((capped[1] / capped[2] - 1.0 / (0.5 * 2f64.sqrt())).abs() < 1e-9);
+        // The capped pixel alone exceeds 0.001 (9/150/8 = 0.0075): no more than uncapped.
+        let hopeless = floor_allocation(&weights, &deviations, 0.001, 150.0);
+        let uncapped = floor_allocation(&weights, &deviations, 0.001, 1e12);
+        assert_eq!(hopeless[0], 150.0);
+        assert!(
+            (hopeless[1] - uncapped[1].min(150.0)).abs() < 1e-9,
+            "{hopeless:?}"
+        );
+        // No budget, or a NaN deviation: nothing asked for.
+        assert!(floor_allocation(&weights, &deviations, 0.0, 1000.0)
+            .iter()
+            .all(|&n| n == 0.0));
+        assert!(
+            floor_allocation(&weights, &[f64::NAN, 1.0, 1.0, 1.0], 0.01, 1e3)
+                .iter()
+                .all(|&n| n == 0.0)
         );
     }
 

@@ -272,7 +272,7 @@ pub fn markdown(report: &Report) -> String {
                  the paths that floor needs, in proportion to its noise, up to {} \
                  (`reference_image`'s module documentation)",
                 c.reference.noise_floor_db,
-                c.reference.max_samples * crate::report::reference_image::BRIGHT_SAMPLES_FACTOR
+                c.reference.max_samples * crate::report::reference_image::FLOOR_SAMPLES_FACTOR
             )
         } else {
             String::new()
