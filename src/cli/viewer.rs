@@ -100,8 +100,8 @@ pub struct ViewArgs {
     pub report_memory: bool,
     /// Soak the live editing: N random edits and preset changes, one every other frame
     /// (with --script the views change too), every 100th refined to the end before the next;
-    /// checks that every fast frame's values are finite, prints the memory after 100 and
-    /// 1 000 edits and after the last (each once its refinement is shown), and how many
+    /// checks that every fast frame's values are finite, prints the memory after 100 edits,
+    /// every 1 000 and after the last (each once its refinement is shown), and how many
     /// refinement jobs ran at once; exits when done.
     #[arg(long, value_name = "N")]
     pub edit_soak: Option<u64>,
@@ -819,7 +819,8 @@ fn air_input(
         // Every SOAK_SETTLE_EDITS-th edit is refined to the end before the next one, so that
         // each memory figure holds a whole refinement's working set and its tables shown.
         let settled = edits % SOAK_SETTLE_EDITS != 0 || !ui.session.refining;
-        if settled && matches!(edits, 100 | 1000) && ui.soak_reported != edits {
+        if settled && (edits == 100 || edits % 1000 == 0) && edits > 0 && ui.soak_reported != edits
+        {
             report_memory_after_edits(edits);
             ui.soak_reported = edits;
         }
