@@ -24,7 +24,7 @@ use std::time::Instant;
 pub struct ReportArgs {
     /// A smaller sample of each frame's pixels (a 96×54 grid and up to 1 024 edge pixels), a
     /// looser reference (1.5 % standard error, a 51 dB noise floor) and the settings varied
-    /// one at a time: about 23 minutes on 2 cores with the tables cached (19 of them the
+    /// one at a time: about 20 minutes on 2 cores with the tables cached (16 of them the
     /// references), plus one precomputation from nothing per distinct table set (the
     /// `tables_ms` column).
     #[arg(long)]

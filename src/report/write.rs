@@ -544,6 +544,40 @@ pub fn bars_markdown(rows: &[Row], references: &[ReferenceRun]) -> String {
                 .join(", ")
         );
     }
+    let twilight_grade = default
+        .iter()
+        .all(|r| r.errors.psnr_db >= 45.0 && r.errors.mean_rel_err <= 0.03);
+    let _ = writeln!(
+        md,
+        "- Default setting, ≥ 45 dB and ≤ 3 % mean relative luminance error on every view \
+         (issue 15): {} — {}.",
+        verdict(twilight_grade),
+        default
+            .iter()
+            .map(|r| format!(
+                "{} {:.1} dB / {} %",
+                r.view,
+                r.errors.psnr_db,
+                percent(r.errors.mean_rel_err)
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if !references.is_empty() {
+        let floors_ok = references.iter().all(|r| r.noise_floor_psnr_db >= 50.0);
+        let _ = writeln!(
+            md,
+            "- Reference noise floor ≥ 50 dB on every view (issue 15): {} — {}; {:.0} s of \
+             references in all.",
+            verdict(floors_ok),
+            references
+                .iter()
+                .map(|r| format!("{} {:.1} dB", r.view, r.noise_floor_psnr_db))
+                .collect::<Vec<_>>()
+                .join(", "),
+            references.iter().map(|r| r.seconds).sum::<f64>()
+        );
+    }
     let sums = summaries(rows);
     let default_ms = sums
         .iter()
@@ -806,5 +840,29 @@ mod tests {
         let refs = [reference("ground-noon", 50.0), reference("twilight", 60.0)];
         let bars = bars_markdown(&rows, &refs);
         assert!(bars.contains("noise removed: **FAIL** — `10 log"), "{bars}");
+        // Issue 15's bars: 45 dB and 3 % on every view, a 50 dB floor on every reference.
+        assert!(
+            bars.contains("(issue 15): **FAIL** — ground-noon 45.0 dB / 1"),
+            "{bars}"
+        );
+        assert!(
+            bars.contains(
+                "every view (issue 15): **pass** — ground-noon 50.0 dB, twilight 60.0 dB; 2 s"
+            ),
+            "{bars}"
+        );
+        let good = [
+            row("default", "ground-noon", 2.0, 45.0, 0.03),
+            row("default", "twilight", 2.0, 46.0, 0.01),
+        ];
+        let bars = bars_markdown(&good, &[reference("twilight", 49.9)]);
+        assert!(bars.contains("(issue 15): **pass**"), "{bars}");
+        assert!(
+            bars.contains("(issue 15): **FAIL** — twilight 49.9 dB"),
+            "{bars}"
+        );
+        let mut bad = good.clone();
+        bad[1].errors.mean_rel_err = 0.0301;
+        assert!(bars_markdown(&bad, &[]).contains("(issue 15): **FAIL** — ground-noon"));
     }
 }
