@@ -19,8 +19,8 @@
 //! `σ_i` pixel i's standard deviation per path, are `n_i = k σ_i √w_i`,
 //! `k = Σ √w_i σ_i / (t Σ w_i)` (Lagrange): paths in proportion to each pixel's noise, not
 //! to its square as a uniform error target would give. Pixels that would exceed the cap get
-//! the cap, and the others share what is left of the error budget ([`floor_allocation`]). `σ_i` and `Y_peak` are re-estimated
-//! after every round. Rounds are merged exactly: sample
+//! the cap, and the others share what is left of the error budget ([`floor_allocation`]).
+//! `σ_i` and `Y_peak` are re-estimated after every round. Rounds are merged exactly: sample
 //! counts, means and sums of squared deviations pool as
 //! `M₂ = M₂,a + M₂,b + δ² n_a n_b / (n_a + n_b)` (Chan et al.). The result is deterministic
 //! for a given seed and thread count-independent (each round is).
@@ -41,8 +41,8 @@ pub const WAVELENGTH_STRATA: usize = 16;
 /// multiple of `max_samples`.
 pub const BRIGHT_SAMPLES_FACTOR: usize = 8;
 
-/// Most paths the noise-floor rule gives a pixel, as a multiple of `max_samples`: the
-/// twilight glow needs ~16× the median pixel's paths for a 51 dB floor.
+/// Most paths the noise-floor rule gives a pixel, as a multiple of `max_samples`: at 8× the
+/// twilight glow's pixels could not reach a 51 dB floor.
 pub const FLOOR_SAMPLES_FACTOR: usize = 32;
 
 /// How a reference image is converged.
@@ -284,8 +284,8 @@ fn paths_for_noise_floor(
 /// per path `σ_i`): `n_i = min(most, k σ_i √w_i)`, where the pixels at `most` (set C) keep
 /// their share `E_C = Σ_C w_i σ_i²/most` and the others split the rest,
 /// `k = Σ_{∉C} √w_i σ_i / (t Σ w_i − E_C)`; C grows until it is stable. When the capped
-/// pixels alone exceed the target (it cannot be met), the uncapped split is that of `t` as if
-/// nothing were capped, so a pixel never gets more than it would for a reachable floor.
+/// pixels alone exceed the budget (the floor cannot be met), the others get the split of the
+/// whole budget as if nothing were capped, rather than the cap.
 fn floor_allocation(weights: &[f64], deviations: &[f64], target_mse: f64, most: f64) -> Vec<f64> {
     let total_weight: f64 = weights.iter().sum();
     let budget = target_mse * total_weight;
