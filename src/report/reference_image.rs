@@ -287,42 +287,47 @@ fn paths_for_noise_floor(
 /// pixels alone exceed the budget (the floor cannot be met), the others get the split of the
 /// whole budget as if nothing were capped, rather than the cap.
 fn floor_allocation(weights: &[f64], deviations: &[f64], target_mse: f64, most: f64) -> Vec<f64> {
-    let total_weight: f64 = weights.iter().sum();
-    let budget = target_mse * total_weight;
-    let share = |i: usize| weights[i].sqrt() * deviations[i];
-    if budget.is_nan() || budget <= 0.0 || !(0..weights.len()).map(share).sum::<f64>().is_finite() {
+    let budget = target_mse * weights.iter().sum::<f64>();
+    let shares: Vec<f64> = weights
+        .iter()
+        .zip(deviations)
+        .map(|(w, sigma)| w.sqrt() * sigma)
+        .collect();
+    let total_noise: f64 = shares.iter().sum();
+    if budget.is_nan() || budget <= 0.0 || !total_noise.is_finite() {
         return vec![0.0; weights.len()];
     }
     let mut capped = vec![false; weights.len()];
-    loop {
+    let k = loop {
         let capped_error: f64 = (0..weights.len())
             .filter(|&i| capped[i])
             .map(|i| weights[i] * deviations[i] * deviations[i] / most)
             .sum();
-        let free_noise: f64 = (0..weights.len()).filter(|&i| !capped[i]).map(share).sum();
         let left = budget - capped_error;
-        let k = if left > 0.0 {
-            free_noise / left
-        } else {
-            (0..weights.len()).map(share).sum::<f64>() / budget
-        };
-        let paths: Vec<f64> = (0..weights.len())
-            .map(|i| {
-                if capped[i] {
-                    most
-                } else {
-                    (k * share(i)).min(most)
-                }
-            })
-            .collect();
-        let grown: Vec<bool> = (0..weights.len())
-            .map(|i| capped[i] || (left > 0.0 && k * share(i) >= most))
-            .collect();
-        if grown == capped {
-            return paths;
+        if left <= 0.0 {
+            break total_noise / budget;
         }
-        capped = grown;
-    }
+        let free_noise: f64 = (0..weights.len())
+            .filter(|&i| !capped[i])
+            .map(|i| shares[i])
+            .sum();
+        let k = free_noise / left;
+        let mut grew = false;
+        for (is_capped, share) in capped.iter_mut().zip(&shares) {
+            if !*is_capped && k * share >= most {
+                *is_capped = true;
+                grew = true;
+            }
+        }
+        if !grew {
+            break k;
+        }
+    };
+    shares
+        .iter()
+        .zip(&capped)
+        .map(|(share, &c)| if c { most } else { (k * share).min(most) })
+        .collect()
 }
 
 impl ReferenceImage {
@@ -386,15 +391,20 @@ mod tests {
         assert!((p.stderr_y() - want).abs() < 1e-12, "{}", p.stderr_y());
     }
 
+    /// Earth and the named view `name` at 8×4 pixels, with its sun direction.
+    fn small_earth_view(name: &str) -> (Atmosphere, Camera, DVec3) {
+        use crate::render::camera::{named_view, sun_direction};
+        let atm = Atmosphere::preset("earth").unwrap();
+        let view = named_view(name).unwrap();
+        let camera = Camera::new(&view, atm.bottom_radius_km, 8, 4);
+        (atm, camera, sun_direction(&view))
+    }
+
     /// The noise-floor rule: asked for 6 dB over what 64 paths per pixel give, the image gets
     /// within 1 dB of it, and its paths follow each pixel's noise (not the same everywhere).
     #[test]
     fn the_noise_floor_rule_reaches_its_floor() {
-        use crate::render::camera::{named_view, sun_direction};
-        let atm = Atmosphere::preset("earth").unwrap();
-        let view = named_view("ground-sunset").unwrap();
-        let camera = Camera::new(&view, atm.bottom_radius_km, 8, 4);
-        let sun = sun_direction(&view);
+        let (atm, camera, sun) = small_earth_view("ground-sunset");
         let options = |noise_floor_db| ReferenceImageOptions {
             target_rel_stderr: 0.5,
             batch_samples: 32,
@@ -479,11 +489,7 @@ mod tests {
     /// error drops; without it every pixel stops at `max_samples`.
     #[test]
     fn bright_noisy_pixels_get_more_paths() {
-        use crate::render::camera::{named_view, sun_direction};
-        let atm = Atmosphere::preset("earth").unwrap();
-        let view = named_view("twilight").unwrap();
-        let camera = Camera::new(&view, atm.bottom_radius_km, 8, 4);
-        let sun = sun_direction(&view);
+        let (atm, camera, sun) = small_earth_view("twilight");
         let options = |peak_rel_stderr| ReferenceImageOptions {
             target_rel_stderr: 1e-4,
             batch_samples: 32,
