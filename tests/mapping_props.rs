@@ -1175,10 +1175,10 @@ proptest! {
     #[test]
     fn texel_params_default_sizes(
         si in 0..SHELLS.len(),
-        i_r in 0..48usize, i_mu in 0..128usize, i_mu_s in 0..32usize, i_nu in 0..8usize,
+        i_r in 0..32usize, i_mu in 0..96usize, i_mu_s in 0..64usize, i_nu in 0..8usize,
     ) {
         let z = TableSizes::default();
-        prop_assert_eq!(z.scattering_texels(), 48 * 128 * 32 * 8);
+        prop_assert_eq!(z.scattering_texels(), 32 * 96 * 64 * 8);
         check_texel(&shell(si), &z, i_r, i_mu, i_mu_s, i_nu)?;
     }
 }

@@ -1,6 +1,6 @@
 //! Twilight and seam checks of the table path's scalar shading (`render::shade::Scene`) on
-//! Earth tables at the default sizes (256×64, 48×128×32×8, 256×16: Bruneton 2017's with 48
-//! r and 256 irradiance mu_s texels), 4 orders, f32, computed once for this binary. The checks themselves live in
+//! Earth tables at the default sizes (256×64, 32×96×64×8, 256×16), 4 orders, f32, computed
+//! once for this binary. The checks themselves live in
 //! `skyscatter::report::seams` (the report runs them too); the figures behind every
 //! tolerance are in the assertion messages.
 
@@ -49,8 +49,8 @@ fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
 /// the geometric horizon at 1 m, 1 and 10 km: smooth to 1 % on each side of the geometric
 /// horizon ([`horizon_check`]). (With Bruneton's r axis, `x_r = rho/H`, 1 m was blended
 /// between the ground texel and one at 62 m and the ground side was 7.6 % off at 1 m; with
-/// `x_r = sqrt(rho/H)`, see `mapping::scattering_unit_r`, and 48 r texels, the worst is
-/// 0.15 %.)
+/// `x_r = sqrt(rho/H)`, see `mapping::scattering_unit_r`, the worst was 0.15 % with 48 r
+/// texels and is 0.24 % with the default's 32.)
 #[test]
 fn horizon_has_no_seam_besides_the_ground() {
     assert_passes(horizon_check(&scene()));

@@ -17,7 +17,8 @@
 //! * Distances (km): 1e-6·(|r| + top) for r at most top; for r far above the top, where the
 //!   discriminant cancels in both versions, sqrt(8ε)·r.
 //! * Table samples: 1e-4·|ref| + 1e-7·max|table|, against `Table4::sample` and
-//!   `Table2::bilinear` on a precomputed Earth table (f32 and f16).
+//!   `Table2::bilinear` on a precomputed Earth table (f32 and f16); `Table4::sample` at the
+//!   lanes' own f32 texel position (`lane_coord`).
 
 use glam::DVec3;
 use skyscatter::atmosphere::Atmosphere;
@@ -486,6 +487,23 @@ fn table_coord(rng: &mut SplitMix64, n: usize) -> f32 {
     }
 }
 
+/// The coordinate whose texel position in f64 is the one the lanes compute for `u` on an
+/// axis of `n` texels, `x = fl32(u·n − 0.5)` (`lanes::axis_x8`, one fused rounding): the
+/// scalar twin then interpolates at the lanes' own position, so the comparison measures the
+/// interpolation's arithmetic, not the rounding of the position (half an ulp of x, up to
+/// 2⁻¹⁹ texel at 48 texels, times the step between two texels, which across the ground/sky
+/// halves of the mu axis is of the table's maximum).
+fn lane_coord(u: f64, n: usize) -> f64 {
+    let x = (u as f32).mul_add(n as f32, -0.5);
+    (x as f64 + 0.5) / n as f64
+}
+
+/// [`lane_coord`] on the nu axis, whose position is `x = fl32(u_nu·(n − 1))`
+/// (`lanes::nu_axis_x8`).
+fn lane_coord_nu(u: f64, n: usize) -> f64 {
+    ((u as f32) * (n - 1) as f32) as f64 / (n - 1) as f64
+}
+
 fn check_scattering_table<T: GatherTexel>(label: &'static str, table: &Table4<T>) {
     let mut rng = SplitMix64::new(3);
     let max = table_max(table);
@@ -500,7 +518,13 @@ fn check_scattering_table<T: GatherTexel>(label: &'static str, table: &Table4<T>
         let cx = ScatteringCoordX8::from_lanes(&c);
         let got = sample_scattering_x8(table, &cx).to_array();
         for (l, cl) in c.iter().enumerate() {
-            let want = table.sample(*cl).to_array();
+            let at_lane_position = ScatteringCoord {
+                u_r: lane_coord(cl.u_r, table.n_r),
+                u_mu: lane_coord(cl.u_mu, table.n_mu),
+                u_mu_s: lane_coord(cl.u_mu_s, table.n_mu_s),
+                u_nu: lane_coord_nu(cl.u_nu, table.n_nu),
+            };
+            let want = table.sample(at_lane_position).to_array();
             for ch in 0..3 {
                 let tol = 1e-4 * want[ch].abs() + 1e-7 * max;
                 w.check(got[ch].to_array()[l] as f64, want[ch], tol, || {

@@ -16,7 +16,12 @@ fn f32_tables() -> &'static TableSet {
 /// scale exponent puts its maximum in [2¹³, 2¹⁴), so values down to 2⁻²⁷ ≈ 7.5e-9 of the
 /// maximum are normal f16 numbers: that covers the zenith sky with the sun down to about
 /// −15°, not to the Earth's mu_s_min (−18°, ~1e-9 of the maximum). Below it (f16 subnormals,
-/// spacing 2⁻²⁴ of stored units) the absolute error is at most 2⁻³⁸ ≈ 3.6e-12 of the maximum.
+/// spacing 2⁻²⁴ of stored units) each texel is off by at most 2⁻³⁸ ≈ 3.6e-12 of the maximum,
+/// and the mu_s blend's power mean, whose slope in its smaller input is at most
+/// `MU_S_BLEND_MAX_RATIO^{7/8}` = 16^{7/8} ≈ 11.3, makes that at most 4.1e-11 of a look-up.
+/// So every look-up is within `4.9e-4·a + 4.2e-11·max` of the f32 one `a`; the relative
+/// bound alone is checked on look-ups above 1e-7 of the maximum, which near the normal range's
+/// edge (7.5e-9) can blend subnormal texels.
 #[test]
 fn f16_lookups_agree_with_f32_to_5e_4() {
     let f32_set = f32_tables();
@@ -48,13 +53,12 @@ fn f16_lookups_agree_with_f32_to_5e_4() {
             for c in 0..3 {
                 let (a, b) = (a[c], b[c]);
                 assert!(b.is_finite() && b >= 0.0);
-                if a > max * 7.5e-9 {
+                assert!(
+                    (a - b).abs() <= 4.9e-4 * a + 4.2e-11 * max,
+                    "{a:e} vs {b:e} (max {max:e})"
+                );
+                if a > max * 1e-7 {
                     worst = worst.max(((a - b) / a).abs());
-                } else {
-                    assert!(
-                        (a - b).abs() <= max * 3.7e-12,
-                        "{a:e} vs {b:e} (max {max:e})"
-                    );
                 }
             }
         }

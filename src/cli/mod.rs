@@ -47,14 +47,14 @@ pub struct TableArgs {
     /// them into f32 lanes either way, so frames cost the same).
     #[arg(long, default_value = "f16")]
     pub precision: Precision,
-    /// Multiply every table size by this factor (1 = 256×64, 48×128×32×8, 256×16).
+    /// Multiply every table size by this factor (1 = 256×64, 32×96×64×8, 256×16).
     #[arg(long, default_value_t = 1.0)]
     pub size_scale: f64,
     /// The scattering-density sphere rule: `midpoint-N` (N rows of equal angle, 2N
     /// azimuths; Bruneton's midpoint-16) or `split-G-S-A` (Gauss–Legendre rows in cos θ, G
     /// below and S above the local horizon, A azimuths; split-4-12-32 costs what midpoint-16
     /// does).
-    #[arg(long, default_value = "midpoint-16")]
+    #[arg(long, default_value = "split-4-12-32")]
     pub density_rule: skyscatter::integrate::DensityQuadrature,
     /// Load the tables from this file instead of the cache.
     #[arg(long)]

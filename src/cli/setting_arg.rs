@@ -24,7 +24,7 @@ pub fn parse_setting(name: &str) -> Result<Setting, String> {
 #[derive(clap::Args, Clone, Debug)]
 pub struct SettingArgs {
     /// A setting of the report by name: its tables and how its frames are shaded. The quick
-    /// grid: default, f32, scale-0.5, scale-2, orders-1, orders-2, orders-auto, density-split,
+    /// grid: default, f32, scale-0.5, scale-2, orders-1, orders-2, orders-auto, density-midpoint,
     /// luminance-15,
     /// rgb-global-matrix, rgb-diagonal, table-512, table-256, table-128, table-64, half-rate,
     /// quarter-rate, eighth-rate, table-256-quarter-rate, table-128-quarter-rate,
@@ -123,8 +123,8 @@ mod tests {
     use super::*;
     use clap::Args;
 
-    /// `--density-rule`'s default is the library's rule, and `density-split` names the
-    /// horizon split of the same cost.
+    /// `--density-rule`'s default is the library's rule, and `density-midpoint` names
+    /// Bruneton's rule of the same cost.
     #[test]
     fn the_density_rule_defaults_to_the_librarys() {
         use clap::Parser;
@@ -138,10 +138,11 @@ mod tests {
             cli.tables.density_rule,
             skyscatter::integrate::DENSITY_QUADRATURE
         );
-        let split = skyscatter::report::setting_named("density-split").unwrap();
-        assert_eq!(split.density.to_string(), "split-4-12-32");
-        assert_eq!(split.density.len(), cli.tables.density_rule.len());
-        assert!(!same_tables(&split, &Setting::viewer_default()));
+        assert_eq!(cli.tables.density_rule.to_string(), "split-4-12-32");
+        let midpoint = skyscatter::report::setting_named("density-midpoint").unwrap();
+        assert_eq!(midpoint.density.to_string(), "midpoint-16");
+        assert_eq!(midpoint.density.len(), cli.tables.density_rule.len());
+        assert!(!same_tables(&midpoint, &Setting::viewer_default()));
     }
 
     /// `--setting`'s help names every setting of the quick grid.

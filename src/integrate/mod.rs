@@ -56,10 +56,18 @@ pub mod bruneton_samples {
     pub const MULTIPLE_SCATTERING: usize = 50;
 }
 
-/// The scattering-density rule of the precomputation: Bruneton's 16 × 32 midpoint grid (the
-/// horizon split, [`DensityQuadrature::HorizonSplit`], measured worse against the path tracer:
-/// docs/ARCHITECTURE.md, § Integrators).
-pub const DENSITY_QUADRATURE: DensityQuadrature = DensityQuadrature::Midpoint {
+/// The scattering-density rule of the precomputation: the sphere split at the local horizon,
+/// 4 Gauss–Legendre rows below it, 12 above, 32 azimuths, at the cost of Bruneton's 16 × 32
+/// midpoint grid ([`BRUNETON_DENSITY_QUADRATURE`]), which steps over the bright horizon band
+/// that lights shadowed air at twilight (docs/ARCHITECTURE.md, § Integrators).
+pub const DENSITY_QUADRATURE: DensityQuadrature = DensityQuadrature::HorizonSplit {
+    ground: 4,
+    sky: 12,
+    azimuths: 32,
+};
+
+/// Bruneton 2017's scattering-density rule: the 16 × 32 midpoint grid.
+pub const BRUNETON_DENSITY_QUADRATURE: DensityQuadrature = DensityQuadrature::Midpoint {
     polar: bruneton_samples::SCATTERING_DENSITY,
 };
 

@@ -214,14 +214,19 @@ fn single_scattering_vanishes_in_the_shadow_of_the_planet() {
     );
 }
 
-/// Density rules print as they parse, the default is `midpoint-16`, and nonsense or
+/// Density rules print as they parse, the default is `split-4-12-32` and Bruneton's
+/// `midpoint-16`, and nonsense or
 /// out-of-range counts are errors that name the forms.
 #[test]
 fn density_rules_parse_print_and_refuse_nonsense() {
     use super::DensityQuadrature;
     assert_eq!(
-        "midpoint-16".parse::<DensityQuadrature>(),
+        "split-4-12-32".parse::<DensityQuadrature>(),
         Ok(super::DENSITY_QUADRATURE)
+    );
+    assert_eq!(
+        "midpoint-16".parse::<DensityQuadrature>(),
+        Ok(super::BRUNETON_DENSITY_QUADRATURE)
     );
     for text in [
         "midpoint-16",
@@ -234,8 +239,8 @@ fn density_rules_parse_print_and_refuse_nonsense() {
         assert_eq!(rule.to_string(), text);
         assert!(!rule.is_empty());
     }
-    let split: DensityQuadrature = "split-4-12-32".parse().unwrap();
-    assert_eq!(split.len(), super::DENSITY_QUADRATURE.len());
+    let midpoint: DensityQuadrature = "midpoint-16".parse().unwrap();
+    assert_eq!(midpoint.len(), super::DENSITY_QUADRATURE.len());
     for bad in [
         "",
         "midpoint",

@@ -67,17 +67,16 @@ pub struct TableSizes {
 
 impl Default for TableSizes {
     /// Bruneton 2017's sizes (transmittance 256×64, scattering 32×128×32×8, irradiance 64×16)
-    /// except 48 instead of 32 texels on the scattering r axis, which
-    /// [`scattering_unit_r`] spaces more densely near the ground and less near the top, and
-    /// 256 instead of 64 on the irradiance mu_s axis, along which the sky irradiance falls
-    /// steeply with the sun below the horizon (docs/ARCHITECTURE.md, § Mappings).
+    /// except 96 mu and 64 mu_s texels instead of 128 and 32 (the same number of texels),
+    /// because at twilight the sky falls steeply along mu_s, and 256 instead of 64 on the
+    /// irradiance mu_s axis, for the same reason (docs/ARCHITECTURE.md, § Mappings).
     fn default() -> Self {
         TableSizes {
             transmittance_mu: 256,
             transmittance_r: 64,
-            scattering_r: 48,
-            scattering_mu: 128,
-            scattering_mu_s: 32,
+            scattering_r: 32,
+            scattering_mu: 96,
+            scattering_mu_s: 64,
             scattering_nu: 8,
             irradiance_mu_s: 256,
             irradiance_r: 16,
@@ -567,8 +566,9 @@ mod tests {
         assert!((u - (1.0 - 0.5 / 256.0)).abs() < 1e-9 && (v - (1.0 - 0.5 / 64.0)).abs() < 1e-12);
         let c = scattering_coord(&s, &z, s.bottom_radius_km, 1.0, s.mu_s_min, -1.0, false);
         // mu_s_min maps to the first texel centre of the mu_s axis.
-        assert!((c.u_mu_s - 0.5 / 32.0).abs() < 1e-9, "{c:?}");
-        assert!((c.u_mu - (0.5 + 0.25 / 64.0)).abs() < 1e-12, "{c:?}");
+        let (n_mu, n_mu_s) = (z.scattering_mu as f64, z.scattering_mu_s as f64);
+        assert!((c.u_mu_s - 0.5 / n_mu_s).abs() < 1e-9, "{c:?}");
+        assert!((c.u_mu - (0.5 + 0.5 / n_mu)).abs() < 1e-12, "{c:?}");
         assert_eq!(c.u_nu, 0.0);
     }
 
@@ -594,12 +594,13 @@ mod tests {
         let (s, z) = earth();
         // At i_r = 0 (r = bottom) the ground half of the mu axis is degenerate (every
         // downward ray hits the ground at distance 0), so it is left out there.
-        for i_r in [0, 5, 31, 47] {
-            for i_mu in [0, 1, 63, 64, 100, 127] {
-                if i_r == 0 && i_mu < 64 {
+        let (n_mu, n_mu_s) = (z.scattering_mu, z.scattering_mu_s);
+        for i_r in [0, 5, z.scattering_r / 2, z.scattering_r - 1] {
+            for i_mu in [0, 1, n_mu / 2 - 1, n_mu / 2, n_mu * 3 / 4, n_mu - 1] {
+                if i_r == 0 && i_mu < n_mu / 2 {
                     continue;
                 }
-                for i_mu_s in [0, 7, 31] {
+                for i_mu_s in [0, 7, n_mu_s - 1] {
                     let p = scattering_texel_params(&s, &z, i_r, i_mu, i_mu_s, 3);
                     let c = scattering_coord(
                         &s,
@@ -613,10 +614,10 @@ mod tests {
                     let n_r = z.scattering_r as f64;
                     assert!((c.u_r * n_r - (i_r as f64 + 0.5)).abs() < 1e-6);
                     assert!(
-                        (c.u_mu * 128.0 - (i_mu as f64 + 0.5)).abs() < 1e-6,
+                        (c.u_mu * n_mu as f64 - (i_mu as f64 + 0.5)).abs() < 1e-6,
                         "{i_mu} {c:?}"
                     );
-                    assert!((c.u_mu_s * 32.0 - (i_mu_s as f64 + 0.5)).abs() < 1e-6);
+                    assert!((c.u_mu_s * n_mu_s as f64 - (i_mu_s as f64 + 0.5)).abs() < 1e-6);
                 }
             }
         }

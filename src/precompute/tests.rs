@@ -334,6 +334,7 @@ fn the_density_rule_is_an_option_of_the_tables() {
     let midpoint = PrecomputeOptions {
         sizes: TableSizes::default().scaled(0.25),
         orders: Orders::Fixed(2),
+        density: "midpoint-16".parse().unwrap(),
         ..PrecomputeOptions::default()
     };
     let split = PrecomputeOptions {

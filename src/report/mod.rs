@@ -24,7 +24,7 @@ pub mod write;
 
 use crate::atmosphere::Atmosphere;
 use crate::hillaire::HillaireOptions;
-use crate::integrate::{DensityQuadrature, DENSITY_QUADRATURE};
+use crate::integrate::{DensityQuadrature, BRUNETON_DENSITY_QUADRATURE, DENSITY_QUADRATURE};
 use crate::precompute::Orders;
 use crate::render::camera::{named_view, named_view_exposure, sun_direction, Camera, Projection};
 use crate::render::coarse::ShadingRate;
@@ -267,7 +267,9 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
             vary("orders-1", &|s| s.orders = Orders::Fixed(1)),
             vary("orders-2", &|s| s.orders = Orders::Fixed(2)),
             vary("orders-auto", &|s| s.orders = auto),
-            vary(DENSITY_SPLIT_SETTING, &|s| s.density = DENSITY_SPLIT),
+            vary(DENSITY_MIDPOINT_SETTING, &|s| {
+                s.density = BRUNETON_DENSITY_QUADRATURE
+            }),
             vary("luminance-15", &|s| s.mode = luminance),
             vary(RGB_GLOBAL_SETTING, &|s| s.rgb_colour = RgbColour::Global),
             vary(RGB_SAMPLES_SETTING, &|s| s.rgb_colour = RgbColour::Diagonal),
@@ -326,17 +328,9 @@ pub fn settings_grid(quick: bool) -> Vec<Setting> {
     grid
 }
 
-/// The setting whose density rule splits the sphere at the local horizon
-/// ([`DENSITY_SPLIT`]), to show that rule's error against the default's.
-pub const DENSITY_SPLIT_SETTING: &str = "density-split";
-
-/// The horizon-split density rule at the default's cost: 4 Gauss–Legendre rows below the
-/// local horizon, 12 above, 32 azimuths (512 directions, as Bruneton's 16 × 32).
-pub const DENSITY_SPLIT: DensityQuadrature = DensityQuadrature::HorizonSplit {
-    ground: 4,
-    sky: 12,
-    azimuths: 32,
-};
+/// The setting with Bruneton's midpoint density rule ([`BRUNETON_DENSITY_QUADRATURE`], the
+/// default's cost), to show that rule's error against the default's.
+pub const DENSITY_MIDPOINT_SETTING: &str = "density-midpoint";
 
 /// The setting that reads the RGB mode's three samples without the colour matrix (the
 /// diagonal white balance alone), to show what the matrix buys.
