@@ -492,7 +492,7 @@ fn table_coord(rng: &mut SplitMix64, n: usize) -> f32 {
 /// scalar twin then interpolates at the lanes' own position, so the comparison measures the
 /// interpolation's arithmetic, not the rounding of the position (half an ulp of x, up to
 /// 2⁻¹⁹ texel at 48 texels, times the step between two texels, which across the ground/sky
-/// halves of the mu axis is of the table's maximum).
+/// halves of the mu axis can be as large as the table's maximum).
 fn lane_coord(u: f64, n: usize) -> f64 {
     let x = (u as f32).mul_add(n as f32, -0.5);
     (x as f64 + 0.5) / n as f64
