@@ -48,9 +48,8 @@ fn twilight_zenith_luminance_falls_smoothly_to_minus_18_degrees() {
 /// (ii) Sky radiance over table-free single scattering across ±0.1° around the horizontal and
 /// the geometric horizon at 1 m, 1 and 10 km: smooth to 1 % on each side of the geometric
 /// horizon ([`horizon_check`]). (With Bruneton's r axis, `x_r = rho/H`, 1 m was blended
-/// between the ground texel and one at 62 m and the ground side was 7.6 % off at 1 m; with
-/// `x_r = sqrt(rho/H)`, see `mapping::scattering_unit_r`, the worst was 0.15 % with 48 r
-/// texels and is 0.24 % with the default's 32.)
+/// between the ground texel and one at 62 m and the ground side was 7.6 % off at 1 m;
+/// `x_r = sqrt(rho/H)`, see `mapping::scattering_unit_r`, puts a texel near 1 m.)
 #[test]
 fn horizon_has_no_seam_besides_the_ground() {
     assert_passes(horizon_check(&scene()));

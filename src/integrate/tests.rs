@@ -215,8 +215,7 @@ fn single_scattering_vanishes_in_the_shadow_of_the_planet() {
 }
 
 /// Density rules print as they parse, the default is `split-4-12-32` and Bruneton's
-/// `midpoint-16`, and nonsense or
-/// out-of-range counts are errors that name the forms.
+/// `midpoint-16`, and nonsense or out-of-range counts are errors that name the forms.
 #[test]
 fn density_rules_parse_print_and_refuse_nonsense() {
     use super::DensityQuadrature;
