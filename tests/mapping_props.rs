@@ -1174,11 +1174,15 @@ proptest! {
     /// 20 000 random texels of the default-size grid, over every shell: see [`check_texel`].
     #[test]
     fn texel_params_default_sizes(
-        si in 0..SHELLS.len(),
-        i_r in 0..32usize, i_mu in 0..96usize, i_mu_s in 0..64usize, i_nu in 0..8usize,
+        (si, i_r, i_mu, i_mu_s, i_nu) in {
+            let z = TableSizes::default();
+            (0..SHELLS.len(), 0..z.scattering_r, 0..z.scattering_mu, 0..z.scattering_mu_s,
+             0..z.scattering_nu)
+        },
     ) {
         let z = TableSizes::default();
-        prop_assert_eq!(z.scattering_texels(), 32 * 96 * 64 * 8);
+        // The default keeps the texel count (and memory) of its first shape, 48 × 128 × 32 × 8.
+        prop_assert_eq!(z.scattering_texels(), 48 * 128 * 32 * 8);
         check_texel(&shell(si), &z, i_r, i_mu, i_mu_s, i_nu)?;
     }
 }

@@ -1,5 +1,5 @@
 //! Twilight and seam checks of the table path's scalar shading (`render::shade::Scene`) on
-//! Earth tables at the default sizes (256×64, 32×96×64×8, 256×16), 4 orders, f32, computed
+//! Earth tables at the default sizes (256×64, 32×64×64×12, 256×16), 4 orders, f32, computed
 //! once for this binary. The checks themselves live in
 //! `skyscatter::report::seams` (the report runs them too); the figures behind every
 //! tolerance are in the assertion messages.

@@ -47,7 +47,7 @@ pub struct TableArgs {
     /// them into f32 lanes either way, so frames cost the same).
     #[arg(long, default_value = "f16")]
     pub precision: Precision,
-    /// Multiply every table size by this factor (1 = 256×64, 32×96×64×8, 256×16).
+    /// Multiply every table size by this factor (1 = 256×64, 32×64×64×12, 256×16).
     #[arg(long, default_value_t = 1.0)]
     pub size_scale: f64,
     /// The scattering-density sphere rule: `midpoint-N` (N rows of equal angle, 2N

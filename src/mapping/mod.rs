@@ -67,17 +67,18 @@ pub struct TableSizes {
 
 impl Default for TableSizes {
     /// Bruneton 2017's sizes (transmittance 256×64, scattering 32×128×32×8, irradiance 64×16)
-    /// except 96 mu and 64 mu_s texels instead of 128 and 32 (the same number of texels),
-    /// because at twilight the sky falls steeply along mu_s, and 256 instead of 64 on the
-    /// irradiance mu_s axis, for the same reason (docs/ARCHITECTURE.md, § Mappings).
+    /// except 64 mu, 64 mu_s and 12 nu texels instead of 128, 32 and 8 (1.5× the texels),
+    /// because at twilight the sky changes steeply along mu_s and along nu (with the sun's
+    /// azimuth), and 256 instead of 64 on the irradiance mu_s axis, for the same reason
+    /// (docs/ARCHITECTURE.md, § Mappings).
     fn default() -> Self {
         TableSizes {
             transmittance_mu: 256,
             transmittance_r: 64,
             scattering_r: 32,
-            scattering_mu: 96,
+            scattering_mu: 64,
             scattering_mu_s: 64,
-            scattering_nu: 8,
+            scattering_nu: 12,
             irradiance_mu_s: 256,
             irradiance_r: 16,
         }
