@@ -56,8 +56,8 @@ pub struct ReportArgs {
     pub max_samples: Option<usize>,
     /// Standard error of luminance, relative to the view's peak, that a reference pixel at
     /// --max-samples must also reach to stop (else it goes on to 8× --max-samples): the
-    /// bright pixels that set the PSNR's noise floor get the paths (default 0.006 with
-    /// --quick, else 0.002; 0 turns it off).
+    /// bright pixels that set the PSNR's noise floor get the paths (default 0, off: the
+    /// noise-floor rule of --reference-floor-db does that job; 0.006 was --quick's before it).
     #[arg(long)]
     pub reference_peak_stderr: Option<f64>,
     /// Noise-floor PSNR (dB) each reference image is sampled for: every pixel also gets its
