@@ -49,10 +49,11 @@ proptest! {
         let d = frame.direction(u, v);
         prop_assert!(d.is_finite() && (d.length() - 1.0).abs() < 1e-12, "{d}");
         let (u2, v2) = frame.coord(d, v > 0.5);
-        // The direction's own rounding, δγ ~ 4e-15 rad, through dv/dγ = 1/(4·span·|1 − 2v|)
-        // (at most √(δγ/span) at the seam): from far away the spans are micro-radians.
+        // The rounding of the direction and of the frame's angles, δγ up to ~1e-13 rad, through
+        // dv/dγ = 1/(4·span·|1 − 2v|) (at most √(δγ/span) at the seam): from far away the
+        // spans are micro-radians.
         let span = if v > 0.5 { frame.ground_span } else { frame.sky_span };
-        let d_gamma = 4e-15;
+        let d_gamma = 1e-13;
         let tolerance = 1e-7
             + (d_gamma / (4.0 * span * (1.0 - 2.0 * v).abs())).min((d_gamma / span).sqrt());
         prop_assert!((v2 - v).abs() < tolerance, "v {v} -> {v2} ({frame:?})");
