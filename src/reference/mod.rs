@@ -39,6 +39,13 @@
 //! - Continuation directions are drawn exactly from the phase mixture (Rayleigh by inverting
 //!   its CDF, Cornette–Shanks by rejection from Henyey–Greenstein) and from the cosine
 //!   hemisphere on the ground (throughput × albedo).
+//! - Splitting: a path whose throughput exceeds 1 at a vertex goes on as `⌈throughput⌉`
+//!   independent copies (at most 16) of `throughput/m` each, and from a first vertex in the
+//!   planet's shadow as at least 4; each copy draws its own continuation, the vertex's
+//!   next-event estimate is counted once (unbiased: the copies' sum has the expectation of
+//!   one path). Paths whose throughput the shadow proposals have grown, and that then find
+//!   sunlit air, were the rare large samples that made twilight and night-side estimates
+//!   heavy-tailed (docs/ARCHITECTURE.md, § Reference path tracer).
 //!
 //! # Truncation of the orders
 //! From order [`RUSSIAN_ROULETTE_START`] on, a path survives with probability

@@ -22,6 +22,16 @@ use std::f64::consts::PI;
 /// Order (vertex count) from which Russian roulette may stop a path.
 pub const RUSSIAN_ROULETTE_START: usize = 4;
 
+/// Throughput above which a path is split into copies ([`Paths::split_copies`]).
+const SPLIT_THROUGHPUT: f64 = 1.0;
+
+/// Most copies a path is split into at one vertex.
+const MAX_SPLIT_COPIES: usize = 16;
+
+/// Copies a path goes on as from its first vertex when that vertex is in the planet's shadow
+/// (at least; [`Paths::split_copies`]).
+const SHADOW_FIRST_VERTEX_COPIES: usize = 4;
+
 /// What lights the atmosphere.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Lighting {
@@ -102,26 +112,9 @@ impl Paths<'_> {
     ) -> (f64, f64) {
         let mut value = 0.0;
         let mut truncated = 0.0;
-        let (t, pdf) = proposal.sample(rng);
-        let y = segment.origin + segment.direction * t;
-        let rho = self.profiles.densities_at(y);
-        let (s_r, s_m) = mono.scattering(rho);
-        if s_r + s_m > 0.0 && pdf > 0.0 {
-            let tau = mono.optical_depth(self.profiles.density_integrals(
-                segment.origin,
-                segment.direction,
-                t,
-            ));
-            let throughput = (-tau).exp() * (s_r + s_m) / pdf;
-            let (v, tr) = self.trace(
-                mono,
-                sun,
-                y,
-                segment.direction,
-                Vertex::Medium { densities: rho },
-                throughput,
-                rng,
-            );
+        if let Some((y, rho, throughput)) = self.camera_vertex(segment, proposal, mono, rng) {
+            let vertex = (y, segment.direction, Vertex::Medium { densities: rho });
+            let (v, tr) = self.trace(mono, sun, vertex, throughput, rng);
             value += v;
             truncated += tr;
         }
@@ -130,15 +123,9 @@ impl Paths<'_> {
             if transmittance > 0.0 {
                 let end = segment.origin + segment.direction * segment.length;
                 let normal = end.normalize();
-                let (v, tr) = self.trace(
-                    mono,
-                    sun,
-                    normal * self.profiles.bottom_radius_km(),
-                    segment.direction,
-                    Vertex::Ground { normal },
-                    transmittance,
-                    rng,
-                );
+                let ground = normal * self.profiles.bottom_radius_km();
+                let vertex = (ground, segment.direction, Vertex::Ground { normal });
+                let (v, tr) = self.trace(mono, sun, vertex, transmittance, rng);
                 value += v;
                 truncated += tr;
             }
@@ -146,67 +133,182 @@ impl Paths<'_> {
         (value, truncated)
     }
 
+    /// A scattering vertex on the camera segment drawn from `proposal`: its point, densities
+    /// and throughput `T(x, y) σ_s(y) / q(t)`, or `None` where nothing scatters (or `q = 0`).
+    fn camera_vertex(
+        &self,
+        segment: &CameraSegment,
+        proposal: &Proposal,
+        mono: &Monochromatic,
+        rng: &mut Rng,
+    ) -> Option<(DVec3, DVec3, f64)> {
+        let (t, pdf) = proposal.sample(rng);
+        let y = segment.origin + segment.direction * t;
+        let rho = self.profiles.densities_at(y);
+        let (s_r, s_m) = mono.scattering(rho);
+        if s_r + s_m <= 0.0 || pdf <= 0.0 {
+            return None;
+        }
+        let integrals = self
+            .profiles
+            .density_integrals(segment.origin, segment.direction, t);
+        let throughput = (-mono.optical_depth(integrals)).exp() * (s_r + s_m) / pdf;
+        Some((y, rho, throughput))
+    }
+
     /// The rest of a path from its first vertex at `x`, reached travelling along `direction`
     /// with `throughput`: NEE at every vertex, continuation by phase / cosine sampling, free
     /// flight by delta tracking, Russian roulette, order cap. Returns the radiance and the
     /// throughput of a path stopped by the cap (0 if it ended naturally).
-    #[allow(clippy::too_many_arguments)] // one path's state
     fn trace(
         &self,
         mono: &Monochromatic,
         sun: DVec3,
-        mut x: DVec3,
-        mut direction: DVec3,
-        mut vertex: Vertex,
+        state: (DVec3, DVec3, Vertex),
+        throughput: f64,
+        rng: &mut Rng,
+    ) -> (f64, f64) {
+        self.trace_from(mono, sun, state, throughput, 1, rng)
+    }
+
+    /// [`Self::trace`] from a vertex of order `order` (vertices counted from 1). At a vertex
+    /// where [`Self::split_copies`] gives `m > 1`, the path goes on as `m` independent copies
+    /// of throughput `throughput/m`, each drawing its own continuation (splitting: unbiased,
+    /// since the copies' sum has the expectation of one path); the vertex's next-event
+    /// estimate is counted once, with the whole throughput.
+    fn trace_from(
+        &self,
+        mono: &Monochromatic,
+        sun: DVec3,
+        (mut x, mut direction, mut vertex): (DVec3, DVec3, Vertex),
         mut throughput: f64,
+        mut order: usize,
         rng: &mut Rng,
     ) -> (f64, f64) {
         let mut value = 0.0;
-        let mut order = 1;
+        let mut truncated = 0.0;
         loop {
-            let (continuation, direction_weight) = match vertex {
-                Vertex::Medium { densities } => {
-                    let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
-                    let dirs = (direction, sun);
-                    self.continuation_in_medium(mono, dirs, x, densities, shadow_proposals, rng)
+            let copies = self.split_copies(sun, x, throughput, order);
+            let share = throughput / copies as f64;
+            let mut goes_on = false;
+            for copy in 0..copies {
+                let (continuation, direction_weight) = match vertex {
+                    Vertex::Medium { densities } => {
+                        let shadow_proposals = order <= SHADOW_PROPOSAL_ORDERS;
+                        let dirs = (direction, sun);
+                        self.continuation_in_medium(mono, dirs, x, densities, shadow_proposals, rng)
+                    }
+                    Vertex::Ground { normal } => (sample_cosine_hemisphere(normal, rng), 1.0),
+                };
+                if copy == 0 {
+                    let nee = self.next_event(mono, sun, x, direction, continuation, vertex, rng);
+                    value += throughput * nee;
                 }
-                Vertex::Ground { normal } => (sample_cosine_hemisphere(normal, rng), 1.0),
-            };
-            value +=
-                throughput * self.next_event(mono, sun, x, direction, continuation, vertex, rng);
-            if order >= self.max_orders {
-                return (value, throughput);
-            }
-            direction = continuation;
-            throughput *= direction_weight;
-            if let Vertex::Ground { .. } = vertex {
-                throughput *= mono.ground_albedo;
-            }
-            if order >= RUSSIAN_ROULETTE_START {
-                let survival = throughput.min(1.0);
-                if survival <= 0.0 || rng.uniform() >= survival {
-                    return (value, 0.0);
+                if order >= self.max_orders {
+                    return (value, truncated + throughput);
                 }
-                throughput /= survival;
-            }
-            if throughput == 0.0 {
-                return (value, 0.0);
-            }
-            let (flight, weight) = self.next_vertex(mono, (direction, sun), x, order, rng);
-            throughput *= weight;
-            match flight {
-                Flight::Escape => return (value, 0.0),
-                Flight::Ground(point) => {
-                    let normal = point.normalize();
-                    x = normal * self.profiles.bottom_radius_km();
-                    vertex = Vertex::Ground { normal };
-                }
-                Flight::Collision(point, densities) => {
-                    x = point;
-                    vertex = Vertex::Medium { densities };
+                let next = self.step(
+                    mono,
+                    sun,
+                    (x, vertex, continuation),
+                    share * direction_weight,
+                    order,
+                    rng,
+                );
+                let Some((next_vertex, next_throughput)) = next else {
+                    continue;
+                };
+                if copy + 1 < copies {
+                    let (v, t) =
+                        self.trace_from(mono, sun, next_vertex, next_throughput, order + 1, rng);
+                    value += v;
+                    truncated += t;
+                } else {
+                    (x, direction, vertex) = next_vertex;
+                    throughput = next_throughput;
+                    order += 1;
+                    goes_on = true;
                 }
             }
-            order += 1;
+            if !goes_on {
+                return (value, truncated);
+            }
+        }
+    }
+
+    /// The copies a path of throughput `throughput` at vertex `x` of order `order` goes on
+    /// as ([`Self::trace_from`]): `⌈throughput⌉` above [`SPLIT_THROUGHPUT`] (at most
+    /// [`MAX_SPLIT_COPIES`]), and at least [`SHADOW_FIRST_VERTEX_COPIES`] from a first vertex
+    /// in the planet's shadow with the sun as lighting; else 1 (always 1 with
+    /// [`Proposals::splitting`] off).
+    ///
+    /// The proposals multiply the throughput of a path that stays in the shadow by up to 4
+    /// per vertex, and a path of large throughput that then finds sunlit air is the rare,
+    /// large sample that made the twilight and night-limb estimates heavy-tailed; split, it
+    /// becomes several smaller ones. From the shadow, the sky's light arrives only by paths
+    /// that find sunlit air, so the first vertex's copies are several tries at it for the
+    /// price of one camera sample.
+    fn split_copies(&self, sun: DVec3, x: DVec3, throughput: f64, order: usize) -> usize {
+        if !self.proposals.splitting {
+            return 1;
+        }
+        let by_throughput = if throughput > SPLIT_THROUGHPUT {
+            (throughput.ceil() as usize).min(MAX_SPLIT_COPIES)
+        } else {
+            1
+        };
+        let shadowed_first = order == 1
+            && self.lighting == Lighting::Sun
+            && !sees_sun_centre(x, sun, self.profiles.bottom_radius_km());
+        if shadowed_first {
+            by_throughput.max(SHADOW_FIRST_VERTEX_COPIES)
+        } else {
+            by_throughput
+        }
+    }
+
+    /// From a vertex `x` of order `order`, a path going on along `continuation` with
+    /// `throughput` (the continuation's weight included): the ground's albedo, Russian
+    /// roulette, and the flight to the next vertex. Returns the next vertex (position,
+    /// direction of travel, kind) and its throughput, or `None` where the path ends.
+    fn step(
+        &self,
+        mono: &Monochromatic,
+        sun: DVec3,
+        (x, vertex, continuation): (DVec3, Vertex, DVec3),
+        mut throughput: f64,
+        order: usize,
+        rng: &mut Rng,
+    ) -> Option<((DVec3, DVec3, Vertex), f64)> {
+        if let Vertex::Ground { .. } = vertex {
+            throughput *= mono.ground_albedo;
+        }
+        if order >= RUSSIAN_ROULETTE_START {
+            let survival = throughput.min(1.0);
+            if survival <= 0.0 || rng.uniform() >= survival {
+                return None;
+            }
+            throughput /= survival;
+        }
+        if throughput == 0.0 {
+            return None;
+        }
+        let (flight, weight) = self.next_vertex(mono, (continuation, sun), x, order, rng);
+        throughput *= weight;
+        match flight {
+            Flight::Escape => None,
+            Flight::Ground(point) => {
+                let normal = point.normalize();
+                let ground = normal * self.profiles.bottom_radius_km();
+                Some((
+                    (ground, continuation, Vertex::Ground { normal }),
+                    throughput,
+                ))
+            }
+            Flight::Collision(point, densities) => Some((
+                (point, continuation, Vertex::Medium { densities }),
+                throughput,
+            )),
         }
     }
 
@@ -364,25 +466,7 @@ impl Paths<'_> {
         rng: &mut Rng,
     ) -> f64 {
         match self.lighting {
-            Lighting::Sun => {
-                let one_minus_cos = self.sun_one_minus_cos();
-                let light = sample_cone(sun, one_minus_cos, rng);
-                let solid_angle = 2.0 * PI * one_minus_cos;
-                let f = match vertex {
-                    Vertex::Medium { densities } => {
-                        phase_mixture(mono, densities, direction.dot(light))
-                    }
-                    Vertex::Ground { normal } => {
-                        mono.ground_albedo / PI * normal.dot(light).max(0.0)
-                    }
-                };
-                if f == 0.0 {
-                    return 0.0;
-                }
-                f * self.sun_radiance(mono)
-                    * solid_angle
-                    * self.shadow_transmittance(mono, x, light)
-            }
+            Lighting::Sun => self.sun_next_event(mono, sun, x, direction, vertex, rng),
             Lighting::UniformEnvironment { radiance } => {
                 let weight = match vertex {
                     Vertex::Medium { .. } => 1.0,
@@ -391,6 +475,32 @@ impl Paths<'_> {
                 weight * radiance * self.shadow_transmittance(mono, x, continuation)
             }
         }
+    }
+
+    /// Next-event estimate of the sun's light scattered at a vertex towards the camera (the
+    /// direction of travel is `direction`): a direction ω_l uniform in the sun's cone (pdf
+    /// 1/Ω), `f(ω_l) L_sun Ω T_shadow(x, ω_l)` with `f` the phase mixture (sr⁻¹) in the
+    /// medium and `albedo cosθ/π` on the ground.
+    fn sun_next_event(
+        &self,
+        mono: &Monochromatic,
+        sun: DVec3,
+        x: DVec3,
+        direction: DVec3,
+        vertex: Vertex,
+        rng: &mut Rng,
+    ) -> f64 {
+        let one_minus_cos = self.sun_one_minus_cos();
+        let light = sample_cone(sun, one_minus_cos, rng);
+        let solid_angle = 2.0 * PI * one_minus_cos;
+        let f = match vertex {
+            Vertex::Medium { densities } => phase_mixture(mono, densities, direction.dot(light)),
+            Vertex::Ground { normal } => mono.ground_albedo / PI * normal.dot(light).max(0.0),
+        };
+        if f == 0.0 {
+            return 0.0;
+        }
+        f * self.sun_radiance(mono) * solid_angle * self.shadow_transmittance(mono, x, light)
     }
 
     /// Radiance of the uniform sun disc, `L_sun = E_sun / (π sin²α)` (W m⁻² sr⁻¹ nm⁻¹): the

@@ -565,8 +565,8 @@ impl DistanceProposal {
 }
 
 /// The proposals of a reference renderer: the probability (or share) with which each is
-/// taken, 0 turning it off (plain free flight and phase sampling, for the tests), and the
-/// sunlight table that shapes them, built on first use.
+/// taken, 0 turning it off (plain free flight and phase sampling, for the tests), whether
+/// paths are split, and the sunlight table that shapes the proposals, built on first use.
 pub(super) struct Proposals {
     /// The lit distance proposal from a vertex in the planet's shadow
     /// ([`LIT_PROPOSAL_PROBABILITY`]).
@@ -580,6 +580,9 @@ pub(super) struct Proposals {
     /// The share of the camera segment's proposal that follows the single-scattering
     /// integrand ([`SUNLIGHT_PROPOSAL_SHARE`]).
     pub(super) sunlight_share: f64,
+    /// Whether paths are split into copies where their throughput is large and from a first
+    /// vertex in the planet's shadow (`Paths::split_copies`).
+    pub(super) splitting: bool,
     /// The sunlight table, built on first use ([`Self::sun_depths`]).
     pub(super) sun_depths: OnceLock<SunDepths>,
 }
@@ -591,6 +594,7 @@ impl Default for Proposals {
             sunward_lobe_probability: SUNWARD_LOBE_PROBABILITY,
             sunlit_probability: SUNLIT_VERTEX_PROPOSAL_PROBABILITY,
             sunlight_share: SUNLIGHT_PROPOSAL_SHARE,
+            splitting: true,
             sun_depths: OnceLock::new(),
         }
     }

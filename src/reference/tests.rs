@@ -411,6 +411,16 @@ fn lit_interval_is_where_the_ray_leaves_the_shadow() {
     );
 }
 
+/// Two estimators' means pooled over `seeds` runs, from the sums of their means and of their
+/// squared standard errors, and the standard error of the difference of the pooled means.
+fn pooled_difference(
+    [(sum_a, var_a), (sum_b, var_b)]: [(f64, f64); 2],
+    seeds: u64,
+) -> (f64, f64, f64) {
+    let n = seeds as f64;
+    (sum_a / n, sum_b / n, (var_a + var_b).sqrt() / n)
+}
+
 /// The lit distance proposal and sunward lobe from shadowed vertices change the noise, not
 /// the mean: at twilight (sun 6° and 10° below the horizon, camera on the ground and at
 /// 10 km), at 550 and 440 nm, the estimate with them, pooled over three seeds, agrees with
@@ -461,10 +471,8 @@ fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
         }
     }
     for k in [0, 3] {
-        for (band, [(sum_a, var_a), (sum_b, var_b)]) in pooled[k].iter().enumerate() {
-            let n = seeds as f64;
-            let (ma, mb) = (sum_a / n, sum_b / n);
-            let combined = (var_a + var_b).sqrt() / n;
+        for (band, pair) in pooled[k].iter().enumerate() {
+            let (ma, mb, combined) = pooled_difference(*pair, seeds);
             assert!(
                 (ma - mb).abs() <= 4.0 * combined,
                 "ray {:?} band {band}: free flight {ma}, lit proposal {mb}, combined stderr {combined}",
@@ -588,4 +596,63 @@ fn sunlit_transmittance_bound_is_an_upper_bound() {
         }
         assert!(tight > 1000, "{preset}: {tight} of 3200 bounds within 2x");
     }
+}
+
+/// Splitting paths (where their throughput is large, and from a first vertex in the
+/// planet's shadow) changes the noise, not the mean: at twilight (sun 6° down) from 2 m
+/// looking 25° and 10° up on the sun's side, and along a night-side limb from space
+/// (tangent altitude 17 km), three seeds of 3000 paths with and without it agree within 4
+/// combined standard errors at 550 nm, and with it the relative standard errors are lower
+/// (geometric mean ratio; the same paths do more work).
+#[test]
+fn splitting_is_unbiased_and_lowers_twilight_noise() {
+    let atmosphere = Atmosphere::preset("earth").unwrap();
+    let bottom = atmosphere.bottom_radius_km;
+    let down = |degrees: f64| -degrees.to_radians().sin();
+    let up = |degrees: f64| degrees.to_radians().sin();
+    let limb_mu = -(1.0 - ((bottom + 17.0) / (bottom + 100.0)).powi(2)).sqrt();
+    let rays = [
+        (bottom + 0.002, up(25.0), down(6.0), 0.45),
+        (bottom + 0.002, up(10.0), down(6.0), 0.8),
+        (bottom + 100.0, limb_mu, -0.1, -0.5),
+    ];
+    let seeds = 3;
+    // Per ray: (sum of means, sum of variances) without and with splitting.
+    let mut pooled = [[(0.0, 0.0); 2]; 3];
+    let mut log_ratios = Vec::new();
+    for seed in 0..seeds {
+        let plain = Reference {
+            proposals: Proposals {
+                splitting: false,
+                ..Proposals::default()
+            },
+            ..Reference::new(&atmosphere, ReferenceOptions::sky_only(3000, seed))
+        };
+        let split = Reference::new(&atmosphere, ReferenceOptions::sky_only(3000, seed));
+        for (k, (r, mu, mu_s, nu)) in rays.into_iter().enumerate() {
+            let (camera, view, sun) = ray(r, mu, mu_s, nu);
+            let a = plain.radiance(camera, view, sun, &[550.0]);
+            let b = split.radiance(camera, view, sun, &[550.0]);
+            let (ma, sa, mb, sb) = (a.mean[0], a.stderr[0], b.mean[0], b.stderr[0]);
+            assert!(ma > 0.0 && mb > 0.0 && ma.is_finite() && mb.is_finite());
+            for (slot, (m, s)) in pooled[k].iter_mut().zip([(ma, sa), (mb, sb)]) {
+                slot.0 += m;
+                slot.1 += s * s;
+            }
+            log_ratios.push(((sb / mb) / (sa / ma)).ln());
+        }
+    }
+    for (k, pair) in pooled.iter().enumerate() {
+        let (ma, mb, combined) = pooled_difference(*pair, seeds);
+        assert!(
+            (ma - mb).abs() <= 4.0 * combined,
+            "ray {:?}: without splitting {ma}, with {mb}, combined stderr {combined}",
+            rays[k]
+        );
+    }
+    let ratio = (log_ratios.iter().sum::<f64>() / log_ratios.len() as f64).exp();
+    assert!(
+        ratio < 0.85,
+        "relative stderr, without -> with splitting: geometric mean {ratio}, logs {log_ratios:?}"
+    );
 }
