@@ -242,12 +242,9 @@ impl Paths<'_> {
     /// in the planet's shadow with the sun as lighting; else 1 (always 1 with
     /// [`Proposals::splitting`] off).
     ///
-    /// The proposals multiply the throughput of a path that stays in the shadow by up to 4
-    /// per vertex, and a path of large throughput that then finds sunlit air is the rare,
-    /// large sample that made the twilight and night-limb estimates heavy-tailed; split, it
-    /// becomes several smaller ones. From the shadow, the sky's light arrives only by paths
-    /// that find sunlit air, so the first vertex's copies are several tries at it for the
-    /// price of one camera sample.
+    /// A path of large throughput that finds sunlit air is a rare, large sample, and from the
+    /// shadow only paths that find sunlit air bring light: split, they become several smaller
+    /// tries (docs/ARCHITECTURE.md, § Reference path tracer).
     fn split_copies(&self, sun: DVec3, x: DVec3, throughput: f64, order: usize) -> usize {
         if !self.proposals.splitting {
             return 1;

@@ -411,14 +411,26 @@ fn lit_interval_is_where_the_ray_leaves_the_shadow() {
     );
 }
 
-/// Two estimators' means pooled over `seeds` runs, from the sums of their means and of their
-/// squared standard errors, and the standard error of the difference of the pooled means.
-fn pooled_difference(
+/// Asserts that two estimators' means pooled over `seeds` runs (from the sums of their means
+/// and of their squared standard errors) agree within 4 standard errors of their difference;
+/// `what` names the case and the two estimators in the message.
+fn assert_pooled_means_agree(
     [(sum_a, var_a), (sum_b, var_b)]: [(f64, f64); 2],
     seeds: u64,
-) -> (f64, f64, f64) {
+    what: impl Fn(f64, f64) -> String,
+) {
     let n = seeds as f64;
-    (sum_a / n, sum_b / n, (var_a + var_b).sqrt() / n)
+    let (ma, mb, combined) = (sum_a / n, sum_b / n, (var_a + var_b).sqrt() / n);
+    assert!(
+        (ma - mb).abs() <= 4.0 * combined,
+        "{}, combined stderr {combined}",
+        what(ma, mb)
+    );
+}
+
+/// `exp` of the mean of `logs`: the geometric mean of the ratios whose logarithms they are.
+fn geometric_mean(logs: &[f64]) -> f64 {
+    (logs.iter().sum::<f64>() / logs.len() as f64).exp()
 }
 
 /// The lit distance proposal and sunward lobe from shadowed vertices change the noise, not
@@ -472,15 +484,15 @@ fn lit_proposal_is_unbiased_and_lowers_twilight_noise() {
     }
     for k in [0, 3] {
         for (band, pair) in pooled[k].iter().enumerate() {
-            let (ma, mb, combined) = pooled_difference(*pair, seeds);
-            assert!(
-                (ma - mb).abs() <= 4.0 * combined,
-                "ray {:?} band {band}: free flight {ma}, lit proposal {mb}, combined stderr {combined}",
-                rays[k]
-            );
+            assert_pooled_means_agree(*pair, seeds, |ma, mb| {
+                format!(
+                    "ray {:?} band {band}: free flight {ma}, lit proposal {mb}",
+                    rays[k]
+                )
+            });
         }
     }
-    let ratio = (log_ratios.iter().sum::<f64>() / log_ratios.len() as f64).exp();
+    let ratio = geometric_mean(&log_ratios);
     assert!(
         ratio < 0.8,
         "relative stderr, free flight -> lit proposal: geometric mean {ratio}, logs {log_ratios:?}"
@@ -643,14 +655,11 @@ fn splitting_is_unbiased_and_lowers_twilight_noise() {
         }
     }
     for (k, pair) in pooled.iter().enumerate() {
-        let (ma, mb, combined) = pooled_difference(*pair, seeds);
-        assert!(
-            (ma - mb).abs() <= 4.0 * combined,
-            "ray {:?}: without splitting {ma}, with {mb}, combined stderr {combined}",
-            rays[k]
-        );
+        assert_pooled_means_agree(*pair, seeds, |ma, mb| {
+            format!("ray {:?}: without splitting {ma}, with {mb}", rays[k])
+        });
     }
-    let ratio = (log_ratios.iter().sum::<f64>() / log_ratios.len() as f64).exp();
+    let ratio = geometric_mean(&log_ratios);
     assert!(
         ratio < 0.85,
         "relative stderr, without -> with splitting: geometric mean {ratio}, logs {log_ratios:?}"
