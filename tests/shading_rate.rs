@@ -9,7 +9,7 @@ use skyscatter::render::camera::{
 };
 use skyscatter::render::coarse::ShadingRate;
 use skyscatter::render::direction_table::DirectionTableSize;
-use skyscatter::render::frame::{FrameOptions, TILE_HEIGHT, TILE_WIDTH};
+use skyscatter::render::frame::{FrameOptions, EDGE_CELL};
 use skyscatter::render::method::{FrameMethod, Renderer};
 use skyscatter::render::output::LinearImage;
 use skyscatter::render::shade::Scene;
@@ -64,8 +64,8 @@ fn psnr_db(test: &LinearImage, reference: &LinearImage) -> f64 {
 
 /// ½, ¼ and ⅛ rate per pixel and from a 128×64 table, at 320×180 (shading points 8, 16 and
 /// 32 pixels of a 1280×720 frame apart): at least 70 dB (⅛: 60 dB) of luminance PSNR against
-/// the frame at every pixel by the same source on every named view (measured worst: ½ 83.7 dB,
-/// ¼ 73.8 dB, both twilight from the table; ⅛ 62.9 dB, ground-noon).
+/// the frame at every pixel by the same source on every named view (measured worst: ½ 83.2 dB,
+/// ¼ 72.5 dB, both ground-noon from the table; ⅛ 61.3 dB, ground-noon).
 #[test]
 fn reduced_rate_frames_agree_with_full_rate_frames() {
     let table = Some(DirectionTableSize::new(128, 64).unwrap());
@@ -102,13 +102,14 @@ fn reduced_rate_frames_agree_with_full_rate_frames() {
     }
 }
 
-/// Every tile that holds pixels on both sides of the horizon, of the planet's or the
-/// atmosphere's edge or of the sun disc's edge (by the reference's ray classes) is shaded at
-/// every pixel: bit for bit the full-rate frame there, at ½, ¼ and ⅛ rate, per pixel and from
-/// a table. Also poses whose edges cross tile corners, from the ground, from orbit and from
-/// far away.
+/// Every cell of [`EDGE_CELL`] × [`EDGE_CELL`] pixels (a tile's cells) whose pixels and the
+/// next column and row (what its interpolation would span) hold pixels on both sides of the
+/// horizon, of the planet's or the atmosphere's edge or of the sun disc's edge (by the
+/// reference's ray classes) is shaded at every pixel: bit for bit the full-rate frame there,
+/// at ½, ¼ and ⅛ rate, per pixel and from a table. Also poses whose edges cross cell
+/// corners, from the ground, from orbit and from far away.
 #[test]
-fn tiles_with_an_edge_are_shaded_at_every_pixel() {
+fn cells_with_an_edge_are_shaded_at_every_pixel() {
     let (atm, _) = earth();
     let atmosphere = skyscatter::atmosphere::Atmosphere::preset("earth").unwrap();
     let mut views: Vec<View> = NAMED_VIEWS.iter().map(|(_, v)| *v).collect();
@@ -132,18 +133,19 @@ fn tiles_with_an_edge_are_shaded_at_every_pixel() {
         let sun = sun_direction(view);
         let class =
             |x: usize, y: usize| classify_ray(&atmosphere, camera.position, camera.ray(x, y), sun);
-        let mut edge_tiles = Vec::new();
-        for y0 in (0..h).step_by(TILE_HEIGHT) {
-            for x0 in (0..w).step_by(TILE_WIDTH) {
-                let (x1, y1) = ((x0 + TILE_WIDTH).min(w), (y0 + TILE_HEIGHT).min(h));
+        let mut edge_cells = Vec::new();
+        for y0 in (0..h).step_by(EDGE_CELL) {
+            for x0 in (0..w).step_by(EDGE_CELL) {
+                let (x1, y1) = ((x0 + EDGE_CELL).min(w), (y0 + EDGE_CELL).min(h));
+                let (x_reach, y_reach) = ((x1 + 1).min(w), (y1 + 1).min(h));
                 let first = class(x0, y0);
-                if (y0..y1).any(|y| (x0..x1).any(|x| class(x, y) != first)) {
-                    edge_tiles.push((x0, y0, x1, y1));
+                if (y0..y_reach).any(|y| (x0..x_reach).any(|x| class(x, y) != first)) {
+                    edge_cells.push((x0, y0, x1, y1));
                 }
             }
         }
         assert!(
-            !edge_tiles.is_empty() || view.altitude_km > 1e5,
+            !edge_cells.is_empty() || view.altitude_km > 1e5,
             "{view:?}: no edge"
         );
         for table in [None, table] {
@@ -160,13 +162,13 @@ fn tiles_with_an_edge_are_shaded_at_every_pixel() {
                     hillaire: None,
                 };
                 let reduced = frame(view, method, (w, h), options);
-                for &(x0, y0, x1, y1) in &edge_tiles {
+                for &(x0, y0, x1, y1) in &edge_cells {
                     for y in y0..y1 {
                         let (a, b) = ((y * w + x0) * 3, (y * w + x1) * 3);
                         assert_eq!(
                             reduced.rgb[a..b],
                             full.rgb[a..b],
-                            "{view:?}, {method}: tile ({x0}, {y0}) row {y}"
+                            "{view:?}, {method}: cell ({x0}, {y0}) row {y}"
                         );
                     }
                 }

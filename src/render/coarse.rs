@@ -1,22 +1,26 @@
 //! Reduced shading rate: a tile shaded at every `k`-th pixel in both directions (its
 //! shading points) and filled by bilinear interpolation between them. The frame shades only
-//! tiles without an edge this way ([`super::frame::TileClass::edge`]: the horizon, the
-//! planet's or the atmosphere's edge, the sun disc), so those stay sharp; the points include
-//! the first column and row past the tile, so that its last pixels interpolate towards their
-//! true neighbours.
+//! tiles and cells without an edge near them this way ([`super::frame::TileClass::edge`]: the
+//! horizon, the planet's or the atmosphere's edge, the sun disc; [`super::tile::EDGE_CELL`]),
+//! so those stay sharp; the points include the first column and row past the tile, so that
+//! its last pixels interpolate towards their true neighbours.
 //!
 //! The linear frame interpolates the points' radiance; the display frame interpolates the
 //! points' display codes (each channel's 8-bit code, rounded to the nearest), so that only the
 //! points go through the tone mapping: across a row of points in f32, then between rows in
-//! fixed point, 16 pixels per 16-bit lane vector ([`crate::simd::codes`]). Between two points
-//! the two differ by the curvature of the display transform over the step: within one code
-//! value where the radiance is smooth (`tests/shading_rate.rs` measures it).
+//! fixed point, 16 pixels per 16-bit lane vector ([`crate::simd::codes`]); a display-only
+//! frame fills its whole tiles by the same arithmetic in integers
+//! ([`PointGrid::fill_display_tile`]). Between two points the two differ by the curvature of
+//! the display transform over the step: within one code value where the radiance is smooth
+//! (`tests/shading_rate.rs` measures it).
 //!
 //! A frame at a reduced rate shades each shading point once per group of tile rows
 //! ([`PointGrid`]) and fills each tile from them.
 
 use super::tile::{TILE_HEIGHT, TILE_WIDTH};
-use crate::simd::codes::{blend_code, fixed_codes_x16, write_pixels_x16, LANE_OF_PIXEL};
+use crate::simd::codes::{
+    blend_code, fixed_codes_x16, spread_codes_x16, write_pixels_x16, LANE_OF_PIXEL,
+};
 use crate::simd::Vec3x8;
 use std::fmt;
 use wide::{f32x8, i16x16};
@@ -523,6 +527,58 @@ impl PointGrid {
         }
     }
 
+    /// Writes the display pixels of tile `tile` of tile row `band` of the group — a whole
+    /// tile, its points at every `step` pixels up to one past it in both directions (none
+    /// clamped) — into `out` (its first pixel, rows `stride` apart): the pixels
+    /// [`CoarseTile::display_row`] gives, bit for bit, straight from the points' codes. Each
+    /// run of 16 pixels is spread between its points in integers
+    /// ([`spread_codes_x16`]); down a cell, a pixel row is the previous one plus an eighth,
+    /// a quarter or a half of the difference of the cell's point rows (exact: the spread
+    /// codes are multiples of 64/step).
+    pub fn fill_display_tile(&self, (band, tile): (usize, usize), out: &mut [u32], stride: usize) {
+        match self.step {
+            2 => self.fill_display_tile_at::<2>((band, tile), out, stride),
+            4 => self.fill_display_tile_at::<4>((band, tile), out, stride),
+            _ => self.fill_display_tile_at::<8>((band, tile), out, stride),
+        }
+    }
+
+    /// [`Self::fill_display_tile`] at `STEP`.
+    fn fill_display_tile_at<const STEP: usize>(
+        &self,
+        (band, tile): (usize, usize),
+        out: &mut [u32],
+        stride: usize,
+    ) {
+        debug_assert_eq!(self.step, STEP);
+        let (i0, j0) = (tile * (TILE_WIDTH / STEP), band * (TILE_HEIGHT / STEP));
+        let per_run = 16 / STEP;
+        let shift = STEP.trailing_zeros() as i32;
+        let half = i16x16::splat(32);
+        for q in 0..TILE_RUNS {
+            let spread = |j: usize| {
+                let first = (j0 + j) * self.stride + i0 + q * per_run;
+                let points = &self.codes[first..first + per_run + 1];
+                [16, 8, 0].map(|bits| spread_codes_x16::<STEP>(points, bits))
+            };
+            let mut upper = spread(0);
+            for j in 0..TILE_HEIGHT / STEP {
+                let lower = spread(j + 1);
+                let down: [i16x16; 3] = std::array::from_fn(|c| (lower[c] - upper[c]) >> shift);
+                let mut row = upper.map(|v| v + half);
+                for dy in j * STEP..(j + 1) * STEP {
+                    let at = dy * stride + 16 * q;
+                    let pixels: &mut [u32; 16] = (&mut out[at..at + 16]).try_into().unwrap();
+                    write_pixels_x16(row[0] >> 6, row[1] >> 6, row[2] >> 6, pixels);
+                    for (r, d) in row.iter_mut().zip(down) {
+                        *r += d;
+                    }
+                }
+                upper = lower;
+            }
+        }
+    }
+
     /// Sets the display code and the radiance of point `i` of point row `j`.
     pub fn set_point(&mut self, j: usize, i: usize, code: u32, rgb: [f32; 3]) {
         self.codes[j * self.stride + i] = code;
@@ -621,6 +677,55 @@ mod tests {
                             }
                         }
                     }
+                }
+            }
+        }
+    }
+
+    /// The display pixels of a whole tile straight from the grid's codes are those of the
+    /// tile's own interpolation, bit for bit, at every step, for codes of any size and step
+    /// from point to point.
+    #[test]
+    fn display_tiles_from_the_grid_equal_the_tiles_interpolation() {
+        let (width, height) = (3 * TILE_WIDTH + 5, 2 * TILE_HEIGHT + 3);
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut random = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for step in [2, 4, 8] {
+            let mut grid = PointGrid::default();
+            grid.set_group((0, height - 1), (width, height), step);
+            for j in 0..grid.rows().len() {
+                for i in 0..grid.columns.len() {
+                    // Mostly small differences to the neighbours, some jumps of any size.
+                    let code = if random() % 4 == 0 {
+                        random() as u32 & 0xff_ffff
+                    } else {
+                        let base = 100 + (i + 2 * j) as u32 % 50;
+                        (base << 16) | ((base / 2) << 8) | (255 - base)
+                    };
+                    grid.set_point(j, i, code, [0.0; 3]);
+                }
+            }
+            let mut tile = CoarseTile::default();
+            for (band, tile_index) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                let (x0, y0) = (tile_index * TILE_WIDTH, band * TILE_HEIGHT);
+                let columns = (x0, x0 + TILE_WIDTH - 1);
+                tile.set_tile(columns, (y0, y0 + TILE_HEIGHT - 1), (width, height), step);
+                tile.load_points(&grid, (band, tile_index), false, true);
+                tile.interpolate_across(TILE_WIDTH, false, true);
+                let mut fast = vec![0u32; TILE_WIDTH * TILE_HEIGHT];
+                grid.fill_display_tile((band, tile_index), &mut fast, TILE_WIDTH);
+                for (dy, row) in fast.chunks_exact(TILE_WIDTH).enumerate() {
+                    let mut want = [0u32; TILE_WIDTH];
+                    tile.display_row(dy, &mut want);
+                    assert_eq!(
+                        row, want,
+                        "step {step}, tile ({band}, {tile_index}), row {dy}"
+                    );
                 }
             }
         }

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 use wide::f32x8;
 
-pub use super::tile::{TILE_HEIGHT, TILE_WIDTH};
+pub use super::tile::{EDGE_CELL, EDGE_CELL_MARGIN, TILE_HEIGHT, TILE_WIDTH};
 
 /// What a tile needs to shade.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -606,9 +606,10 @@ impl<'a> Frame<'a> {
     }
 
     /// Shades group `group` of [`GROUP_TILE_ROWS`] tile rows into `out` at the frame's reduced
-    /// rate: classifies every tile by the rectangle its shading points reach, shades the
-    /// points the tiles without an edge read (each once, [`PointGrid`]), then fills those
-    /// tiles from them ([`CoarseTile`]) and shades the others at every pixel.
+    /// rate: classifies every tile by the rectangle its shading points reach (and a tile with
+    /// an edge cell by cell, [`Self::plan_edge_tile`]), shades the points the tiles and cells
+    /// without an edge read (each once, [`PointGrid`]), then fills those from them
+    /// ([`CoarseTile`]) and shades the rest at every pixel.
     fn shade_group_into(
         &self,
         group: usize,
@@ -623,31 +624,33 @@ impl<'a> Frame<'a> {
         let step = self.rate.step();
         let tiles = width.div_ceil(TILE_WIDTH);
         let bands = height.div_ceil(TILE_HEIGHT);
+        let size = (width, camera.height);
         let tile_columns = |t: usize| (t * TILE_WIDTH, ((t + 1) * TILE_WIDTH).min(width) - 1);
         let band_rows = |b: usize| {
             let first = y0 + b * TILE_HEIGHT;
             (first, (first + TILE_HEIGHT).min(y0 + height) - 1)
         };
         let RowBuffers {
-            grid,
-            reduced_tiles,
-            ..
+            grid, tile_plans, ..
         } = buffers;
-        grid.set_group((y0, y0 + height - 1), (width, camera.height), step);
-        reduced_tiles.clear();
+        grid.set_group((y0, y0 + height - 1), size, step);
+        tile_plans.clear();
         for b in 0..bands {
             for t in 0..tiles {
-                let size = (width, camera.height);
                 let (x_end, y_end) =
                     CoarseTile::reach_of(tile_columns(t), band_rows(b), size, step);
                 let class =
                     self.classifier
                         .classify((t * TILE_WIDTH, band_rows(b).0, x_end, y_end));
-                let reduced = class.atmosphere && !class.edge;
-                if reduced {
+                let plan = match (class.atmosphere, class.edge) {
+                    (true, false) => TilePlan::Reduced,
+                    (true, true) => self.plan_edge_tile(class, tile_columns(t), band_rows(b)),
+                    (false, _) => TilePlan::Full,
+                };
+                if !matches!(plan, TilePlan::Full) {
                     grid.mark_tile(b, t);
                 }
-                reduced_tiles.push(reduced);
+                tile_plans.push(plan);
             }
         }
         let display = out.display.as_ref().map(|(_, display)| *display);
@@ -666,19 +669,164 @@ impl<'a> Frame<'a> {
             };
             for t in 0..tiles {
                 let columns = tile_columns(t);
-                if buffers.reduced_tiles[b * tiles + t] {
-                    let coarse = &mut buffers.coarse;
-                    coarse.set_tile(columns, band_rows(b), (width, camera.height), step);
-                    debug_assert_eq!(
-                        coarse.reach(),
-                        CoarseTile::reach_of(columns, band_rows(b), (width, camera.height), step)
-                    );
-                    self.fill_tile_coarse((b, t), columns, &mut band, buffers);
-                } else {
+                let plan = buffers.tile_plans[b * tiles + t];
+                if let TilePlan::Full = plan {
                     self.shade_tile_full(columns, band_rows(b).0, &mut band, buffers, reads);
+                    continue;
+                }
+                let whole = columns.0 + TILE_WIDTH < width && band_rows(b).0 + TILE_HEIGHT < size.1;
+                match (&mut band, self.options.simd && whole) {
+                    (
+                        BandOut {
+                            linear: None,
+                            display: Some((pixels, _)),
+                        },
+                        true,
+                    ) => buffers
+                        .grid
+                        .fill_display_tile((b, t), &mut pixels[columns.0..], width),
+                    _ => {
+                        let coarse = &mut buffers.coarse;
+                        coarse.set_tile(columns, band_rows(b), size, step);
+                        debug_assert_eq!(
+                            coarse.reach(),
+                            CoarseTile::reach_of(columns, band_rows(b), size, step)
+                        );
+                        self.fill_tile_coarse((b, t), columns, &mut band, buffers);
+                    }
+                }
+                if let TilePlan::Mixed(cells) = plan {
+                    self.shade_edge_cells(
+                        cells,
+                        columns,
+                        band_rows(b).0,
+                        &mut band,
+                        buffers,
+                        reads,
+                    );
                 }
             }
         }
+    }
+
+    /// The plan of a tile of class `class` (from its points' rectangle) with an edge: each of
+    /// its [`EDGE_CELL`]-pixel square cells classified by the rectangle of its own points
+    /// (its pixels and the next column and row) widened by [`EDGE_CELL_MARGIN`] pixels on
+    /// every side, clamped into the image. A cell that may meet the atmosphere with no edge
+    /// in that rectangle is filled from the points; one that may meet neither the atmosphere
+    /// nor the sun is black; the rest are shaded at every pixel.
+    fn plan_edge_tile(
+        &self,
+        class: TileClass,
+        (x0, x1): (usize, usize),
+        (y0, y1): (usize, usize),
+    ) -> TilePlan {
+        let (last_x, last_y) = (self.camera.width - 1, self.camera.height - 1);
+        let mut cells = EdgeCells {
+            class,
+            shaded: 0,
+            black: 0,
+        };
+        for (row, cy) in (y0..=y1).step_by(EDGE_CELL).enumerate() {
+            for (column, cx) in (x0..=x1).step_by(EDGE_CELL).enumerate() {
+                let pad = EDGE_CELL_MARGIN;
+                let (x_end, y_end) = (cx + EDGE_CELL + pad, cy + EDGE_CELL + pad);
+                let rect = (
+                    cx.saturating_sub(pad),
+                    cy.saturating_sub(pad),
+                    x_end.min(last_x),
+                    y_end.min(last_y),
+                );
+                let cell = self.classifier.classify(rect);
+                let bit = 1 << (row * CELLS_PER_TILE_ROW + column);
+                if !cell.atmosphere && !cell.sun {
+                    cells.black |= bit;
+                } else if !cell.atmosphere || cell.edge {
+                    cells.shaded |= bit;
+                }
+            }
+        }
+        let all = (x1 + 1 - x0).div_ceil(EDGE_CELL) * (y1 + 1 - y0).div_ceil(EDGE_CELL);
+        if cells.shaded.count_ones() + cells.black.count_ones() == all as u32 {
+            TilePlan::Full
+        } else {
+            TilePlan::Mixed(cells)
+        }
+    }
+
+    /// Over a tile filled from its points (columns `x0..=x1` of the band starting at row
+    /// `y0`, `out`), shades its cells with an edge at every pixel (in runs of neighbouring
+    /// cells, with the tile's class) and blackens its empty ones.
+    fn shade_edge_cells(
+        &self,
+        cells: EdgeCells,
+        (x0, x1): (usize, usize),
+        y0: usize,
+        out: &mut BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        let width = self.camera.width;
+        let band_height = out.height(width);
+        for dy in 0..band_height {
+            let row_bits = (dy / EDGE_CELL) * CELLS_PER_TILE_ROW;
+            let kind = |column: usize| {
+                let bit = 1 << (row_bits + column);
+                (cells.shaded & bit != 0, cells.black & bit != 0)
+            };
+            let columns = (x1 + 1 - x0).div_ceil(EDGE_CELL);
+            let mut column = 0;
+            while column < columns {
+                let (shaded, black) = kind(column);
+                if !shaded && !black {
+                    column += 1;
+                    continue;
+                }
+                let first = column;
+                while column < columns && kind(column) == (shaded, black) {
+                    column += 1;
+                }
+                let run = (
+                    x0 + first * EDGE_CELL,
+                    (x0 + column * EDGE_CELL).min(x1 + 1) - 1,
+                );
+                let class = (!black).then_some(cells.class);
+                self.shade_run_into(class, (y0, dy), run, out, buffers, reads);
+            }
+        }
+    }
+
+    /// Shades pixels `x0..=x1` of row `dy` of the band starting at image row `y0` (`out`)
+    /// in a tile of class `class` ([`Self::shade_run`]), or blackens them if `class` is
+    /// `None` (empty space).
+    fn shade_run_into(
+        &self,
+        class: Option<TileClass>,
+        (y0, dy): (usize, usize),
+        (x0, x1): (usize, usize),
+        out: &mut BandOut,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        let row = dy * self.camera.width;
+        let linear = out
+            .linear
+            .as_deref_mut()
+            .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
+        let display = out
+            .display
+            .as_mut()
+            .map(|(pixels, enc)| (&mut pixels[row + x0..=row + x1], *enc));
+        let Some(class) = class else {
+            if let Some(pixels) = linear {
+                pixels.fill(0.0);
+            }
+            if let Some((pixels, enc)) = display {
+                pixels.fill(enc.black);
+            }
+            return;
+        };
+        self.shade_run(class, y0 + dy, (x0, x1), linear, display, buffers, reads);
     }
 
     /// Shades the tile of columns `x0..=x1` of the band starting at row `y0` (`out`) at every
@@ -691,52 +839,51 @@ impl<'a> Frame<'a> {
         buffers: &mut RowBuffers,
         reads: &mut impl TableReads,
     ) {
-        let camera = self.camera;
-        let width = camera.width;
+        let width = self.camera.width;
         let band_height = out.height(width);
-        // Scalar shading of a tile row without a linear output goes through this buffer.
-        let mut row_buffer = [0.0f32; TILE_WIDTH * 3];
         let class = if self.options.classify {
             let rect = (x0, y0, x1, y0 + band_height - 1);
             self.classifier.classify(rect)
         } else {
             TileClass::ALL
         };
-        let empty = !class.atmosphere && !class.sun;
+        // Empty space: black, nothing to shade.
+        let class = (class.atmosphere || class.sun).then_some(class);
         for dy in 0..band_height {
-            let row = dy * width;
-            let linear = out
-                .linear
-                .as_deref_mut()
-                .map(|rows| &mut rows[(row + x0) * 3..(row + x1 + 1) * 3]);
-            let mut display = out
-                .display
-                .as_mut()
-                .map(|(pixels, enc)| (&mut pixels[row + x0..=row + x1], *enc));
-            let y = y0 + dy;
-            if empty {
-                // Empty space: black, nothing to shade.
-                if let Some(pixels) = linear {
-                    pixels.fill(0.0);
-                }
-                if let Some((pixels, enc)) = display {
-                    pixels.fill(enc.black);
-                }
-            } else if self.options.simd {
-                self.shade_row_in_packets(class, y, x0, x1, linear, display, buffers, reads);
-            } else {
-                let pixels = match linear {
-                    Some(pixels) => pixels,
-                    None => &mut row_buffer[..(x1 + 1 - x0) * 3],
-                };
-                for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
-                    let ray = camera.ray_in(self.projection, x, y);
-                    px.copy_from_slice(&self.scalar_radiance(class, ray));
-                }
-                if let Some((out, enc)) = display.as_mut() {
-                    encode_rgb_to_u32(pixels, out, enc.tone);
-                }
-            }
+            self.shade_run_into(class, (y0, dy), (x0, x1), out, buffers, reads);
+        }
+    }
+
+    /// Shades pixels `x0..=x1` (at most a tile row) of image row `y` in a tile of class
+    /// `class` into `linear` (RGB) and/or `display`: in packets, or pixel by pixel by the
+    /// scalar path with [`FrameOptions::simd`] off.
+    #[allow(clippy::too_many_arguments)] // the run, its class and its two outputs
+    fn shade_run(
+        &self,
+        class: TileClass,
+        y: usize,
+        (x0, x1): (usize, usize),
+        linear: Option<&mut [f32]>,
+        mut display: Option<(&mut [u32], &Display)>,
+        buffers: &mut RowBuffers,
+        reads: &mut impl TableReads,
+    ) {
+        if self.options.simd {
+            self.shade_row_in_packets(class, y, x0, x1, linear, display, buffers, reads);
+            return;
+        }
+        // Scalar shading of a run without a linear output goes through this buffer.
+        let mut row_buffer = [0.0f32; TILE_WIDTH * 3];
+        let pixels = match linear {
+            Some(pixels) => pixels,
+            None => &mut row_buffer[..(x1 + 1 - x0) * 3],
+        };
+        for (x, px) in (x0..=x1).zip(pixels.chunks_exact_mut(3)) {
+            let ray = self.camera.ray_in(self.projection, x, y);
+            px.copy_from_slice(&self.scalar_radiance(class, ray));
+        }
+        if let Some((out, enc)) = display.as_mut() {
+            encode_rgb_to_u32(pixels, out, enc.tone);
         }
     }
 
@@ -1005,7 +1152,31 @@ struct RowBuffers {
     /// The shading points of a group of tile rows at a reduced rate, and which of its tiles
     /// (`[band · tiles + tile]`) are filled from them.
     grid: PointGrid,
-    reduced_tiles: Vec<bool>,
+    tile_plans: Vec<TilePlan>,
+}
+
+/// How a frame at a reduced rate shades a tile.
+#[derive(Clone, Copy, Debug)]
+enum TilePlan {
+    /// Every pixel shaded (or the tile is black space).
+    Full,
+    /// Filled from the shading points.
+    Reduced,
+    /// Filled from the shading points, then some cells shaded or blackened.
+    Mixed(EdgeCells),
+}
+
+/// Cells along a tile row.
+const CELLS_PER_TILE_ROW: usize = TILE_WIDTH / EDGE_CELL;
+const _: () = assert!(CELLS_PER_TILE_ROW * TILE_HEIGHT.div_ceil(EDGE_CELL) <= 16);
+
+/// The cells of a tile with an edge (bit `row · CELLS_PER_TILE_ROW + column`) that are shaded at
+/// every pixel or black, and the tile's class.
+#[derive(Clone, Copy, Debug)]
+struct EdgeCells {
+    class: TileClass,
+    shaded: u16,
+    black: u16,
 }
 
 /// The display transform of a frame: the tone mapping (for the scalar path), its packet

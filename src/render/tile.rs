@@ -8,3 +8,13 @@ use super::packet::MAX_PACKETS;
 pub const TILE_WIDTH: usize = 8 * MAX_PACKETS;
 /// Tile height in pixels.
 pub const TILE_HEIGHT: usize = 16;
+
+/// Side in pixels of the square cells into which a reduced shading rate cuts a tile with an
+/// edge (`Frame::plan_edge_tile`), so that the band of pixels shaded at full rate follows the
+/// edge instead of whole tiles.
+pub const EDGE_CELL: usize = 8;
+
+/// Pixels around a cell within which an edge makes it shaded at full rate: the radiance
+/// changes fastest next to the horizon and the limb (the haze band, the limb's glow), where
+/// the interpolation would miss it.
+pub const EDGE_CELL_MARGIN: usize = 16;

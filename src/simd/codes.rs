@@ -78,6 +78,36 @@ pub fn write_pixels_x16(r: i16x16, g: i16x16, b: i16x16, out: &mut [u32; 16]) {
     }
 }
 
+/// The fixed-point codes of one channel (bits `shift..shift + 8` of each 0x00RRGGBB point) of
+/// 16 pixels between points every `STEP` pixels (`points[0]` at pixel 0, `16/STEP + 1`
+/// points), in the lane order [`PIXEL_OF_LANE`]: pixel `p` between points `i = p / STEP` and
+/// `i + 1` is `64·a_i + (64/STEP)·(p mod STEP)·(a_{i+1} − a_i)`, exact in integers (the
+/// value [`fixed_codes_x16`] gives of the same interpolation in f32, where it is exact too).
+#[inline(always)]
+pub fn spread_codes_x16<const STEP: usize>(points: &[u32], shift: u32) -> i16x16 {
+    let cells = 16 / STEP;
+    let code = |i: usize| i16x16::splat(((points[i] >> shift) & 0xff) as i16);
+    // Lane l's cell and position in it.
+    let cell_of = |lane: usize| PIXEL_OF_LANE[lane] / STEP;
+    let mut first = code(0);
+    let mut next = code(1);
+    for i in 1..cells {
+        let in_cell = i16x16::from(std::array::from_fn::<i16, 16, _>(|lane| {
+            if cell_of(lane) >= i {
+                -1
+            } else {
+                0
+            }
+        }));
+        first = in_cell.blend(code(i), first);
+        next = in_cell.blend(code(i + 1), next);
+    }
+    let along = i16x16::from(std::array::from_fn::<i16, 16, _>(|lane| {
+        ((PIXEL_OF_LANE[lane] % STEP) * (64 / STEP)) as i16
+    }));
+    (first << 6_i32) + (next - first) * along
+}
+
 /// `(a + mulhrs(step, w)) >> 6` in every lane, the code of a pixel between two fixed-point
 /// codes `a + 32` and `a + step + 32` at weight `w/32768` of the second (`mulhrs(x, y)` is
 /// `(x·y + 2¹⁴) >> 15`, and the 32 rounds the shift to the nearest code): the scalar twin of
