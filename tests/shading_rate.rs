@@ -102,6 +102,40 @@ fn reduced_rate_frames_agree_with_full_rate_frames() {
     }
 }
 
+/// Frames with pixels smaller than a 1280×720 frame's at 90° (whose cells take a narrower
+/// margin, `frame::edge_cell_margin`) at ⅛ rate, per pixel and from the tier's 64×32 table:
+/// at least 60 dB of luminance PSNR against the frame at every pixel by the same source on
+/// every named view, as the 320×180 frames above — at 1280×720 (space and far-space, 30° and
+/// 10° of field of view), 2560×1440 and 3840×2160 (measured worst 62.9 dB, twilight from the
+/// table at 2560×1440; 1280×720's worst with its 16-pixel margin, 63.0 dB).
+#[test]
+fn larger_frames_at_a_reduced_rate_agree_with_full_rate_frames() {
+    let table = Some(DirectionTableSize::new(64, 32).unwrap());
+    let options = FrameOptions::default();
+    for size in [(1280, 720), (2560, 1440), (3840, 2160)] {
+        for (name, view) in NAMED_VIEWS {
+            for table in [None, table] {
+                let method = |rate| FrameMethod {
+                    table,
+                    rate,
+                    hillaire: None,
+                };
+                let full = frame(view, method(ShadingRate::Full), size, options);
+                let reduced = frame(view, method(ShadingRate::Eighth), size, options);
+                let db = psnr_db(&reduced, &full);
+                let label = format!(
+                    "{name} {}x{}, {}",
+                    size.0,
+                    size.1,
+                    method(ShadingRate::Eighth)
+                );
+                eprintln!("{label}: {db:.1} dB");
+                assert!(db >= 60.0, "{label}: {db:.1} dB");
+            }
+        }
+    }
+}
+
 /// Every cell of [`EDGE_CELL`] × [`EDGE_CELL`] pixels (a tile's cells) whose pixels and the
 /// next column and row (what its interpolation would span) hold pixels on both sides of the
 /// horizon, of the planet's or the atmosphere's edge or of the sun disc's edge (by the

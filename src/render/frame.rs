@@ -22,7 +22,9 @@ use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 use wide::f32x8;
 
-pub use super::tile::{EDGE_CELL, EDGE_CELL_MARGIN, TILE_HEIGHT, TILE_WIDTH};
+pub use super::tile::{
+    EDGE_CELL, EDGE_CELL_MARGIN, EDGE_CELL_MARGIN_PIXEL, TILE_HEIGHT, TILE_WIDTH,
+};
 
 /// What a tile needs to shade.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,6 +49,17 @@ impl TileClass {
         sun: true,
         edge: true,
     };
+}
+
+/// Pixels around an [`EDGE_CELL`] within which an edge makes a reduced rate shade it at every
+/// pixel: [`EDGE_CELL_MARGIN`] scaled by `min(1, k/k₀)` and rounded, `k = 2·tan(fov/2)/height`
+/// the camera's pixel size on the image plane and `k₀` [`EDGE_CELL_MARGIN_PIXEL`]. The same
+/// pixel distance from an edge is a smaller angle for smaller pixels, where the radiance
+/// bends less between two shading points (measured in `docs/ARCHITECTURE.md`).
+pub fn edge_cell_margin(camera: &Camera) -> usize {
+    let pixel = 2.0 * camera.tan_half_fov / camera.height as f64;
+    let scale = (pixel / EDGE_CELL_MARGIN_PIXEL).min(1.0);
+    (EDGE_CELL_MARGIN as f64 * scale).round() as usize
 }
 
 /// Classifies the tile whose pixel centres span [x0, x1] × [y0, y1] (inclusive) by the cone
@@ -711,7 +724,7 @@ impl<'a> Frame<'a> {
 
     /// The plan of a tile of class `class` (from its points' rectangle) with an edge: each of
     /// its [`EDGE_CELL`]-pixel square cells classified by the rectangle of its own points
-    /// (its pixels and the next column and row) widened by [`EDGE_CELL_MARGIN`] pixels on
+    /// (its pixels and the next column and row) widened by [`edge_cell_margin`] pixels on
     /// every side, clamped into the image. A cell that may meet the atmosphere with no edge
     /// in that rectangle is filled from the points; one that may meet neither the atmosphere
     /// nor the sun is black; the rest are shaded at every pixel.
@@ -722,6 +735,7 @@ impl<'a> Frame<'a> {
         (y0, y1): (usize, usize),
     ) -> TilePlan {
         let (last_x, last_y) = (self.camera.width - 1, self.camera.height - 1);
+        let pad = edge_cell_margin(self.camera);
         let mut cells = EdgeCells {
             class,
             shaded: 0,
@@ -729,7 +743,6 @@ impl<'a> Frame<'a> {
         };
         for (row, cy) in (y0..=y1).step_by(EDGE_CELL).enumerate() {
             for (column, cx) in (x0..=x1).step_by(EDGE_CELL).enumerate() {
-                let pad = EDGE_CELL_MARGIN;
                 let (x_end, y_end) = (cx + EDGE_CELL + pad, cy + EDGE_CELL + pad);
                 let rect = (
                     cx.saturating_sub(pad),
@@ -1450,6 +1463,29 @@ mod tests {
             sun,
             edge: sun || may_cross(planet) || may_cross(atmosphere),
         }
+    }
+
+    /// The edge cells' margin: 16 pixels down to a 1280×720 frame's pixels at 90° of field of
+    /// view (and for larger pixels), then in proportion to the pixel's size.
+    #[test]
+    fn edge_cell_margins_scale_with_the_pixel_size() {
+        let atm = Atmosphere::preset("earth").unwrap().rgb();
+        let margin = |(w, h): (usize, usize), fov_deg: f64| {
+            let view = View {
+                fov_deg,
+                ..NAMED_VIEWS[0].1
+            };
+            edge_cell_margin(&Camera::new(&view, atm.bottom_radius_km, w, h))
+        };
+        assert_eq!(margin((1280, 720), 90.0), EDGE_CELL_MARGIN);
+        assert_eq!(margin((320, 180), 90.0), EDGE_CELL_MARGIN);
+        assert_eq!(margin((1280, 720), 120.0), EDGE_CELL_MARGIN);
+        assert_eq!(margin((2560, 1440), 90.0), 8);
+        assert_eq!(margin((3840, 2160), 90.0), 5);
+        // tan 15° = 0.268: 4.3 pixels; tan 5°: 1.4.
+        assert_eq!(margin((1280, 720), 30.0), 4);
+        assert_eq!(margin((1280, 720), 10.0), 1);
+        assert_eq!(margin((1280, 720), 1e-3), 0);
     }
 
     /// The cosine tests decide as the angle tests on the tiles and the reduced-rate reach

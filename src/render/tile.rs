@@ -14,7 +14,13 @@ pub const TILE_HEIGHT: usize = 16;
 /// edge instead of whole tiles.
 pub const EDGE_CELL: usize = 8;
 
-/// Pixels around a cell within which an edge makes it shaded at full rate: the radiance
-/// changes fastest next to the horizon and the limb (the haze band, the limb's glow), where
-/// the interpolation would miss it.
+/// Pixels around a cell within which an edge makes it shaded at full rate, for pixels as
+/// large as [`EDGE_CELL_MARGIN_PIXEL`] or larger: the radiance changes fastest next to the
+/// horizon and the limb (the haze band, the limb's glow), where the interpolation would miss
+/// it. Smaller pixels get a margin smaller in proportion (`frame::edge_cell_margin`).
 pub const EDGE_CELL_MARGIN: usize = 16;
+
+/// The pixel size, on the image plane at distance 1, down to which the margin is
+/// [`EDGE_CELL_MARGIN`] pixels: that of a 720-pixel-high frame with 90° of vertical field of
+/// view (`2·tan 45°/720`).
+pub const EDGE_CELL_MARGIN_PIXEL: f64 = 2.0 / 720.0;
