@@ -619,10 +619,10 @@ impl<'a> Frame<'a> {
     }
 
     /// Shades group `group` of [`GROUP_TILE_ROWS`] tile rows into `out` at the frame's reduced
-    /// rate: classifies every tile by the rectangle its shading points reach (and a tile with
-    /// an edge cell by cell, [`Self::plan_edge_tile`]), shades the points the tiles and cells
-    /// without an edge read (each once, [`PointGrid`]), then fills those from them
-    /// ([`CoarseTile`]) and shades the rest at every pixel.
+    /// rate: plans every tile by its block of [`BLOCK_TILES`] or, where that holds an edge, by
+    /// the rectangle its own shading points reach ([`Self::plan_tile`]), shades the points the
+    /// tiles and cells without an edge read (each once, [`PointGrid`]), then fills those from
+    /// them ([`CoarseTile`]) and shades the rest at every pixel.
     fn shade_group_into(
         &self,
         group: usize,
@@ -648,22 +648,35 @@ impl<'a> Frame<'a> {
         } = buffers;
         grid.set_group((y0, y0 + height - 1), size, step);
         tile_plans.clear();
-        for b in 0..bands {
-            for t in 0..tiles {
-                let (x_end, y_end) =
-                    CoarseTile::reach_of(tile_columns(t), band_rows(b), size, step);
-                let class =
-                    self.classifier
-                        .classify((t * TILE_WIDTH, band_rows(b).0, x_end, y_end));
-                let plan = match (class.atmosphere, class.edge) {
-                    (true, false) => TilePlan::Reduced,
-                    (true, true) => self.plan_edge_tile(class, tile_columns(t), band_rows(b)),
-                    (false, _) => TilePlan::Full,
-                };
-                if !matches!(plan, TilePlan::Full) {
-                    grid.mark_tile(b, t);
+        tile_plans.resize(bands * tiles, TilePlan::Full);
+        let pad = edge_cell_margin(camera);
+        let (last_x, last_y) = (width - 1, camera.height - 1);
+        for first in (0..tiles).step_by(BLOCK_TILES) {
+            let block = first..(first + BLOCK_TILES).min(tiles);
+            let last_band = band_rows(bands - 1);
+            let (x_end, y_end) =
+                CoarseTile::reach_of(tile_columns(block.end - 1), last_band, size, step);
+            // The block's tiles' points' rectangles, widened by the cells' margin.
+            let rect = (
+                (first * TILE_WIDTH).saturating_sub(pad),
+                y0.saturating_sub(pad),
+                (x_end + pad).min(last_x),
+                (y_end + pad).min(last_y),
+            );
+            let class = self.classifier.classify(rect);
+            let smooth = class.atmosphere && !class.edge;
+            for b in 0..bands {
+                for t in block.clone() {
+                    let plan = if smooth {
+                        TilePlan::Reduced
+                    } else {
+                        self.plan_tile(tile_columns(t), band_rows(b))
+                    };
+                    if !matches!(plan, TilePlan::Full) {
+                        grid.mark_tile(b, t);
+                    }
+                    tile_plans[b * tiles + t] = plan;
                 }
-                tile_plans.push(plan);
             }
         }
         let display = out.display.as_ref().map(|(_, display)| *display);
@@ -719,6 +732,21 @@ impl<'a> Frame<'a> {
                     );
                 }
             }
+        }
+    }
+
+    /// The plan at the frame's reduced rate of the tile of pixels `x0..=x1` × `y0..=y1`, by the
+    /// class of its points' rectangle: filled from the points without an edge, cell by cell
+    /// with one ([`Self::plan_edge_tile`]), shaded (or black) if it cannot meet the
+    /// atmosphere.
+    fn plan_tile(&self, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> TilePlan {
+        let size = (self.camera.width, self.camera.height);
+        let (x_end, y_end) = CoarseTile::reach_of((x0, x1), (y0, y1), size, self.rate.step());
+        let class = self.classifier.classify((x0, y0, x_end, y_end));
+        match (class.atmosphere, class.edge) {
+            (true, false) => TilePlan::Reduced,
+            (true, true) => self.plan_edge_tile(class, (x0, x1), (y0, y1)),
+            (false, _) => TilePlan::Full,
         }
     }
 
@@ -1178,6 +1206,11 @@ enum TilePlan {
     /// Filled from the shading points, then some cells shaded or blackened.
     Mixed(EdgeCells),
 }
+
+/// Tiles along a tile row of a group at a reduced rate classified together first: if the
+/// block's points' rectangle, widened by the cells' margin, holds no edge, none of its tiles'
+/// does.
+const BLOCK_TILES: usize = 4;
 
 /// Cells along a tile row.
 const CELLS_PER_TILE_ROW: usize = TILE_WIDTH / EDGE_CELL;
