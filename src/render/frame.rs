@@ -93,6 +93,8 @@ struct TileClassifier<'a> {
     sun_radius: CosSin,
     planet: Option<CosSin>,
     atmosphere: Option<CosSin>,
+    /// The camera's [`edge_cell_margin`] (pixels).
+    edge_margin: usize,
 }
 
 /// The margin (rad) of [`classify_tile`]'s angle tests.
@@ -163,7 +165,21 @@ impl<'a> TileClassifier<'a> {
             sun_radius: CosSin::of(base.atmosphere.sun_angular_radius_rad),
             planet: radius(shell.bottom_radius_km),
             atmosphere: radius(shell.top_radius_km),
+            edge_margin: edge_cell_margin(camera),
         }
+    }
+
+    /// [`Self::classify`] of the rectangle `[x0, x1] × [y0, y1]` widened by the cells' margin
+    /// ([`edge_cell_margin`]) on every side, clamped into the image.
+    fn classify_widened(&self, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> TileClass {
+        let pad = self.edge_margin;
+        let (last_x, last_y) = (self.camera.width - 1, self.camera.height - 1);
+        self.classify((
+            x0.saturating_sub(pad),
+            y0.saturating_sub(pad),
+            (x1 + pad).min(last_x),
+            (y1 + pad).min(last_y),
+        ))
     }
 
     /// The class of the tile whose pixel centres span `[x0, x1] × [y0, y1]`: the angle tests
@@ -649,21 +665,14 @@ impl<'a> Frame<'a> {
         grid.set_group((y0, y0 + height - 1), size, step);
         tile_plans.clear();
         tile_plans.resize(bands * tiles, TilePlan::Full);
-        let pad = edge_cell_margin(camera);
-        let (last_x, last_y) = (width - 1, camera.height - 1);
         for first in (0..tiles).step_by(BLOCK_TILES) {
             let block = first..(first + BLOCK_TILES).min(tiles);
             let last_band = band_rows(bands - 1);
             let (x_end, y_end) =
                 CoarseTile::reach_of(tile_columns(block.end - 1), last_band, size, step);
             // The block's tiles' points' rectangles, widened by the cells' margin.
-            let rect = (
-                (first * TILE_WIDTH).saturating_sub(pad),
-                y0.saturating_sub(pad),
-                (x_end + pad).min(last_x),
-                (y_end + pad).min(last_y),
-            );
-            let class = self.classifier.classify(rect);
+            let block_rect = (first * TILE_WIDTH, y0, x_end, y_end);
+            let class = self.classifier.classify_widened(block_rect);
             let smooth = class.atmosphere && !class.edge;
             for b in 0..bands {
                 for t in block.clone() {
@@ -762,8 +771,6 @@ impl<'a> Frame<'a> {
         (x0, x1): (usize, usize),
         (y0, y1): (usize, usize),
     ) -> TilePlan {
-        let (last_x, last_y) = (self.camera.width - 1, self.camera.height - 1);
-        let pad = edge_cell_margin(self.camera);
         let mut cells = EdgeCells {
             class,
             shaded: 0,
@@ -771,14 +778,8 @@ impl<'a> Frame<'a> {
         };
         for (row, cy) in (y0..=y1).step_by(EDGE_CELL).enumerate() {
             for (column, cx) in (x0..=x1).step_by(EDGE_CELL).enumerate() {
-                let (x_end, y_end) = (cx + EDGE_CELL + pad, cy + EDGE_CELL + pad);
-                let rect = (
-                    cx.saturating_sub(pad),
-                    cy.saturating_sub(pad),
-                    x_end.min(last_x),
-                    y_end.min(last_y),
-                );
-                let cell = self.classifier.classify(rect);
+                let cell_points = (cx, cy, cx + EDGE_CELL, cy + EDGE_CELL);
+                let cell = self.classifier.classify_widened(cell_points);
                 let bit = 1 << (row * CELLS_PER_TILE_ROW + column);
                 if !cell.atmosphere && !cell.sun {
                     cells.black |= bit;
